@@ -1,14 +1,23 @@
 //! lcsim: safe and personalised autonomous lane changes, co-simulated with SUMO.
 //!
-//! The crate is layered (see ARCHITECTURE.md): [`params`] holds every model parameter;
-//! [`decision`] (paper Section III) and [`motion`] (Section IV) are pure numerical cores with
-//! plain data in and out; `cosim` couples them to SUMO; `server` exposes runs over HTTP.
+//! The crate is layered (see ARCHITECTURE.md); each module uses only those listed before it:
+//! - [`params`] (every model parameter), [`geometry`] (vehicles as rectangles);
+//! - [`decision`] (paper Section III) and [`motion`] (Section IV): pure numerical cores;
+//! - [`pilot`]: the two cores together, one call per control period;
+//! - [`record`]: the trace, its summary, `result.json`;
+//! - [`world`]: the `World` trait, the drivers, the one simulation loop, the constant-speed world;
+//! - `sumo` (feature `sumo`): SUMO as a world, through libsumo in worker processes;
+//! - [`run`]: the run request shared by the CLI and the API, and its execution;
+//! - `server`: the REST/JSON API over SQLite.
+#![warn(missing_docs)]
 
-pub mod cosim;
 pub mod decision;
+pub mod geometry;
 pub mod motion;
 pub mod params;
 pub mod pilot;
+pub mod record;
 pub mod run;
-pub mod runner;
 pub mod server;
+pub mod sumo;
+pub mod world;

@@ -1,7 +1,8 @@
 //! The ego's driver: the decision core (Section III) and the motion controller (Section IV)
 //! together, one call per control period.
 //!
-//! Every world (the constant-speed one and SUMO) drives the ego through a [`Pilot`], so a
+//! Every world (the constant-speed one and SUMO) drives the ego through a [`Pilot`] (inside
+//! `world::drivers`), so a
 //! run's behaviour depends on the world only through what the world reports: the ego's
 //! state and the other vehicles' poses and speeds.
 
@@ -9,44 +10,39 @@ use crate::decision::{
     thresholds::safe_distance, Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError,
     Neighbour, Phase,
 };
+use crate::geometry::Vehicle;
 use crate::motion::{
     ControlOutput, Controller, ControllerKind, EgoState, Fallback, Input, Manoeuvre, MotionConfig,
     Obstacle, Road,
 };
 use crate::params::Params;
-use crate::run::trace::{CorridorSample, EgoSample, TraceStep, VehicleSample};
-use serde::Serialize;
-
-/// Another vehicle as a world reports it (centre of its body, SI units).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct OtherVehicle {
-    pub id: String,
-    pub x: f64,
-    pub y: f64,
-    /// Heading (rad, counter-clockwise from +x).
-    pub psi: f64,
-    pub speed: f64,
-    pub length: f64,
-    pub width: f64,
-}
 
 /// What the pilot sees at one step.
 #[derive(Debug, Clone, Copy)]
 pub struct Observation<'a> {
+    /// Simulation time (s).
     pub t: f64,
+    /// The ego's model state (the pilot's own, see `world::drivers`).
     pub ego: EgoState,
+    /// The road in the pilot's frame.
     pub road: Road,
-    pub others: &'a [OtherVehicle],
+    /// Every other vehicle the world reports.
+    pub others: &'a [Vehicle],
 }
 
 /// What the pilot decided and commanded at one step.
 #[derive(Debug, Clone)]
 pub struct PilotStep {
+    /// The decision and every quantity behind it.
     pub decision: DecisionOutput,
+    /// The controller's output: the input to apply, the corridor, fallbacks.
     pub control: ControlOutput,
-    pub preceding_id: Option<String>,
-    pub leader_id: Option<String>,
-    pub follower_id: Option<String>,
+    /// The vehicle ahead in the ego's lane, with its bumper-to-bumper gap.
+    pub preceding: Option<Neighbour>,
+    /// The nearest vehicle ahead in the target lane.
+    pub leader: Option<Neighbour>,
+    /// The nearest vehicle behind in the target lane.
+    pub follower: Option<Neighbour>,
     /// The speed the controller was asked to track (m/s).
     pub v_target: f64,
 }
@@ -65,6 +61,7 @@ pub struct Pilot {
 }
 
 impl Pilot {
+    /// A pilot with `kind` of controller; `fixed_rho` replaces the fuzzy estimate of rho_e.
     pub fn new(params: Params, kind: ControllerKind, fixed_rho: Option<f64>) -> Self {
         Pilot {
             decision: DecisionMaker::new(params.clone(), fixed_rho),
@@ -126,7 +123,7 @@ impl Pilot {
         };
 
         let target_lane = match self.decision.phase() {
-            Phase::ChangingLanes { to, .. } => Some(to as usize),
+            Phase::ChangingLanes { to, .. } => Some(to),
             _ if lane + 1 < road.lane_count => Some(lane + 1),
             _ if lane > 0 => Some(lane - 1),
             _ => None,
@@ -136,11 +133,11 @@ impl Pilot {
         let follower = target_lane.and_then(|t| nearest(t, false));
 
         let input = DecisionInput {
-            time: obs.t,
+            t: obs.t,
             ego_speed: ego.vx.max(0.0),
-            ego_lane: lane as i32,
+            ego_lane: lane,
             ego_lateral_offset: ego.y - road.lane_centre(lane),
-            target_lane: target_lane.map(|t| t as i32),
+            target_lane,
             preceding: neighbour(preceding),
             leader: neighbour(leader),
             follower: neighbour(follower),
@@ -150,8 +147,8 @@ impl Pilot {
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => (
                 Manoeuvre::LaneChange {
-                    from_lane: from.max(0) as usize,
-                    to_lane: to.max(0) as usize,
+                    from_lane: from,
+                    to_lane: to,
                     leader: leader.map(|l| l.0),
                 },
                 leader.map_or(desired, |l| self.obstacles[l.0].speed),
@@ -198,71 +195,13 @@ impl Pilot {
         }
         self.u_prev = control.input;
 
-        let id =
-            |found: Option<(usize, f64)>| found.map(|(k, _)| obs.others[self.ids[k]].id.clone());
         Ok(PilotStep {
-            preceding_id: id(preceding),
-            leader_id: id(leader),
-            follower_id: id(follower),
+            preceding: input.preceding,
+            leader: input.leader,
+            follower: input.follower,
             decision,
             control,
             v_target,
         })
-    }
-}
-
-impl PilotStep {
-    /// The trace record of this step, taken at the observation the pilot was handed
-    /// (before its command is applied). The world fills in what only it knows: the sync
-    /// error and the collisions.
-    pub fn to_trace(
-        &self,
-        obs: &Observation<'_>,
-        ego_size: (f64, f64),
-        step_time_us: f64,
-    ) -> TraceStep {
-        let (t, ego, road, others) = (obs.t, &obs.ego, &obs.road, obs.others);
-        TraceStep {
-            t,
-            ego: EgoSample {
-                x: ego.x,
-                y: ego.y,
-                psi: ego.psi,
-                vx: ego.vx,
-                vy: ego.vy,
-                r: ego.r,
-                delta_f: self.control.input.delta_f,
-                a_x: self.control.input.a_x,
-                lane: road.lane_of(ego.y) as i32,
-                length: ego_size.0,
-                width: ego_size.1,
-            },
-            others: others
-                .iter()
-                .map(|o| VehicleSample {
-                    id: o.id.clone(),
-                    x: o.x,
-                    y: o.y,
-                    psi: o.psi,
-                    speed: o.speed,
-                    lane: road.lane_of(o.y) as i32,
-                    length: o.length,
-                    width: o.width,
-                })
-                .collect(),
-            decision: Some(self.decision.clone()),
-            preceding_id: self.preceding_id.clone(),
-            leader_id: self.leader_id.clone(),
-            follower_id: self.follower_id.clone(),
-            corridor: self.control.corridor.as_ref().map(|c| CorridorSample {
-                x: c.samples.iter().map(|s| s.x).collect(),
-                lower: c.samples.iter().map(|s| s.y_low).collect(),
-                upper: c.samples.iter().map(|s| s.y_up).collect(),
-            }),
-            controller_fallback: self.control.fallback.as_ref().map(|f| format!("{f:?}")),
-            step_time_us,
-            sync_error_m: None,
-            collisions: Vec::new(),
-        }
     }
 }

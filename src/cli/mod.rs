@@ -86,7 +86,7 @@ pub fn main() -> ExitCode {
         Command::Params(args) => params_cmd::run_params(args),
         Command::Calibrate(args) => params_cmd::run_calibrate(args),
         Command::Run(args) => run::run(*args),
-        Command::Worker => return lcsim::cosim::worker::worker_main(),
+        Command::Worker => return lcsim::sumo::worker::worker_main(),
         Command::Serve(args) => serve::run(args),
     };
     match result {

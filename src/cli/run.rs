@@ -1,49 +1,18 @@
 //! `lcsim run`: one run of a scenario, in SUMO or in the constant-speed world.
 
-use super::{print_json, CliError, ParamsOpt};
-use lcsim::cosim::pool::{Pool, PoolConfig};
-use lcsim::cosim::scenario::{Network, PaperCase, Scenario};
-use lcsim::cosim::{CosimError, FailureKind};
-use lcsim::run::Summary;
-use lcsim::runner::{execute, ControllerChoice, RunError, RunRequest, World};
+use super::{print_json, CliError};
+use lcsim::record::Summary;
+use lcsim::run::{execute, Run, RunError, RunRequest, WorldKind};
+use lcsim::sumo::{CosimError, FailureKind, Pool, PoolConfig};
 use std::io::{IsTerminal, Write};
-use std::ops::ControlFlow;
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
+/// `lcsim run`'s flags: the run request the API takes too, and where the result goes.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// A built-in scenario: paper-medium, paper-high or paper-low (Table II).
-    #[arg(long, required_unless_present = "net")]
-    pub scenario: Option<String>,
-    /// The built-in network of a paper scenario.
-    #[arg(long, value_enum, default_value = "two-lane")]
-    pub network: NetworkArg,
-    /// Your own SUMO network (.net.xml); needs --routes and --ego.
-    #[arg(long, requires_all = ["routes", "ego"], conflicts_with = "scenario")]
-    pub net: Option<PathBuf>,
-    /// Your own SUMO route file (.rou.xml).
-    #[arg(long, requires = "net")]
-    pub routes: Option<PathBuf>,
-    /// The id of the ego vehicle in your route file.
-    #[arg(long, requires = "net")]
-    pub ego: Option<String>,
-    /// Where the run happens.
-    #[arg(long, value_enum, default_value = "sumo")]
-    pub world: World,
-    /// Who drives the ego.
-    #[arg(long, value_enum, default_value = "cdt-apf-mpc")]
-    pub controller: ControllerChoice,
-    /// SUMO's random seed (same scenario, parameters and seed give the same trace).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u32,
-    /// Fix rho_e instead of estimating it (0..1).
-    #[arg(long, allow_negative_numbers = true)]
-    pub rho: Option<f64>,
-    /// Simulated time (s).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
-    pub duration: f64,
     #[command(flatten)]
-    pub params: ParamsOpt,
+    pub request: RunRequest,
     /// Write result.json (and SUMO's fcd.xml and input files) into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -52,44 +21,11 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum NetworkArg {
-    TwoLane,
-    ThreeLane,
-}
-
 pub fn run(args: RunArgs) -> Result<(), CliError> {
-    let params = args.params.load()?;
-    let scenario = match (&args.scenario, &args.net) {
-        (Some(name), _) => {
-            let case = PaperCase::from_name(name).ok_or_else(|| {
-                CliError::Usage(format!(
-                    "unknown scenario {name:?}: the built-in ones are paper-medium, paper-high and paper-low"
-                ))
-            })?;
-            let network = match args.network {
-                NetworkArg::TwoLane => Network::TwoLane,
-                NetworkArg::ThreeLane => Network::ThreeLane,
-            };
-            Scenario::Paper { case, network }
-        }
-        (None, Some(net)) => Scenario::Files {
-            net: net.clone(),
-            routes: args.routes.clone().unwrap_or_default(),
-            ego_id: args.ego.clone().unwrap_or_default(),
-        },
-        (None, None) => return Err(CliError::Usage("give --scenario or --net".into())),
-    };
-    let request = RunRequest {
-        scenario,
-        world: args.world,
-        controller: args.controller,
-        seed: args.seed,
-        fixed_rho: args.rho,
-        duration: args.duration,
-        params,
-    };
-    request.validate().map_err(run_error)?;
+    let run = args
+        .request
+        .validate()
+        .map_err(|e| CliError::Usage(format!("--{}: {}", flag_of(&e.field), e.message)))?;
 
     // SUMO's files go to --out, or to a temporary directory removed afterwards.
     let temp;
@@ -105,32 +41,36 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             temp.path().to_path_buf()
         }
     };
-    let pool = match request.world {
-        World::Sumo => Some(Pool::new(
+    let pool = match run.world {
+        WorldKind::Sumo => Some(Pool::new(
             PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?,
         )),
-        World::Kinematic => None,
+        WorldKind::Kinematic => None,
     };
 
     let show = std::io::stderr().is_terminal() && !args.json;
-    let total = request.duration;
+    let total = run.spec.duration_s;
     let mut last_shown = f64::NEG_INFINITY;
-    let outcome = execute(&request, pool.as_ref(), run_dir.clone(), &mut |t, _| {
-        if t - last_shown < 0.5 {
-            return ControlFlow::Continue(());
-        }
-        last_shown = t;
-        if show {
-            let done = ((t / total).clamp(0.0, 1.0) * 30.0) as usize;
+    let outcome = execute(
+        &run,
+        pool.as_ref(),
+        &run_dir,
+        &mut |p| {
+            if !show || p.t - last_shown < 0.5 {
+                return;
+            }
+            last_shown = p.t;
+            let done = ((p.t / total).clamp(0.0, 1.0) * 30.0) as usize;
             eprint!(
-                "\r  [{}{}] t = {t:5.1} / {total:.1} s",
+                "\r  [{}{}] t = {:5.1} / {total:.1} s",
                 "#".repeat(done),
-                ".".repeat(30 - done)
+                ".".repeat(30 - done),
+                p.t
             );
             let _ = std::io::stderr().flush();
-        }
-        ControlFlow::Continue(())
-    });
+        },
+        &AtomicBool::new(false),
+    );
     if show {
         eprintln!();
     }
@@ -146,18 +86,28 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     if args.json {
         return print_json(&outcome.result.summary);
     }
-    print_summary(&outcome.result.scenario, &request, &outcome.result.summary);
+    print_summary(&run, &outcome.result.summary);
     if let Some(dir) = &args.out {
         println!("  written   {}", dir.join("result.json").display());
     }
     Ok(())
 }
 
+/// The command-line flag of a request field (`duration_s` is `--duration`; a parameter
+/// key is set in the `--params` file).
+fn flag_of(field: &str) -> String {
+    match field {
+        "duration_s" => "duration".into(),
+        f if f.starts_with("params") => format!("params ({f})"),
+        f => f.replace('_', "-"),
+    }
+}
+
 fn run_error(e: RunError) -> CliError {
     match e {
-        RunError::Invalid(m) => CliError::Usage(m),
+        RunError::Invalid(e) => CliError::Usage(format!("--{}: {}", flag_of(&e.field), e.message)),
         // The run's own inputs (files, ego id) were refused: the user's to fix.
-        RunError::Cosim(CosimError::Run {
+        RunError::Sumo(CosimError::Run {
             kind: FailureKind::Config | FailureKind::Sumo,
             ..
         }) => CliError::Usage(e.to_string()),
@@ -165,16 +115,17 @@ fn run_error(e: RunError) -> CliError {
     }
 }
 
-fn print_summary(scenario: &str, req: &RunRequest, s: &Summary) {
+fn print_summary(run: &Run, s: &Summary) {
     let opt = |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |v| format!("{v:.2} {unit}"));
     println!(
-        "{scenario}: {} in the {} world, seed {}",
-        req.controller.name(),
-        match req.world {
-            World::Sumo => "SUMO",
-            World::Kinematic => "constant-speed",
+        "{}: {} in the {} world, seed {}",
+        run.spec.scenario.name(),
+        run.controller.name(),
+        match run.world {
+            WorldKind::Sumo => "SUMO",
+            WorldKind::Kinematic => "constant-speed",
         },
-        req.seed
+        run.spec.seed
     );
     if let (Some(rho), Some(level)) = (s.rho_e, s.level) {
         println!("  rho_e     {rho:.4} ({level})");

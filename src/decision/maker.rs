@@ -40,17 +40,17 @@ pub struct Neighbour {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DecisionInput {
     /// Simulation time (s).
-    pub time: f64,
+    pub t: f64,
     /// The ego's speed along the road (m/s).
     pub ego_speed: f64,
     /// Index of the lane under the ego's centre (0 = rightmost).
-    pub ego_lane: i32,
+    pub ego_lane: usize,
     /// Lateral offset of the ego's centre from the centre of `ego_lane` (m, left positive).
     pub ego_lateral_offset: f64,
     /// The lane the leader and follower belong to. While a lane change is under way the
     /// caller must pass the lane of [`DecisionOutput::drive_lane`]; otherwise its choice
     /// (left if there is one). `None` when there is no adjacent lane.
-    pub target_lane: Option<i32>,
+    pub target_lane: Option<usize>,
     /// The vehicle ahead in the ego's lane.
     pub preceding: Option<Neighbour>,
     /// The nearest vehicle ahead in the target lane.
@@ -76,16 +76,17 @@ pub enum Phase {
     /// Lane keeping decided at point C for the current encounter.
     KeepingLane,
     /// A lane change from `from` to `to`, decided at `since` (s).
-    ChangingLanes { from: i32, to: i32, since: f64 },
+    ChangingLanes { from: usize, to: usize, since: f64 },
 }
 
 /// One step's output: the decision and every quantity behind it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DecisionOutput {
-    pub time: f64,
+    /// Simulation time (s).
+    pub t: f64,
     pub decision: Decision,
     /// The lane the ego should drive in (the target lane during a lane change).
-    pub drive_lane: i32,
+    pub drive_lane: usize,
     pub phase: Phase,
     pub lc_intention: bool,
     pub lc_safety: bool,
@@ -275,7 +276,7 @@ impl DecisionMaker {
                 self.phase = Phase::ChangingLanes {
                     from: input.ego_lane,
                     to,
-                    since: input.time,
+                    since: input.t,
                 };
             }
             (Phase::Cruising, _) if past_c => self.phase = Phase::KeepingLane,
@@ -290,7 +291,7 @@ impl DecisionMaker {
             decision == Decision::LaneKeep && (!closing_in || self.phase == Phase::KeepingLane);
 
         Ok(DecisionOutput {
-            time: input.time,
+            t: input.t,
             decision,
             drive_lane,
             phase: self.phase,
@@ -328,7 +329,7 @@ fn validate(input: &DecisionInput) -> Result<(), InputError> {
             Ok(())
         }
     };
-    check("time", input.time, false)?;
+    check("t", input.t, false)?;
     check("ego_speed", input.ego_speed, true)?;
     check("ego_lateral_offset", input.ego_lateral_offset, false)?;
     for (name, n) in [

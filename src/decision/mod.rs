@@ -21,49 +21,8 @@ pub use maker::{
     Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError, Neighbour, Phase,
 };
 
-use crate::params::Params;
+use crate::params::{PaperCase, Params};
 use serde::Serialize;
-
-/// One of the paper's Table II cases.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PaperCase {
-    pub name: &'static str,
-    /// Initial speed of the ego (m/s).
-    pub ego_speed: f64,
-    /// rho_e the paper reports for this case (Section V-B).
-    pub reported_rho_e: f64,
-    pub reported_level: Level,
-}
-
-/// Table II's shared set-up: preceding car, leader and follower (speeds m/s, gaps m).
-pub const PRECEDING_SPEED: f64 = 10.0;
-pub const PRECEDING_GAP: f64 = 35.0;
-pub const LEADER_SPEED: f64 = 14.0;
-pub const LEADER_GAP: f64 = 5.0;
-pub const FOLLOWER_SPEED: f64 = 12.0;
-pub const FOLLOWER_GAP: f64 = 20.0;
-
-/// The three ego speeds of Table II and the results the paper reports for them.
-pub const PAPER_CASES: [PaperCase; 3] = [
-    PaperCase {
-        name: "paper-medium",
-        ego_speed: 13.0,
-        reported_rho_e: 0.5139,
-        reported_level: Level::Medium,
-    },
-    PaperCase {
-        name: "paper-high",
-        ego_speed: 15.0,
-        reported_rho_e: 0.7163,
-        reported_level: Level::High,
-    },
-    PaperCase {
-        name: "paper-low",
-        ego_speed: 9.0,
-        reported_rho_e: 0.2969,
-        reported_level: Level::Low,
-    },
-];
 
 /// The personalised quantities of one initial situation (what `lcsim estimate` prints).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -129,20 +88,23 @@ pub fn estimate_case(
 /// Refit the fuzzy breakpoints so that Table II gives the paper's rho_e under `params`
 /// (for instance after changing the DPF parameters, which move U0).
 pub fn calibrate_to_paper(params: &Params) -> fuzzy::Calibration {
-    let cases: Vec<fuzzy::CalibrationCase> = PAPER_CASES
+    let s = &params.scenario;
+    let cases: Vec<fuzzy::CalibrationCase> = PaperCase::ALL
         .iter()
         .map(|c| fuzzy::CalibrationCase {
             u0: dpf::longitudinal_potential(
                 &params.dpf,
-                c.ego_speed - PRECEDING_SPEED,
-                PRECEDING_GAP,
+                c.ego_speed(s) - s.preceding_speed,
+                s.preceding_gap,
             ),
-            v0: c.ego_speed,
-            rho_e: c.reported_rho_e,
+            v0: c.ego_speed(s),
+            rho_e: c.reported_rho_e(),
         })
         .collect();
     fuzzy::calibrate(&params.aggressiveness, &cases)
 }
 
+#[cfg(test)]
+mod test_world;
 #[cfg(test)]
 mod tests;

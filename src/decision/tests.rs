@@ -1,27 +1,37 @@
 //! Scenario-level tests of the decision core on Table II.
 
 use super::*;
-use crate::params::Params;
+use crate::params::{PaperCase, Params};
+
+/// The level the paper reports for each Table II case (Section V-B).
+fn reported_level(case: PaperCase) -> Level {
+    match case {
+        PaperCase::Medium => Level::Medium,
+        PaperCase::High => Level::High,
+        PaperCase::Low => Level::Low,
+    }
+}
 
 #[test]
 fn paper_cases_give_the_reported_aggressiveness() {
     let params = Params::default();
-    for case in PAPER_CASES {
+    let s = params.scenario.clone();
+    for case in PaperCase::ALL {
         let e = estimate_case(
             &params,
-            case.ego_speed,
-            PRECEDING_SPEED,
-            PRECEDING_GAP,
+            case.ego_speed(&s),
+            s.preceding_speed,
+            s.preceding_gap,
             None,
         );
         assert!(
-            (e.rho_e - case.reported_rho_e).abs() < 1e-3,
+            (e.rho_e - case.reported_rho_e()).abs() < 1e-3,
             "{}: rho_e {} vs reported {}",
-            case.name,
+            case.name(),
             e.rho_e,
-            case.reported_rho_e
+            case.reported_rho_e()
         );
-        assert_eq!(e.level, case.reported_level, "{}", case.name);
+        assert_eq!(e.level, reported_level(case), "{}", case.name());
     }
 }
 
@@ -53,22 +63,24 @@ fn shipped_breakpoints_are_the_calibration_fixed_point() {
 fn calibration_recovers_the_paper_after_a_dpf_change() {
     let mut params = Params::default();
     params.dpf.sigma_x = 30.0;
-    let before = estimate_case(&params, 13.0, PRECEDING_SPEED, PRECEDING_GAP, None).rho_e;
+    let s = params.scenario.clone();
+    let before = estimate_case(&params, 13.0, s.preceding_speed, s.preceding_gap, None).rho_e;
     let fit = calibrate_to_paper(&params);
     params.aggressiveness.field_centres = fit.field_centres;
     params.aggressiveness.velocity_centres = fit.velocity_centres;
-    for case in PAPER_CASES {
+    let s = params.scenario.clone();
+    for case in PaperCase::ALL {
         let e = estimate_case(
             &params,
-            case.ego_speed,
-            PRECEDING_SPEED,
-            PRECEDING_GAP,
+            case.ego_speed(&s),
+            s.preceding_speed,
+            s.preceding_gap,
             None,
         );
         assert!(
-            (e.rho_e - case.reported_rho_e).abs() < 1e-3,
+            (e.rho_e - case.reported_rho_e()).abs() < 1e-3,
             "{}: {}",
-            case.name,
+            case.name(),
             e.rho_e
         );
     }
@@ -78,9 +90,8 @@ fn calibration_recovers_the_paper_after_a_dpf_change() {
     );
 }
 
-// The constant-speed Table II world lives in `crate::run::decision_world`, shared with
-// the server's executor.
-use crate::run::decision_world::{DecisionWorld as World, OtherVehicle};
+// A decision-only constant-speed Table II world (no motion core), for these tests.
+use super::test_world::{DecisionWorld as World, OtherVehicle};
 
 #[derive(Debug, Default)]
 struct Events {
@@ -104,16 +115,16 @@ fn run(ego_speed: f64, fixed_rho: Option<f64>) -> Events {
         let out = dm.step(&world.input(target)).unwrap();
         target = (out.decision == Decision::LaneChange).then_some(out.drive_lane);
         if out.lc_intention && ev.intention.is_none() {
-            ev.intention = Some((out.time, world.ego_x));
+            ev.intention = Some((out.t, world.ego_x));
         }
         if out.decision == Decision::LaneChange && ev.lane_change.is_none() {
-            ev.lane_change = Some(out.time);
+            ev.lane_change = Some(out.t);
         }
         if out.phase == Phase::KeepingLane && ev.lane_keep_locked.is_none() {
-            ev.lane_keep_locked = Some(out.time);
+            ev.lane_keep_locked = Some(out.t);
         }
         if out.lane_change_completed {
-            ev.completed = Some(out.time);
+            ev.completed = Some(out.t);
         }
         if world.ego_lane() == 1 && out.lc_intention {
             ev.intention_after_crossing = true;
@@ -223,7 +234,7 @@ fn a_cancelled_lane_change_is_decided_afresh() {
     // The situation is unchanged, so the next step decides the lane change again.
     let again = dm.step(&world.input(None)).unwrap();
     assert_eq!(again.decision, Decision::LaneChange);
-    assert!(matches!(again.phase, Phase::ChangingLanes { since, .. } if since >= decided.time));
+    assert!(matches!(again.phase, Phase::ChangingLanes { since, .. } if since >= decided.t));
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use super::controller::{Controller, ControllerKind, Fallback};
 use super::model::{EgoState, Input};
 use super::mpc::QpStatus;
-use super::world::{self, table_ii_index, RunMetrics, Scenario, TraceStep};
+use super::test_world::{self as world, table_ii_index, RunMetrics, Scenario, TraceStep};
 use super::{Manoeuvre, MotionConfig, Obstacle};
 use proptest::prelude::*;
 

@@ -521,7 +521,7 @@ fn ray_interval(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::world::{table_ii, table_ii_index};
+    use crate::motion::test_world::{table_ii, table_ii_index};
 
     fn build(
         ego: &EgoState,

@@ -6,7 +6,7 @@
 //! - [`field`]: the repulsive field of Eq. (10) over a corridor or the road edges.
 //! - [`mpc`]: the shared Gauss-Newton SQP core of Eq. (12)-(13), condensed, on Clarabel.
 //! - [`controller`]: CDT-APF-MPC and the APF-MPC baseline over that one core.
-//! - [`world`]: a constant-speed world for closed-loop runs and its metrics.
+//! - `test_world` (tests only): forced manoeuvres in a constant-speed scene, and metrics.
 //!
 //! Frame: a straight road along +x, lane 0 centred on y = 0, lanes numbered towards +y,
 //! yaw counter-clockwise from +x. Positions are centres of the vehicles' bodies; for the
@@ -17,13 +17,15 @@ pub mod corridor;
 pub mod field;
 pub mod model;
 pub mod mpc;
-pub mod world;
+#[cfg(test)]
+pub(crate) mod test_world;
 
 pub use controller::{ControlOutput, Controller, ControllerKind, Fallback};
 pub use corridor::{Corridor, CorridorError, CorridorSummary};
 pub use model::{EgoState, Input};
 pub use mpc::QpStatus;
 
+use crate::geometry::Footprint;
 use serde::{Deserialize, Serialize};
 
 /// Another vehicle, as a rectangle.
@@ -58,10 +60,18 @@ impl Obstacle {
 
     /// Axis-aligned bounding box [x_min, x_max, y_min, y_max] of the rotated rectangle.
     pub fn bounding_box(&self) -> [f64; 4] {
-        let (s, c) = self.psi.sin_cos();
-        let hx = 0.5 * (self.length * c.abs() + self.width * s.abs());
-        let hy = 0.5 * (self.length * s.abs() + self.width * c.abs());
-        [self.x - hx, self.x + hx, self.y - hy, self.y + hy]
+        self.footprint().bounding_box()
+    }
+
+    /// The obstacle's rectangle.
+    pub fn footprint(&self) -> Footprint {
+        Footprint {
+            x: self.x,
+            y: self.y,
+            psi: self.psi,
+            length: self.length,
+            width: self.width,
+        }
     }
 
     /// x of the rear bumper (of the bounding box).

@@ -12,10 +12,12 @@
 mod cosim;
 mod macros;
 mod motion;
+mod scenario;
 mod sections;
 
 pub use cosim::*;
 pub use motion::*;
+pub use scenario::*;
 pub use sections::*;
 
 use serde::{Deserialize, Serialize};

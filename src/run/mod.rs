@@ -1,12 +1,11 @@
-//! Runs: the record of each step (trace), its summary, and vehicle geometry. Pure data
-//! and arithmetic: worlds (constant-speed, SUMO) produce traces, the CLI and the server
-//! store them.
+//! What the CLI and the server execute: a [`RunRequest`] (the one description of a run a
+//! user writes), validated into a [`Run`], executed in either world by [`execute`].
 
-pub mod decision_world;
-pub mod geometry;
-pub mod kinematic;
-pub mod summary;
-pub mod trace;
+mod execute;
+mod request;
 
-pub use summary::{summarise, StepTimes, Summary};
-pub use trace::{CorridorSample, EgoSample, RunResult, TraceStep, VehicleSample};
+pub use execute::{execute, RunError, RunOutcome};
+pub use request::{
+    params_error, Aggressiveness, ControllerChoice, Run, RunRequest, WorldKind,
+    DEFAULT_DURATION_S, MAX_XML_BYTES,
+};

@@ -1,299 +1,72 @@
-//! The API's request and response bodies, and the validation that turns a request into
-//! a [`RunSpec`]. Every check names the field at fault.
+//! The API's bodies: runs are requested with [`crate::run::RunRequest`] (shared with the
+//! CLI); sweeps, views and aggregates are defined here.
 
 use super::error::ApiError;
-use super::executor::{Controller, Progress, RunSpec, ScenarioSource, World};
 use super::store::{RunRow, RunStatus};
-use crate::params::{Params, ParamsError};
+use crate::record::Progress;
+use crate::run::{
+    Aggressiveness, ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
+};
+use crate::world::InvalidRun;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-/// Longest simulated run (s).
-pub const MAX_DURATION_S: f64 = 600.0;
-/// Simulated time when a request does not say (s).
-pub const DEFAULT_DURATION_S: f64 = 20.0;
-/// Largest user SUMO file (net or routes), bytes.
-pub const MAX_XML_BYTES: usize = 2 * 1024 * 1024;
 /// Largest request body, bytes (room for both SUMO files).
 pub const MAX_BODY_BYTES: usize = 2 * MAX_XML_BYTES + 64 * 1024;
 /// Most runs in one sweep.
 pub const MAX_SWEEP_RUNS: usize = 1000;
-/// Longest id (scenario names, the ego's id).
-pub const MAX_ID_LEN: usize = 128;
 
-fn default_controller() -> String {
-    Controller::CdtApfMpc.as_str().to_string()
-}
-
-fn default_world() -> String {
-    World::Kinematic.as_str().to_string()
-}
-
-/// `POST /api/runs`.
-#[derive(Debug, Clone, Deserialize, Serialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RunRequest {
-    /// A named scenario (see `GET /api/scenarios`); or give `net`, `routes` and `ego`.
-    #[schema(example = "paper-medium")]
-    pub scenario: Option<String>,
-    /// The contents (not a path) of your own SUMO `.net.xml` file.
-    pub net: Option<String>,
-    /// The contents (not a path) of your own SUMO `.rou.xml` file.
-    pub routes: Option<String>,
-    /// The ego vehicle's id in `routes` (`[A-Za-z0-9_.-]+`).
-    pub ego: Option<String>,
-    /// `cdt-apf-mpc` (default), `apf-mpc` or `sumo`.
-    #[serde(default = "default_controller")]
-    #[schema(example = "cdt-apf-mpc")]
-    pub controller: String,
-    /// `"auto"` (default: the fuzzy estimate) or a fixed rho_e in [0, 1].
-    #[schema(value_type = Object, example = "auto")]
-    pub aggressiveness: Option<Value>,
-    /// Random seed (SUMO's), default 0.
-    #[serde(default)]
-    pub seed: u64,
-    /// `kinematic` (default: the constant-speed world) or `sumo`.
-    #[serde(default = "default_world")]
-    pub world: String,
-    /// Simulated seconds, in (0, 600]; default 20.
-    pub duration_s: Option<f64>,
-    /// A partial parameter object over the defaults (see `lcsim params --format json`);
-    /// unknown keys are refused.
-    #[schema(value_type = Object)]
-    pub params: Option<Value>,
-}
-
-fn check_id(field: &str, value: &str) -> Result<(), ApiError> {
-    let ok = !value.is_empty()
-        && value.len() <= MAX_ID_LEN
-        && value
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
-    if ok {
-        Ok(())
-    } else {
-        Err(ApiError::invalid(
-            field,
-            format!("`{field}` must match [A-Za-z0-9_.-]+ (at most {MAX_ID_LEN} characters)"),
-        ))
+impl From<InvalidRun> for ApiError {
+    fn from(e: InvalidRun) -> Self {
+        ApiError::invalid(e.field, e.message)
     }
 }
 
-/// A SUMO file's contents: bounded, XML-looking, with the expected root element, and no
-/// DTD (no entities to expand, no external references).
-fn check_xml(field: &str, text: &str, root: &str) -> Result<(), ApiError> {
-    if text.len() > MAX_XML_BYTES {
-        return Err(ApiError::invalid(
-            field,
-            format!(
-                "`{field}` is {} bytes; the limit is {MAX_XML_BYTES}",
-                text.len()
-            ),
-        ));
-    }
-    let t = text.trim_start_matches('\u{feff}').trim_start();
-    if !t.starts_with('<') {
-        return Err(ApiError::invalid(
-            field,
-            format!("`{field}` must be the contents of a SUMO XML file, not a path or other text"),
-        ));
-    }
-    if t.contains("<!DOCTYPE") || t.contains("<!ENTITY") {
-        return Err(ApiError::invalid(
-            field,
-            format!("`{field}` must not contain a DTD"),
-        ));
-    }
-    if !t.contains(&format!("<{root}")) {
-        return Err(ApiError::invalid(
-            field,
-            format!("`{field}` has no <{root}> element"),
-        ));
-    }
-    Ok(())
-}
-
-/// Turn a parameter error into a 422 naming `params.<section>.<key>`. serde names only
-/// the last key, so the section is found in the request's own object.
-fn params_error(e: ParamsError, given: &Value) -> ApiError {
-    let text = e.to_string();
-    let field = match &e {
-        ParamsError::Invalid { key, .. } => format!("params.{key}"),
-        _ => match text.split('`').nth(1) {
-            Some(key) if given.get(key).is_some() => format!("params.{key}"),
-            Some(key) => given
-                .as_object()
-                .and_then(|m| m.iter().find(|(_, v)| v.get(key).is_some()))
-                .map_or_else(
-                    || format!("params.{key}"),
-                    |(section, _)| format!("params.{section}.{key}"),
-                ),
-            None => "params".into(),
-        },
-    };
-    ApiError::invalid(field, text)
-}
-
-impl RunRequest {
-    /// Check every field and build the executor's spec.
-    pub fn validate(&self) -> Result<RunSpec, ApiError> {
-        let scenario = match (&self.scenario, &self.net, &self.routes, &self.ego) {
-            (Some(name), None, None, None) => {
-                check_id("scenario", name)?;
-                ScenarioSource::Named { name: name.clone() }
-            }
-            (None, Some(net), Some(routes), Some(ego)) => {
-                check_xml("net", net, "net")?;
-                check_xml("routes", routes, "routes")?;
-                check_id("ego", ego)?;
-                if !routes.contains(&format!("\"{ego}\"")) {
-                    return Err(ApiError::invalid(
-                        "ego",
-                        format!("no vehicle with id \"{ego}\" in `routes`"),
-                    ));
-                }
-                ScenarioSource::Custom {
-                    net: net.clone(),
-                    routes: routes.clone(),
-                    ego: ego.clone(),
-                }
-            }
-            (Some(_), _, _, _) => {
-                return Err(ApiError::invalid(
-                    "scenario",
-                    "give either `scenario` or `net` + `routes` + `ego`, not both",
-                ))
-            }
-            (None, None, _, _) => {
-                return Err(ApiError::invalid(
-                    "scenario",
-                    "`scenario` is required (or `net` + `routes` + `ego`)",
-                ))
-            }
-            (None, Some(_), None, _) => {
-                return Err(ApiError::invalid(
-                    "routes",
-                    "`net` needs `routes` and `ego`",
-                ))
-            }
-            (None, Some(_), Some(_), None) => {
-                return Err(ApiError::invalid("ego", "`net` and `routes` need `ego`"))
-            }
-        };
-        let controller = Controller::parse(&self.controller).ok_or_else(|| {
-            ApiError::invalid(
-                "controller",
-                format!(
-                    "unknown controller `{}`; one of: cdt-apf-mpc, apf-mpc, sumo",
-                    self.controller
-                ),
-            )
-        })?;
-        let world = World::parse(&self.world).ok_or_else(|| {
-            ApiError::invalid(
-                "world",
-                format!("unknown world `{}`; one of: sumo, kinematic", self.world),
-            )
-        })?;
-        let aggressiveness = match &self.aggressiveness {
-            None => None,
-            Some(Value::String(s)) if s == "auto" => None,
-            Some(Value::Number(n)) => match n.as_f64() {
-                Some(r) if (0.0..=1.0).contains(&r) => Some(r),
-                _ => {
-                    return Err(ApiError::invalid(
-                        "aggressiveness",
-                        format!("`aggressiveness` must be in [0, 1], got {n}"),
-                    ))
-                }
-            },
-            Some(other) => {
-                return Err(ApiError::invalid(
-                    "aggressiveness",
-                    format!("`aggressiveness` must be \"auto\" or a number in [0, 1], got {other}"),
-                ))
-            }
-        };
-        let duration_s = self.duration_s.unwrap_or(DEFAULT_DURATION_S);
-        if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S) {
-            return Err(ApiError::invalid(
-                "duration_s",
-                format!("`duration_s` must be in (0, {MAX_DURATION_S}], got {duration_s}"),
-            ));
-        }
-        let params = match &self.params {
-            None => Params::default(),
-            Some(v @ Value::Object(_)) => {
-                Params::from_json_value(v.clone()).map_err(|e| params_error(e, v))?
-            }
-            Some(_) => return Err(ApiError::invalid("params", "`params` must be an object")),
-        };
-        Ok(RunSpec {
-            scenario,
-            controller,
-            aggressiveness,
-            seed: self.seed,
-            world,
-            duration_s,
-            params,
-        })
-    }
-
-    /// The request as stored: what the client asked for, defaults filled in, and the SUMO
-    /// files replaced by their size (they can be large; the store keeps the spec's label).
-    pub fn stored(&self, spec: &RunSpec) -> Value {
-        let mut v = serde_json::to_value(self).unwrap_or(Value::Null);
-        if let Value::Object(m) = &mut v {
-            for key in ["net", "routes"] {
-                if let Some(Value::String(s)) = m.get(key) {
-                    let len = s.len();
-                    m.insert(key.to_string(), Value::String(format!("<{len} bytes>")));
-                }
-            }
-            m.insert("duration_s".into(), spec.duration_s.into());
-            m.insert(
-                "aggressiveness".into(),
-                spec.aggressiveness
-                    .map_or(Value::String("auto".into()), Value::from),
-            );
-        }
-        v
-    }
+fn default_duration() -> f64 {
+    DEFAULT_DURATION_S
 }
 
 /// `POST /api/sweeps`: every combination of the lists, run with the shared settings.
 #[derive(Debug, Clone, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
+    /// Named scenarios (see `GET /api/scenarios`).
     #[schema(example = json!(["paper-medium", "paper-high"]))]
     pub scenarios: Vec<String>,
     /// Default `["cdt-apf-mpc"]`.
     #[serde(default)]
-    pub controllers: Vec<String>,
+    pub controllers: Vec<ControllerChoice>,
     /// Each `"auto"` or a number in [0, 1]; default `["auto"]`.
     #[serde(default)]
     #[schema(value_type = Vec<Object>)]
-    pub aggressiveness: Vec<Value>,
+    pub aggressiveness: Vec<Aggressiveness>,
     /// Default `[0]`.
     #[serde(default)]
     pub seeds: Vec<u64>,
-    #[serde(default = "default_world")]
-    pub world: String,
-    pub duration_s: Option<f64>,
-    #[schema(value_type = Object)]
+    /// Where every run happens.
+    #[serde(default)]
+    pub world: WorldKind,
+    /// Simulated seconds of every run, in (0, 600]; default 20.
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Parameter overrides shared by every run.
+    #[schema(value_type = Option<Object>)]
     pub params: Option<Value>,
 }
 
 impl SweepRequest {
-    /// The runs of the sweep, validated; errors name the sweep's field.
+    /// The runs of the sweep (each still to be validated).
     pub fn expand(&self) -> Result<Vec<RunRequest>, ApiError> {
-        let controllers = if self.controllers.is_empty() {
-            vec![default_controller()]
-        } else {
-            self.controllers.clone()
+        let or = |v: &[ControllerChoice]| {
+            if v.is_empty() {
+                vec![ControllerChoice::default()]
+            } else {
+                v.to_vec()
+            }
         };
+        let controllers = or(&self.controllers);
         let aggressiveness = if self.aggressiveness.is_empty() {
-            vec![Value::String("auto".into())]
+            vec![Aggressiveness::Auto]
         } else {
             self.aggressiveness.clone()
         };
@@ -322,15 +95,13 @@ impl SweepRequest {
                     for seed in &seeds {
                         runs.push(RunRequest {
                             scenario: Some(scenario.clone()),
-                            net: None,
-                            routes: None,
-                            ego: None,
-                            controller: controller.clone(),
-                            aggressiveness: Some(rho.clone()),
+                            controller: *controller,
+                            aggressiveness: *rho,
                             seed: *seed,
-                            world: self.world.clone(),
+                            world: self.world,
                             duration_s: self.duration_s,
                             params: self.params.clone(),
+                            ..RunRequest::default()
                         });
                     }
                 }
@@ -576,96 +347,6 @@ impl SweepView {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn req(v: Value) -> RunRequest {
-        serde_json::from_value(v).unwrap()
-    }
-
-    #[test]
-    fn defaults_and_fixed_aggressiveness() {
-        let spec = req(serde_json::json!({"scenario": "paper-medium", "aggressiveness": 0.8}))
-            .validate()
-            .unwrap();
-        assert_eq!(spec.controller, Controller::CdtApfMpc);
-        assert_eq!(spec.world, World::Kinematic);
-        assert_eq!(spec.aggressiveness, Some(0.8));
-        assert_eq!(spec.duration_s, DEFAULT_DURATION_S);
-    }
-
-    #[test]
-    fn each_bad_field_is_named() {
-        let cases = [
-            (serde_json::json!({"scenario": "../etc"}), "scenario"),
-            (
-                serde_json::json!({"scenario": "a", "controller": "pid"}),
-                "controller",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "world": "mars"}),
-                "world",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "aggressiveness": 1.5}),
-                "aggressiveness",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "aggressiveness": "wild"}),
-                "aggressiveness",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "duration_s": 0.0}),
-                "duration_s",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "duration_s": 601.0}),
-                "duration_s",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "params": {"dpf": {"sigma_z": 1}}}),
-                "params.dpf.sigma_z",
-            ),
-            (
-                serde_json::json!({"scenario": "a", "params": {"dpf": {"sigma_x": -1.0}}}),
-                "params.dpf.sigma_x",
-            ),
-            (serde_json::json!({"scenario": "a", "params": 3}), "params"),
-            (serde_json::json!({}), "scenario"),
-            (
-                serde_json::json!({"net": "/etc/passwd", "routes": "<routes/>", "ego": "e"}),
-                "net",
-            ),
-            (
-                serde_json::json!({"net": "<net/>", "routes": "<routes><vehicle id=\"x\"/></routes>", "ego": "e"}),
-                "ego",
-            ),
-            (
-                serde_json::json!({"net": "<!DOCTYPE x><net/>", "routes": "<routes/>", "ego": "e"}),
-                "net",
-            ),
-            (
-                serde_json::json!({"net": "<net/>", "routes": "<routes/>", "ego": "bad id"}),
-                "ego",
-            ),
-        ];
-        for (body, field) in cases {
-            let err = req(body.clone()).validate().unwrap_err();
-            assert_eq!(err.field.as_deref(), Some(field), "{body}: {err}");
-            assert_eq!(err.status, axum::http::StatusCode::UNPROCESSABLE_ENTITY);
-        }
-    }
-
-    #[test]
-    fn custom_network_is_accepted_and_stored_by_size() {
-        let r = req(serde_json::json!({
-            "net": "<?xml version=\"1.0\"?>\n<net version=\"1.9\"></net>",
-            "routes": "<routes><vehicle id=\"ego\" depart=\"0\"/></routes>",
-            "ego": "ego", "world": "sumo"
-        }));
-        let spec = r.validate().unwrap();
-        assert!(matches!(spec.scenario, ScenarioSource::Custom { .. }));
-        let stored = r.stored(&spec);
-        assert!(stored["net"].as_str().unwrap().ends_with("bytes>"));
-    }
 
     #[test]
     fn sweep_expands_to_the_product() {

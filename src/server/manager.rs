@@ -7,7 +7,9 @@
 //! a run is its latest progress, not a history.
 
 use super::error::ApiError;
-use super::executor::{Progress, RunExecutor, RunFailure, RunSpec};
+use super::executor::{RunExecutor, RunFailure};
+use crate::record::Progress;
+use crate::run::Run;
 use super::store::{Finish, NewRun, RunStatus, Store};
 use serde::Serialize;
 use serde_json::Value;
@@ -44,7 +46,7 @@ struct LiveRun {
 
 struct Queued {
     id: String,
-    spec: Arc<RunSpec>,
+    spec: Arc<Run>,
 }
 
 struct Queue {
@@ -150,7 +152,7 @@ impl RunManager {
     /// that is accepted is never lost.
     pub async fn submit(
         &self,
-        runs: Vec<(NewRun, RunSpec)>,
+        runs: Vec<(NewRun, Run)>,
         sweep: Option<(String, Value)>,
     ) -> Result<(), ApiError> {
         let n = runs.len();
@@ -351,7 +353,7 @@ impl RunManager {
             }
         }
         live.state.send_modify(|s| s.running = true);
-        tracing::info!(run = %id, slot, scenario = item.spec.scenario.label(), "run started");
+        tracing::info!(run = %id, slot, scenario = %item.spec.spec.scenario.name(), "run started");
 
         let executor = Arc::clone(&self.executor);
         let worker_live = Arc::clone(&live);

@@ -9,8 +9,8 @@
 //! - [`routes`]: handlers, route table, router, OpenAPI document;
 //! - [`error`]: [`ApiError`] and the extractors that produce it.
 //!
-//! Dependency rule: `server` uses `params`, `decision` and `run` (through the executor
-//! seam and the run record); nothing in the crate depends on `server`.
+//! Dependency rule: `server` uses `run` (the request, its execution, through the executor
+//! seam) and `record` (the run record); nothing in the crate depends on `server`.
 
 pub mod api;
 pub mod error;
@@ -21,10 +21,7 @@ pub mod routes;
 pub mod store;
 
 pub use error::ApiError;
-pub use executor::{
-    Controller, MultiExecutor, Progress, RunExecutor, RunFailure, RunOutput, RunSpec, ScenarioInfo,
-    ScenarioSource, World,
-};
+pub use executor::{RunExecutor, RunFailure, ScenarioInfo};
 pub use lcsim_executor::LcsimExecutor;
 pub use manager::{ManagerConfig, RunManager};
 pub use routes::{route_table, router, ApiDoc};
@@ -148,13 +145,13 @@ impl AppState {
 /// processes of this binary, constant-speed runs in-process. SUMO's run files go to a
 /// folder next to the database.
 pub fn default_executor(config: &ServerConfig) -> Result<Arc<dyn RunExecutor>, ServeError> {
-    let mut pool = crate::cosim::PoolConfig::from_current_exe()
+    let mut pool = crate::sumo::PoolConfig::from_current_exe()
         .map_err(|e| ServeError::Config(format!("cannot set up the SUMO workers: {e}")))?;
     pool.size = config.workers.max(1);
     let mut runs_dir = config.db.clone().into_os_string();
     runs_dir.push(".runs");
     Ok(Arc::new(LcsimExecutor::new(
-        Some(Arc::new(crate::cosim::Pool::new(pool))),
+        Some(Arc::new(crate::sumo::Pool::new(pool))),
         PathBuf::from(runs_dir),
     )))
 }

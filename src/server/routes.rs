@@ -3,9 +3,8 @@
 //! Every route is declared once in [`route_table`]; the router is built from it, and a
 //! test checks that the OpenAPI document lists exactly these (method, path) pairs.
 
-use super::api::{
-    sweep_field, Accepted, ListQuery, RunList, RunRequest, RunView, SweepRequest, SweepView,
-};
+use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
+use crate::run::RunRequest;
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
 use super::executor::ScenarioInfo;
 use super::manager::{Cancel, FinalEvent, ManagerStats};
@@ -179,16 +178,16 @@ async fn create_run(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<RunRequest>,
 ) -> Result<Response, ApiError> {
-    let spec = request.validate()?;
-    state.manager().executor().validate(&spec)?;
+    let run = request.validate()?;
+    state.manager().executor().validate(&run)?;
     let id = new_id("r");
     let row = NewRun {
         id: id.clone(),
-        request: request.stored(&spec),
-        params: serde_json::to_value(&spec.params)
+        request: request.stored(),
+        params: serde_json::to_value(&run.spec.params)
             .map_err(|e| ApiError::internal("serialising params", e))?,
     };
-    state.manager().submit(vec![(row, spec)], None).await?;
+    state.manager().submit(vec![(row, run)], None).await?;
     let mut response = (
         StatusCode::ACCEPTED,
         Json(Accepted {
@@ -530,19 +529,19 @@ async fn create_sweep(
 ) -> Result<Response, ApiError> {
     let mut runs = Vec::new();
     for run in request.expand()? {
-        let spec = run.validate().map_err(sweep_field)?;
+        let valid = run.validate().map_err(|e| sweep_field(e.into()))?;
         state
             .manager()
             .executor()
-            .validate(&spec)
-            .map_err(sweep_field)?;
+            .validate(&valid)
+            .map_err(|e| sweep_field(e.into()))?;
         let row = NewRun {
             id: new_id("r"),
-            request: run.stored(&spec),
-            params: serde_json::to_value(&spec.params)
+            request: run.stored(),
+            params: serde_json::to_value(&valid.spec.params)
                 .map_err(|e| ApiError::internal("serialising params", e))?,
         };
-        runs.push((row, spec));
+        runs.push((row, valid));
     }
     let id = new_id("s");
     let ids: Vec<String> = runs.iter().map(|(r, _)| r.id.clone()).collect();

@@ -9,9 +9,11 @@
 //! The "centre" is the geometric centre, which is what a bumper-to-bumper gap needs; a
 //! controller whose model is written about the centre of gravity shifts it itself.
 
+use crate::geometry::wrap_angle;
+#[cfg(test)]
 use std::f64::consts::PI;
 
-/// A pose in lcsim's frame: centre of the vehicle, yaw counter-clockwise from +x.
+/// A pose in lcsim's frame: centre of the vehicle, heading counter-clockwise from +x.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CentrePose {
     /// m
@@ -19,7 +21,7 @@ pub struct CentrePose {
     /// m
     pub y: f64,
     /// rad, in (-pi, pi]
-    pub yaw: f64,
+    pub psi: f64,
 }
 
 /// A pose in SUMO's frame: front bumper, navigational angle.
@@ -34,43 +36,33 @@ pub struct SumoPose {
 }
 
 /// Navigational angle (deg, 0 = north, clockwise) of a yaw (rad, 0 = east, counter-clockwise).
-pub fn yaw_to_navigational(yaw: f64) -> f64 {
+pub fn heading_to_navigational(yaw: f64) -> f64 {
     (90.0 - yaw.to_degrees()).rem_euclid(360.0)
 }
 
 /// Yaw (rad, in (-pi, pi]) of a navigational angle (deg).
-pub fn navigational_to_yaw(angle_deg: f64) -> f64 {
+pub fn navigational_to_heading(angle_deg: f64) -> f64 {
     wrap_angle((90.0 - angle_deg).to_radians())
-}
-
-/// Wrap an angle in radians to (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w <= -PI {
-        w + 2.0 * PI
-    } else {
-        w
-    }
 }
 
 /// SUMO's pose of a vehicle of the given length whose centre is at `pose`.
 pub fn centre_to_sumo(pose: CentrePose, length: f64) -> SumoPose {
     let half = 0.5 * length;
     SumoPose {
-        x: pose.x + half * pose.yaw.cos(),
-        y: pose.y + half * pose.yaw.sin(),
-        angle: yaw_to_navigational(pose.yaw),
+        x: pose.x + half * pose.psi.cos(),
+        y: pose.y + half * pose.psi.sin(),
+        angle: heading_to_navigational(pose.psi),
     }
 }
 
 /// lcsim's pose of a vehicle of the given length whose front bumper SUMO reports at `pose`.
 pub fn sumo_to_centre(pose: SumoPose, length: f64) -> CentrePose {
-    let yaw = navigational_to_yaw(pose.angle);
+    let yaw = navigational_to_heading(pose.angle);
     let half = 0.5 * length;
     CentrePose {
         x: pose.x - half * yaw.cos(),
         y: pose.y - half * yaw.sin(),
-        yaw,
+        psi: yaw,
     }
 }
 
@@ -87,13 +79,13 @@ mod tests {
     #[test]
     fn cardinal_directions() {
         // east-bound: yaw 0 <-> 90 deg; north: pi/2 <-> 0; west: pi <-> 270; south: -pi/2 <-> 180
-        assert!((yaw_to_navigational(0.0) - 90.0).abs() < 1e-12);
-        assert!(yaw_to_navigational(PI / 2.0).abs() < 1e-12);
-        assert!((yaw_to_navigational(PI) - 270.0).abs() < 1e-12);
-        assert!((yaw_to_navigational(-PI / 2.0) - 180.0).abs() < 1e-12);
-        assert!(navigational_to_yaw(90.0).abs() < 1e-12);
-        assert!((navigational_to_yaw(0.0) - PI / 2.0).abs() < 1e-12);
-        assert!((navigational_to_yaw(180.0) + PI / 2.0).abs() < 1e-12);
+        assert!((heading_to_navigational(0.0) - 90.0).abs() < 1e-12);
+        assert!(heading_to_navigational(PI / 2.0).abs() < 1e-12);
+        assert!((heading_to_navigational(PI) - 270.0).abs() < 1e-12);
+        assert!((heading_to_navigational(-PI / 2.0) - 180.0).abs() < 1e-12);
+        assert!(navigational_to_heading(90.0).abs() < 1e-12);
+        assert!((navigational_to_heading(0.0) - PI / 2.0).abs() < 1e-12);
+        assert!((navigational_to_heading(180.0) + PI / 2.0).abs() < 1e-12);
     }
 
     #[test]
@@ -103,7 +95,7 @@ mod tests {
             CentrePose {
                 x: 0.0,
                 y: 0.0,
-                yaw: 0.0,
+                psi: 0.0,
             },
             4.5,
         );
@@ -114,7 +106,7 @@ mod tests {
             CentrePose {
                 x: 1.0,
                 y: 2.0,
-                yaw: PI / 2.0,
+                psi: PI / 2.0,
             },
             4.5,
         );
@@ -125,20 +117,13 @@ mod tests {
         assert!(s.angle.abs() < 1e-9 || (s.angle - 360.0).abs() < 1e-9);
     }
 
-    #[test]
-    fn wrap_angle_range() {
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(0.1 - 2.0 * PI) - 0.1).abs() < 1e-12);
-    }
-
     proptest! {
         #[test]
         fn centre_sumo_round_trip(x in -1e4..1e4f64, y in -1e4..1e4f64, yaw in -PI..PI, len in 0.5..20.0f64) {
-            let c = CentrePose { x, y, yaw };
+            let c = CentrePose { x, y, psi: yaw };
             let back = sumo_to_centre(centre_to_sumo(c, len), len);
             prop_assert!(position_error(c, back) < 1e-9);
-            prop_assert!(wrap_angle(back.yaw - yaw).abs() < 1e-12);
+            prop_assert!(wrap_angle(back.psi - yaw).abs() < 1e-12);
             // the front bumper is exactly half a length from the centre
             let s = centre_to_sumo(c, len);
             prop_assert!(((s.x - x).hypot(s.y - y) - 0.5 * len).abs() < 1e-9);

@@ -1,10 +1,10 @@
-//! A constant-speed world: the other vehicles keep their lane and speed, the ego follows
-//! the dynamic bicycle under a controller. Closed loop, plain data in and out, for tests,
-//! benchmarks and comparison runs.
+//! Tests only: forced manoeuvres (no decision core) in a constant-speed scene, to check
+//! the controller on its own. Runs with the decision core use `crate::world`.
 
 use super::controller::{ControlOutput, Controller, Fallback};
 use super::model::{self, EgoState, Input};
 use super::{Manoeuvre, Obstacle, Road};
+use crate::geometry::Footprint;
 use serde::{Deserialize, Serialize};
 
 /// A scene: road, ego, other vehicles.
@@ -22,80 +22,27 @@ pub mod table_ii_index {
     pub const FOLLOWER: usize = 2;
 }
 
-/// Table II (Section V-A): two 3.5 m lanes, ego at (0, 0) at `ego_speed`; preceding
-/// 10 m/s 35 m ahead in the ego's lane; leader 14 m/s 5 m ahead and follower 12 m/s 20 m
-/// behind in the target lane (y = 3.5). Distances are bumper-to-bumper gaps; every car
-/// is `length` x `width`.
+/// Table II (Section V-A, from `params.scenario`): two 3.5 m lanes, ego at (0, 0) at
+/// `ego_speed`, the preceding car, the leader and the follower at their gaps (bumper to
+/// bumper) and speeds; every car is `length` x `width`.
 pub fn table_ii(ego_speed: f64, length: f64, width: f64) -> Scenario {
+    let params = crate::params::ScenarioParams {
+        vehicle_length: length,
+        ..Default::default()
+    };
     let road = Road::straight(3.5, 2);
-    let ahead = |gap: f64| 0.5 * length + gap + 0.5 * length;
     Scenario {
         road,
         ego: EgoState::straight(0.0, 0.0, ego_speed),
-        others: vec![
-            Obstacle::along_road(ahead(35.0), 0.0, length, width, 10.0),
-            Obstacle::along_road(ahead(5.0), 3.5, length, width, 14.0),
-            Obstacle::along_road(-ahead(20.0), 3.5, length, width, 12.0),
-        ],
+        others: params
+            .table_ii()
+            .iter()
+            .map(|v| {
+                let x = params.centre_offset(v.gap, length);
+                Obstacle::along_road(x, road.lane_centre(v.lane), length, width, v.speed)
+            })
+            .collect(),
     }
-}
-
-/// Corners of a rectangle centred at (x, y) with heading psi.
-pub fn corners(x: f64, y: f64, psi: f64, length: f64, width: f64) -> [[f64; 2]; 4] {
-    let (s, c) = psi.sin_cos();
-    let (hl, hw) = (0.5 * length, 0.5 * width);
-    [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
-        .map(|(a, b)| [x + a * c - b * s, y + a * s + b * c])
-}
-
-fn seg_point_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
-}
-
-/// True when two convex quadrilaterals overlap (separating axis test).
-fn overlap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> bool {
-    for poly in [a, b] {
-        for k in 0..4 {
-            let (p, q) = (poly[k], poly[(k + 1) % 4]);
-            let n = [q[1] - p[1], p[0] - q[0]];
-            let proj = |r: &[[f64; 2]; 4]| {
-                let v: Vec<f64> = r.iter().map(|c| c[0] * n[0] + c[1] * n[1]).collect();
-                (
-                    v.iter().cloned().fold(f64::INFINITY, f64::min),
-                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-                )
-            };
-            let (a0, a1) = proj(a);
-            let (b0, b1) = proj(b);
-            if a1 < b0 || b1 < a0 {
-                return false;
-            }
-        }
-    }
-    true
-}
-
-/// Distance between two rectangles' bodies (0 when they overlap).
-pub fn rect_distance(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> f64 {
-    if overlap(a, b) {
-        return 0.0;
-    }
-    let mut d = f64::INFINITY;
-    for (p, q) in [(a, b), (b, a)] {
-        for c in p.iter() {
-            for k in 0..4 {
-                d = d.min(seg_point_dist(*c, q[k], q[(k + 1) % 4]));
-            }
-        }
-    }
-    d
 }
 
 /// One closed-loop step's record.
@@ -163,11 +110,18 @@ pub fn run(
             controller.step(&ego, &u_prev, &others, &scenario.road, manoeuvre, v_target);
         let s = ego.to_array();
         let u = out.input.to_array();
-        let body = corners(ego.x, ego.y, ego.psi, vp.length, vp.width);
+        let body = Footprint {
+            x: ego.x,
+            y: ego.y,
+            psi: ego.psi,
+            length: vp.length,
+            width: vp.width,
+        };
         let min_gap = others
             .iter()
-            .map(|o| rect_distance(&body, &corners(o.x, o.y, o.psi, o.length, o.width)))
+            .map(|o| body.distance(&o.footprint()))
             .fold(f64::INFINITY, f64::min);
+        let body = body.corners();
         let on_road = body
             .iter()
             .all(|c| c[1] >= scenario.road.y_min && c[1] <= scenario.road.y_max);
@@ -260,16 +214,5 @@ mod tests {
         assert!((l.x - 2.25 - ego_front - 5.0).abs() < 1e-12);
         assert!((ego_rear - (f.x + 2.25) - 20.0).abs() < 1e-12);
         assert_eq!((p.y, l.y, f.y), (0.0, 3.5, 3.5));
-    }
-
-    #[test]
-    fn rectangle_distance_hand_checked() {
-        let a = corners(0.0, 0.0, 0.0, 4.0, 2.0);
-        let b = corners(10.0, 0.0, 0.0, 4.0, 2.0);
-        assert!((rect_distance(&a, &b) - 6.0).abs() < 1e-12);
-        let c = corners(3.0, 3.0, 0.0, 4.0, 2.0); // 1 m apart laterally, overlapping in x
-        assert!((rect_distance(&a, &c) - 1.0).abs() < 1e-12);
-        let d = corners(3.0, 1.5, 0.3, 4.0, 2.0);
-        assert_eq!(rect_distance(&a, &d), 0.0);
     }
 }

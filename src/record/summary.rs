@@ -175,13 +175,14 @@ mod tests {
     use super::*;
     use crate::decision::{DecisionInput, DecisionMaker};
     use crate::params::Params;
-    use crate::run::trace::{EgoSample, VehicleSample};
+    use crate::geometry::Vehicle;
+    use crate::record::EgoSample;
 
     fn step(t: f64, ego_y: f64, r: f64, other_x: f64, collide: bool, time_us: f64) -> TraceStep {
         let mut dm = DecisionMaker::new(Params::default(), None);
         let decision = dm
             .step(&DecisionInput {
-                time: t,
+                t,
                 ego_speed: 13.0,
                 ego_lane: 0,
                 ego_lateral_offset: 0.0,
@@ -202,11 +203,11 @@ mod tests {
                 r,
                 delta_f: 0.0,
                 a_x: 0.0,
-                lane: (ego_y / 3.5).round() as i32,
+                lane: (ego_y / 3.5).round() as usize,
                 length: 4.5,
                 width: 1.8,
             },
-            others: vec![VehicleSample {
+            others: vec![Vehicle {
                 id: "p".into(),
                 x: other_x,
                 y: 0.0,
@@ -217,13 +218,15 @@ mod tests {
                 width: 1.8,
             }],
             decision: Some(decision),
-            preceding_id: None,
-            leader_id: None,
-            follower_id: None,
+            preceding: None,
+            leader: None,
+            follower: None,
             corridor: None,
             controller_fallback: None,
             step_time_us: time_us,
             sync_error_m: None,
+            sync_yaw_error_rad: None,
+            sumo_lane: None,
             collisions: if collide { vec!["p".into()] } else { vec![] },
         }
     }

@@ -5,7 +5,8 @@
 //! This module and [`super::python`] are the only ones that use pyo3.
 
 use super::frames::SumoPose;
-use super::sim::{Collision, SimStart, SimState, Simulator, SumoCommand, SumoEgoLane, SumoVehicle};
+use super::sim::{SimStart, SimState, SumoCommand, SumoEgoLane, SumoVehicle};
+use crate::world::Collision;
 use super::{python, CosimError, FailureKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
@@ -72,12 +73,14 @@ impl Bridge {
 }
 
 fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
-    let time: f64 = obj.get_item("time")?.extract()?;
+    let t: f64 = obj.get_item("time")?.extract()?;
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
     let ego: Option<(String, i32, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
+    // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
+    let lane = |index: i32| usize::try_from(index).unwrap_or(0);
     Ok(SimState {
-        time,
+        t,
         vehicles: vehicles
             .into_iter()
             .map(
@@ -85,7 +88,7 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
                     id,
                     pose: SumoPose { x, y, angle },
                     speed,
-                    lane_index,
+                    lane_index: lane(lane_index),
                     length,
                     width,
                 },
@@ -94,7 +97,7 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
         ego: ego.map(
             |(lane_id, lane_count, road_heading, lane_width, lateral_offset)| SumoEgoLane {
                 lane_id,
-                lane_count,
+                lane_count: lane(lane_count),
                 road_heading,
                 lane_width,
                 lateral_offset,
@@ -103,22 +106,22 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
         collisions: collisions
             .into_iter()
             .map(
-                |(collider, victim, kind, collider_speed, victim_speed, lane_pos)| Collision {
-                    time,
+                |(collider, victim, kind, collider_speed, victim_speed, _lane_pos)| Collision {
+                    t,
                     collider,
                     victim,
                     kind,
                     collider_speed,
                     victim_speed,
-                    lane_pos,
                 },
             )
             .collect(),
     })
 }
 
-impl Simulator for Bridge {
-    fn start(&mut self, start: &SimStart) -> Result<SimState, CosimError> {
+impl Bridge {
+    /// Start the simulation and run the insertion step; the ego must exist afterwards.
+    pub fn start(&mut self, start: &SimStart) -> Result<SimState, CosimError> {
         Python::attach(|py| {
             let config = PyDict::new(py);
             let set = |k: &str, v: Bound<'_, PyAny>| config.set_item(k, v);
@@ -155,7 +158,8 @@ impl Simulator for Bridge {
         })
     }
 
-    fn step(&mut self, cmd: Option<SumoCommand>) -> Result<SimState, CosimError> {
+    /// Apply the ego command (None: leave the ego to SUMO) and advance one step.
+    pub fn step(&mut self, cmd: Option<SumoCommand>) -> Result<SimState, CosimError> {
         let arg = cmd.map(|c| (c.pose.x, c.pose.y, c.pose.angle, c.speed));
         Python::attach(|py| {
             let ret = self
@@ -169,7 +173,8 @@ impl Simulator for Bridge {
         })
     }
 
-    fn close(&mut self) {
+    /// Close the simulation (SUMO writes its outputs). Idempotent.
+    pub fn close(&mut self) {
         if !self.started {
             return;
         }

@@ -5,10 +5,10 @@
 //! `.sumocfg` that names them and SUMO's outputs (`fcd.xml`) by fixed relative names. SUMO
 //! gets nothing but `-c run.sumocfg`: no user-chosen path reaches its command line.
 
-use super::driver::DriverSpec;
 use super::sim::SimStart;
 use super::{CosimError, FailureKind};
-use crate::params::{Params, ScenarioParams};
+use crate::params::{Network, PaperCase, ScenarioParams};
+use crate::world::{DriverSpec, RunSpec, Scenario};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -31,129 +31,23 @@ pub const NET_FILE: &str = "net.net.xml";
 pub const ROUTE_FILE: &str = "routes.rou.xml";
 pub const SUMOCFG_FILE: &str = "run.sumocfg";
 pub const FCD_FILE: &str = "fcd.xml";
-/// Longest run accepted (simulated time).
-pub const MAX_DURATION: f64 = 3600.0;
 
-/// Straight motorways along +x with 3.5 m lanes (Section V-A), 2 km long.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Network {
-    TwoLane,
-    ThreeLane,
-}
-
-impl Network {
-    pub fn net_xml(self) -> &'static str {
-        match self {
-            Network::TwoLane => TWO_LANE_NET,
-            Network::ThreeLane => THREE_LANE_NET,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Network::TwoLane => "two-lane",
-            Network::ThreeLane => "three-lane",
-        }
+/// The embedded net of a built-in network.
+pub fn net_xml(network: Network) -> &'static str {
+    match network {
+        Network::TwoLane => TWO_LANE_NET,
+        Network::ThreeLane => THREE_LANE_NET,
     }
 }
 
-/// The three cases of Table II, which differ only in the ego's initial speed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PaperCase {
-    /// 13 m/s, rho_e = 0.5139
-    #[serde(rename = "paper-medium")]
-    Medium,
-    /// 15 m/s, rho_e = 0.7163
-    #[serde(rename = "paper-high")]
-    High,
-    /// 9 m/s, rho_e = 0.2969
-    #[serde(rename = "paper-low")]
-    Low,
-}
-
-impl PaperCase {
-    pub const ALL: [PaperCase; 3] = [PaperCase::Medium, PaperCase::High, PaperCase::Low];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            PaperCase::Medium => "paper-medium",
-            PaperCase::High => "paper-high",
-            PaperCase::Low => "paper-low",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|c| c.name() == name)
-    }
-
-    pub fn ego_speed(self, p: &ScenarioParams) -> f64 {
-        match self {
-            PaperCase::Medium => p.ego_speed_medium,
-            PaperCase::High => p.ego_speed_high,
-            PaperCase::Low => p.ego_speed_low,
-        }
-    }
-}
-
-/// What SUMO simulates.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Scenario {
-    /// A Table II case on one of the built-in networks, generated from `params.scenario`.
-    Paper { case: PaperCase, network: Network },
-    /// A user's own net and route files (copied into the run directory).
-    Files {
-        net: PathBuf,
-        routes: PathBuf,
-        ego_id: String,
-    },
-}
-
-impl Scenario {
-    pub fn paper(case: PaperCase) -> Self {
-        Scenario::Paper {
-            case,
-            network: Network::TwoLane,
-        }
-    }
-
-    pub fn name(&self) -> String {
-        match self {
-            Scenario::Paper {
-                case,
-                network: Network::TwoLane,
-            } => case.name().to_string(),
-            Scenario::Paper { case, network } => format!("{}@{}", case.name(), network.name()),
-            Scenario::Files { net, .. } => format!("files:{}", net.display()),
-        }
-    }
-}
-
-/// One run, as a caller of [`crate::cosim::Pool::run`] describes it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunSpec {
-    pub scenario: Scenario,
-    pub driver: DriverSpec,
-    /// SUMO's `--seed`; same scenario + seed = same trace.
-    pub seed: u32,
-    /// Simulated time to run after the insertion step (s).
-    pub duration: f64,
-    pub params: Params,
-    /// Directory lcsim chose for this run's files (created if missing).
-    pub run_dir: PathBuf,
-}
-
-/// A validated run whose files are written: what a worker receives.
+/// A run whose files are written: what a worker receives.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PreparedRun {
-    pub scenario: String,
+    /// The run.
+    pub spec: RunSpec,
+    /// How SUMO is started.
     pub sim: SimStart,
-    pub driver: DriverSpec,
-    pub seed: u32,
-    pub duration: f64,
-    pub params: Params,
+    /// The directory lcsim wrote the run's files into.
     pub run_dir: PathBuf,
     /// Where SUMO writes its FCD output, if `cosim.fcd_output` is on.
     pub fcd_path: Option<PathBuf>,
@@ -167,50 +61,26 @@ fn io_error(what: &str, path: &Path, e: std::io::Error) -> CosimError {
     CosimError::run(FailureKind::Io, format!("{what} {}: {e}", path.display()))
 }
 
-/// Validate a run and write its directory (net, routes, `.sumocfg`).
-pub fn prepare(spec: &RunSpec) -> Result<PreparedRun, CosimError> {
-    spec.params
-        .validate()
-        .map_err(|e| config_error(e.to_string()))?;
-    if !(spec.duration.is_finite() && spec.duration > 0.0 && spec.duration <= MAX_DURATION) {
-        return Err(config_error(format!(
-            "duration must be in (0, {MAX_DURATION}] s, got {}",
-            spec.duration
-        )));
-    }
-    if spec.seed > i32::MAX as u32 {
-        return Err(config_error(format!(
-            "seed must be at most {} (SUMO's --seed is a signed 32-bit integer), got {}",
-            i32::MAX,
-            spec.seed
-        )));
-    }
-    spec.driver.validate()?;
-    std::fs::create_dir_all(&spec.run_dir)
-        .map_err(|e| io_error("cannot create run directory", &spec.run_dir, e))?;
-    let run_dir = spec
-        .run_dir
+/// Check a run and write its directory `run_dir` (net, routes, `.sumocfg`).
+pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError> {
+    spec.check().map_err(|e| config_error(e.to_string()))?;
+    std::fs::create_dir_all(run_dir)
+        .map_err(|e| io_error("cannot create run directory", run_dir, e))?;
+    let run_dir = run_dir
         .canonicalize()
-        .map_err(|e| io_error("cannot resolve run directory", &spec.run_dir, e))?;
+        .map_err(|e| io_error("cannot resolve run directory", run_dir, e))?;
     let net_path = run_dir.join(NET_FILE);
     let route_path = run_dir.join(ROUTE_FILE);
     let ego_id = match &spec.scenario {
         Scenario::Paper { case, network } => {
-            write(&net_path, network.net_xml())?;
+            write(&net_path, net_xml(*network))?;
             write(&route_path, &paper_routes(*case, &spec.params.scenario))?;
             EGO_ID.to_string()
         }
-        Scenario::Files {
-            net,
-            routes,
-            ego_id,
-        } => {
-            copy_input("net file", net, &net_path)?;
-            copy_input("route file", routes, &route_path)?;
-            if ego_id.is_empty() || ego_id.contains(['<', '>', '&', '"']) {
-                return Err(config_error(format!("invalid ego id {ego_id:?}")));
-            }
-            ego_id.clone()
+        Scenario::Custom { net, routes, ego } => {
+            write(&net_path, net)?;
+            write(&route_path, routes)?;
+            ego.clone()
         }
     };
     let sumocfg = run_dir.join(SUMOCFG_FILE);
@@ -220,37 +90,21 @@ pub fn prepare(spec: &RunSpec) -> Result<PreparedRun, CosimError> {
         &sumocfg_xml(spec.seed, cosim.step_length, cosim.fcd_output),
     )?;
     Ok(PreparedRun {
-        scenario: spec.scenario.name(),
         sim: SimStart {
             sumocfg,
             ego_id,
             ego_external: !matches!(spec.driver, DriverSpec::Sumo),
-            hold_traffic_speed: spec.params.cosim.hold_traffic_speed,
-            traffic_lane_changes: spec.params.cosim.traffic_lane_changes,
+            hold_traffic_speed: cosim.hold_traffic_speed,
+            traffic_lane_changes: cosim.traffic_lane_changes,
         },
-        driver: spec.driver.clone(),
-        seed: spec.seed,
-        duration: spec.duration,
-        params: spec.params.clone(),
         fcd_path: cosim.fcd_output.then(|| run_dir.join(FCD_FILE)),
+        spec: spec.clone(),
         run_dir,
     })
 }
 
 fn write(path: &Path, text: &str) -> Result<(), CosimError> {
     std::fs::write(path, text).map_err(|e| io_error("cannot write", path, e))
-}
-
-fn copy_input(what: &str, from: &Path, to: &Path) -> Result<(), CosimError> {
-    if !from.is_file() {
-        return Err(config_error(format!(
-            "{what} {} does not exist or is not a file",
-            from.display()
-        )));
-    }
-    std::fs::copy(from, to)
-        .map(|_| ())
-        .map_err(|e| config_error(format!("cannot read {what} {}: {e}", from.display())))
 }
 
 /// The `.sumocfg` of a run. Relative file names resolve against the run directory.
@@ -306,22 +160,14 @@ pub fn sumocfg_xml(seed: u32, step_length: f64, fcd_output: bool) -> String {
 pub fn paper_routes(case: PaperCase, p: &ScenarioParams) -> String {
     let len = p.vehicle_length;
     let ego_front = RUN_IN + 0.5 * len;
-    let vehicles = [
-        (
-            "follower",
-            1,
-            ego_front - len - p.follower_gap,
-            p.follower_speed,
-        ),
-        (EGO_ID, 0, ego_front, case.ego_speed(p)),
-        ("leader", 1, ego_front + p.leader_gap + len, p.leader_speed),
-        (
-            "preceding",
-            0,
-            ego_front + p.preceding_gap + len,
-            p.preceding_speed,
-        ),
-    ];
+    // Front bumpers, in the order SUMO inserts them (the file is sorted by position).
+    let mut vehicles: Vec<(&str, usize, f64, f64)> = p
+        .table_ii()
+        .iter()
+        .map(|v| (v.id, v.lane, ego_front + p.centre_offset(v.gap, len), v.speed))
+        .collect();
+    vehicles.push((EGO_ID, 0, ego_front, case.ego_speed(p)));
+    vehicles.sort_by(|a, b| a.2.total_cmp(&b.2));
     let mut out = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <!-- lcsim scenario {name} (paper Section V-A, Table II), generated by lcsim from the
@@ -334,7 +180,7 @@ pub fn paper_routes(case: PaperCase, p: &ScenarioParams) -> String {
 "#,
         name = case.name(),
     );
-    for (id, _, _, speed) in vehicles {
+    for (id, _, _, speed) in &vehicles {
         let _ = writeln!(
             out,
             r#"    <vType id="{id}_type" length="{len}" width="{w}" desiredMaxSpeed="{speed:.3}" speedDev="0" sigma="{sigma}"/>"#,
@@ -389,60 +235,50 @@ mod tests {
     }
 
     #[test]
-    fn scenario_names_round_trip() {
+    fn paper_cases_serialise_by_name() {
         for case in PaperCase::ALL {
-            assert_eq!(PaperCase::from_name(case.name()), Some(case));
             let json = serde_json::to_string(&case).unwrap();
             assert_eq!(json, format!("\"{}\"", case.name()));
         }
-        assert_eq!(PaperCase::from_name("paper-extreme"), None);
+    }
+
+    fn spec(scenario: Scenario, driver: DriverSpec, seed: u32, duration_s: f64) -> RunSpec {
+        RunSpec {
+            scenario,
+            driver,
+            seed,
+            duration_s,
+            params: crate::params::Params::default(),
+        }
     }
 
     #[test]
     fn prepare_refuses_bad_runs_before_sumo() {
         let dir = tempfile::tempdir().unwrap();
-        let mut spec = RunSpec {
-            scenario: Scenario::paper(PaperCase::Medium),
-            driver: DriverSpec::Sumo,
-            seed: 1,
-            duration: 0.0,
-            params: Params::default(),
-            run_dir: dir.path().join("run"),
-        };
-        let err = prepare(&spec).unwrap_err().to_string();
+        let run_dir = dir.path().join("run");
+        let mut s = spec(Scenario::paper(PaperCase::Medium), DriverSpec::Sumo, 1, 0.0);
+        let err = prepare(&s, &run_dir).unwrap_err().to_string();
         assert!(err.contains("duration"), "{err}");
-        spec.duration = 5.0;
-        spec.params.cosim.step_length = -1.0;
-        let err = prepare(&spec).unwrap_err().to_string();
+        s.duration_s = 5.0;
+        s.params.cosim.step_length = -1.0;
+        let err = prepare(&s, &run_dir).unwrap_err().to_string();
         assert!(err.contains("cosim.step_length"), "{err}");
-        spec.params = Params::default();
-        spec.scenario = Scenario::Files {
-            net: dir.path().join("missing.net.xml"),
-            routes: dir.path().join("missing.rou.xml"),
-            ego_id: "ego".into(),
-        };
-        let err = prepare(&spec).unwrap_err().to_string();
-        assert!(
-            err.contains("net file") && err.contains("missing.net.xml"),
-            "{err}"
-        );
+        assert!(!run_dir.exists(), "nothing written for a refused run");
     }
 
     #[test]
     fn prepare_writes_a_complete_run_directory() {
         let dir = tempfile::tempdir().unwrap();
-        let spec = RunSpec {
-            scenario: Scenario::Paper {
+        let s = spec(
+            Scenario::Paper {
                 case: PaperCase::Low,
                 network: Network::ThreeLane,
             },
-            driver: DriverSpec::LaneKeeping { speed: None },
-            seed: 42,
-            duration: 1.0,
-            params: Params::default(),
-            run_dir: dir.path().join("a/b"),
-        };
-        let run = prepare(&spec).unwrap();
+            DriverSpec::LaneKeeping { speed: None },
+            42,
+            1.0,
+        );
+        let run = prepare(&s, &dir.path().join("a/b")).unwrap();
         assert!(run.sim.ego_external);
         let cfg = std::fs::read_to_string(&run.sim.sumocfg).unwrap();
         assert!(

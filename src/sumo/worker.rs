@@ -6,9 +6,14 @@
 //! says `Ready`, and serves `Run` requests until `Shutdown` or end of input.
 
 use super::bridge::Bridge;
-use super::driver::build_driver;
 use super::protocol::{read_message, write_message, ReadError, Reply, Request};
-use super::{world, CosimError, FailureKind};
+use super::scenario::PreparedRun;
+use super::sumo_world::SumoWorld;
+use super::{CosimError, FailureKind, SumoOutcome};
+use crate::record::Progress;
+use crate::world::{simulate, LoopError};
+use std::ops::ControlFlow;
+use std::time::Instant;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
 use std::os::fd::FromRawFd;
@@ -102,18 +107,16 @@ pub fn worker_main() -> ExitCode {
                 eprintln!(
                     "lcsim worker {}: run {} (seed {}, driver {:?}): starting SUMO on {}",
                     std::process::id(),
-                    job.scenario,
-                    job.seed,
-                    job.driver,
+                    job.spec.scenario.name(),
+                    job.spec.seed,
+                    job.spec.driver,
                     job.sim.sumocfg.display()
                 );
                 let _ = std::io::stderr().flush();
-                let mut driver = build_driver(&job.driver, &job.params);
                 let mut progress_ok = true;
-                let result =
-                    world::run(&mut bridge, &job, driver.as_mut(), &version, &mut |time| {
-                        progress_ok &= send(&Reply::Progress { time }).is_ok();
-                    });
+                let result = run(&mut bridge, &job, &version, &mut |p| {
+                    progress_ok &= send(&Reply::Progress(p.clone())).is_ok();
+                });
                 let _ = std::io::stderr().flush();
                 let reply = match result {
                     Ok(r) => Reply::Done(Box::new(r)),
@@ -125,4 +128,49 @@ pub fn worker_main() -> ExitCode {
             }
         }
     }
+}
+
+/// One run on the worker's bridge: the loop over [`SumoWorld`], with a progress report every
+/// `cosim.progress_interval` of simulated time.
+fn run(
+    bridge: &mut Bridge,
+    job: &PreparedRun,
+    sumo_version: &str,
+    on_progress: &mut dyn FnMut(&Progress),
+) -> Result<SumoOutcome, CosimError> {
+    let started = Instant::now();
+    let spec = &job.spec;
+    let params = &spec.params;
+    let mut driver = spec.driver.build(params);
+    let mut world = SumoWorld::new(bridge, job.sim.clone());
+    let total_steps = Progress::total_steps(spec.duration_s, params.cosim.step_length);
+    let mut next_report = params.cosim.progress_interval;
+    let mut step = 0;
+    let outcome = simulate(
+        &mut world,
+        driver.as_mut(),
+        params,
+        spec.duration_s,
+        &mut |record| {
+            step += 1;
+            let elapsed = step as f64 * params.cosim.step_length;
+            if elapsed + 1e-9 >= next_report {
+                on_progress(&Progress::of(record, step - 1, total_steps));
+                next_report += params.cosim.progress_interval;
+            }
+            ControlFlow::Continue(())
+        },
+    )
+    .map_err(|e| match e {
+        LoopError::World(e) => e,
+        other => CosimError::run(FailureKind::Driver, other.to_string()),
+    })?;
+    Ok(SumoOutcome {
+        outcome,
+        sumo_version: sumo_version.to_string(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+        fcd_path: job.fcd_path.clone(),
+        run_dir: job.run_dir.clone(),
+        stderr_tail: String::new(),
+    })
 }

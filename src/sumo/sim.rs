@@ -1,10 +1,8 @@
-//! What the world loop needs from a simulator, in SUMO's own frame.
-//!
-//! [`crate::cosim::bridge::Bridge`] implements [`Simulator`] over libsumo; the world loop
-//! ([`crate::cosim::world`]) only sees this trait, so it knows nothing of Python.
+//! What one SUMO step returns, in SUMO's own frame (front bumper, navigational angle), as
+//! the bridge reads it; [`super::sumo_world`] turns it into lcsim's frame.
 
 use super::frames::SumoPose;
-use super::CosimError;
+use crate::world::Collision;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -40,7 +38,7 @@ pub struct SumoVehicle {
     /// m/s
     pub speed: f64,
     /// Index of the lane under the vehicle's front bumper (SUMO's reference point), 0 = rightmost.
-    pub lane_index: i32,
+    pub lane_index: usize,
     /// m
     pub length: f64,
     /// m
@@ -52,7 +50,7 @@ pub struct SumoVehicle {
 pub struct SumoEgoLane {
     pub lane_id: String,
     /// Lanes on the ego's edge.
-    pub lane_count: i32,
+    pub lane_count: usize,
     /// Heading of the ego's lane (rad, lcsim frame: counter-clockwise from +x).
     pub road_heading: f64,
     /// Width of the ego's lane (m).
@@ -62,54 +60,14 @@ pub struct SumoEgoLane {
     pub lateral_offset: f64,
 }
 
-/// A collision SUMO detected during the last step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Collision {
-    /// s, simulation time of the step that detected it
-    pub time: f64,
-    pub collider: String,
-    pub victim: String,
-    /// SUMO's collision type, e.g. "collision" or "frontal"
-    pub kind: String,
-    /// m/s
-    pub collider_speed: f64,
-    /// m/s
-    pub victim_speed: f64,
-    /// m, position of the collision on the lane
-    pub lane_pos: f64,
-}
-
-impl Collision {
-    /// The other vehicle of this collision if `id` is one of the two, else None.
-    pub fn partner_of(&self, id: &str) -> Option<&str> {
-        if self.collider == id {
-            Some(&self.victim)
-        } else if self.victim == id {
-            Some(&self.collider)
-        } else {
-            None
-        }
-    }
-}
-
 /// The state after one step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimState {
     /// s, time of this state, labelled as in SUMO's FCD output (the insertion state is t = depart)
-    pub time: f64,
+    pub t: f64,
     /// Every vehicle in the network, the ego included.
     pub vehicles: Vec<SumoVehicle>,
     /// None once the ego has left the network.
     pub ego: Option<SumoEgoLane>,
     pub collisions: Vec<Collision>,
-}
-
-/// One simulation, stepped by the world loop. One per process (libsumo's limit).
-pub trait Simulator {
-    /// Start the simulation and run the insertion step; the ego must exist afterwards.
-    fn start(&mut self, start: &SimStart) -> Result<SimState, CosimError>;
-    /// Apply the ego command (None: leave the ego to SUMO) and advance one step.
-    fn step(&mut self, cmd: Option<SumoCommand>) -> Result<SimState, CosimError>;
-    /// Close the simulation (SUMO writes its outputs). Idempotent.
-    fn close(&mut self);
 }

@@ -1,36 +1,51 @@
-//! SUMO co-simulation: the ego's controller drives one vehicle of a real SUMO simulation.
+//! SUMO as a world: the ego's driver moves one vehicle of a real SUMO simulation.
 //!
 //! Layers, each depending only on those above it:
-//! - [`frames`]: lcsim's centre/yaw frame <-> SUMO's front-bumper/navigational frame.
-//! - [`sim`]: the [`sim::Simulator`] trait and SUMO-frame data (what one step returns).
-//! - [`driver`]: the [`driver::EgoDriver`] trait, [`driver::Observation`], [`driver::EgoCommand`]
-//!   and the built-in drivers (`sumo`, lane keeping, a scripted lane change). SUMO-free: the
-//!   decision core and the MPC plug in here.
-//! - [`scenario`]: the networks, the paper's Table II route files, the `.sumocfg` lcsim writes.
-//! - [`world`]: the synchronisation loop (neighbours, sync check, trace), over any `Simulator`.
+//! - [`frames`]: lcsim's centre/heading frame <-> SUMO's front-bumper/navigational frame.
+//! - [`sim`]: SUMO-frame data (what one step returns).
 //! - [`bridge`] + [`python`]: the only code that touches Python/libsumo (`bridge/lcsim_bridge.py`).
+//! - [`sumo_world`]: SUMO behind [`crate::world::World`], so the one loop drives it.
+//! - [`scenario`]: the built-in networks, the Table II route files, the `.sumocfg` lcsim
+//!   writes, the run directory.
 //! - [`protocol`], [`worker`], [`pool`]: one simulation per process, over pipes, pooled.
 //!
-//! Entry point for callers: [`Pool::run`] with a [`RunSpec`], giving a [`RunResult`].
+//! Entry point for callers: [`Pool::run`] with a [`crate::world::RunSpec`], giving a
+//! [`SumoOutcome`].
 
 pub mod bridge;
-pub mod driver;
 pub mod frames;
-pub mod pilot_driver;
 pub mod pool;
 pub mod protocol;
 pub mod python;
 pub mod scenario;
 pub mod sim;
+pub mod sumo_world;
 pub mod worker;
-pub mod world;
 
-pub use driver::{DriverSpec, EgoCommand, EgoDriver, Neighbour, Observation, VehicleState};
 pub use pool::{Pool, PoolConfig, RunEvent};
-pub use scenario::{Network, PaperCase, RunSpec, Scenario};
-pub use world::{EndReason, RunResult, TraceStep};
 
+use crate::world::Outcome;
+use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
+
+/// A SUMO run that finished: the loop's outcome and what only SUMO knows.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SumoOutcome {
+    /// The trace and the end of the loop.
+    pub outcome: Outcome,
+    /// SUMO's version string.
+    pub sumo_version: String,
+    /// Wall time of the loop from SUMO's start to its close, in the worker (s).
+    pub wall_time_s: f64,
+    /// SUMO's FCD output of the run (complete once the simulation closed), if enabled.
+    pub fcd_path: Option<PathBuf>,
+    /// The run directory lcsim wrote SUMO's files into.
+    pub run_dir: PathBuf,
+    /// The end of what the worker and SUMO printed during the run (SUMO's warnings, e.g.
+    /// collisions), filled in by the pool.
+    #[serde(default)]
+    pub stderr_tail: String,
+}
 
 /// Which part of a run failed, for errors that cross the worker protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

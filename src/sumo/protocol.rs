@@ -5,8 +5,8 @@
 //! never corrupt the protocol (see [`super::worker`]).
 
 use super::scenario::PreparedRun;
-use super::world::RunResult;
-use super::FailureKind;
+use super::{FailureKind, SumoOutcome};
+use crate::record::Progress;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
@@ -26,9 +26,9 @@ pub enum Reply {
     /// Sent once, when Python, libsumo and the bridge are loaded.
     Ready { pid: u32, sumo_version: String },
     /// During a run, every `cosim.progress_interval` of simulated time.
-    Progress { time: f64 },
+    Progress(Progress),
     /// The run finished.
-    Done(Box<RunResult>),
+    Done(Box<SumoOutcome>),
     /// The run failed; the worker is still usable.
     Failed { kind: FailureKind, message: String },
 }
@@ -75,7 +75,15 @@ mod tests {
     #[test]
     fn messages_round_trip_one_per_line() {
         let mut buf = Vec::new();
-        write_message(&mut buf, &Reply::Progress { time: 1.5 }).unwrap();
+        let progress = Progress {
+            step: 30,
+            t: 1.5,
+            total_steps: 400,
+            lc_intention: true,
+            lc_safety: false,
+            decision: crate::decision::Decision::LaneKeep,
+        };
+        write_message(&mut buf, &Reply::Progress(progress.clone())).unwrap();
         write_message(
             &mut buf,
             &Reply::Failed {
@@ -89,7 +97,7 @@ mod tests {
         let mut line = String::new();
         assert!(matches!(
             read_message::<_, Reply>(&mut r, &mut line),
-            Ok(Reply::Progress { time }) if time == 1.5
+            Ok(Reply::Progress(p)) if p == progress
         ));
         match read_message::<_, Reply>(&mut r, &mut line) {
             Ok(Reply::Failed { kind, message }) => {

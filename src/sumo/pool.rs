@@ -11,9 +11,11 @@
 
 use super::protocol::{read_message, write_message, ReadError, Reply, Request};
 use super::python::PYTHON_ENV;
-use super::scenario::{self, PreparedRun, RunSpec};
-use super::world::RunResult;
-use super::CosimError;
+use super::scenario::{self, PreparedRun};
+use super::{CosimError, SumoOutcome};
+use crate::record::Progress;
+use crate::world::RunSpec;
+use std::path::Path;
 use std::fs::File;
 use std::io::{BufReader, BufWriter};
 use std::os::fd::AsRawFd;
@@ -67,8 +69,13 @@ impl PoolConfig {
 pub enum RunEvent {
     /// The run was handed to the worker with this pid.
     Started { pid: u32 },
-    /// The worker reached this simulation time (s).
-    Progress { pid: u32, time: f64 },
+    /// The worker reports its progress.
+    Progress {
+        /// The worker's pid.
+        pid: u32,
+        /// Where the run is.
+        progress: Progress,
+    },
 }
 
 struct Worker {
@@ -210,7 +217,7 @@ impl Worker {
         timeout: Option<Duration>,
         on_event: &mut dyn FnMut(&RunEvent),
         cancel: &AtomicBool,
-    ) -> Result<RunResult, (CosimError, bool)> {
+    ) -> Result<SumoOutcome, (CosimError, bool)> {
         let Some(timeout) = timeout else {
             return self.run_inner(job, on_event, cancel);
         };
@@ -261,7 +268,7 @@ impl Worker {
         job: &PreparedRun,
         on_event: &mut dyn FnMut(&RunEvent),
         cancel: &AtomicBool,
-    ) -> Result<RunResult, (CosimError, bool)> {
+    ) -> Result<SumoOutcome, (CosimError, bool)> {
         let _ = self.stderr.set_len(0);
         let request = Request::Run(Box::new(job.clone()));
         if write_message(&mut self.input, &request).is_err() {
@@ -269,10 +276,10 @@ impl Worker {
         }
         loop {
             match read_message::<_, Reply>(&mut self.output, &mut self.line) {
-                Ok(Reply::Progress { time }) => {
+                Ok(Reply::Progress(progress)) => {
                     on_event(&RunEvent::Progress {
                         pid: self.pid,
-                        time,
+                        progress,
                     });
                     if cancel.load(Ordering::SeqCst) {
                         // The only way to stop libsumo mid-run is to end its process; the
@@ -449,30 +456,23 @@ impl Pool {
         self.freed.notify_one();
     }
 
-    /// Validate and run one run on a worker of the pool.
-    pub fn run(&self, spec: &RunSpec) -> Result<RunResult, CosimError> {
-        self.run_with_events(spec, &mut |_| {})
+    /// Check and run one run on a worker of the pool, its files in `run_dir`.
+    pub fn run(&self, spec: &RunSpec, run_dir: &Path) -> Result<SumoOutcome, CosimError> {
+        self.run_cancellable(spec, run_dir, &mut |_| {}, &AtomicBool::new(false))
     }
 
-    /// As [`Pool::run`], reporting [`RunEvent`]s as the run goes.
-    pub fn run_with_events(
-        &self,
-        spec: &RunSpec,
-        on_event: &mut dyn FnMut(&RunEvent),
-    ) -> Result<RunResult, CosimError> {
-        self.run_cancellable(spec, on_event, &AtomicBool::new(false))
-    }
-
-    /// [`Pool::run_with_events`], stopped when `cancel` is set: checked at every progress
-    /// event (`cosim.progress_interval` of simulated time); the worker is then killed and
-    /// replaced, and the run ends with [`CosimError::Cancelled`].
+    /// [`Pool::run`], reporting [`RunEvent`]s as the run goes and stopped when `cancel`
+    /// is set: checked at every progress event (`cosim.progress_interval` of simulated
+    /// time); the worker is then killed and replaced, and the run ends with
+    /// [`CosimError::Cancelled`].
     pub fn run_cancellable(
         &self,
         spec: &RunSpec,
+        run_dir: &Path,
         on_event: &mut dyn FnMut(&RunEvent),
         cancel: &AtomicBool,
-    ) -> Result<RunResult, CosimError> {
-        let job = scenario::prepare(spec)?;
+    ) -> Result<SumoOutcome, CosimError> {
+        let job = scenario::prepare(spec, run_dir)?;
         let mut worker = self.checkout()?;
         on_event(&RunEvent::Started { pid: worker.pid });
         match worker.run(&job, self.config.run_timeout, on_event, cancel) {

@@ -1,0 +1,11 @@
+//! The record of a run: the trace (one step per period), its summary, and `result.json`.
+//! Pure data and arithmetic: every world produces the same trace type, the summary is
+//! computed from the trace alone, the CLI and the server store it.
+
+mod fcd;
+pub mod summary;
+pub mod trace;
+
+pub use fcd::fcd_export;
+pub use summary::{summarise, StepTimes, Summary};
+pub use trace::{CorridorSample, EgoSample, EndReason, Progress, RunResult, SumoLane, TraceStep};

@@ -1,0 +1,188 @@
+//! The record of a run: one [`TraceStep`] per step of the loop (whatever the world or the
+//! driver), and the [`RunResult`] that `result.json` holds.
+
+use super::summary::Summary;
+use crate::decision::{DecisionOutput, Neighbour};
+use crate::geometry::{Footprint, Vehicle};
+use crate::params::Params;
+use serde::{Deserialize, Serialize};
+
+/// The ego at one step: the state of the 3-DOF model (centre of mass, SI) and the inputs
+/// applied from this step on. For an ego SUMO drives, the state is SUMO's (v_y = 0, the yaw
+/// rate from the heading's finite difference) and the inputs are 0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EgoSample {
+    /// Centre (m).
+    pub x: f64,
+    /// Centre (m).
+    pub y: f64,
+    /// Heading (rad, counter-clockwise from +x).
+    pub psi: f64,
+    /// Longitudinal speed in the body frame (m/s).
+    pub vx: f64,
+    /// Lateral speed in the body frame (m/s).
+    pub vy: f64,
+    /// Yaw rate (rad/s).
+    pub r: f64,
+    /// Front steering angle (rad).
+    pub delta_f: f64,
+    /// Longitudinal acceleration command (m/s^2).
+    pub a_x: f64,
+    /// Lane under the ego's centre (0 = rightmost), from the road's geometry: the same
+    /// definition in every world.
+    pub lane: usize,
+    /// Body length (m).
+    pub length: f64,
+    /// Body width (m).
+    pub width: f64,
+}
+
+impl EgoSample {
+    /// The ego's rectangle.
+    pub fn footprint(&self) -> Footprint {
+        Footprint {
+            x: self.x,
+            y: self.y,
+            psi: self.psi,
+            length: self.length,
+            width: self.width,
+        }
+    }
+}
+
+/// Where SUMO itself has the ego (the cross-check of lcsim's own lane geometry).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SumoLane {
+    /// SUMO's lane id (the lane under the front bumper, SUMO's reference point).
+    pub id: String,
+    /// That lane's index on its edge (0 = rightmost).
+    pub index: usize,
+    /// Offset of the front bumper from that lane's centre line (m, positive = left):
+    /// SUMO's lateral lane position.
+    pub lateral_offset: f64,
+    /// Width of that lane (m).
+    pub width: f64,
+}
+
+/// The safe corridor's boundary sampled along x (m), as the controller used it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorridorSample {
+    /// Sample abscissae (m).
+    pub x: Vec<f64>,
+    /// Lower bound y_low(x) (m).
+    pub lower: Vec<f64>,
+    /// Upper bound y_up(x) (m).
+    pub upper: Vec<f64>,
+}
+
+/// One step of the loop: the state the driver was handed, what it decided, and what the
+/// world made of its command.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TraceStep {
+    /// Simulation time of the state (s).
+    pub t: f64,
+    /// The ego.
+    pub ego: EgoSample,
+    /// Every other vehicle, as the world reports it.
+    pub others: Vec<Vehicle>,
+    /// The decision and every quantity behind it; `None` for drivers without the decision
+    /// core (SUMO's own model, lane keeping).
+    pub decision: Option<DecisionOutput>,
+    /// The pilot's preceding car, with its gap.
+    pub preceding: Option<Neighbour>,
+    /// The pilot's leader in the target lane.
+    pub leader: Option<Neighbour>,
+    /// The pilot's follower in the target lane.
+    pub follower: Option<Neighbour>,
+    /// The corridor the controller used.
+    pub corridor: Option<CorridorSample>,
+    /// Why the controller fell back (failed QP, no corridor), if it did.
+    pub controller_fallback: Option<String>,
+    /// Wall time of the driver's step (decision and control) (us).
+    pub step_time_us: f64,
+    /// Distance between the centre the driver commanded and where the world put it (m);
+    /// `None` when the world drove the ego.
+    pub sync_error_m: Option<f64>,
+    /// Heading difference of the same (rad).
+    pub sync_yaw_error_rad: Option<f64>,
+    /// SUMO's own view of the ego's lane (SUMO world only).
+    pub sumo_lane: Option<SumoLane>,
+    /// Ids of the vehicles the ego collided with during this step (reported by the world:
+    /// SUMO's collision detection, or the rectangles' overlap in the constant-speed world).
+    pub collisions: Vec<String>,
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The requested duration was simulated.
+    Duration,
+    /// The ego left the network (end of its route).
+    EgoLeft,
+}
+
+/// What `result.json` holds, and what the server stores of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunResult {
+    /// lcsim's version, so a result can be traced to the code that made it.
+    pub lcsim_version: String,
+    /// The scenario's name (`paper-medium`, `custom`, ...).
+    pub scenario: String,
+    /// `cdt-apf-mpc`, `apf-mpc` or `sumo`.
+    pub controller: String,
+    /// `sumo` or `kinematic`.
+    pub world: String,
+    /// The run's seed (SUMO's `--seed`).
+    pub seed: u32,
+    /// rho_e fixed by the run instead of estimated, if any.
+    pub fixed_rho_e: Option<f64>,
+    /// SUMO's version, for SUMO runs.
+    pub sumo_version: Option<String>,
+    /// Why the run stopped.
+    pub end: EndReason,
+    /// The exact parameter set the run used.
+    pub params: Params,
+    /// The figures the run is judged by, computed from `trace`.
+    pub summary: Summary,
+    /// One entry per step.
+    pub trace: Vec<TraceStep>,
+}
+
+/// Where a running run is, as the CLI's progress bar and the server's event stream show it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Progress {
+    /// 0-based index of the step just recorded.
+    pub step: usize,
+    /// Simulation time of that step (s).
+    pub t: f64,
+    /// The number of steps the run will take if the ego does not leave the road first.
+    pub total_steps: usize,
+    /// LC_intention at that step (false without the decision core).
+    pub lc_intention: bool,
+    /// LC_safety at that step.
+    pub lc_safety: bool,
+    /// The decision at that step (`lane_keep` without the decision core).
+    #[schema(value_type = String, example = "lane_keep")]
+    pub decision: crate::decision::Decision,
+}
+
+impl Progress {
+    /// Steps of a run of `duration_s` at `step_length` (the loop's own count).
+    pub fn total_steps(duration_s: f64, step_length: f64) -> usize {
+        (duration_s / step_length).round().max(1.0) as usize
+    }
+
+    /// The progress of a run whose step `step` (0-based) produced `record`.
+    pub fn of(record: &TraceStep, step: usize, total_steps: usize) -> Self {
+        let d = record.decision.as_ref();
+        Progress {
+            step,
+            t: record.t,
+            total_steps,
+            lc_intention: d.is_some_and(|d| d.lc_intention),
+            lc_safety: d.is_some_and(|d| d.lc_safety),
+            decision: d.map_or(crate::decision::Decision::LaneKeep, |d| d.decision),
+        }
+    }
+}

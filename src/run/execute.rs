@@ -1,0 +1,145 @@
+//! One run, end to end, in either world: what `lcsim run` and the server execute.
+
+use super::request::{Run, WorldKind};
+use crate::record::{summarise, Progress, RunResult, TraceStep};
+use crate::sumo::{CosimError, Pool};
+use crate::world::constant_speed::{ConstantSpeedWorld, Scene};
+use crate::world::{simulate, InvalidRun, LoopError, Outcome, Scenario};
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// What `result.json` holds.
+    pub result: RunResult,
+    /// SUMO's FCD output (SUMO world with `cosim.fcd_output`).
+    pub fcd_xml: Option<String>,
+}
+
+/// Why a run did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The run itself is wrong (the user's mistake).
+    #[error(transparent)]
+    Invalid(#[from] InvalidRun),
+    /// The run stopped because the caller asked it to.
+    #[error("cancelled")]
+    Cancelled,
+    /// The co-simulation failed (SUMO refused a file, a worker died, ...).
+    #[error(transparent)]
+    Sumo(#[from] CosimError),
+    /// The driver failed (the decision core refused the world's state, ...).
+    #[error("{0}")]
+    Driver(String),
+    /// This process has no SUMO workers.
+    #[error("the sumo world is not available here")]
+    NoSumo,
+    /// Reading SUMO's FCD output failed.
+    #[error("cannot read SUMO's FCD output {path}: {message}")]
+    Fcd {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
+    },
+}
+
+/// Run `run`. SUMO runs use `pool` and write their files into `run_dir`. `progress` sees
+/// the run's progress (every step in the constant-speed world, every
+/// `cosim.progress_interval` in SUMO); setting `cancel` ends the run with
+/// [`RunError::Cancelled`] (at the next step, or the next progress event of a SUMO run).
+pub fn execute(
+    run: &Run,
+    pool: Option<&Pool>,
+    run_dir: &Path,
+    progress: &mut dyn FnMut(&Progress),
+    cancel: &AtomicBool,
+) -> Result<RunOutcome, RunError> {
+    let spec = &run.spec;
+    spec.check()?;
+    let (outcome, sumo_version, fcd_xml): (Outcome, _, _) = match run.world {
+        WorldKind::Kinematic => {
+            let Scenario::Paper { case, network } = spec.scenario else {
+                return Err(InvalidRun::new(
+                    "net",
+                    "the kinematic world runs the built-in scenarios only",
+                )
+                .into());
+            };
+            let params = &spec.params;
+            let scene = Scene::paper(case, network, params);
+            let mut world = ConstantSpeedWorld::new(scene, params.cosim.step_length);
+            let mut driver = spec.driver.build(params);
+            let total = Progress::total_steps(spec.duration_s, params.cosim.step_length);
+            let mut step = 0;
+            let outcome = simulate(
+                &mut world,
+                driver.as_mut(),
+                params,
+                spec.duration_s,
+                &mut |record: &TraceStep| {
+                    progress(&Progress::of(record, step, total));
+                    step += 1;
+                    if cancel.load(Ordering::Relaxed) {
+                        ControlFlow::Break(())
+                    } else {
+                        ControlFlow::Continue(())
+                    }
+                },
+            )
+            .map_err(|e| match e {
+                LoopError::Stopped => RunError::Cancelled,
+                LoopError::Driver { .. } => RunError::Driver(e.to_string()),
+                LoopError::World(e) => RunError::Driver(e.to_string()),
+            })?;
+            (outcome, None, None)
+        }
+        WorldKind::Sumo => {
+            let pool = pool.ok_or(RunError::NoSumo)?;
+            let result = pool
+                .run_cancellable(
+                    spec,
+                    run_dir,
+                    &mut |event| {
+                        if let crate::sumo::RunEvent::Progress { progress: p, .. } = event {
+                            progress(p);
+                        }
+                    },
+                    cancel,
+                )
+                .map_err(|e| match e {
+                    CosimError::Cancelled { .. } => RunError::Cancelled,
+                    other => RunError::Sumo(other),
+                })?;
+            let fcd_xml = match &result.fcd_path {
+                Some(path) => Some(std::fs::read_to_string(path).map_err(|e| RunError::Fcd {
+                    path: path.display().to_string(),
+                    message: e.to_string(),
+                })?),
+                None => None,
+            };
+            (result.outcome, Some(result.sumo_version), fcd_xml)
+        }
+    };
+    Ok(RunOutcome {
+        result: RunResult {
+            lcsim_version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario: spec.scenario.name(),
+            controller: run.controller.name().to_string(),
+            world: run.world.name().to_string(),
+            seed: spec.seed,
+            fixed_rho_e: match spec.driver {
+                crate::world::DriverSpec::Pilot { fixed_rho, .. } => fixed_rho,
+                _ => None,
+            },
+            sumo_version,
+            end: outcome.end,
+            params: spec.params.clone(),
+            summary: summarise(&outcome.trace),
+            trace: outcome.trace,
+        },
+        fcd_xml,
+    })
+}

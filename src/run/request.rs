@@ -1,0 +1,525 @@
+//! The one description of a run that users write: [`RunRequest`], shared by `lcsim run`
+//! (clap), `POST /api/runs` (serde) and the OpenAPI document (utoipa), and its validation
+//! into a [`Run`]. Every refusal is an [`InvalidRun`] naming the request's field.
+
+use crate::motion::ControllerKind;
+use crate::params::{Params, ParamsError};
+use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_SEED};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Simulated time when a request does not say (s).
+pub const DEFAULT_DURATION_S: f64 = 20.0;
+/// Largest user SUMO file (net or routes), bytes.
+pub const MAX_XML_BYTES: usize = 2 * 1024 * 1024;
+
+/// Where the run happens.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum WorldKind {
+    /// Real SUMO through libsumo: the other vehicles react to the ego.
+    #[default]
+    Sumo,
+    /// The paper's assumptions: the other vehicles keep their lane and speed (in process).
+    Kinematic,
+}
+
+impl WorldKind {
+    /// `sumo` or `kinematic`.
+    pub fn name(self) -> &'static str {
+        match self {
+            WorldKind::Sumo => "sumo",
+            WorldKind::Kinematic => "kinematic",
+        }
+    }
+}
+
+/// Who drives the ego.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerChoice {
+    /// The paper's decision making and CDT-APF-MPC.
+    #[default]
+    CdtApfMpc,
+    /// The paper's decision making and the APF-MPC baseline.
+    ApfMpc,
+    /// SUMO's own car-following and LC2013 lane changing (SUMO world only).
+    Sumo,
+}
+
+impl ControllerChoice {
+    /// The name a result records (`cdt-apf-mpc`, `apf-mpc`, `sumo`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerChoice::CdtApfMpc => "cdt-apf-mpc",
+            ControllerChoice::ApfMpc => "apf-mpc",
+            ControllerChoice::Sumo => "sumo",
+        }
+    }
+
+    fn driver(self, fixed_rho: Option<f64>) -> DriverSpec {
+        let pilot = |controller| DriverSpec::Pilot {
+            controller,
+            fixed_rho,
+        };
+        match self {
+            ControllerChoice::CdtApfMpc => pilot(ControllerKind::CdtApfMpc),
+            ControllerChoice::ApfMpc => pilot(ControllerKind::ApfMpc),
+            ControllerChoice::Sumo => DriverSpec::Sumo,
+        }
+    }
+}
+
+/// rho_e: estimated by the fuzzy inference (`"auto"`), or fixed in [0, 1].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum Aggressiveness {
+    /// The fuzzy estimate of Section III-B.
+    #[default]
+    Auto,
+    /// A fixed rho_e.
+    Fixed(f64),
+}
+
+impl Aggressiveness {
+    /// The fixed value, if any.
+    pub fn fixed(self) -> Option<f64> {
+        match self {
+            Aggressiveness::Auto => None,
+            Aggressiveness::Fixed(r) => Some(r),
+        }
+    }
+}
+
+impl std::str::FromStr for Aggressiveness {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Aggressiveness::Auto),
+            _ => s
+                .parse::<f64>()
+                .map(Aggressiveness::Fixed)
+                .map_err(|_| format!("expected \"auto\" or a number in [0, 1], got {s:?}")),
+        }
+    }
+}
+
+impl std::fmt::Display for Aggressiveness {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Aggressiveness::Auto => f.write_str("auto"),
+            Aggressiveness::Fixed(r) => write!(f, "{r}"),
+        }
+    }
+}
+
+impl Serialize for Aggressiveness {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Aggressiveness::Auto => s.serialize_str("auto"),
+            Aggressiveness::Fixed(r) => s.serialize_f64(*r),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Aggressiveness {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Given {
+            Number(f64),
+            Text(String),
+        }
+        match Given::deserialize(d)? {
+            Given::Number(r) => Ok(Aggressiveness::Fixed(r)),
+            Given::Text(t) if t == "auto" => Ok(Aggressiveness::Auto),
+            Given::Text(t) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a number in [0, 1], got {t:?}"
+            ))),
+        }
+    }
+}
+
+fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    OneOfBuilder::new()
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some(["auto"])),
+        )
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .minimum(Some(0.0))
+                .maximum(Some(1.0)),
+        )
+        .description(Some("`\"auto\"` (the fuzzy estimate) or a fixed rho_e in [0, 1]"))
+        .build()
+        .into()
+}
+
+fn default_duration() -> f64 {
+    DEFAULT_DURATION_S
+}
+
+/// The contents of a SUMO file named on the command line.
+fn read_sumo_file(path: &str) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    if meta.len() > MAX_XML_BYTES as u64 {
+        return Err(format!(
+            "{path} is {} bytes; the limit is {MAX_XML_BYTES}",
+            meta.len()
+        ));
+    }
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))
+}
+
+/// A TOML parameter file named on the command line, as the JSON object the API takes.
+fn read_params_file(path: &str) -> Result<Value, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| format!("{path}: {e}"))?;
+    serde_json::to_value(table).map_err(|e| format!("{path}: {e}"))
+}
+
+/// One run as a user asks for it: `lcsim run` flags, or the body of `POST /api/runs`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema, clap::Args)]
+#[serde(deny_unknown_fields)]
+pub struct RunRequest {
+    /// A built-in scenario: `paper-medium`, `paper-high` or `paper-low` (Table II), with
+    /// `@three-lane` for the three-lane network. Or give `net`, `routes` and `ego`.
+    #[arg(long, conflicts_with = "net")]
+    #[schema(example = "paper-medium")]
+    pub scenario: Option<String>,
+    /// Your own SUMO network: in the API the contents of the `.net.xml` file (not a path);
+    /// on the command line the file. Needs `routes` and `ego`.
+    #[arg(long, value_name = "FILE", value_parser = read_sumo_file, requires_all = ["routes", "ego"])]
+    pub net: Option<String>,
+    /// Your own SUMO route file (`.rou.xml`), as `net`.
+    #[arg(long, value_name = "FILE", value_parser = read_sumo_file, requires = "net")]
+    pub routes: Option<String>,
+    /// The ego vehicle's id in `routes` (`[A-Za-z0-9_.-]+`).
+    #[arg(long, requires = "net")]
+    pub ego: Option<String>,
+    /// Where the run happens.
+    #[arg(long, value_enum, default_value_t)]
+    #[serde(default)]
+    pub world: WorldKind,
+    /// Who drives the ego.
+    #[arg(long, value_enum, default_value_t)]
+    #[serde(default)]
+    pub controller: ControllerChoice,
+    /// `auto` (the fuzzy estimate) or a fixed rho_e in [0, 1].
+    #[arg(long, alias = "rho", default_value_t, allow_negative_numbers = true)]
+    #[serde(default)]
+    #[schema(schema_with = aggressiveness_schema)]
+    pub aggressiveness: Aggressiveness,
+    /// SUMO's random seed, at most 2147483647 (same scenario, parameters and seed give the
+    /// same trace).
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    #[schema(maximum = 2147483647)]
+    pub seed: u64,
+    /// Simulated seconds, in (0, 600].
+    #[arg(long = "duration", default_value_t = DEFAULT_DURATION_S, allow_negative_numbers = true)]
+    #[serde(default = "default_duration")]
+    #[schema(exclusive_minimum = 0.0, maximum = 600.0, default = 20.0)]
+    pub duration_s: f64,
+    /// Parameter overrides over the defaults (see `lcsim params`): in the API a partial
+    /// JSON object, on the command line a partial TOML file. Unknown keys are refused.
+    #[arg(long, value_name = "FILE", value_parser = read_params_file)]
+    #[schema(value_type = Option<Object>)]
+    pub params: Option<Value>,
+}
+
+impl Default for RunRequest {
+    fn default() -> Self {
+        RunRequest {
+            scenario: None,
+            net: None,
+            routes: None,
+            ego: None,
+            world: WorldKind::default(),
+            controller: ControllerChoice::default(),
+            aggressiveness: Aggressiveness::Auto,
+            seed: 0,
+            duration_s: DEFAULT_DURATION_S,
+            params: None,
+        }
+    }
+}
+
+/// A validated run: where it happens and what it is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Run {
+    /// Where.
+    pub world: WorldKind,
+    /// Who drives the ego, as the request named it.
+    pub controller: ControllerChoice,
+    /// What.
+    pub spec: RunSpec,
+}
+
+/// A SUMO file's contents: bounded, XML-looking, with the expected root element, and no
+/// DTD (no entities to expand, no external references).
+fn check_xml(field: &str, text: &str, root: &str) -> Result<(), InvalidRun> {
+    let invalid = |m: String| Err(InvalidRun::new(field, m));
+    if text.len() > MAX_XML_BYTES {
+        return invalid(format!(
+            "`{field}` is {} bytes; the limit is {MAX_XML_BYTES}",
+            text.len()
+        ));
+    }
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    if !t.starts_with('<') {
+        return invalid(format!(
+            "`{field}` must be the contents of a SUMO XML file, not a path or other text"
+        ));
+    }
+    if t.contains("<!DOCTYPE") || t.contains("<!ENTITY") {
+        return invalid(format!("`{field}` must not contain a DTD"));
+    }
+    if !t.contains(&format!("<{root}")) {
+        return invalid(format!("`{field}` has no <{root}> element"));
+    }
+    Ok(())
+}
+
+/// A parameter error as an [`InvalidRun`] naming `params.<section>.<key>`. serde names only
+/// the last key of an unknown or mistyped one, so the section is found in the given object.
+pub fn params_error(e: ParamsError, given: &Value) -> InvalidRun {
+    let text = e.to_string();
+    let field = match &e {
+        ParamsError::Invalid { key, .. } => format!("params.{key}"),
+        _ => match text.split('`').nth(1) {
+            Some(key) if given.get(key).is_some() => format!("params.{key}"),
+            Some(key) => given
+                .as_object()
+                .and_then(|m| m.iter().find(|(_, v)| v.get(key).is_some()))
+                .map_or_else(
+                    || format!("params.{key}"),
+                    |(section, _)| format!("params.{section}.{key}"),
+                ),
+            None => "params".into(),
+        },
+    };
+    InvalidRun::new(field, text)
+}
+
+impl RunRequest {
+    /// Check every field and build the run.
+    pub fn validate(&self) -> Result<Run, InvalidRun> {
+        let scenario = self.scenario()?;
+        match (self.world, self.controller, &scenario) {
+            (WorldKind::Kinematic, ControllerChoice::Sumo, _) => {
+                return Err(InvalidRun::new(
+                    "controller",
+                    "the sumo controller needs the sumo world",
+                ))
+            }
+            (WorldKind::Kinematic, _, Scenario::Custom { .. }) => {
+                return Err(InvalidRun::new(
+                    "net",
+                    "the kinematic world runs the built-in scenarios only; your own SUMO \
+                     network needs world = \"sumo\"",
+                ))
+            }
+            _ => {}
+        }
+        let fixed_rho = self.aggressiveness.fixed();
+        if let Some(r) = fixed_rho {
+            if !(0.0..=1.0).contains(&r) {
+                return Err(InvalidRun::new(
+                    "aggressiveness",
+                    format!("`aggressiveness` must be \"auto\" or lie in [0, 1], got {r}"),
+                ));
+            }
+        }
+        let params = match &self.params {
+            None => Params::default(),
+            Some(v @ Value::Object(_)) => {
+                Params::from_json_value(v.clone()).map_err(|e| params_error(e, v))?
+            }
+            Some(_) => return Err(InvalidRun::new("params", "`params` must be an object")),
+        };
+        let seed = u32::try_from(self.seed)
+            .ok()
+            .filter(|s| *s <= MAX_SEED)
+            .ok_or_else(|| {
+                InvalidRun::new(
+                    "seed",
+                    format!(
+                        "`seed` must be at most {MAX_SEED} (SUMO's --seed is a signed 32-bit integer), got {}",
+                        self.seed
+                    ),
+                )
+            })?;
+        let spec = RunSpec {
+            scenario,
+            driver: self.controller.driver(fixed_rho),
+            seed,
+            duration_s: self.duration_s,
+            params,
+        };
+        spec.check()?;
+        Ok(Run {
+            world: self.world,
+            controller: self.controller,
+            spec,
+        })
+    }
+
+    fn scenario(&self) -> Result<Scenario, InvalidRun> {
+        match (&self.scenario, &self.net, &self.routes, &self.ego) {
+            (Some(name), None, None, None) => {
+                check_id("scenario", name.split('@').next().unwrap_or(""))?;
+                Scenario::from_name(name)
+            }
+            (None, Some(net), Some(routes), Some(ego)) => {
+                check_xml("net", net, "net")?;
+                check_xml("routes", routes, "routes")?;
+                check_id("ego", ego)?;
+                if !routes.contains(&format!("\"{ego}\"")) {
+                    return Err(InvalidRun::new(
+                        "ego",
+                        format!("no vehicle with id \"{ego}\" in `routes`"),
+                    ));
+                }
+                Ok(Scenario::Custom {
+                    net: net.clone(),
+                    routes: routes.clone(),
+                    ego: ego.clone(),
+                })
+            }
+            (Some(_), _, _, _) => Err(InvalidRun::new(
+                "scenario",
+                "give either `scenario` or `net` + `routes` + `ego`, not both",
+            )),
+            (None, None, _, _) => Err(InvalidRun::new(
+                "scenario",
+                "`scenario` is required (or `net` + `routes` + `ego`)",
+            )),
+            (None, Some(_), None, _) => {
+                Err(InvalidRun::new("routes", "`net` needs `routes` and `ego`"))
+            }
+            (None, Some(_), Some(_), None) => {
+                Err(InvalidRun::new("ego", "`net` and `routes` need `ego`"))
+            }
+        }
+    }
+
+    /// The request as stored: what the client asked for, with the SUMO files replaced by
+    /// their size (they can be large).
+    pub fn stored(&self) -> Value {
+        let mut v = serde_json::to_value(self).unwrap_or(Value::Null);
+        if let Value::Object(m) = &mut v {
+            for key in ["net", "routes"] {
+                if let Some(Value::String(s)) = m.get(key) {
+                    let len = s.len();
+                    m.insert(key.to_string(), Value::String(format!("<{len} bytes>")));
+                }
+            }
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn req(v: Value) -> RunRequest {
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn defaults_and_fixed_aggressiveness() {
+        let run = req(json!({"scenario": "paper-medium"})).validate().unwrap();
+        assert_eq!(run.world, WorldKind::Sumo);
+        assert_eq!(run.spec.duration_s, DEFAULT_DURATION_S);
+        assert_eq!(run.spec.scenario.name(), "paper-medium");
+        let run = req(json!({"scenario": "paper-low@three-lane", "aggressiveness": 0.3}))
+            .validate()
+            .unwrap();
+        assert_eq!(
+            run.spec.driver,
+            DriverSpec::Pilot {
+                controller: ControllerKind::CdtApfMpc,
+                fixed_rho: Some(0.3)
+            }
+        );
+        assert_eq!(run.spec.scenario.name(), "paper-low@three-lane");
+    }
+
+    #[test]
+    fn each_bad_field_is_named() {
+        let field = |v: Value| req(v).validate().unwrap_err().field;
+        assert_eq!(field(json!({})), "scenario");
+        assert_eq!(field(json!({"scenario": "nope"})), "scenario");
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "aggressiveness": 1.5})),
+            "aggressiveness"
+        );
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "seed": 3_000_000_000u64})),
+            "seed"
+        );
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "duration_s": 0.0})),
+            "duration_s"
+        );
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "params": {"mpc": {"ts": -1.0}}})),
+            "params.mpc.ts"
+        );
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "params": {"mpc": {"tss": 1.0}}})),
+            "params.mpc.tss"
+        );
+        assert_eq!(
+            field(json!({"scenario": "paper-medium", "world": "kinematic", "controller": "sumo"})),
+            "controller"
+        );
+        assert_eq!(field(json!({"net": "<net/>"})), "routes");
+        assert_eq!(
+            field(json!({"net": "<net/>", "routes": "<routes/>", "ego": "ego"})),
+            "ego"
+        );
+        assert_eq!(
+            field(json!({"net": "/etc/passwd", "routes": "<routes/>", "ego": "ego"})),
+            "net"
+        );
+        let err = serde_json::from_value::<RunRequest>(json!({"aggressiveness": "wild"}));
+        assert!(err.unwrap_err().to_string().contains("auto"));
+    }
+
+    #[test]
+    fn stored_request_replaces_files_by_their_size() {
+        let r = req(json!({"net": "<net/>", "routes": "<routes/>", "ego": "e"}));
+        let v = r.stored();
+        assert_eq!(v["net"], "<6 bytes>");
+        assert_eq!(v["aggressiveness"], "auto");
+    }
+}

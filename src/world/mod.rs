@@ -1,0 +1,109 @@
+//! Worlds and the one simulation loop that drives them.
+//!
+//! A [`World`] is anything that can hold the ego and the traffic around it and advance by
+//! one step: the in-process [`constant_speed`] world (the paper's assumptions) and SUMO
+//! (`crate::sumo`, in a worker process). [`simulate`] is the only loop: it hands each
+//! [`Snapshot`] to an [`drivers::EgoDriver`] (the paper's pilot, lane keeping, a scripted
+//! lane change, or SUMO's own model), applies the driver's [`EgoCommand`], checks that the
+//! world put the ego where it was told, and records one [`TraceStep`] per step.
+//!
+//! Everything here is in lcsim's frame (see [`crate::geometry`]).
+
+pub mod constant_speed;
+pub mod drivers;
+mod simulate;
+
+mod spec;
+
+pub use drivers::{DriverSpec, EgoDriver};
+pub use simulate::{simulate, LoopError, Outcome};
+pub use spec::{check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED};
+
+use crate::geometry::Vehicle;
+use crate::record::SumoLane;
+use serde::{Deserialize, Serialize};
+
+/// What a world reports of itself after each step (and after its start).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Simulation time of this state (s).
+    pub t: f64,
+    /// The ego, as the world has it.
+    pub ego: Vehicle,
+    /// Every other vehicle.
+    pub others: Vec<Vehicle>,
+    /// Lanes of the ego's road.
+    pub lane_count: usize,
+    /// Width of the ego's lane (m).
+    pub lane_width: f64,
+    /// Heading of the ego's lane (rad, counter-clockwise from +x).
+    pub road_heading: f64,
+    /// SUMO's own view of the ego's lane (SUMO world only).
+    pub sumo_lane: Option<SumoLane>,
+    /// Collisions the world detected during the step that led to this state.
+    pub collisions: Vec<Collision>,
+}
+
+/// A collision a world detected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Collision {
+    /// Simulation time of the state in which it was detected (s).
+    pub t: f64,
+    /// The vehicle that ran into the other (SUMO's collider; the ego in the constant-speed world).
+    pub collider: String,
+    /// The other vehicle.
+    pub victim: String,
+    /// SUMO's collision type (`collision`, `frontal`, ...), or `overlap` in the constant-speed world.
+    pub kind: String,
+    /// Speed of the collider (m/s).
+    pub collider_speed: f64,
+    /// Speed of the victim (m/s).
+    pub victim_speed: f64,
+}
+
+impl Collision {
+    /// The other vehicle of this collision if `id` is one of the two, else None.
+    pub fn partner_of(&self, id: &str) -> Option<&str> {
+        if self.collider == id {
+            Some(&self.victim)
+        } else if self.victim == id {
+            Some(&self.collider)
+        } else {
+            None
+        }
+    }
+}
+
+/// What the driver wants the ego to do during the next step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum EgoCommand {
+    /// Place the ego's centre exactly here at the end of the next step, at this speed.
+    Pose {
+        /// Centre (m).
+        x: f64,
+        /// Centre (m).
+        y: f64,
+        /// Heading (rad).
+        psi: f64,
+        /// Speed (m/s).
+        speed: f64,
+    },
+    /// Let the world drive the ego (SUMO's own car-following and LC2013 lane changing).
+    WorldDrives,
+}
+
+/// One simulation the loop can step. The SUMO world lives in a worker process; the
+/// constant-speed world in this one.
+pub trait World {
+    /// Why the world failed.
+    type Error: std::error::Error;
+
+    /// Start the simulation; the returned state is the first the driver sees.
+    fn start(&mut self) -> Result<Snapshot, Self::Error>;
+
+    /// Apply `command` and advance one step. `None`: the ego has left the world.
+    fn step(&mut self, command: &EgoCommand) -> Result<Option<Snapshot>, Self::Error>;
+
+    /// End the simulation (SUMO writes its outputs). Idempotent.
+    fn close(&mut self);
+}

@@ -1,0 +1,205 @@
+//! The simulation loop: the one place where a world, a driver and the record meet.
+
+use super::drivers::{DriverStep, EgoDriver};
+use super::{EgoCommand, Snapshot, World};
+use crate::geometry::wrap_angle;
+use crate::motion::Road;
+use crate::params::Params;
+use crate::record::{CorridorSample, EgoSample, EndReason, TraceStep};
+use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+/// A finished loop.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Outcome {
+    /// One record per step.
+    pub trace: Vec<TraceStep>,
+    /// Why the loop ended.
+    pub end: EndReason,
+    /// Every collision the world reported (all vehicles), in time order: one entry per step
+    /// and pair for as long as two vehicles overlap.
+    pub collisions: Vec<super::Collision>,
+    /// Largest sync error over the run (m; 0 when the ego was never commanded).
+    pub max_sync_error: f64,
+    /// Steps whose sync error exceeded `cosim.sync_tolerance`.
+    pub sync_violations: u64,
+}
+
+/// Why the loop stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError<E: std::error::Error> {
+    /// The world failed (SUMO refused a file, crashed, ...).
+    #[error(transparent)]
+    World(E),
+    /// The driver failed or commanded something unusable.
+    #[error("at t = {t:.2} s the driver failed: {reason}")]
+    Driver {
+        /// Simulation time of the step (s).
+        t: f64,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The caller stopped the run (`on_step` returned `Break`).
+    #[error("stopped by the caller")]
+    Stopped,
+}
+
+/// Run `driver` in `world` for `duration` seconds of simulated time (steps of
+/// `cosim.step_length`). `on_step` sees every record as it is made and may stop the run.
+/// The world is closed whatever the outcome.
+pub fn simulate<W: World>(
+    world: &mut W,
+    driver: &mut dyn EgoDriver,
+    params: &Params,
+    duration: f64,
+    on_step: &mut dyn FnMut(&TraceStep) -> ControlFlow<()>,
+) -> Result<Outcome, LoopError<W::Error>> {
+    let result = run_loop(world, driver, params, duration, on_step);
+    world.close();
+    result
+}
+
+fn run_loop<W: World>(
+    world: &mut W,
+    driver: &mut dyn EgoDriver,
+    params: &Params,
+    duration: f64,
+    on_step: &mut dyn FnMut(&TraceStep) -> ControlFlow<()>,
+) -> Result<Outcome, LoopError<W::Error>> {
+    let dt = params.cosim.step_length;
+    let steps = crate::record::Progress::total_steps(duration, dt);
+    let mut current = world.start().map_err(LoopError::World)?;
+    let mut outcome = Outcome {
+        trace: Vec::with_capacity(steps),
+        end: EndReason::Duration,
+        collisions: Vec::new(),
+        max_sync_error: 0.0,
+        sync_violations: 0,
+    };
+    let mut previous_psi: Option<f64> = None;
+    for _ in 0..steps {
+        let started = Instant::now();
+        let step = driver.step(&current, dt).map_err(|reason| LoopError::Driver {
+            t: current.t,
+            reason,
+        })?;
+        let step_time_us = started.elapsed().as_secs_f64() * 1e6;
+        check_command(&step.command, current.t)?;
+        let next = world.step(&step.command).map_err(LoopError::World)?;
+
+        let mut record = record(&current, &step, step_time_us, dt, previous_psi);
+        previous_psi = Some(current.ego.psi);
+        if let Some(next) = &next {
+            if let EgoCommand::Pose { x, y, psi, .. } = step.command {
+                let error = (next.ego.x - x).hypot(next.ego.y - y);
+                record.sync_error_m = Some(error);
+                record.sync_yaw_error_rad = Some(wrap_angle(next.ego.psi - psi).abs());
+                outcome.max_sync_error = outcome.max_sync_error.max(error);
+                if error > params.cosim.sync_tolerance {
+                    outcome.sync_violations += 1;
+                }
+            }
+            record.collisions = next
+                .collisions
+                .iter()
+                .filter_map(|c| c.partner_of(&current.ego.id).map(str::to_string))
+                .collect();
+            outcome.collisions.extend(next.collisions.iter().cloned());
+        }
+        let flow = on_step(&record);
+        outcome.trace.push(record);
+        match next {
+            None => {
+                outcome.end = EndReason::EgoLeft;
+                break;
+            }
+            Some(_) if flow.is_break() => return Err(LoopError::Stopped),
+            Some(next) => current = next,
+        }
+    }
+    Ok(outcome)
+}
+
+fn check_command<E: std::error::Error>(command: &EgoCommand, t: f64) -> Result<(), LoopError<E>> {
+    match *command {
+        EgoCommand::Pose { x, y, psi, speed }
+            if ![x, y, psi, speed].iter().all(|v| v.is_finite()) || speed < 0.0 =>
+        {
+            Err(LoopError::Driver {
+                t,
+                reason: format!(
+                    "it commanded an invalid pose (x {x}, y {y}, psi {psi}, speed {speed})"
+                ),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The record of one step, taken at the state the driver was handed.
+fn record(
+    state: &Snapshot,
+    step: &DriverStep,
+    step_time_us: f64,
+    dt: f64,
+    previous_psi: Option<f64>,
+) -> TraceStep {
+    let road = Road::straight(state.lane_width, state.lane_count.max(1));
+    let e = &state.ego;
+    // Drivers that own the ego's dynamics report their model state; for the others the
+    // world's pose is the state (no lateral slip; yaw rate from the heading's difference).
+    let ego = match step.model {
+        Some((m, input)) => EgoSample {
+            x: m.x,
+            y: m.y,
+            psi: m.psi,
+            vx: m.vx,
+            vy: m.vy,
+            r: m.r,
+            delta_f: input.delta_f,
+            a_x: input.a_x,
+            lane: road.lane_of(m.y),
+            length: e.length,
+            width: e.width,
+        },
+        None => EgoSample {
+            x: e.x,
+            y: e.y,
+            psi: e.psi,
+            vx: e.speed,
+            vy: 0.0,
+            r: previous_psi.map_or(0.0, |p| wrap_angle(e.psi - p) / dt),
+            delta_f: 0.0,
+            a_x: 0.0,
+            lane: road.lane_of(e.y),
+            length: e.length,
+            width: e.width,
+        },
+    };
+    let pilot = step.pilot.as_ref();
+    TraceStep {
+        t: state.t,
+        ego,
+        others: state.others.clone(),
+        decision: pilot.map(|p| p.decision.clone()),
+        preceding: pilot.and_then(|p| p.preceding.clone()),
+        leader: pilot.and_then(|p| p.leader.clone()),
+        follower: pilot.and_then(|p| p.follower.clone()),
+        corridor: pilot
+            .and_then(|p| p.control.corridor.as_ref())
+            .map(|c| CorridorSample {
+                x: c.samples.iter().map(|s| s.x).collect(),
+                lower: c.samples.iter().map(|s| s.y_low).collect(),
+                upper: c.samples.iter().map(|s| s.y_up).collect(),
+            }),
+        controller_fallback: pilot
+            .and_then(|p| p.control.fallback.as_ref())
+            .map(|f| format!("{f:?}")),
+        step_time_us,
+        sync_error_m: None,
+        sync_yaw_error_rad: None,
+        sumo_lane: state.sumo_lane.clone(),
+        collisions: Vec::new(),
+    }
+}

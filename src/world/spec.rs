@@ -1,0 +1,259 @@
+//! What one run is, validated: the scenario, the driver, the seed, the duration and the
+//! exact parameters. The CLI's and the API's request (`crate::run::RunRequest`) becomes a
+//! [`RunSpec`]; both worlds run a `RunSpec`.
+
+use super::drivers::DriverSpec;
+use crate::params::{Network, PaperCase, Params};
+use serde::{Deserialize, Serialize};
+
+/// Longest run accepted (simulated seconds): the one duration limit of lcsim.
+pub const MAX_DURATION_S: f64 = 600.0;
+/// Largest seed: SUMO's `--seed` is a signed 32-bit integer.
+pub const MAX_SEED: u32 = i32::MAX as u32;
+/// Longest id (the ego's id in a user's route file).
+pub const MAX_ID_LEN: usize = 128;
+
+/// What is simulated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Scenario {
+    /// A Table II case on a built-in network, generated from `params.scenario`.
+    Paper {
+        /// Which case.
+        case: PaperCase,
+        /// Which network.
+        network: Network,
+    },
+    /// A user's own SUMO files: their contents, never paths (lcsim names the files it
+    /// writes for SUMO itself).
+    Custom {
+        /// Contents of the `.net.xml` file.
+        net: String,
+        /// Contents of the `.rou.xml` file.
+        routes: String,
+        /// The ego vehicle's id in `routes`.
+        ego: String,
+    },
+}
+
+impl Scenario {
+    /// A Table II case on the two-lane network.
+    pub fn paper(case: PaperCase) -> Self {
+        Scenario::Paper {
+            case,
+            network: Network::TwoLane,
+        }
+    }
+
+    /// `paper-medium`, `paper-medium@three-lane`, or `custom`.
+    pub fn name(&self) -> String {
+        match self {
+            Scenario::Paper {
+                case,
+                network: Network::TwoLane,
+            } => case.name().to_string(),
+            Scenario::Paper { case, network } => format!("{}@{}", case.name(), network.name()),
+            Scenario::Custom { .. } => "custom".to_string(),
+        }
+    }
+
+    /// The scenario a name denotes: `paper-medium`, or `paper-medium@three-lane`.
+    pub fn from_name(name: &str) -> Result<Self, InvalidRun> {
+        let (case, network) = match name.split_once('@') {
+            None => (name, Network::TwoLane),
+            Some((case, net)) => match Network::ALL.into_iter().find(|n| n.name() == net) {
+                Some(network) => (case, network),
+                None => {
+                    return Err(InvalidRun::new(
+                        "scenario",
+                        format!("unknown network in `{name}`: use @two-lane or @three-lane"),
+                    ))
+                }
+            },
+        };
+        let case = PaperCase::from_name(case).ok_or_else(|| {
+            InvalidRun::new(
+                "scenario",
+                format!(
+                    "unknown scenario `{name}`; known: paper-medium, paper-high, paper-low \
+                     (optionally @three-lane)"
+                ),
+            )
+        })?;
+        Ok(Scenario::Paper { case, network })
+    }
+}
+
+/// One run, complete: same spec, same trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    /// What is simulated.
+    pub scenario: Scenario,
+    /// Who drives the ego.
+    pub driver: DriverSpec,
+    /// SUMO's `--seed`, at most [`MAX_SEED`].
+    pub seed: u32,
+    /// Simulated time (s), in (0, [`MAX_DURATION_S`]].
+    pub duration_s: f64,
+    /// The exact parameter set.
+    pub params: Params,
+}
+
+/// A run that cannot be run, naming the request field at fault (`duration_s`,
+/// `params.mpc.ts`, `ego`, ...). The CLI prints it and exits 2; the server answers 422.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct InvalidRun {
+    /// The field at fault, as the request names it.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl InvalidRun {
+    /// An error naming `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        InvalidRun {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// An id SUMO and lcsim can both carry without quoting: `[A-Za-z0-9_.-]+`.
+pub fn check_id(field: &str, value: &str) -> Result<(), InvalidRun> {
+    let ok = !value.is_empty()
+        && value.len() <= MAX_ID_LEN
+        && value
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
+    if ok {
+        Ok(())
+    } else {
+        Err(InvalidRun::new(
+            field,
+            format!("`{field}` must match [A-Za-z0-9_.-]+ (at most {MAX_ID_LEN} characters)"),
+        ))
+    }
+}
+
+impl RunSpec {
+    /// Every check a run must pass before any work is done, in one place: the CLI, the
+    /// server and the SUMO worker all call it.
+    pub fn check(&self) -> Result<(), InvalidRun> {
+        self.params.validate().map_err(|e| match &e {
+            crate::params::ParamsError::Invalid { key, .. } => {
+                InvalidRun::new(format!("params.{key}"), e.to_string())
+            }
+            _ => InvalidRun::new("params", e.to_string()),
+        })?;
+        if !(self.duration_s.is_finite()
+            && self.duration_s > 0.0
+            && self.duration_s <= MAX_DURATION_S)
+        {
+            return Err(InvalidRun::new(
+                "duration_s",
+                format!(
+                    "`duration_s` must be in (0, {MAX_DURATION_S}] s, got {}",
+                    self.duration_s
+                ),
+            ));
+        }
+        if self.seed > MAX_SEED {
+            return Err(InvalidRun::new(
+                "seed",
+                format!(
+                    "`seed` must be at most {MAX_SEED} (SUMO's --seed is a signed 32-bit integer), got {}",
+                    self.seed
+                ),
+            ));
+        }
+        if let Scenario::Custom { ego, .. } = &self.scenario {
+            check_id("ego", ego)?;
+        }
+        self.driver.check().map_err(|m| {
+            let field = match self.driver {
+                DriverSpec::Pilot { .. } => "aggressiveness",
+                _ => "driver",
+            };
+            InvalidRun::new(field, m)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> RunSpec {
+        RunSpec {
+            scenario: Scenario::paper(PaperCase::Medium),
+            driver: DriverSpec::Sumo,
+            seed: 1,
+            duration_s: 20.0,
+            params: Params::default(),
+        }
+    }
+
+    #[test]
+    fn each_check_names_its_field() {
+        assert_eq!(spec().check(), Ok(()));
+        let field = |s: RunSpec| s.check().unwrap_err().field;
+        assert_eq!(
+            field(RunSpec {
+                duration_s: f64::NAN,
+                ..spec()
+            }),
+            "duration_s"
+        );
+        assert_eq!(
+            field(RunSpec {
+                duration_s: MAX_DURATION_S + 1.0,
+                ..spec()
+            }),
+            "duration_s"
+        );
+        assert_eq!(
+            field(RunSpec {
+                seed: 3_000_000_000,
+                ..spec()
+            }),
+            "seed"
+        );
+        let mut bad = spec();
+        bad.params.cosim.step_length = -1.0;
+        assert_eq!(field(bad), "params.cosim.step_length");
+        let custom = RunSpec {
+            scenario: Scenario::Custom {
+                net: "<net/>".into(),
+                routes: "<routes/>".into(),
+                ego: "a b".into(),
+            },
+            ..spec()
+        };
+        assert_eq!(field(custom), "ego");
+        let rho = RunSpec {
+            driver: DriverSpec::Pilot {
+                controller: crate::motion::ControllerKind::CdtApfMpc,
+                fixed_rho: Some(1.5),
+            },
+            ..spec()
+        };
+        assert_eq!(field(rho), "aggressiveness");
+    }
+
+    #[test]
+    fn scenario_names_round_trip() {
+        for case in PaperCase::ALL {
+            for network in Network::ALL {
+                let s = Scenario::Paper { case, network };
+                assert_eq!(Scenario::from_name(&s.name()), Ok(s));
+            }
+        }
+        assert_eq!(Scenario::from_name("paper-extreme").unwrap_err().field, "scenario");
+        assert!(Scenario::from_name("paper-low@four-lane")
+            .unwrap_err()
+            .message
+            .contains("network"));
+    }
+}
