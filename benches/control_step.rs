@@ -8,23 +8,56 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use lcsim::motion::field::Bounds;
 use lcsim::motion::mpc::{self, CostSpec};
-use lcsim::motion::world::{self, table_ii_index};
-use lcsim::motion::{Controller, ControllerKind, Input, Manoeuvre, MotionConfig};
+use lcsim::motion::{
+    Controller, ControllerKind, EgoState, Input, Manoeuvre, MotionConfig, Obstacle, Road,
+};
+use lcsim::params::{Network, PaperCase, Params};
+use lcsim::world::constant_speed::Scene;
 use std::time::Instant;
 
-fn lane_change() -> Manoeuvre {
+/// Table II (paper-medium) as the motion core sees it.
+struct MotionScene {
+    road: Road,
+    ego: EgoState,
+    others: Vec<Obstacle>,
+    leader: usize,
+}
+
+fn table_ii() -> MotionScene {
+    let scene = Scene::paper(PaperCase::Medium, Network::TwoLane, &Params::default());
+    let others: Vec<Obstacle> = scene
+        .others
+        .iter()
+        .map(|v| Obstacle {
+            x: v.x,
+            y: v.y,
+            psi: v.psi,
+            length: v.length,
+            width: v.width,
+            speed: v.speed,
+        })
+        .collect();
+    MotionScene {
+        road: scene.road,
+        ego: EgoState::straight(scene.ego.x, scene.ego.y, scene.ego.speed),
+        leader: scene.others.iter().position(|v| v.id == "leader").unwrap(),
+        others,
+    }
+}
+
+fn lane_change(sc: &MotionScene) -> Manoeuvre {
     Manoeuvre::LaneChange {
         from_lane: 0,
         to_lane: 1,
-        leader: Some(table_ii_index::LEADER),
+        leader: Some(sc.leader),
     }
 }
 
 /// Per-step wall times (µs) over a 10 s closed-loop forced lane change.
 fn closed_loop_timings(kind: ControllerKind) -> Vec<f64> {
     let cfg = MotionConfig::default();
-    let sc = world::table_ii(13.0, cfg.vehicle.length, cfg.vehicle.width);
-    let m = lane_change();
+    let sc = table_ii();
+    let m = lane_change(&sc);
     // Time each step of the loop as it runs (the controller carries its plan along).
     let mut c = Controller::new(kind, cfg.clone());
     let mut ego = sc.ego;
@@ -69,8 +102,8 @@ fn bench(c: &mut Criterion) {
         );
 
         let cfg = MotionConfig::default();
-        let sc = world::table_ii(13.0, cfg.vehicle.length, cfg.vehicle.width);
-        let m = lane_change();
+        let sc = table_ii();
+        let m = lane_change(&sc);
         let mut ctl = Controller::new(kind, cfg);
         // Warm up to mid-manoeuvre state for a representative step.
         let mut ego = sc.ego;
@@ -97,8 +130,8 @@ fn bench(c: &mut Criterion) {
 /// The parts of a CDT-APF-MPC step on their own: corridor, QP assembly, QP solve.
 fn bench_parts(c: &mut Criterion) {
     let cfg = MotionConfig::default();
-    let sc = world::table_ii(13.0, cfg.vehicle.length, cfg.vehicle.width);
-    let m = lane_change();
+    let sc = table_ii();
+    let m = lane_change(&sc);
     let ctl = Controller::new(ControllerKind::CdtApfMpc, cfg.clone());
     c.bench_function("parts/corridor", |b| {
         b.iter(|| black_box(ctl.corridor(black_box(&sc.ego), &sc.others, &sc.road, &m)))

@@ -5,16 +5,20 @@
 //! 2. one full bridge step from Rust in this process: the ego command (moveToXY + setSpeed),
 //!    the step, every vehicle's state read back and converted to Rust structs;
 //! 3. a whole 20 s paper-medium run (400 steps) through the pool, after the worker is up:
-//!    the request, the loop in the worker (neighbours, driver, sync check) and the trace back.
+//!    the request, the loop in the worker (driver, sync check, record) and the trace back,
+//!    with the lane-keeping driver, SUMO's own model and the paper's pilot (whose per-step
+//!    compute time is printed too).
 //!
 //! Under `cargo test --all-targets` (no `--bench` argument) it runs a few steps as a smoke test.
 
-use lcsim::cosim::bridge::Bridge;
-use lcsim::cosim::frames::{centre_to_sumo, CentrePose};
-use lcsim::cosim::scenario::prepare;
-use lcsim::cosim::sim::{Simulator, SumoCommand};
-use lcsim::cosim::{DriverSpec, PaperCase, Pool, PoolConfig, RunSpec, Scenario};
-use lcsim::params::Params;
+use lcsim::motion::ControllerKind;
+use lcsim::params::{PaperCase, Params};
+use lcsim::sumo::bridge::Bridge;
+use lcsim::sumo::frames::{centre_to_sumo, CentrePose};
+use lcsim::sumo::scenario::prepare;
+use lcsim::sumo::sim::SumoCommand;
+use lcsim::sumo::{Pool, PoolConfig};
+use lcsim::world::{DriverSpec, RunSpec, Scenario};
 use std::path::Path;
 use std::time::Instant;
 
@@ -23,14 +27,13 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn spec(driver: DriverSpec, duration: f64, dir: &Path) -> RunSpec {
+fn spec(driver: DriverSpec, duration_s: f64) -> RunSpec {
     RunSpec {
         scenario: Scenario::paper(PaperCase::Medium),
         driver,
         seed: 1,
-        duration,
+        duration_s,
         params: Params::default(),
-        run_dir: dir.to_path_buf(),
     }
 }
 
@@ -39,7 +42,7 @@ fn main() {
     let (steps, reps, runs) = if full { (400, 10, 20) } else { (5, 1, 1) };
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     std::env::set_var(
-        lcsim::cosim::python::PYTHON_ENV,
+        lcsim::sumo::python::PYTHON_ENV,
         manifest.join(".venv/bin/python"),
     );
     let dir = tempfile::tempdir().expect("temp dir");
@@ -47,13 +50,9 @@ fn main() {
     // 1 + 2: in this process, with SUMO's FCD output on (the default) and off.
     let mut bridge = Bridge::load().expect("bridge");
     for fcd in [true, false] {
-        let mut s = spec(
-            DriverSpec::LaneKeeping { speed: None },
-            20.0,
-            &dir.path().join(format!("inproc-{fcd}")),
-        );
+        let mut s = spec(DriverSpec::LaneKeeping { speed: None }, 20.0);
         s.params.cosim.fcd_output = fcd;
-        let job = prepare(&s).expect("prepare");
+        let job = prepare(&s, &dir.path().join(format!("inproc-{fcd}"))).expect("prepare");
         let mut bare = Vec::new();
         let mut bridged = Vec::new();
         for _ in 0..reps {
@@ -71,7 +70,7 @@ fn main() {
                     CentrePose {
                         x,
                         y: 0.0,
-                        yaw: 0.0,
+                        psi: 0.0,
                     },
                     ego.length,
                 );
@@ -119,24 +118,41 @@ fn main() {
     for (name, driver) in [
         ("lane keeping", DriverSpec::LaneKeeping { speed: None }),
         ("sumo", DriverSpec::Sumo),
+        (
+            "pilot",
+            DriverSpec::Pilot {
+                controller: ControllerKind::CdtApfMpc,
+                fixed_rho: None,
+            },
+        ),
     ] {
         let mut wall = Vec::new();
         let mut inner = Vec::new();
+        let mut step_us = Vec::new();
         for k in 0..runs {
-            let s = spec(
-                driver.clone(),
-                if full { 20.0 } else { 0.25 },
-                &dir.path().join(format!("{name}{k}")),
-            );
+            let s = spec(driver.clone(), if full { 20.0 } else { 0.25 });
             let t0 = Instant::now();
-            let r = pool.run(&s).expect("run");
+            let r = pool
+                .run(&s, &dir.path().join(format!("{name}{k}")))
+                .expect("run");
             wall.push(t0.elapsed().as_secs_f64());
-            inner.push(r.wall_time);
+            inner.push(r.wall_time_s);
+            step_us.extend(r.outcome.trace.iter().map(|s| s.step_time_us));
         }
         println!(
             "20 s paper-medium run, {name:12} driver:      {:8.1} ms (loop in the worker {:.1} ms)",
             median(wall) * 1e3,
             median(inner) * 1e3
         );
+        if name == "pilot" {
+            let mut sorted = step_us;
+            sorted.sort_by(f64::total_cmp);
+            println!(
+                "pilot step_time_us over {} steps: p50 {:.1}, p99 {:.1}",
+                sorted.len(),
+                sorted[sorted.len() / 2],
+                sorted[sorted.len() * 99 / 100]
+            );
+        }
     }
 }

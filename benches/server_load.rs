@@ -30,11 +30,11 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 
 /// The server's executor with SUMO workers of this crate's `lcsim` binary.
 fn executor(workers: usize) -> std::sync::Arc<dyn lcsim::server::RunExecutor> {
-    let mut pool = lcsim::cosim::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), workers.max(1));
+    let mut pool = lcsim::sumo::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), workers.max(1));
     pool.python = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
     let runs = std::env::temp_dir().join(format!("lcsim-bench-runs-{}", std::process::id()));
     std::sync::Arc::new(lcsim::server::LcsimExecutor::new(
-        Some(std::sync::Arc::new(lcsim::cosim::Pool::new(pool))),
+        Some(std::sync::Arc::new(lcsim::sumo::Pool::new(pool))),
         runs,
     ))
 }
@@ -42,7 +42,7 @@ fn executor(workers: usize) -> std::sync::Arc<dyn lcsim::server::RunExecutor> {
 /// The executor alone, no server: what one slot can do.
 fn executor_only(runs: usize) -> f64 {
     let executor = executor(1);
-    let request: lcsim::server::api::RunRequest =
+    let request: lcsim::run::RunRequest =
         serde_json::from_value(json!({"scenario": "paper-medium", "world": world()})).unwrap();
     let spec = request.validate().unwrap();
     let cancel = AtomicBool::new(false);

@@ -19,5 +19,6 @@ pub mod pilot;
 pub mod record;
 pub mod run;
 pub mod server;
+#[cfg(feature = "sumo")]
 pub mod sumo;
 pub mod world;

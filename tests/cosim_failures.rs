@@ -1,11 +1,24 @@
+#![cfg(feature = "sumo")]
 //! Failures of one run, in real SUMO and real worker processes: each gives a clear error
 //! for that run only, and the next run on the same pool works.
 
 mod common;
 
 use common::{manifest_dir, pool, spec};
-use lcsim::cosim::{CosimError, DriverSpec, FailureKind, PaperCase, Pool, RunEvent, Scenario};
+use lcsim::params::PaperCase;
+use lcsim::sumo::{CosimError, FailureKind, Pool, PoolConfig, RunEvent};
+use lcsim::world::{DriverSpec, RunSpec, Scenario};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn run_with_events(
+    pool: &Pool,
+    spec: &RunSpec,
+    dir: &Path,
+    on_event: &mut dyn FnMut(&RunEvent),
+) -> Result<lcsim::sumo::SumoOutcome, CosimError> {
+    pool.run_cancellable(spec, dir, on_event, &AtomicBool::new(false))
+}
 
 fn lane_keeping() -> DriverSpec {
     DriverSpec::LaneKeeping { speed: None }
@@ -14,26 +27,27 @@ fn lane_keeping() -> DriverSpec {
 /// A short good run on `pool`; returns the pid of the worker that ran it.
 fn good_run(pool: &Pool, dir: &Path) -> u32 {
     let mut pid = 0;
-    let r = pool
-        .run_with_events(
-            &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 1.0, dir),
-            &mut |e| {
-                if let RunEvent::Started { pid: p } = e {
-                    pid = *p;
-                }
-            },
-        )
-        .expect("a good run after a failure works");
-    assert_eq!(r.steps, 20);
-    assert_eq!(r.sync_violations, 0);
+    let r = run_with_events(
+        pool,
+        &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 1.0),
+        dir,
+        &mut |e| {
+            if let RunEvent::Started { pid: p } = e {
+                pid = *p;
+            }
+        },
+    )
+    .expect("a good run after a failure works");
+    assert_eq!(r.outcome.trace.len(), 20);
+    assert_eq!(r.outcome.sync_violations, 0);
     pid
 }
 
 fn files(net: &Path, routes: &Path, ego: &str) -> Scenario {
-    Scenario::Files {
-        net: net.to_path_buf(),
-        routes: routes.to_path_buf(),
-        ego_id: ego.to_string(),
+    Scenario::Custom {
+        net: std::fs::read_to_string(net).unwrap(),
+        routes: std::fs::read_to_string(routes).unwrap(),
+        ego: ego.to_string(),
     }
 }
 
@@ -50,46 +64,17 @@ fn user_files_run_like_the_built_in_scenario() {
     let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
     let r = pool
-        .run(&spec(
-            files(&two_lane_net(), &paper_routes(), "ego"),
-            lane_keeping(),
-            2.0,
+        .run(
+            &spec(
+                files(&two_lane_net(), &paper_routes(), "ego"),
+                lane_keeping(),
+                2.0,
+            ),
             dir.path(),
-        ))
+        )
         .unwrap();
-    assert_eq!(r.steps, 40);
-    assert_eq!(r.trace[0].preceding.as_ref().unwrap().id, "preceding");
-}
-
-#[test]
-fn missing_net_file_is_a_clear_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let pool = pool(1);
-    let missing = dir.path().join("no-such.net.xml");
-    let err = pool
-        .run(&spec(
-            files(&missing, &paper_routes(), "ego"),
-            lane_keeping(),
-            1.0,
-            &dir.path().join("a"),
-        ))
-        .unwrap_err();
-    let text = err.to_string();
-    assert!(
-        matches!(
-            err,
-            CosimError::Run {
-                kind: FailureKind::Config,
-                ..
-            }
-        ),
-        "{text}"
-    );
-    assert!(
-        text.contains("net file") && text.contains("no-such.net.xml"),
-        "{text}"
-    );
-    good_run(&pool, &dir.path().join("b"));
+    assert_eq!(r.outcome.trace.len(), 40);
+    assert!((common::gap_to(&r.outcome.trace[0], "preceding") - 35.0).abs() < 1e-6);
 }
 
 #[test]
@@ -113,12 +98,10 @@ fn malformed_route_file_fails_its_run_and_the_worker_is_reused() {
         let routes = dir.path().join(format!("bad{k}.rou.xml"));
         std::fs::write(&routes, xml).unwrap();
         let err = pool
-            .run(&spec(
-                files(&two_lane_net(), &routes, "ego"),
-                lane_keeping(),
-                1.0,
+            .run(
+                &spec(files(&two_lane_net(), &routes, "ego"), lane_keeping(), 1.0),
                 &dir.path().join(format!("run{k}")),
-            ))
+            )
             .unwrap_err();
         let text = err.to_string();
         assert!(
@@ -143,12 +126,14 @@ fn unknown_ego_id_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
     let err = pool
-        .run(&spec(
-            files(&two_lane_net(), &paper_routes(), "no_such_ego"),
-            lane_keeping(),
-            1.0,
+        .run(
+            &spec(
+                files(&two_lane_net(), &paper_routes(), "no_such_ego"),
+                lane_keeping(),
+                1.0,
+            ),
             &dir.path().join("a"),
-        ))
+        )
         .unwrap_err();
     let text = err.to_string();
     assert!(
@@ -168,26 +153,23 @@ fn worker_killed_mid_run_fails_only_that_run_and_is_replaced() {
     let pool = pool(1);
     let mut victim = None;
     let mut last_progress = 0.0;
-    let err = pool
-        .run_with_events(
-            &spec(
-                Scenario::paper(PaperCase::Medium),
-                lane_keeping(),
-                600.0,
-                &dir.path().join("a"),
-            ),
-            &mut |e| match e {
-                RunEvent::Started { pid } => victim = Some(*pid),
-                RunEvent::Progress { pid, time } => {
-                    last_progress = *time;
-                    if *time >= 2.0 && Some(*pid) == victim {
-                        // SAFETY: sending SIGKILL to the worker process this run started.
-                        unsafe { libc::kill(*pid as i32, libc::SIGKILL) };
-                    }
+    let err = run_with_events(
+        &pool,
+        &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 600.0),
+        &dir.path().join("a"),
+        &mut |e| match e {
+            RunEvent::Started { pid } => victim = Some(*pid),
+            RunEvent::Progress { pid, progress } => {
+                let time = &progress.t;
+                last_progress = *time;
+                if *time >= 2.0 && Some(*pid) == victim {
+                    // SAFETY: sending SIGKILL to the worker process this run started.
+                    unsafe { libc::kill(*pid as i32, libc::SIGKILL) };
                 }
-            },
-        )
-        .unwrap_err();
+            }
+        },
+    )
+    .unwrap_err();
     let victim = victim.unwrap();
     match &err {
         CosimError::WorkerDied { pid, status, .. } => {
@@ -210,12 +192,10 @@ fn sumo_segfault_on_a_malformed_net_fails_only_that_run() {
     let net = dir.path().join("empty.net.xml");
     std::fs::write(&net, "<net></net>\n").unwrap();
     let err = pool
-        .run(&spec(
-            files(&net, &paper_routes(), "ego"),
-            lane_keeping(),
-            1.0,
+        .run(
+            &spec(files(&net, &paper_routes(), "ego"), lane_keeping(), 1.0),
             &dir.path().join("a"),
-        ))
+        )
         .unwrap_err();
     let text = err.to_string();
     match &err {
@@ -244,16 +224,14 @@ fn sumo_segfault_on_a_malformed_net_fails_only_that_run() {
 #[test]
 fn a_worker_that_cannot_start_python_is_a_clear_spawn_error() {
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = lcsim::cosim::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
+    let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
     cfg.python = Some(dir.path().join("no-venv/bin/python"));
     let pool = Pool::new(cfg);
     let err = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            lane_keeping(),
-            1.0,
+        .run(
+            &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 1.0),
             &dir.path().join("a"),
-        ))
+        )
         .unwrap_err();
     let text = err.to_string();
     assert!(matches!(err, CosimError::Spawn { .. }), "{text}");
@@ -267,24 +245,26 @@ fn a_worker_that_cannot_start_python_is_a_clear_spawn_error() {
 #[test]
 fn a_run_over_its_timeout_is_killed_and_the_pool_recovers() {
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = lcsim::cosim::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
+    let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
     cfg.python = Some(common::venv_python());
-    cfg.run_timeout = Some(std::time::Duration::from_millis(1500));
+    cfg.run_timeout = Some(std::time::Duration::from_millis(500));
     let pool = Pool::new(cfg);
     // warm up first, so that the timeout covers the run, not the worker's start
     good_run(&pool, &dir.path().join("warm"));
-    // an ego standing still for an hour of simulated time: 72 000 steps
+    // an ego standing still for ten minutes of simulated time: 12 000 steps, several seconds
     let err = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            DriverSpec::LaneKeeping { speed: Some(0.0) },
-            3600.0,
+        .run(
+            &spec(
+                Scenario::paper(PaperCase::Medium),
+                DriverSpec::LaneKeeping { speed: Some(0.0) },
+                600.0,
+            ),
             &dir.path().join("long"),
-        ))
+        )
         .unwrap_err();
     let text = err.to_string();
     assert!(matches!(err, CosimError::WorkerDied { .. }), "{text}");
-    assert!(text.contains("run timeout of 1.5 s"), "{text}");
+    assert!(text.contains("run timeout of 0.5 s"), "{text}");
     good_run(&pool, &dir.path().join("after"));
 }
 
@@ -294,12 +274,10 @@ fn driving_the_ego_off_the_road_is_a_clear_error() {
     let pool = pool(1);
     // 13 m/s for 150 s: past the end of the 1.8 km of road ahead of the ego
     let err = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            lane_keeping(),
-            150.0,
+        .run(
+            &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 150.0),
             &dir.path().join("a"),
-        ))
+        )
         .unwrap_err();
     let text = err.to_string();
     assert!(

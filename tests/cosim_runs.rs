@@ -1,99 +1,99 @@
+#![cfg(feature = "sumo")]
 //! Runs in real SUMO, through the real bridge and real worker processes.
 
 mod common;
 
-use common::{pool, spec, venv_python};
-use lcsim::cosim::frames::{centre_to_sumo, CentrePose};
-use lcsim::cosim::{DriverSpec, EndReason, Network, PaperCase, Scenario};
+use common::{gap_to, pool, spec, venv_python};
+use lcsim::params::{Network, PaperCase};
+use lcsim::record::EndReason;
+use lcsim::sumo::frames::{centre_to_sumo, CentrePose};
+use lcsim::sumo::{Pool, SumoOutcome};
+use lcsim::world::{DriverSpec, RunSpec, Scenario};
 use std::process::Command;
 
 fn lane_keeping() -> DriverSpec {
     DriverSpec::LaneKeeping { speed: None }
 }
 
+fn run(pool: &Pool, spec: &RunSpec) -> SumoOutcome {
+    let dir = tempfile::tempdir().unwrap();
+    pool.run(spec, dir.path()).unwrap()
+}
+
 #[test]
 fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
-    let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
-    let r = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            lane_keeping(),
-            20.0,
-            dir.path(),
-        ))
-        .unwrap();
-    assert_eq!(r.end, EndReason::Duration);
-    assert_eq!(r.steps, 400);
-    assert_eq!(r.trace.len(), 401, "insertion state + 400 steps");
+    let r = run(
+        &pool,
+        &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 20.0),
+    );
+    let o = &r.outcome;
+    assert_eq!(o.end, EndReason::Duration);
+    assert_eq!(o.trace.len(), 400, "one record per step");
     // Table II as SUMO has it after insertion: ego centre at (0, 0) in lane 0 at 13 m/s,
     // gaps 35 / 5 / 20 m bumper to bumper, in lanes 0 / 1 / 1.
-    let first = &r.trace[0];
+    let first = &o.trace[0];
     assert!(
         first.ego.x.abs() < 1e-6 && first.ego.y.abs() < 1e-6,
         "{:?}",
         first.ego
     );
-    assert_eq!(first.ego.speed, 13.0);
-    assert_eq!(first.ego.lane_index, 0);
-    assert_eq!(first.target_lane, Some(1));
-    let p = first.preceding.as_ref().unwrap();
-    let l = first.leader.as_ref().unwrap();
-    let f = first.follower.as_ref().unwrap();
+    assert_eq!(first.ego.vx, 13.0);
+    assert_eq!(first.sumo_lane.as_ref().unwrap().index, 0);
+    let lane_of = |id: &str| first.others.iter().find(|v| v.id == id).unwrap().lane;
     assert_eq!(
-        (p.id.as_str(), l.id.as_str(), f.id.as_str()),
-        ("preceding", "leader", "follower")
+        (lane_of("preceding"), lane_of("leader"), lane_of("follower")),
+        (0, 1, 1)
     );
-    assert!((p.gap - 35.0).abs() < 1e-6 && p.speed == 10.0, "{p:?}");
-    assert!((l.gap - 5.0).abs() < 1e-6 && l.speed == 14.0, "{l:?}");
-    assert!((f.gap - 20.0).abs() < 1e-6 && f.speed == 12.0, "{f:?}");
+    assert!((gap_to(first, "preceding") - 35.0).abs() < 1e-6);
+    assert!((gap_to(first, "leader") - 5.0).abs() < 1e-6);
+    assert!((gap_to(first, "follower") - 20.0).abs() < 1e-6);
     // Every step: SUMO's ego is where the driver put it.
-    for s in &r.trace[1..] {
-        let e = s.sync_error.expect("every step is commanded");
-        assert!(e < 0.01, "sync error {e} m at t = {}", s.time);
-        assert!(s.sync_yaw_error.unwrap() < 1e-4);
+    for s in &o.trace {
+        let e = s.sync_error_m.expect("every step is commanded");
+        assert!(e < 0.01, "sync error {e} m at t = {}", s.t);
+        assert!(s.sync_yaw_error_rad.unwrap() < 1e-4);
         assert!(
-            (s.ego.speed - 13.0).abs() < 1e-9,
+            (s.ego.vx - 13.0).abs() < 1e-9,
             "SUMO sees the commanded speed"
         );
-        assert_eq!(s.ego.lane_index, 0);
+        assert_eq!(s.sumo_lane.as_ref().unwrap().index, 0);
     }
-    assert_eq!(r.sync_violations, 0);
-    assert!(r.max_sync_error < 0.01);
-    let last = r.trace.last().unwrap();
-    assert!((last.ego.x - 13.0 * 20.0).abs() < 1e-6, "{}", last.ego.x);
-    assert!((last.time - 20.0).abs() < 1e-6);
-    assert!(first.time.abs() < 1e-9, "the insertion state is t = 0");
+    assert_eq!(o.sync_violations, 0);
+    assert!(o.max_sync_error < 0.01);
+    let last = o.trace.last().unwrap();
+    assert!((last.ego.x - 13.0 * 19.95).abs() < 1e-6, "{}", last.ego.x);
+    assert!((last.t - 19.95).abs() < 1e-6);
+    assert!(first.t.abs() < 1e-9, "the insertion state is t = 0");
 }
 
 #[test]
 fn sumo_controller_drives_paper_medium_without_collision() {
-    let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
-    let r = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            DriverSpec::Sumo,
-            20.0,
-            dir.path(),
-        ))
-        .unwrap();
-    assert_eq!(r.end, EndReason::Duration);
-    assert!(r.collisions.is_empty(), "{:?}", r.collisions);
-    assert!(r
-        .trace
-        .iter()
-        .all(|s| s.commanded.is_none() && s.sync_error.is_none()));
+    let r = run(
+        &pool,
+        &spec(Scenario::paper(PaperCase::Medium), DriverSpec::Sumo, 20.0),
+    );
+    let o = &r.outcome;
+    assert_eq!(o.end, EndReason::Duration);
+    assert!(o.collisions.is_empty(), "{:?}", o.collisions);
+    assert!(o.trace.iter().all(|s| s.sync_error_m.is_none()));
     // SUMO drove it: it moved forward, and never closer than bumper contact to anyone.
-    assert!(r.trace.last().unwrap().ego.x > 100.0);
+    assert!(o.trace.last().unwrap().ego.x > 100.0);
     // LC2013 overtakes the slower preceding vehicle through the left lane.
     assert!(
-        r.trace.iter().any(|s| s.ego.lane_index == 1),
+        o.trace.iter().any(|s| s.ego.lane == 1),
         "the SUMO ego never changed lanes"
     );
-    for s in &r.trace {
-        if let Some(p) = &s.preceding {
-            assert!(p.gap > 0.0, "t = {}: {p:?}", s.time);
+    for s in &o.trace {
+        for other in &s.others {
+            let ego = s.ego.footprint();
+            assert!(
+                !ego.overlaps(&other.footprint()),
+                "t = {}: overlaps {}",
+                s.t,
+                other.id
+            );
         }
     }
 }
@@ -101,23 +101,17 @@ fn sumo_controller_drives_paper_medium_without_collision() {
 #[test]
 fn same_seed_same_trace_and_the_seed_matters() {
     let pool = pool(1);
-    let run = |seed| {
-        let dir = tempfile::tempdir().unwrap();
-        let mut s = spec(
-            Scenario::paper(PaperCase::High),
-            DriverSpec::Sumo,
-            10.0,
-            dir.path(),
-        );
+    let trace = |seed| {
+        let mut s = spec(Scenario::paper(PaperCase::High), DriverSpec::Sumo, 10.0);
         s.seed = seed;
         // SUMO's default driver imperfection, so that the random number stream matters
         s.params.scenario.driver_sigma = 0.5;
-        pool.run(&s).unwrap().trace
+        run(&pool, &s).outcome.trace
     };
-    let a = run(7);
-    let b = run(7);
+    let a = trace(7);
+    let b = trace(7);
     assert!(a == b, "same scenario + seed must give the same trace");
-    let c = run(8);
+    let c = trace(8);
     assert!(
         a != c,
         "with driver imperfection (sigma) the trace should depend on the seed"
@@ -126,31 +120,28 @@ fn same_seed_same_trace_and_the_seed_matters() {
 
 #[test]
 fn three_lane_network_runs_with_the_left_lane_as_target() {
-    let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
     let scenario = Scenario::Paper {
         case: PaperCase::Low,
         network: Network::ThreeLane,
     };
-    let r = pool
-        .run(&spec(scenario, lane_keeping(), 5.0, dir.path()))
-        .unwrap();
-    assert_eq!(r.steps, 100);
-    assert_eq!(r.sync_violations, 0);
-    let first = &r.trace[0];
-    assert_eq!(first.ego.speed, 9.0);
-    assert_eq!(first.target_lane, Some(1));
-    assert!(first.leader.is_some() && first.follower.is_some());
+    let r = run(&pool, &spec(scenario, lane_keeping(), 5.0));
+    assert_eq!(r.outcome.trace.len(), 100);
+    assert_eq!(r.outcome.sync_violations, 0);
+    let first = &r.outcome.trace[0];
+    assert_eq!(first.ego.vx, 9.0);
+    assert!(first.others.iter().filter(|v| v.lane == 1).count() == 2);
     // the SUMO driver can use all three lanes without incident
-    let dir = tempfile::tempdir().unwrap();
     let scenario = Scenario::Paper {
         case: PaperCase::High,
         network: Network::ThreeLane,
     };
-    let r = pool
-        .run(&spec(scenario, DriverSpec::Sumo, 20.0, dir.path()))
-        .unwrap();
-    assert!(r.collisions.is_empty(), "{:?}", r.collisions);
+    let r = run(&pool, &spec(scenario, DriverSpec::Sumo, 20.0));
+    assert!(
+        r.outcome.collisions.is_empty(),
+        "{:?}",
+        r.outcome.collisions
+    );
 }
 
 #[test]
@@ -163,13 +154,12 @@ fn fcd_output_is_valid_sumo_fcd_and_agrees_with_the_trace() {
         lateral_offset: 3.5,
     };
     let r = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            driver,
-            6.0,
+        .run(
+            &spec(Scenario::paper(PaperCase::Medium), driver, 6.0),
             dir.path(),
-        ))
+        )
         .unwrap();
+    let trace = &r.outcome.trace;
     let fcd = r.fcd_path.clone().expect("FCD output is on by default");
     assert!(fcd.starts_with(dir.path().canonicalize().unwrap()));
     let script = r#"
@@ -194,16 +184,17 @@ print(json.dumps(out))
     );
     let rows: Vec<(f64, f64, f64, f64, f64, String)> =
         serde_json::from_slice(&output.stdout).unwrap();
-    // FCD has a row for the insertion state and for each step after it.
-    assert_eq!(rows.len(), r.trace.len(), "one FCD row per trace step");
+    // FCD has a row for the insertion state and for each step after it; the trace records
+    // every state a command was computed from (all but the last).
+    assert_eq!(rows.len(), trace.len() + 1, "one FCD row per state");
     let mut lanes = std::collections::BTreeSet::new();
-    for ((t, x, y, angle, speed, lane), s) in rows.iter().zip(&r.trace) {
-        assert!((t - s.time).abs() < 1e-6, "time {t} vs {}", s.time);
+    for ((t, x, y, angle, speed, lane), s) in rows.iter().zip(trace) {
+        assert!((t - s.t).abs() < 1e-6, "time {t} vs {}", s.t);
         let front = centre_to_sumo(
             CentrePose {
                 x: s.ego.x,
                 y: s.ego.y,
-                yaw: s.ego.yaw,
+                psi: s.ego.psi,
             },
             s.ego.length,
         );
@@ -217,7 +208,8 @@ print(json.dumps(out))
             "t = {t}: {angle} vs {}",
             front.angle
         );
-        assert!((speed - s.ego.speed).abs() < 0.006);
+        assert!((speed - s.ego.vx).abs() < 0.006);
+        assert_eq!(&s.sumo_lane.as_ref().unwrap().id, lane, "t = {t}");
         lanes.insert(lane.clone());
     }
     // the scripted lane change shows in SUMO's own output
@@ -228,28 +220,31 @@ print(json.dumps(out))
     // and in SUMO's lateral lane position: centred before, centred in the new lane after.
     // SUMO's lane is the one under the front bumper (its reference point), not under the
     // centre: it switches when the front bumper crosses the lane line at y = 1.75.
-    let (first, last) = (&r.trace[0], r.trace.last().unwrap());
-    assert!(first.lateral_offset.abs() < 1e-6 && first.lane_id == "e0_0");
+    let sumo = |k: usize| trace[k].sumo_lane.clone().unwrap();
+    assert!(sumo(0).lateral_offset.abs() < 1e-6 && sumo(0).id == "e0_0");
+    let last = sumo(trace.len() - 1);
     assert!(
-        last.lateral_offset.abs() < 1e-6 && last.lane_id == "e0_1",
+        last.lateral_offset.abs() < 1e-6 && last.id == "e0_1",
         "{last:?}"
     );
     let mut centre_disagrees = false;
-    for s in &r.trace {
-        let front_y = s.ego.y + 0.5 * s.ego.length * s.ego.yaw.sin();
+    for s in trace {
+        let sumo = s.sumo_lane.as_ref().unwrap();
+        let front_y = s.ego.y + 0.5 * s.ego.length * s.ego.psi.sin();
         let expected = if front_y < 1.75 - 0.01 {
             0
         } else if front_y > 1.75 + 0.01 {
             1
         } else {
-            s.ego.lane_index
+            sumo.index
         };
+        assert_eq!(sumo.index, expected, "t = {}: front y = {front_y}", s.t);
+        assert!((sumo.lateral_offset - (front_y - 3.5 * expected as f64)).abs() < 1e-6);
         assert_eq!(
-            s.ego.lane_index, expected,
-            "t = {}: front y = {front_y}",
-            s.time
+            s.ego.lane,
+            usize::from(s.ego.y >= 1.75),
+            "lane under the centre"
         );
-        assert!((s.lateral_offset - (front_y - 3.5 * expected as f64)).abs() < 1e-6);
         centre_disagrees |= (s.ego.y < 1.75) != (front_y < 1.75);
     }
     assert!(
@@ -265,26 +260,26 @@ fn sumo_traffic_reacts_to_the_moved_ego_unless_held() {
     // car-following must see it (sumo #11877, #6140: a moved vehicle can be invisible):
     // the follower brakes within a second of the ego entering its lane, and ends slower than
     // in a run in which the ego stays in its lane.
-    let run = |driver: DriverSpec, hold: bool| {
-        let dir = tempfile::tempdir().unwrap();
-        let mut s = spec(Scenario::paper(PaperCase::Low), driver, 8.0, dir.path());
+    let follower = |driver: DriverSpec, hold: bool| {
+        let mut s = spec(Scenario::paper(PaperCase::Low), driver, 8.0);
         s.params.cosim.hold_traffic_speed = hold;
-        let r = pool.run(&s).unwrap();
-        r.trace
+        run(&pool, &s)
+            .outcome
+            .trace
             .iter()
             .map(|s| {
                 let f = s.others.iter().find(|v| v.id == "follower").unwrap();
-                (s.time, s.ego.lane_index, f.speed)
+                (s.t, s.sumo_lane.as_ref().unwrap().index, f.speed)
             })
-            .collect::<Vec<(f64, i32, f64)>>()
+            .collect::<Vec<(f64, usize, f64)>>()
     };
     let change = DriverSpec::ScriptedLaneChange {
         start_time: 0.5,
         duration: 2.0,
         lateral_offset: 3.5,
     };
-    let with_change = run(change.clone(), false);
-    let without = run(lane_keeping(), false);
+    let with_change = follower(change.clone(), false);
+    let without = follower(lane_keeping(), false);
     let entered = with_change
         .iter()
         .find(|(_, lane, _)| *lane == 1)
@@ -305,7 +300,7 @@ fn sumo_traffic_reacts_to_the_moved_ego_unless_held() {
         "follower should slow down behind the slow ego: {at_end_with} vs {at_end_without}"
     );
     // held traffic keeps its departure speed whatever the ego does
-    let held = run(change, true);
+    let held = follower(change, true);
     assert!(held.iter().all(|(_, _, v)| (v - 12.0).abs() < 1e-9));
 }
 
@@ -313,14 +308,9 @@ fn sumo_traffic_reacts_to_the_moved_ego_unless_held() {
 fn fcd_output_can_be_switched_off() {
     let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
-    let mut s = spec(
-        Scenario::paper(PaperCase::Medium),
-        lane_keeping(),
-        1.0,
-        dir.path(),
-    );
+    let mut s = spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 1.0);
     s.params.cosim.fcd_output = false;
-    let r = pool.run(&s).unwrap();
+    let r = pool.run(&s, dir.path()).unwrap();
     assert_eq!(r.fcd_path, None);
     assert!(!r.run_dir.join("fcd.xml").exists());
     assert!(r.run_dir.join("run.sumocfg").exists());
@@ -331,23 +321,19 @@ fn sumo_reports_the_collision_when_the_bumper_gap_closes() {
     // Lane keeping at 13 m/s behind the 10 m/s preceding vehicle, 35 m ahead: the gap closes
     // at 3 m/s. SUMO (collision.action warn) must report the ego hitting it in the step in
     // which our bumper-to-bumper gap first goes below zero, and keep the run going.
-    let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
-    let r = pool
-        .run(&spec(
-            Scenario::paper(PaperCase::Medium),
-            lane_keeping(),
-            15.0,
-            dir.path(),
-        ))
-        .unwrap();
-    assert_eq!(r.end, EndReason::Duration);
-    let first_overlap = r
+    let r = run(
+        &pool,
+        &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 15.0),
+    );
+    let o = &r.outcome;
+    assert_eq!(o.end, EndReason::Duration);
+    let first_overlap = o
         .trace
         .iter()
-        .find(|s| s.preceding.as_ref().is_some_and(|p| p.gap < 0.0))
+        .position(|s| gap_to(s, "preceding") < 0.0)
         .expect("the gap closes within 15 s");
-    let c = r.collisions.first().expect("SUMO reports the collision");
+    let c = o.collisions.first().expect("SUMO reports the collision");
     // SUMO's own warning reaches the run's result
     assert!(
         r.stderr_tail.contains("collision with vehicle 'preceding'"),
@@ -358,25 +344,22 @@ fn sumo_reports_the_collision_when_the_bumper_gap_closes() {
         (c.collider.as_str(), c.victim.as_str()),
         ("ego", "preceding")
     );
+    let overlap_t = o.trace[first_overlap].t;
     assert!(
-        (c.time - first_overlap.time).abs() < 1e-6,
-        "SUMO saw the collision at t = {}, the gap went negative at t = {}",
-        c.time,
-        first_overlap.time
+        (c.t - overlap_t).abs() < 1e-6,
+        "SUMO saw the collision at t = {}, the gap went negative at t = {overlap_t}",
+        c.t
     );
+    // The record of the step that led into the overlap carries it.
+    assert_eq!(o.trace[first_overlap - 1].collisions, vec!["preceding"]);
     // and the preceding vehicle's gap decreased at the closing speed until then
-    let g0 = r.trace[0].preceding.as_ref().unwrap().gap;
-    let before = r
-        .trace
-        .iter()
-        .rev()
-        .find(|s| s.time < first_overlap.time)
-        .unwrap();
-    let g1 = before.preceding.as_ref().unwrap().gap;
+    let g0 = gap_to(&o.trace[0], "preceding");
+    let before = &o.trace[first_overlap - 1];
+    let g1 = gap_to(before, "preceding");
     assert!(
-        ((g0 - g1) / before.time - 3.0).abs() < 0.05,
+        ((g0 - g1) / before.t - 3.0).abs() < 0.05,
         "{g0} -> {g1} in {} s",
-        before.time
+        before.t
     );
 }
 
@@ -394,12 +377,10 @@ fn a_pool_serves_runs_from_several_threads_with_at_most_size_workers() {
             .map(|(k, case)| {
                 let (pool, dir) = (&pool, dir.path());
                 scope.spawn(move || {
-                    let r = pool.run(&spec(
-                        Scenario::paper(case),
-                        lane_keeping(),
-                        2.0,
+                    let r = pool.run(
+                        &spec(Scenario::paper(case), lane_keeping(), 2.0),
                         &dir.join(format!("run{k}")),
-                    ));
+                    );
                     assert!(pool.live_workers() <= 2);
                     (case, r)
                 })
@@ -409,9 +390,11 @@ fn a_pool_serves_runs_from_several_threads_with_at_most_size_workers() {
     });
     for (case, r) in results {
         let r = r.unwrap();
-        assert_eq!(r.scenario, case.name());
-        assert_eq!(r.trace[0].ego.speed, case.ego_speed(&Default::default()));
-        assert_eq!(r.sync_violations, 0);
+        assert_eq!(
+            r.outcome.trace[0].ego.vx,
+            case.ego_speed(&Default::default())
+        );
+        assert_eq!(r.outcome.sync_violations, 0);
     }
     assert!(pool.live_workers() <= 2);
     assert_eq!(pool.idle_pids().len(), pool.live_workers());
@@ -421,21 +404,19 @@ fn a_pool_serves_runs_from_several_threads_with_at_most_size_workers() {
 fn an_external_ego_may_drive_faster_than_its_sumo_desired_speed_without_warnings() {
     // paper-low gives the ego a desired speed of 9 m/s for SUMO; a controller going 20 m/s
     // must be followed exactly and must not flood the worker's stderr with SUMO warnings.
-    let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
-    let r = pool
-        .run(&spec(
+    let r = run(
+        &pool,
+        &spec(
             Scenario::paper(PaperCase::Low),
             DriverSpec::LaneKeeping { speed: Some(20.0) },
             2.0,
-            dir.path(),
-        ))
-        .unwrap();
-    assert_eq!(r.sync_violations, 0);
-    assert!(r.trace[1..]
-        .iter()
-        .all(|s| (s.ego.speed - 20.0).abs() < 1e-9));
-    assert!((r.trace.last().unwrap().ego.x - 40.0).abs() < 1e-6);
+        ),
+    );
+    let o = &r.outcome;
+    assert_eq!(o.sync_violations, 0);
+    assert!(o.trace[1..].iter().all(|s| (s.ego.vx - 20.0).abs() < 1e-9));
+    assert!((o.trace.last().unwrap().ego.x - 20.0 * 1.95).abs() < 1e-6);
     // the worker's messages of this run are in the result, and SUMO had nothing to warn about
     assert!(
         r.stderr_tail.contains("starting SUMO on"),

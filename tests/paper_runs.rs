@@ -1,30 +1,33 @@
+#![cfg(feature = "sumo")]
 //! The paper's decision making and controller on Table II, end to end: in real SUMO
 //! (through the real bridge and worker processes) and in the constant-speed world.
 
 mod common;
 
-use lcsim::cosim::scenario::{Network, PaperCase, Scenario};
 use lcsim::decision::Decision;
-use lcsim::params::Params;
-use lcsim::run::RunResult;
-use lcsim::runner::{execute, ControllerChoice, RunRequest, World};
-use std::ops::ControlFlow;
+use lcsim::params::{Network, PaperCase};
+use lcsim::record::RunResult;
+use lcsim::run::{execute, ControllerChoice, RunRequest, WorldKind as World};
+use lcsim::world::Scenario;
+use std::sync::atomic::AtomicBool;
 
 fn run(case: PaperCase, network: Network, world: World, controller: ControllerChoice) -> RunResult {
     let dir = tempfile::tempdir().unwrap();
     let pool = common::pool(1);
     let req = RunRequest {
-        scenario: Scenario::Paper { case, network },
+        scenario: Some(Scenario::Paper { case, network }.name()),
         world,
         controller,
-        seed: 0,
-        fixed_rho: None,
-        duration: 20.0,
-        params: Params::default(),
+        ..RunRequest::default()
     };
-    execute(&req, Some(&pool), dir.path().to_path_buf(), &mut |_, _| {
-        ControlFlow::Continue(())
-    })
+    let run = req.validate().unwrap();
+    execute(
+        &run,
+        Some(&pool),
+        dir.path(),
+        &mut |_| {},
+        &AtomicBool::new(false),
+    )
     .unwrap_or_else(|e| panic!("{case:?} {world:?} {controller:?}: {e}"))
     .result
 }
@@ -141,11 +144,10 @@ fn sumo_follows_the_controller_within_a_centimetre() {
         World::Sumo,
         ControllerChoice::CdtApfMpc,
     );
-    assert!(r.trace.len() >= 399);
+    assert_eq!(r.trace.len(), 400);
     let errors: Vec<f64> = r
         .trace
         .iter()
-        .skip(1)
         .map(|s| s.sync_error_m.expect("a sync error per commanded step"))
         .collect();
     let worst = errors.iter().cloned().fold(0.0, f64::max);

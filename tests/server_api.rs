@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! The API in-process (`tower::ServiceExt::oneshot`) with real runs of the decision core
 //! behind it: each endpoint's success and error paths.
 
@@ -92,7 +93,7 @@ async fn a_run_succeeds_with_params_summary_trace_and_fcd() {
         Method::POST,
         "/api/runs",
         Some(
-            json!({"scenario": "paper-medium", "controller": "apf-mpc", "seed": 7,
+            json!({"world": "kinematic", "scenario": "paper-medium", "controller": "apf-mpc", "seed": 7,
                     "duration_s": 12.5, "params": {"thresholds": {"a_max": 6.0}}}),
         ),
         None,
@@ -201,7 +202,7 @@ async fn fixed_aggressiveness_changes_the_outcome() {
             &router,
             Method::POST,
             "/api/runs",
-            Some(json!({"scenario": "paper-medium", "aggressiveness": rho})),
+            Some(json!({"world": "kinematic", "scenario": "paper-medium", "aggressiveness": rho})),
             None,
         )
         .await;
@@ -251,33 +252,48 @@ async fn bad_requests_get_our_json_errors() {
     assert_eq!(body["error"]["code"], "body_too_large");
 
     let cases = [
-        (json!({"scenario": "paper-medium", "sed": 1}), "sed"),
-        (json!({"scenario": "paper-medium", "seed": -1}), "seed"),
-        (json!({"scenario": "paper-medium", "seed": "one"}), "seed"),
-        (json!({"scenario": "nowhere"}), "scenario"),
+        (
+            json!({"world": "kinematic", "scenario": "paper-medium", "sed": 1}),
+            "sed",
+        ),
+        (
+            json!({"world": "kinematic", "scenario": "paper-medium", "seed": -1}),
+            "seed",
+        ),
+        (
+            json!({"world": "kinematic", "scenario": "paper-medium", "seed": "one"}),
+            "seed",
+        ),
+        (
+            json!({"world": "kinematic", "scenario": "nowhere"}),
+            "scenario",
+        ),
         (
             json!({"scenario": "paper-medium", "world": "kinematic", "controller": "sumo"}),
             "controller",
         ),
-        (json!({"scenario": "paper-medium@four-lane"}), "scenario"),
         (
-            json!({"scenario": "paper-medium", "controller": "pid"}),
+            json!({"world": "kinematic", "scenario": "paper-medium@four-lane"}),
+            "scenario",
+        ),
+        (
+            json!({"world": "kinematic", "scenario": "paper-medium", "controller": "pid"}),
             "controller",
         ),
         (
-            json!({"scenario": "paper-medium", "aggressiveness": 2}),
+            json!({"world": "kinematic", "scenario": "paper-medium", "aggressiveness": 2}),
             "aggressiveness",
         ),
         (
-            json!({"scenario": "paper-medium", "duration_s": 1e9}),
+            json!({"world": "kinematic", "scenario": "paper-medium", "duration_s": 1e9}),
             "duration_s",
         ),
         (
-            json!({"scenario": "paper-medium", "params": {"dpf": {"sigma_x": 0}}}),
+            json!({"world": "kinematic", "scenario": "paper-medium", "params": {"dpf": {"sigma_x": 0}}}),
             "params.dpf.sigma_x",
         ),
         (
-            json!({"scenario": "paper-medium", "params": {"nonsense": {}}}),
+            json!({"world": "kinematic", "scenario": "paper-medium", "params": {"nonsense": {}}}),
             "params.nonsense",
         ),
         (
@@ -346,7 +362,7 @@ async fn listing_is_paginated_and_filtered() {
             &router,
             Method::POST,
             "/api/runs",
-            Some(json!({"scenario": scenario, "duration_s": 2.0})),
+            Some(json!({"world": "kinematic", "scenario": scenario, "duration_s": 2.0})),
             None,
         )
         .await;
@@ -420,7 +436,7 @@ async fn cancel_queued_and_running_runs() {
             &router,
             Method::POST,
             "/api/runs",
-            Some(json!({"scenario": "paper-high"})),
+            Some(json!({"world": "kinematic", "scenario": "paper-high"})),
             None,
         )
     };
@@ -506,7 +522,7 @@ async fn a_full_queue_answers_429_with_retry_after() {
             &router,
             Method::POST,
             "/api/runs",
-            Some(json!({"scenario": "paper-low", "duration_s": 1.0})),
+            Some(json!({"world": "kinematic", "scenario": "paper-low", "duration_s": 1.0})),
             None,
         )
         .await;
@@ -535,7 +551,7 @@ async fn a_full_queue_answers_429_with_retry_after() {
         &router,
         Method::POST,
         "/api/sweeps",
-        Some(json!({"scenarios": ["paper-low", "paper-high"]})),
+        Some(json!({"world": "kinematic", "scenarios": ["paper-low", "paper-high"]})),
         None,
     )
     .await;
@@ -565,7 +581,7 @@ async fn a_run_over_the_time_limit_is_timed_out() {
         &router,
         Method::POST,
         "/api/runs",
-        Some(json!({"scenario": "paper-medium"})),
+        Some(json!({"world": "kinematic", "scenario": "paper-medium"})),
         None,
     )
     .await;
@@ -600,7 +616,7 @@ async fn a_token_guards_every_route_but_health() {
         &router,
         Method::POST,
         "/api/runs",
-        Some(json!({"scenario": "paper-low", "duration_s": 1.0})),
+        Some(json!({"world": "kinematic", "scenario": "paper-low", "duration_s": 1.0})),
         Some("s3cret"),
     )
     .await;
@@ -630,7 +646,7 @@ async fn a_sweep_runs_the_product_and_aggregates() {
         &router,
         Method::POST,
         "/api/sweeps",
-        Some(json!({
+        Some(json!({"world": "kinematic",
             "scenarios": ["paper-medium", "paper-low"],
             "controllers": ["cdt-apf-mpc", "apf-mpc"],
             "aggressiveness": ["auto", 0.9],
@@ -694,7 +710,7 @@ async fn a_sweep_runs_the_product_and_aggregates() {
         &router,
         Method::POST,
         "/api/sweeps",
-        Some(json!({"scenarios": ["paper-medium", "atlantis"]})),
+        Some(json!({"world": "kinematic", "scenarios": ["paper-medium", "atlantis"]})),
         None,
     )
     .await;
@@ -704,7 +720,7 @@ async fn a_sweep_runs_the_product_and_aggregates() {
         &router,
         Method::POST,
         "/api/sweeps",
-        Some(json!({"scenarios": ["paper-medium"], "seeds": (0..2000).collect::<Vec<u64>>()})),
+        Some(json!({"world": "kinematic", "scenarios": ["paper-medium"], "seeds": (0..2000).collect::<Vec<u64>>()})),
         None,
     )
     .await;
@@ -714,7 +730,7 @@ async fn a_sweep_runs_the_product_and_aggregates() {
         &router,
         Method::POST,
         "/api/sweeps",
-        Some(json!({"scenarios": ["paper-medium"], "controlers": ["sumo"]})),
+        Some(json!({"world": "kinematic", "scenarios": ["paper-medium"], "controlers": ["sumo"]})),
         None,
     )
     .await;

@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! Fault tests on the real `lcsim serve` binary: `kill -9` during runs, then a restart on
 //! the same SQLite file. (Killing a SUMO worker belongs to the co-simulation's worker
 //! pool: its executor reports it as `RunFailure::WorkerLost`, which
@@ -8,7 +9,10 @@ use server_support as common;
 
 use axum::http::Method;
 use common::*;
-use lcsim::server::{Progress, RunExecutor, RunFailure, RunOutput, RunSpec, ScenarioInfo};
+use lcsim::record::Progress;
+use lcsim::run::{Run, RunOutcome};
+use lcsim::server::{RunExecutor, RunFailure, ScenarioInfo};
+use lcsim::world::InvalidRun;
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -28,7 +32,7 @@ async fn kill_9_during_runs_then_restart() {
     // One run that finishes before the crash.
     let done: Value = http
         .post(format!("{base}/api/runs"))
-        .json(&json!({"scenario": "paper-medium"}))
+        .json(&json!({"world": "kinematic", "scenario": "paper-medium"}))
         .send()
         .await
         .unwrap()
@@ -60,7 +64,7 @@ async fn kill_9_during_runs_then_restart() {
     for seed in 0..20 {
         let body: Value = http
             .post(format!("{base}/api/runs"))
-            .json(&json!({"scenario": "paper-high", "duration_s": 600, "seed": seed}))
+            .json(&json!({"world": "kinematic", "scenario": "paper-high", "duration_s": 600, "seed": seed}))
             .send()
             .await
             .unwrap()
@@ -160,7 +164,7 @@ async fn kill_9_during_runs_then_restart() {
     // The restarted server works.
     let body: Value = http
         .post(format!("{base}/api/runs"))
-        .json(&json!({"scenario": "paper-low", "duration_s": 2}))
+        .json(&json!({"world": "kinematic", "scenario": "paper-low", "duration_s": 2}))
         .send()
         .await
         .unwrap()
@@ -181,15 +185,15 @@ impl RunExecutor for LosesOneWorker {
     fn scenarios(&self) -> Vec<ScenarioInfo> {
         self.inner.scenarios()
     }
-    fn validate(&self, spec: &RunSpec) -> Result<(), lcsim::server::ApiError> {
+    fn validate(&self, spec: &Run) -> Result<(), InvalidRun> {
         self.inner.validate(spec)
     }
     fn execute(
         &self,
-        spec: &RunSpec,
+        spec: &Run,
         progress: &mut dyn FnMut(&Progress),
         cancel: &AtomicBool,
-    ) -> Result<RunOutput, RunFailure> {
+    ) -> Result<RunOutcome, RunFailure> {
         match self.calls.fetch_add(1, Ordering::SeqCst) {
             0 => Err(RunFailure::WorkerLost(
                 "sumo worker 0 exited with signal 9".into(),
@@ -214,7 +218,7 @@ async fn a_lost_worker_fails_the_run_and_the_server_goes_on() {
             &router,
             Method::POST,
             "/api/runs",
-            Some(json!({"scenario": "paper-medium"})),
+            Some(json!({"world": "kinematic", "scenario": "paper-medium"})),
             None,
         )
         .await;
@@ -248,7 +252,7 @@ async fn sigterm_shuts_down_cleanly() {
     for seed in 0..5 {
         let body: Value = http
             .post(format!("{base}/api/runs"))
-            .json(&json!({"scenario": "paper-high", "duration_s": 600, "seed": seed}))
+            .json(&json!({"world": "kinematic", "scenario": "paper-high", "duration_s": 600, "seed": seed}))
             .send()
             .await
             .unwrap()

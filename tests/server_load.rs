@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! Load on the real binary: 200 runs submitted at once, with a queue that takes them all
 //! and with one that refuses the excess. No run is lost or stuck, the queue never grows
 //! past its limit, and the process's memory stays bounded.
@@ -19,7 +20,7 @@ async fn submit_all(http: &reqwest::Client, base: &str, duration_s: f64) -> (Vec
         async move {
             let res = http
                 .post(url)
-                .json(&json!({"scenario": "paper-medium", "seed": seed, "duration_s": duration_s}))
+                .json(&json!({"world": "kinematic", "scenario": "paper-medium", "seed": seed, "duration_s": duration_s}))
                 .send()
                 .await
                 .unwrap();

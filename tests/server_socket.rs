@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! The API over a real TCP socket (127.0.0.1:0) with reqwest: runs, live server-sent
 //! events, and error paths as a remote client sees them.
 
@@ -17,7 +18,7 @@ async fn a_run_over_the_socket_with_live_events() {
 
     let res = http
         .post(format!("{base}/api/runs"))
-        .json(&json!({"scenario": "paper-medium"}))
+        .json(&json!({"world": "kinematic", "scenario": "paper-medium"}))
         .send()
         .await
         .unwrap();
@@ -129,7 +130,7 @@ async fn errors_over_the_socket() {
     assert_eq!(res.status(), 415);
 
     let res = auth(http.post(format!("{base}/api/runs")))
-        .json(&json!({"scenario": "paper-medium", "colour": "red"}))
+        .json(&json!({"world": "kinematic", "scenario": "paper-medium", "colour": "red"}))
         .send()
         .await
         .unwrap();
@@ -147,7 +148,7 @@ async fn errors_over_the_socket() {
     assert_eq!(res.headers()["content-type"], "application/json");
 
     let res = auth(http.post(format!("{base}/api/runs")))
-        .json(&json!({"scenario": "paper-low", "duration_s": 1}))
+        .json(&json!({"world": "kinematic", "scenario": "paper-low", "duration_s": 1}))
         .send()
         .await
         .unwrap();

@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! The API with real SUMO behind it: runs on worker processes of the real binary, and a
 //! worker killed with SIGKILL in the middle of a run.
 

@@ -1,3 +1,4 @@
+#![cfg(feature = "sumo")]
 //! The committed networks are what netconvert builds from their plain-XML sources, and SUMO
 //! loads them with the geometry the scenarios assume.
 

@@ -1,12 +1,14 @@
+#![cfg(feature = "sumo")]
 //! The worker process on its own: Python starts from the venv whatever `$PATH` says, and
 //! SUMO printing to stdout cannot corrupt the protocol.
 
 mod common;
 
 use common::{spec, venv_python};
-use lcsim::cosim::protocol::{read_message, write_message, Reply, Request};
-use lcsim::cosim::scenario::prepare;
-use lcsim::cosim::{DriverSpec, PaperCase, Scenario};
+use lcsim::params::PaperCase;
+use lcsim::sumo::protocol::{read_message, write_message, Reply, Request};
+use lcsim::sumo::scenario::prepare;
+use lcsim::world::{DriverSpec, Scenario};
 use std::io::{BufReader, BufWriter};
 use std::process::{Command, Stdio};
 
@@ -16,12 +18,14 @@ fn worker_starts_without_path_and_keeps_sumo_stdout_off_the_protocol() {
     // (build.rs), which is this checkout's.
     assert!(venv_python().exists(), "run `make setup` first");
     let dir = tempfile::tempdir().unwrap();
-    let job = prepare(&spec(
-        Scenario::paper(PaperCase::Medium),
-        DriverSpec::LaneKeeping { speed: None },
-        1.0,
+    let job = prepare(
+        &spec(
+            Scenario::paper(PaperCase::Medium),
+            DriverSpec::LaneKeeping { speed: None },
+            1.0,
+        ),
         dir.path(),
-    ))
+    )
     .unwrap();
     // Make SUMO chatty on stdout.
     let cfg = std::fs::read_to_string(&job.sim.sumocfg).unwrap();
@@ -51,12 +55,12 @@ fn worker_starts_without_path_and_keeps_sumo_stdout_off_the_protocol() {
     write_message(&mut input, &Request::Run(Box::new(job))).unwrap();
     let done = loop {
         match read_message::<_, Reply>(&mut output, &mut line) {
-            Ok(Reply::Progress { .. }) => continue,
+            Ok(Reply::Progress(_)) => continue,
             other => break other,
         }
     };
     match done {
-        Ok(Reply::Done(r)) => assert_eq!(r.steps, 20),
+        Ok(Reply::Done(r)) => assert_eq!(r.outcome.trace.len(), 20),
         other => panic!(
             "expected Done, got {:?}; stderr: {}",
             other.err(),

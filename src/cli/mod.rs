@@ -32,7 +32,8 @@ pub enum Command {
     Calibrate(params_cmd::CalibrateArgs),
     /// Run a scenario (Table II or your own SUMO files) and summarise it.
     Run(Box<run::RunArgs>),
-    /// A co-simulation worker process, started by lcsim's own pool (src/cosim/pool.rs).
+    /// A co-simulation worker process, started by lcsim's own pool (src/sumo/pool.rs).
+    #[cfg(feature = "sumo")]
     #[command(hide = true)]
     Worker,
     /// Run the REST/JSON co-simulation server (runs, sweeps, results, live progress).
@@ -86,6 +87,7 @@ pub fn main() -> ExitCode {
         Command::Params(args) => params_cmd::run_params(args),
         Command::Calibrate(args) => params_cmd::run_calibrate(args),
         Command::Run(args) => run::run(*args),
+        #[cfg(feature = "sumo")]
         Command::Worker => return lcsim::sumo::worker::worker_main(),
         Command::Serve(args) => serve::run(args),
     };

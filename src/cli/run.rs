@@ -3,6 +3,7 @@
 use super::{print_json, CliError};
 use lcsim::record::Summary;
 use lcsim::run::{execute, Run, RunError, RunRequest, WorldKind};
+#[cfg(feature = "sumo")]
 use lcsim::sumo::{CosimError, FailureKind, Pool, PoolConfig};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -41,12 +42,15 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             temp.path().to_path_buf()
         }
     };
+    #[cfg(feature = "sumo")]
     let pool = match run.world {
         WorldKind::Sumo => Some(Pool::new(
             PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?,
         )),
         WorldKind::Kinematic => None,
     };
+    #[cfg(not(feature = "sumo"))]
+    let pool = None;
 
     let show = std::io::stderr().is_terminal() && !args.json;
     let total = run.spec.duration_s;
@@ -107,10 +111,15 @@ fn run_error(e: RunError) -> CliError {
     match e {
         RunError::Invalid(e) => CliError::Usage(format!("--{}: {}", flag_of(&e.field), e.message)),
         // The run's own inputs (files, ego id) were refused: the user's to fix.
+        #[cfg(feature = "sumo")]
         RunError::Sumo(CosimError::Run {
             kind: FailureKind::Config | FailureKind::Sumo,
             ..
         }) => CliError::Usage(e.to_string()),
+        RunError::NoSumo => CliError::Usage(format!(
+            "{}: this lcsim was built without the `sumo` feature; use --world kinematic",
+            RunError::NoSumo
+        )),
         other => CliError::Internal(other.to_string()),
     }
 }

@@ -3,9 +3,11 @@
 //! computed from the trace alone, the CLI and the server store it.
 
 mod fcd;
+mod result;
 pub mod summary;
 pub mod trace;
 
 pub use fcd::fcd_export;
 pub use summary::{summarise, StepTimes, Summary};
-pub use trace::{CorridorSample, EgoSample, EndReason, Progress, RunResult, SumoLane, TraceStep};
+pub use result::RunResult;
+pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};

@@ -174,8 +174,8 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
 mod tests {
     use super::*;
     use crate::decision::{DecisionInput, DecisionMaker};
-    use crate::params::Params;
     use crate::geometry::Vehicle;
+    use crate::params::Params;
     use crate::record::EgoSample;
 
     fn step(t: f64, ego_y: f64, r: f64, other_x: f64, collide: bool, time_us: f64) -> TraceStep {

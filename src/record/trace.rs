@@ -1,10 +1,8 @@
-//! The record of a run: one [`TraceStep`] per step of the loop (whatever the world or the
-//! driver), and the [`RunResult`] that `result.json` holds.
+//! The record of a run: one [`TraceStep`] per step of the loop, whatever the world or the
+//! driver, and the [`Progress`] a running run reports.
 
-use super::summary::Summary;
 use crate::decision::{DecisionOutput, Neighbour};
 use crate::geometry::{Footprint, Vehicle};
-use crate::params::Params;
 use serde::{Deserialize, Serialize};
 
 /// The ego at one step: the state of the 3-DOF model (centre of mass, SI) and the inputs
@@ -120,33 +118,6 @@ pub enum EndReason {
     Duration,
     /// The ego left the network (end of its route).
     EgoLeft,
-}
-
-/// What `result.json` holds, and what the server stores of a run.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RunResult {
-    /// lcsim's version, so a result can be traced to the code that made it.
-    pub lcsim_version: String,
-    /// The scenario's name (`paper-medium`, `custom`, ...).
-    pub scenario: String,
-    /// `cdt-apf-mpc`, `apf-mpc` or `sumo`.
-    pub controller: String,
-    /// `sumo` or `kinematic`.
-    pub world: String,
-    /// The run's seed (SUMO's `--seed`).
-    pub seed: u32,
-    /// rho_e fixed by the run instead of estimated, if any.
-    pub fixed_rho_e: Option<f64>,
-    /// SUMO's version, for SUMO runs.
-    pub sumo_version: Option<String>,
-    /// Why the run stopped.
-    pub end: EndReason,
-    /// The exact parameter set the run used.
-    pub params: Params,
-    /// The figures the run is judged by, computed from `trace`.
-    pub summary: Summary,
-    /// One entry per step.
-    pub trace: Vec<TraceStep>,
 }
 
 /// Where a running run is, as the CLI's progress bar and the server's event stream show it.

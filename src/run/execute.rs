@@ -2,12 +2,23 @@
 
 use super::request::{Run, WorldKind};
 use crate::record::{summarise, Progress, RunResult, TraceStep};
-use crate::sumo::{CosimError, Pool};
+#[cfg(feature = "sumo")]
+use crate::sumo::CosimError;
 use crate::world::constant_speed::{ConstantSpeedWorld, Scene};
 use crate::world::{simulate, InvalidRun, LoopError, Outcome, Scenario};
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The SUMO worker pool that runs SUMO runs.
+#[cfg(feature = "sumo")]
+pub use crate::sumo::Pool as SumoPool;
+
+/// Without the `sumo` feature there is no SUMO pool: a type with no values, so that
+/// `Option<&SumoPool>` is always `None`.
+#[cfg(not(feature = "sumo"))]
+#[derive(Debug)]
+pub enum SumoPool {}
 
 /// A finished run.
 #[derive(Debug, Clone)]
@@ -28,6 +39,7 @@ pub enum RunError {
     #[error("cancelled")]
     Cancelled,
     /// The co-simulation failed (SUMO refused a file, a worker died, ...).
+    #[cfg(feature = "sumo")]
     #[error(transparent)]
     Sumo(#[from] CosimError),
     /// The driver failed (the decision core refused the world's state, ...).
@@ -52,7 +64,7 @@ pub enum RunError {
 /// [`RunError::Cancelled`] (at the next step, or the next progress event of a SUMO run).
 pub fn execute(
     run: &Run,
-    pool: Option<&Pool>,
+    pool: Option<&SumoPool>,
     run_dir: &Path,
     progress: &mut dyn FnMut(&Progress),
     cancel: &AtomicBool,
@@ -96,6 +108,12 @@ pub fn execute(
             })?;
             (outcome, None, None)
         }
+        #[cfg(not(feature = "sumo"))]
+        WorldKind::Sumo => {
+            let _ = pool;
+            return Err(RunError::NoSumo);
+        }
+        #[cfg(feature = "sumo")]
         WorldKind::Sumo => {
             let pool = pool.ok_or(RunError::NoSumo)?;
             let result = pool

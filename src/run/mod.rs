@@ -4,8 +4,8 @@
 mod execute;
 mod request;
 
-pub use execute::{execute, RunError, RunOutcome};
+pub use execute::{execute, RunError, RunOutcome, SumoPool};
 pub use request::{
-    params_error, Aggressiveness, ControllerChoice, Run, RunRequest, WorldKind,
-    DEFAULT_DURATION_S, MAX_XML_BYTES,
+    params_error, Aggressiveness, ControllerChoice, Run, RunRequest, WorldKind, DEFAULT_DURATION_S,
+    MAX_XML_BYTES,
 };

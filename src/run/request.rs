@@ -175,7 +175,9 @@ fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
                 .minimum(Some(0.0))
                 .maximum(Some(1.0)),
         )
-        .description(Some("`\"auto\"` (the fuzzy estimate) or a fixed rho_e in [0, 1]"))
+        .description(Some(
+            "`\"auto\"` (the fuzzy estimate) or a fixed rho_e in [0, 1]",
+        ))
         .build()
         .into()
 }
@@ -352,7 +354,7 @@ impl RunRequest {
             if !(0.0..=1.0).contains(&r) {
                 return Err(InvalidRun::new(
                     "aggressiveness",
-                    format!("`aggressiveness` must be \"auto\" or lie in [0, 1], got {r}"),
+                    format!("`aggressiveness` (a fixed rho_e) must be \"auto\" or lie in [0, 1], got {r}"),
                 ));
             }
         }

@@ -5,8 +5,9 @@
 use super::executor::{RunExecutor, RunFailure, ScenarioInfo};
 use crate::params::{Network, PaperCase, Params};
 use crate::record::{fcd_export, Progress};
-use crate::run::{self, Run, RunError, RunOutcome, WorldKind};
-use crate::sumo::{CosimError, Pool};
+use crate::run::{self, Run, RunError, RunOutcome, SumoPool, WorldKind};
+#[cfg(feature = "sumo")]
+use crate::sumo::CosimError;
 use crate::world::{InvalidRun, Scenario};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -15,7 +16,7 @@ use std::sync::Arc;
 /// The executor of `lcsim serve`: SUMO runs go to `pool` (one simulation per worker
 /// process), constant-speed runs execute on the calling (blocking) thread.
 pub struct LcsimExecutor {
-    pool: Option<Arc<Pool>>,
+    pool: Option<Arc<SumoPool>>,
     /// Where each SUMO run's files (net, routes, .sumocfg, fcd.xml) are written; a run's
     /// directory is removed once its FCD output has been read into the store.
     runs_dir: PathBuf,
@@ -27,7 +28,7 @@ static RUN_DIRS: AtomicU64 = AtomicU64::new(0);
 
 impl LcsimExecutor {
     /// `pool` None: only the constant-speed world is served (SUMO runs answer 422).
-    pub fn new(pool: Option<Arc<Pool>>, runs_dir: PathBuf) -> Self {
+    pub fn new(pool: Option<Arc<SumoPool>>, runs_dir: PathBuf) -> Self {
         LcsimExecutor { pool, runs_dir }
     }
 }
@@ -100,6 +101,7 @@ impl RunExecutor for LcsimExecutor {
                 Ok(o)
             }
             Err(RunError::Cancelled) => Err(RunFailure::Cancelled),
+            #[cfg(feature = "sumo")]
             Err(RunError::Sumo(e @ CosimError::WorkerDied { .. })) => {
                 Err(RunFailure::WorkerLost(e.to_string()))
             }

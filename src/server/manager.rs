@@ -8,9 +8,9 @@
 
 use super::error::ApiError;
 use super::executor::{RunExecutor, RunFailure};
+use super::store::{Finish, NewRun, RunStatus, Store};
 use crate::record::Progress;
 use crate::run::Run;
-use super::store::{Finish, NewRun, RunStatus, Store};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::{HashMap, VecDeque};

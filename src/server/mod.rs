@@ -144,16 +144,20 @@ impl AppState {
 /// The executor of `lcsim serve`: SUMO runs on a pool of `config.workers` worker
 /// processes of this binary, constant-speed runs in-process. SUMO's run files go to a
 /// folder next to the database.
+/// Without the `sumo` feature, the constant-speed world only.
 pub fn default_executor(config: &ServerConfig) -> Result<Arc<dyn RunExecutor>, ServeError> {
-    let mut pool = crate::sumo::PoolConfig::from_current_exe()
-        .map_err(|e| ServeError::Config(format!("cannot set up the SUMO workers: {e}")))?;
-    pool.size = config.workers.max(1);
+    #[cfg(feature = "sumo")]
+    let pool = {
+        let mut pool = crate::sumo::PoolConfig::from_current_exe()
+            .map_err(|e| ServeError::Config(format!("cannot set up the SUMO workers: {e}")))?;
+        pool.size = config.workers.max(1);
+        Some(Arc::new(crate::sumo::Pool::new(pool)))
+    };
+    #[cfg(not(feature = "sumo"))]
+    let pool = None;
     let mut runs_dir = config.db.clone().into_os_string();
     runs_dir.push(".runs");
-    Ok(Arc::new(LcsimExecutor::new(
-        Some(Arc::new(crate::sumo::Pool::new(pool))),
-        PathBuf::from(runs_dir),
-    )))
+    Ok(Arc::new(LcsimExecutor::new(pool, PathBuf::from(runs_dir))))
 }
 
 /// Refuse to listen beyond loopback without a token.

@@ -4,12 +4,12 @@
 //! test checks that the OpenAPI document lists exactly these (method, path) pairs.
 
 use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
-use crate::run::RunRequest;
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
 use super::executor::ScenarioInfo;
 use super::manager::{Cancel, FinalEvent, ManagerStats};
 use super::store::{NewRun, RunRow, RunStatus};
 use super::AppState;
+use crate::run::RunRequest;
 use axum::extract::{Path, Request, State};
 use axum::http::{header, HeaderValue, Method, StatusCode};
 use axum::middleware::Next;

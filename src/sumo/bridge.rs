@@ -6,8 +6,8 @@
 
 use super::frames::SumoPose;
 use super::sim::{SimStart, SimState, SumoCommand, SumoEgoLane, SumoVehicle};
-use crate::world::Collision;
 use super::{python, CosimError, FailureKind};
+use crate::world::Collision;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
 use std::ffi::CString;

@@ -25,8 +25,8 @@ pub mod worker;
 pub use pool::{Pool, PoolConfig, RunEvent};
 
 use crate::world::Outcome;
-use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 
 /// A SUMO run that finished: the loop's outcome and what only SUMO knows.
 #[derive(Debug, Clone, Serialize, Deserialize)]

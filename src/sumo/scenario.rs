@@ -164,7 +164,14 @@ pub fn paper_routes(case: PaperCase, p: &ScenarioParams) -> String {
     let mut vehicles: Vec<(&str, usize, f64, f64)> = p
         .table_ii()
         .iter()
-        .map(|v| (v.id, v.lane, ego_front + p.centre_offset(v.gap, len), v.speed))
+        .map(|v| {
+            (
+                v.id,
+                v.lane,
+                ego_front + p.centre_offset(v.gap, len),
+                v.speed,
+            )
+        })
         .collect();
     vehicles.push((EGO_ID, 0, ego_front, case.ego_speed(p)));
     vehicles.sort_by(|a, b| a.2.total_cmp(&b.2));

@@ -12,12 +12,12 @@ use super::sumo_world::SumoWorld;
 use super::{CosimError, FailureKind, SumoOutcome};
 use crate::record::Progress;
 use crate::world::{simulate, LoopError};
-use std::ops::ControlFlow;
-use std::time::Instant;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
+use std::ops::ControlFlow;
 use std::os::fd::FromRawFd;
 use std::process::ExitCode;
+use std::time::Instant;
 
 fn failure(e: &CosimError) -> Reply {
     match e {

@@ -352,7 +352,9 @@ mod tests {
 
     #[test]
     fn driver_specs_check_and_serialise() {
-        assert!(DriverSpec::LaneKeeping { speed: Some(-1.0) }.check().is_err());
+        assert!(DriverSpec::LaneKeeping { speed: Some(-1.0) }
+            .check()
+            .is_err());
         assert!(DriverSpec::LaneKeeping { speed: Some(3.0) }.check().is_ok());
         let json = serde_json::to_string(&DriverSpec::Sumo).unwrap();
         assert_eq!(json, r#"{"kind":"sumo"}"#);

@@ -80,10 +80,12 @@ fn run_loop<W: World>(
     let mut previous_psi: Option<f64> = None;
     for _ in 0..steps {
         let started = Instant::now();
-        let step = driver.step(&current, dt).map_err(|reason| LoopError::Driver {
-            t: current.t,
-            reason,
-        })?;
+        let step = driver
+            .step(&current, dt)
+            .map_err(|reason| LoopError::Driver {
+                t: current.t,
+                reason,
+            })?;
         let step_time_us = started.elapsed().as_secs_f64() * 1e6;
         check_command(&step.command, current.t)?;
         let next = world.step(&step.command).map_err(LoopError::World)?;

@@ -250,7 +250,10 @@ mod tests {
                 assert_eq!(Scenario::from_name(&s.name()), Ok(s));
             }
         }
-        assert_eq!(Scenario::from_name("paper-extreme").unwrap_err().field, "scenario");
+        assert_eq!(
+            Scenario::from_name("paper-extreme").unwrap_err().field,
+            "scenario"
+        );
         assert!(Scenario::from_name("paper-low@four-lane")
             .unwrap_err()
             .message

@@ -5,10 +5,10 @@
 use axum::body::Body;
 use axum::http::{header, Method, Request, StatusCode};
 use axum::Router;
-use lcsim::server::{
-    AppState, LcsimExecutor, Progress, RunExecutor, RunFailure, RunOutput, RunSpec, ScenarioInfo,
-    ServerConfig,
-};
+use lcsim::record::Progress;
+use lcsim::run::{Run, RunOutcome};
+use lcsim::server::{AppState, LcsimExecutor, RunExecutor, RunFailure, ScenarioInfo, ServerConfig};
+use lcsim::world::InvalidRun;
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -34,10 +34,10 @@ pub fn app_with(executor: Arc<dyn RunExecutor>, config: &ServerConfig) -> (AppSt
 /// The server's real executor: SUMO runs on worker processes of this crate's `lcsim`
 /// binary with the venv's libsumo, constant-speed runs in-process.
 pub fn executor() -> LcsimExecutor {
-    let mut pool = lcsim::cosim::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 2);
+    let mut pool = lcsim::sumo::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 2);
     pool.python = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
     let runs = std::env::temp_dir().join(format!("lcsim-test-runs-{}", std::process::id()));
-    LcsimExecutor::new(Some(Arc::new(lcsim::cosim::Pool::new(pool))), runs)
+    LcsimExecutor::new(Some(Arc::new(lcsim::sumo::Pool::new(pool))), runs)
 }
 
 pub fn app(config: &ServerConfig) -> (AppState, Router) {
@@ -144,15 +144,15 @@ impl RunExecutor for GatedExecutor {
     fn scenarios(&self) -> Vec<ScenarioInfo> {
         self.inner.scenarios()
     }
-    fn validate(&self, spec: &RunSpec) -> Result<(), lcsim::server::ApiError> {
+    fn validate(&self, spec: &Run) -> Result<(), InvalidRun> {
         self.inner.validate(spec)
     }
     fn execute(
         &self,
-        spec: &RunSpec,
+        spec: &Run,
         progress: &mut dyn FnMut(&Progress),
         cancel: &AtomicBool,
-    ) -> Result<RunOutput, RunFailure> {
+    ) -> Result<RunOutcome, RunFailure> {
         let mut first = true;
         let gate = self.gate.clone();
         self.inner.execute(

@@ -1,0 +1,33 @@
+//! The [`RunResult`] that `result.json` holds: what the run was, its summary and its trace.
+
+use super::summary::Summary;
+use super::trace::{EndReason, TraceStep};
+use crate::params::Params;
+use serde::{Deserialize, Serialize};
+
+/// What `result.json` holds, and what the server stores of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunResult {
+    /// lcsim's version, so a result can be traced to the code that made it.
+    pub lcsim_version: String,
+    /// The scenario's name (`paper-medium`, `custom`, ...).
+    pub scenario: String,
+    /// `cdt-apf-mpc`, `apf-mpc` or `sumo`.
+    pub controller: String,
+    /// `sumo` or `kinematic`.
+    pub world: String,
+    /// The run's seed (SUMO's `--seed`).
+    pub seed: u32,
+    /// rho_e fixed by the run instead of estimated, if any.
+    pub fixed_rho_e: Option<f64>,
+    /// SUMO's version, for SUMO runs.
+    pub sumo_version: Option<String>,
+    /// Why the run stopped.
+    pub end: EndReason,
+    /// The exact parameter set the run used.
+    pub params: Params,
+    /// The figures the run is judged by, computed from `trace`.
+    pub summary: Summary,
+    /// One entry per step.
+    pub trace: Vec<TraceStep>,
+}
