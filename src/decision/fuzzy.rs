@@ -17,8 +17,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Level {
+    /// Type A: cautious, prefers to stay in its lane.
     Low,
+    /// Type B: normal, changes lanes when the risk is low.
     Medium,
+    /// Type C: aggressive, accepts risk for speed and shorter travel time.
     High,
 }
 
@@ -177,15 +180,20 @@ pub fn level_of(p: &AggressivenessParams, rho_e: f64) -> Level {
 /// One calibration target: the inputs of a case and the rho_e it should give.
 #[derive(Debug, Clone, Copy)]
 pub struct CalibrationCase {
+    /// U0, the preceding car's initial field on the ego, Eq. (3) (dimensionless).
     pub u0: f64,
+    /// v_e0, the ego's initial speed (m/s).
     pub v0: f64,
+    /// The rho_e this case should give, in [0, 1].
     pub rho_e: f64,
 }
 
 /// The outcome of [`calibrate`].
 #[derive(Debug, Clone, Serialize)]
 pub struct Calibration {
+    /// Fitted centres of the five potential-field terms VS .. VL (dimensionless).
     pub field_centres: [f64; 5],
+    /// Fitted centres of the five velocity terms VL .. VH (m/s).
     pub velocity_centres: [f64; 5],
     /// Largest |rho_e - target| over the cases with the returned breakpoints.
     pub max_error: f64,

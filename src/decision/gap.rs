@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 /// A vehicle next to the ego: its gap to the ego (m, bumper to bumper) and its speed (m/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GapSide {
+    /// Bumper-to-bumper gap to the ego (m).
     pub gap: f64,
+    /// Speed along the road (m/s).
     pub speed: f64,
 }
 

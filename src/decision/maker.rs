@@ -63,7 +63,9 @@ pub struct DecisionInput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Decision {
+    /// Stay in the current lane.
     LaneKeep,
+    /// Move to the target lane.
     LaneChange,
 }
 
@@ -76,7 +78,14 @@ pub enum Phase {
     /// Lane keeping decided at point C for the current encounter.
     KeepingLane,
     /// A lane change from `from` to `to`, decided at `since` (s).
-    ChangingLanes { from: usize, to: usize, since: f64 },
+    ChangingLanes {
+        /// Lane the ego leaves.
+        from: usize,
+        /// Lane the ego moves into.
+        to: usize,
+        /// Simulation time at which the change was decided (s).
+        since: f64,
+    },
 }
 
 /// One step's output: the decision and every quantity behind it.
@@ -84,19 +93,27 @@ pub enum Phase {
 pub struct DecisionOutput {
     /// Simulation time (s).
     pub t: f64,
+    /// The manoeuvre decided this step.
     pub decision: Decision,
     /// The lane the ego should drive in (the target lane during a lane change).
     pub drive_lane: usize,
+    /// State of the state machine after this step.
     pub phase: Phase,
+    /// LC_intention: the ego closes in and the gap is at or below d_B (U >= U_B).
     pub lc_intention: bool,
+    /// LC_safety: the target-lane gap is accepted, P(LC) > 1 - P(LC) of Eq. (7).
     pub lc_safety: bool,
+    /// LK_safety: lane keeping is decided and safe to hold.
     pub lk_safety: bool,
     /// rho_e; `None` until the first encounter (no preceding car seen yet).
     pub rho_e: Option<f64>,
+    /// The aggressiveness level of rho_e; `None` until the first encounter.
     pub level: Option<Level>,
     /// The preceding car's field on the ego, Eq. (3); `None` without a preceding car.
     pub u: Option<f64>,
+    /// U_B of Eq. (4), the intention threshold of the current encounter.
     pub u_b: Option<f64>,
+    /// U_C of Eq. (5), the lane-keeping threshold of the current encounter.
     pub u_c: Option<f64>,
     /// The current gap to the preceding car (m).
     pub d_pe: Option<f64>,
@@ -112,8 +129,11 @@ pub struct DecisionOutput {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid decision input: {field} = {value} ({reason})")]
 pub struct InputError {
+    /// Name of the offending input field.
     pub field: &'static str,
+    /// The value that was refused.
     pub value: f64,
+    /// Why it was refused (e.g. "must be finite").
     pub reason: &'static str,
 }
 

@@ -27,7 +27,9 @@ use serde::Serialize;
 /// The personalised quantities of one initial situation (what `lcsim estimate` prints).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CaseEstimate {
+    /// rho_e in [0, 1], the estimated aggressiveness.
     pub rho_e: f64,
+    /// The aggressiveness level rho_e falls in.
     pub level: Level,
     /// U0, the preceding car's initial field on the ego, Eq. (3).
     pub u0: f64,

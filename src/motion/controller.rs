@@ -39,9 +39,15 @@ pub enum Fallback {
     /// No corridor for the requested manoeuvre: the command keeps the current lane.
     NoCorridor(CorridorError),
     /// The QP failed (Clarabel status given): the previous plan, shifted.
-    ShiftedPlan { status: String },
+    ShiftedPlan {
+        /// Clarabel's status of the failed solve.
+        status: String,
+    },
     /// The QP failed and there was no previous plan: hold the steering and brake.
-    Braking { status: String },
+    Braking {
+        /// Clarabel's status of the failed solve.
+        status: String,
+    },
     /// The ego state was not finite: steer straight and brake.
     InvalidState,
 }
@@ -79,6 +85,7 @@ pub struct Controller {
 }
 
 impl Controller {
+    /// A controller of `kind` with no previous plan.
     pub fn new(kind: ControllerKind, cfg: MotionConfig) -> Self {
         Self {
             kind,
@@ -88,10 +95,12 @@ impl Controller {
         }
     }
 
+    /// Which controller this is.
     pub fn kind(&self) -> ControllerKind {
         self.kind
     }
 
+    /// The motion parameters it runs with.
     pub fn config(&self) -> &MotionConfig {
         &self.cfg
     }

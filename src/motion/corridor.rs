@@ -45,18 +45,30 @@ type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
 /// Why no corridor exists.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, thiserror::Error)]
 pub enum CorridorError {
+    /// The ego's position lies outside the driving region.
     #[error("the ego is off the road")]
     StartOffRoad,
+    /// The ego's position is inside a grown obstacle box.
     #[error("the ego overlaps another vehicle's box")]
     StartBlocked,
+    /// The target point F_p is inside a grown obstacle box.
     #[error("the target region is occupied by another vehicle")]
     TargetBlocked,
+    /// Algorithm 1 found no triangle path from T_s to T_f.
     #[error("no sequence of triangles connects the ego to the target region")]
     NoPath,
+    /// Somewhere the free interval is narrower than the ego's width.
     #[error("the corridor is {width:.2} m wide at x = {x:.2} m, narrower than the ego")]
-    TooNarrow { x: f64, width: f64 },
+    TooNarrow {
+        /// Longitudinal position of the narrowest sample (m).
+        x: f64,
+        /// Width of the corridor there (m).
+        width: f64,
+    },
+    /// The manoeuvre names a lane or obstacle index that does not exist.
     #[error("the manoeuvre refers to a lane or vehicle that does not exist")]
     BadManoeuvre,
+    /// The CDT library refused the geometry (its message).
     #[error("triangulation failed: {0}")]
     Triangulation(String),
 }
@@ -65,8 +77,11 @@ pub enum CorridorError {
 /// `y_up`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BoundSample {
+    /// Longitudinal position of the ray (m).
     pub x: f64,
+    /// Lower (right) bound of the free interval (m).
     pub y_low: f64,
+    /// Upper (left) bound of the free interval (m).
     pub y_up: f64,
 }
 
@@ -95,10 +110,15 @@ pub struct Corridor {
 /// A grown obstacle box moving along x at `vx`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MovingBox {
+    /// Rear edge of the box at t = 0 (m).
     pub x0: f64,
+    /// Front edge of the box at t = 0 (m).
     pub x1: f64,
+    /// Lower (right) edge of the box, clipped to the driving region (m).
     pub y0: f64,
+    /// Upper (left) edge of the box, clipped to the driving region (m).
     pub y1: f64,
+    /// Longitudinal speed of the box (m/s).
     pub vx: f64,
 }
 
@@ -108,7 +128,9 @@ pub type CorridorSummary = Corridor;
 /// Inputs of a corridor build besides the scene.
 #[derive(Debug, Clone, Copy)]
 pub struct CorridorSettings<'a> {
+    /// Corridor parameters (margins, sampling, lengths).
     pub corridor: &'a CorridorParams,
+    /// Ego dimensions, for the width check and the target point.
     pub vehicle: &'a VehicleParams,
     /// d_o, clearance of the target region behind the leader/preceding vehicle.
     pub d_o: f64,

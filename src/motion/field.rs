@@ -22,11 +22,18 @@ pub enum Bounds<'a> {
     /// The CDT corridor read along the horizon: target region moving at `frame_speed`,
     /// other vehicles at their own speeds ([`Corridor::bounds_at_time`]).
     CorridorInTime {
+        /// The corridor snapshot.
         corridor: &'a Corridor,
+        /// Speed of the target region along x (m/s), usually the target vehicle's.
         frame_speed: f64,
     },
     /// Fixed lateral bounds, e.g. the road edges (APF-MPC) or one lane (fallback).
-    Band { y_low: f64, y_up: f64 },
+    Band {
+        /// Lower (right) bound (m).
+        y_low: f64,
+        /// Upper (left) bound (m).
+        y_up: f64,
+    },
 }
 
 impl Bounds<'_> {

@@ -134,14 +134,19 @@ impl Road {
 pub enum Manoeuvre {
     /// Keep `lane`; the target region is d_o behind `preceding` (or ahead, if none).
     LaneKeep {
+        /// Lane to keep (0 = rightmost).
         lane: usize,
+        /// Obstacle index of the preceding vehicle, if any.
         preceding: Option<usize>,
     },
     /// Move from `from_lane` to `to_lane` (adjacent); the target region is d_o behind
     /// `leader` in the target lane (or ahead, if none).
     LaneChange {
+        /// Lane the ego starts in.
         from_lane: usize,
+        /// Adjacent lane the ego moves into.
         to_lane: usize,
+        /// Obstacle index of the leader in the target lane, if any.
         leader: Option<usize>,
     },
 }
@@ -177,15 +182,20 @@ impl Manoeuvre {
 /// The parameters the motion core reads, copied out of [`crate::params::Params`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionConfig {
+    /// Vehicle geometry and tyre parameters of Eq. (11).
     pub vehicle: crate::params::VehicleParams,
+    /// Horizons, bounds, weights and solver settings of the MPC, Eq. (12)-(13).
     pub mpc: crate::params::MpcParams,
+    /// Settings of the CDT safe corridor (Section IV-A).
     pub corridor: crate::params::CorridorParams,
+    /// Repulsive field of Eq. (10) and the baseline's attractive field.
     pub field: crate::params::FieldParams,
     /// d_o, clearance of the target region (shared with the decision's Eq. (2)).
     pub d_o: f64,
 }
 
 impl MotionConfig {
+    /// Copy the motion-related sections out of a full parameter set.
     pub fn from_params(p: &crate::params::Params) -> Self {
         Self {
             vehicle: p.vehicle.clone(),

@@ -24,11 +24,17 @@ pub const NU: usize = 2;
 /// and yaw rate. SI units, yaw in rad CCW from +x.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EgoState {
+    /// Longitudinal position of the centre of mass (m).
     pub x: f64,
+    /// Lateral position of the centre of mass (m, left positive).
     pub y: f64,
+    /// Yaw angle psi (rad, CCW from +x).
     pub psi: f64,
+    /// Longitudinal body-frame velocity v_x (m/s).
     pub vx: f64,
+    /// Lateral body-frame velocity v_y (m/s).
     pub vy: f64,
+    /// Yaw rate r (rad/s).
     pub r: f64,
 }
 
@@ -72,19 +78,24 @@ impl EgoState {
 /// acceleration (m/s^2).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Input {
+    /// Front steering angle delta_f (rad).
     pub delta_f: f64,
+    /// Longitudinal acceleration a_x (m/s^2).
     pub a_x: f64,
 }
 
 impl Input {
+    /// An input from delta_f (rad) and a_x (m/s^2).
     pub fn new(delta_f: f64, a_x: f64) -> Self {
         Self { delta_f, a_x }
     }
 
+    /// As a vector [delta_f, a_x].
     pub fn to_array(&self) -> [f64; NU] {
         [self.delta_f, self.a_x]
     }
 
+    /// From a vector [delta_f, a_x].
     pub fn from_array(u: &[f64; NU]) -> Self {
         Self {
             delta_f: u[0],

@@ -60,9 +60,13 @@ impl CostSpec<'_> {
 /// The QP of one SQP iteration: min 1/2 z'Pz + q'z s.t. A z <= b.
 #[derive(Debug, Clone)]
 pub struct QpData {
+    /// Hessian P = J'J of the Gauss-Newton least-squares cost in the input increments z.
     pub p: DMatrix<f64>,
+    /// Gradient q = J'rho of that cost at z = 0.
     pub q: DVector<f64>,
+    /// Constraint matrix A of the input bounds over the control horizon.
     pub a: DMatrix<f64>,
+    /// Right-hand side b of the input bounds.
     pub b: DVector<f64>,
     /// Sum of squared residuals at z = 0.
     pub cost0: f64,
@@ -71,7 +75,9 @@ pub struct QpData {
 /// How the QP solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum QpStatus {
+    /// Clarabel converged to the requested accuracy.
     Solved,
+    /// Clarabel converged to its reduced accuracy; the solution is used.
     AlmostSolved,
     /// Any other Clarabel outcome (iteration limit, numerical trouble, infeasible...).
     Failed,

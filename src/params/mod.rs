@@ -46,32 +46,58 @@ pub struct ParamInfo {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Params {
+    /// Dynamic potential field, Eq. (1) and (3).
     pub dpf: DpfParams,
+    /// Fuzzy estimation of rho_e (Section III-B, Table I).
     pub aggressiveness: AggressivenessParams,
+    /// Points S, B, C: Eq. (2), (4), (5).
     pub thresholds: ThresholdParams,
+    /// Lead/lag gap acceptance, Eq. (6)-(9).
     pub gap_acceptance: GapAcceptanceParams,
+    /// How the decision maker is stepped in time.
     pub decision: DecisionParams,
+    /// The ego vehicle and its bicycle model, Eq. (11).
     pub vehicle: VehicleParams,
+    /// The MPC of Eq. (12)-(13).
     pub mpc: MpcParams,
+    /// The CDT safe corridor (Section IV-A).
     pub corridor: CorridorParams,
+    /// Repulsive field, Eq. (10), and the baseline's attractive field.
     pub field: FieldParams,
+    /// Simulation loop and SUMO co-simulation settings.
     pub cosim: CosimParams,
+    /// The test scenarios of Section V-A and Table II.
     pub scenario: ScenarioParams,
 }
 
 /// Why a parameter document was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
+    /// A parameter file could not be read.
     #[error("cannot read parameter file {path}: {source}")]
     Io {
+        /// Path of the file.
         path: String,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The document is not valid TOML/JSON, or has an unknown key or a mistyped value.
     #[error("invalid parameters in {origin}: {message}")]
-    Parse { origin: String, message: String },
+    Parse {
+        /// Where the document came from (file path or "JSON overrides").
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value parsed but is out of its allowed range.
     #[error("invalid parameter {key}: {message}")]
-    Invalid { key: String, message: String },
+    Invalid {
+        /// Dotted key of the offending parameter.
+        key: String,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 impl Params {

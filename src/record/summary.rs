@@ -8,9 +8,13 @@ use serde::{Deserialize, Serialize};
 /// Percentiles of the per-step compute time (us).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepTimes {
+    /// Median (us).
     pub p50: f64,
+    /// 95th percentile (us).
     pub p95: f64,
+    /// 99th percentile (us).
     pub p99: f64,
+    /// Slowest step (us).
     pub max: f64,
 }
 
@@ -18,9 +22,13 @@ pub struct StepTimes {
 /// event did not happen.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// Number of trace steps.
     pub steps: usize,
+    /// Time from the first to the last step (s).
     pub duration_s: f64,
+    /// rho_e at the last step; `None` without a decision core or encounter.
     pub rho_e: Option<f64>,
+    /// Aggressiveness level at the last step.
     pub level: Option<Level>,
     /// `lane_change` if a lane change was decided at any step, else `lane_keep`.
     pub decision: Decision,
@@ -40,7 +48,9 @@ pub struct Summary {
     pub min_gap_m: Option<f64>,
     /// Smallest time-to-collision to such a vehicle while closing in.
     pub min_ttc_s: Option<f64>,
+    /// Largest |r|, the yaw rate (rad/s).
     pub max_abs_yaw_rate: f64,
+    /// Largest |dr/dt| between consecutive steps (rad/s^2).
     pub max_abs_yaw_accel: f64,
     /// a_y = dv_y/dt + v_x r.
     pub max_abs_lat_accel: f64,
@@ -48,6 +58,7 @@ pub struct Summary {
     pub max_sync_error_m: Option<f64>,
     /// Steps at which the controller fell back (failed QP or no corridor).
     pub controller_fallbacks: usize,
+    /// Percentiles of the per-step compute time.
     pub step_time_us: StepTimes,
 }
 
@@ -174,8 +185,8 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
 mod tests {
     use super::*;
     use crate::decision::{DecisionInput, DecisionMaker};
-    use crate::params::Params;
     use crate::geometry::Vehicle;
+    use crate::params::Params;
     use crate::record::EgoSample;
 
     fn step(t: f64, ego_y: f64, r: f64, other_x: f64, collide: bool, time_us: f64) -> TraceStep {
