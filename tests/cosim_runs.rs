@@ -106,7 +106,12 @@ fn same_seed_same_trace_and_the_seed_matters() {
         s.seed = seed;
         // SUMO's default driver imperfection, so that the random number stream matters
         s.params.scenario.driver_sigma = 0.5;
-        run(&pool, &s).outcome.trace
+        // Everything but the wall time each step took.
+        let mut trace = run(&pool, &s).outcome.trace;
+        for step in &mut trace {
+            step.step_time_us = 0.0;
+        }
+        trace
     };
     let a = trace(7);
     let b = trace(7);

@@ -123,6 +123,55 @@ fn check_table_ii(world: World) {
         .trace
         .iter()
         .all(|s| s.decision.as_ref().unwrap().lk_safety));
+    // The README's table is SUMO's; the constant-speed world gives the same figures.
+    check_readme(&[&medium, &high, &low]);
+}
+
+/// The README's Table II row of `case`, as cells.
+fn readme_row(case: &str) -> Vec<String> {
+    let readme = std::fs::read_to_string(common::manifest_dir().join("README.md")).unwrap();
+    let line = readme
+        .lines()
+        .find(|l| l.starts_with(&format!("| {case}, ")))
+        .unwrap_or_else(|| panic!("README has no Table II row for {case}"));
+    line.trim_matches('|')
+        .split('|')
+        .map(|c| c.trim().to_string())
+        .collect()
+}
+
+/// The first number in a cell (`"2.70 s, x = 35.1 m"` -> 2.70), or None for `-`/`none`.
+fn number(cell: &str) -> Option<f64> {
+    cell.split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .find(|t| !t.is_empty())
+        .and_then(|t| t.parse().ok())
+}
+
+/// The README's Table II figures are what the runs give (times within one step).
+fn check_readme(runs: &[&RunResult]) {
+    for r in runs {
+        let row = readme_row(&r.scenario);
+        let s = &r.summary;
+        let close = |cell: &str, got: Option<f64>, tol: f64, what: &str| match (number(cell), got)
+        {
+            (None, None) => {}
+            (Some(want), Some(got)) => assert!(
+                (want - got).abs() <= tol,
+                "{}: README says {what} {want}, the run gives {got}",
+                r.scenario
+            ),
+            (want, got) => panic!("{}: README {what} {want:?}, run {got:?}", r.scenario),
+        };
+        close(&row[2], s.rho_e, 5e-5, "rho_e");
+        close(&row[4], s.t_intention, 0.051, "intention time");
+        if let Some(x) = row[4].split("x = ").nth(1) {
+            close(x, s.x_intention, 0.051, "intention x (printed to 0.1 m)");
+        }
+        close(&row[6], s.t_lane_departure, 0.051, "lane line crossed");
+        close(&row[7], s.t_lane_change_done, 0.051, "settled");
+        close(&row[8], Some(s.collisions as f64), 0.0, "collisions");
+        close(&row[9], s.min_gap_m, 0.005, "min gap");
+    }
 }
 
 #[test]

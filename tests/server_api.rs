@@ -301,7 +301,7 @@ async fn bad_requests_get_our_json_errors() {
             "net",
         ),
         (
-            json!({"net": "<net/>", "routes": "<routes><vehicle id=\"e\"/></routes>", "ego": "e"}),
+            json!({"world": "kinematic", "net": "<net/>", "routes": "<routes><vehicle id=\"e\"/></routes>", "ego": "e"}),
             "net",
         ),
     ];

@@ -1,6 +1,6 @@
 //! `lcsim estimate`: rho_e, its level and the thresholds of one initial situation.
 
-use super::{check_quantity, print_json, CliError, ParamsOpt};
+use super::common::{check_quantity, print_json, CliError, ParamsOpt};
 use lcsim::decision::estimate_case;
 
 #[derive(Debug, clap::Args)]

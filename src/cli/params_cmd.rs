@@ -1,6 +1,6 @@
 //! `lcsim params` and `lcsim calibrate`.
 
-use super::{print_json, CliError, ParamsOpt};
+use super::common::{print_json, CliError, ParamsOpt};
 use lcsim::params::Params;
 
 #[derive(Debug, clap::Args)]

@@ -1,6 +1,6 @@
 //! `lcsim run`: one run of a scenario, in SUMO or in the constant-speed world.
 
-use super::{print_json, CliError};
+use super::common::{print_json, CliError};
 use lcsim::record::Summary;
 use lcsim::run::{execute, Run, RunError, RunRequest, WorldKind};
 #[cfg(feature = "sumo")]

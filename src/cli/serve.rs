@@ -1,6 +1,6 @@
 //! `lcsim serve`: the REST/JSON co-simulation server (see `lcsim::server`).
 
-use super::CliError;
+use super::common::CliError;
 use lcsim::server::{default_executor, serve, ServeError, ServerConfig};
 use std::net::SocketAddr;
 use std::path::PathBuf;

@@ -1,0 +1,74 @@
+//! What the subcommands share: the parameter-file option, the error type and its exit
+//! codes, quantity checks, JSON output.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Options shared by the commands that take a parameter set.
+#[derive(Debug, clap::Args)]
+pub struct ParamsOpt {
+    /// A (partial) TOML parameter file over the defaults; unknown keys are an error.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+}
+
+impl ParamsOpt {
+    pub fn load(&self) -> Result<lcsim::params::Params, CliError> {
+        match &self.params {
+            Some(path) => Ok(lcsim::params::Params::from_toml_file(path)?),
+            None => Ok(lcsim::params::Params::default()),
+        }
+    }
+}
+
+/// Why a command failed, and so which exit code it returns.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The user's input is wrong (exit code 2).
+    #[error("{0}")]
+    Usage(String),
+    #[error(transparent)]
+    Params(#[from] lcsim::params::ParamsError),
+    /// lcsim's own fault (exit code 1).
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+/// The exit code of a failed command.
+pub fn exit_code(err: &CliError) -> ExitCode {
+    match err {
+        CliError::Usage(_) | CliError::Params(_) => ExitCode::from(2),
+        CliError::Internal(_) => ExitCode::from(1),
+    }
+}
+
+/// Check that a command-line quantity is a finite number within its range.
+pub fn check_quantity(
+    name: &str,
+    value: f64,
+    min: f64,
+    min_inclusive: bool,
+) -> Result<f64, CliError> {
+    let ok = value.is_finite()
+        && if min_inclusive {
+            value >= min
+        } else {
+            value > min
+        };
+    if ok {
+        Ok(value)
+    } else {
+        let bound = if min_inclusive { ">=" } else { ">" };
+        Err(CliError::Usage(format!(
+            "--{name} must be a finite number {bound} {min}, got {value}"
+        )))
+    }
+}
+
+/// Serialise `value` as pretty JSON on stdout.
+pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), CliError> {
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| CliError::Internal(e.to_string()))?;
+    println!("{text}");
+    Ok(())
+}
