@@ -4,6 +4,7 @@
 //! [`decision`] (paper Section III) and [`motion`] (Section IV) are pure numerical cores with
 //! plain data in and out; `cosim` couples them to SUMO; `server` exposes runs over HTTP.
 
+pub mod confine;
 pub mod cosim;
 pub mod decision;
 pub mod motion;
