@@ -54,7 +54,10 @@ impl fmt::Display for InputRejected {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}, line {}: ", self.kind, self.line)?;
         match (&self.element, &self.attribute, &self.param_key) {
-            (Some(el), _, Some(key)) => write!(f, "<{el} key=\"{key}\"> is refused")?,
+            (Some(el), Some(attr), Some(key)) => {
+                write!(f, "attribute \"{attr}\" of <{el} key=\"{key}\"> is refused")?
+            }
+            (Some(el), None, Some(key)) => write!(f, "<{el} key=\"{key}\"> is refused")?,
             (Some(el), Some(attr), None) => write!(f, "attribute \"{attr}\" of <{el}> is refused")?,
             (Some(el), None, None) => write!(f, "element <{el}> is refused")?,
             (None, _, _) => f.write_str("the file is refused")?,
@@ -286,10 +289,11 @@ impl Walk<'_, '_, '_> {
             }
             _ => {}
         }
-        self.check_attributes(node, rule, parent.is_none())?;
+        // A param's key says more about what it is for than its value: check it first.
         if name == "param" {
             self.check_param(node, parent.unwrap_or(""))?;
         }
+        self.check_attributes(node, rule, parent.is_none())?;
         for child in node.children() {
             if child.is_element() {
                 self.check_element(child, Some(name))?;
@@ -307,6 +311,12 @@ impl Walk<'_, '_, '_> {
         is_root: bool,
     ) -> Result<(), InputRejected> {
         let el = rule.name;
+        // Name the param in messages about its value.
+        let key = if el == "param" {
+            node.attribute("key")
+        } else {
+            None
+        };
         for attr in node.attributes() {
             let pos = attr.range().start;
             let (name, value) = (attr.name(), attr.value());
@@ -369,7 +379,7 @@ impl Walk<'_, '_, '_> {
                     pos,
                     el,
                     Some(name),
-                    None,
+                    key,
                     format!(
                         "its value \"{value}\" looks like a file path, and no attribute of a \
                          user's {} may name a file",

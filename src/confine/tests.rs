@@ -328,10 +328,7 @@ fn generic_params_are_refused_when_they_could_name_files() {
         let xml = routes_with(&format!("<param key=\"{key}\" value=\"{value}\"/>"));
         let e = refused_routes(&xml);
         assert_eq!(e.element.as_deref(), Some("param"), "{key}: {e}");
-        assert!(
-            e.param_key.as_deref() == Some(key) || e.attribute.as_deref() == Some("value"),
-            "{key}: {e:?}"
-        );
+        assert_eq!(e.param_key.as_deref(), Some(key), "{e}");
     }
     let e = refused_routes(&routes_with("<param key=\"k\"/>"));
     assert!(e.reason.contains("needs a value"), "{e}");
