@@ -1,7 +1,8 @@
 //! lcsim: safe and personalised autonomous lane changes, co-simulated with SUMO.
 //!
 //! The crate is layered (see ARCHITECTURE.md); each module uses only those listed before it:
-//! - [`params`] (every model parameter), [`geometry`] (vehicles as rectangles);
+//! - [`params`] (every model parameter), [`geometry`] (vehicles as rectangles), [`confine`]
+//!   (users' SUMO files accepted only as inputs; OS write confinement);
 //! - [`decision`] (paper Section III) and [`motion`] (Section IV): pure numerical cores;
 //! - [`pilot`]: the two cores together, one call per control period;
 //! - [`record`]: the trace, its summary, `result.json`;
@@ -11,6 +12,7 @@
 //! - `server`: the REST/JSON API over SQLite.
 #![warn(missing_docs)]
 
+pub mod confine;
 pub mod decision;
 pub mod geometry;
 pub mod motion;
