@@ -21,7 +21,10 @@ serve: build
 lint:
 	$(CARGO) fmt --check
 	$(CARGO) clippy --all-targets -- -D warnings
+	$(CARGO) clippy --no-default-features --all-targets -- -D warnings
 
-## Every test, plus formatting and lints.
+## Every test, plus formatting and lints; then the cores again without the SUMO feature
+## (no Python needed), as a user without SUMO builds them.
 test: setup lint
 	$(CARGO) test --all-targets
+	$(CARGO) test --no-default-features

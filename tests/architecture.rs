@@ -24,21 +24,21 @@ use syn::visit::{self, Visit};
 /// The layers of src/, lowest first: a module's rank is the index of its row. Edit this table
 /// when the layout changes; a top-level module missing from it fails the layer test.
 const LAYERS: &[&[&str]] = &[
-    &["params", "geometry"],
+    &["params", "geometry", "confine"],
     &["decision", "motion"],
     &["pilot"],
     &["record"],
     &["world"],
     &["sumo"],
     &["run"],
-    &["cli", "server"],
+    &["server"],
+    &["cli"],
 ];
 
 /// Same-rank uses that are allowed after all, as `(user, used)`. Modules at one rank are peers
-/// and a sideways import usually means one of them belongs lower, so each pair here is an
-/// exception with a reason. `cli` and `server` are both entry points, but `lcsim serve` is the
-/// command line starting the server: the binary depends on the library's server, never back.
-const SAME_RANK_ALLOWED: &[(&str, &str)] = &[("cli", "server")];
+/// and a sideways import usually means one of them belongs lower, so each pair here would be
+/// an exception with a reason. There is none.
+const SAME_RANK_ALLOWED: &[(&str, &str)] = &[];
 
 // ---------------------------------------------------------------------------------------------
 // The three checks on the real tree.

@@ -152,8 +152,7 @@ fn check_readme(runs: &[&RunResult]) {
     for r in runs {
         let row = readme_row(&r.scenario);
         let s = &r.summary;
-        let close = |cell: &str, got: Option<f64>, tol: f64, what: &str| match (number(cell), got)
-        {
+        let close = |cell: &str, got: Option<f64>, tol: f64, what: &str| match (number(cell), got) {
             (None, None) => {}
             (Some(want), Some(got)) => assert!(
                 (want - got).abs() <= tol,

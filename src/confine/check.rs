@@ -191,6 +191,22 @@ impl Walk<'_, '_, '_> {
         }
     }
 
+    /// An element refused as a whole (no attribute or param at fault).
+    fn refuse_element(&self, pos: usize, element: &str, reason: String) -> InputRejected {
+        self.reject(pos, element, None, None, reason)
+    }
+
+    /// An attribute refused.
+    fn refuse_attribute(
+        &self,
+        pos: usize,
+        element: &str,
+        attribute: &str,
+        reason: String,
+    ) -> InputRejected {
+        self.reject(pos, element, Some(attribute), None, reason)
+    }
+
     /// Non-element nodes: comments and whitespace are fine; processing instructions and
     /// text content are not part of any SUMO file.
     fn check_misc(&self, node: Node) -> Result<(), InputRejected> {
@@ -234,11 +250,9 @@ impl Walk<'_, '_, '_> {
         let name = tag.name();
         if let Some(ns) = tag.namespace() {
             // Catches xi:include (XInclude) and anything else from another vocabulary.
-            return Err(self.reject(
+            return Err(self.refuse_element(
                 pos,
                 name,
-                None,
-                None,
                 format!(
                     "elements from the XML namespace \"{ns}\" are not part of a SUMO {}; \
                      remove it",
@@ -247,11 +261,9 @@ impl Walk<'_, '_, '_> {
             ));
         }
         if parent.is_none() && name != self.schema.root {
-            return Err(self.reject(
+            return Err(self.refuse_element(
                 pos,
                 name,
-                None,
-                None,
                 format!(
                     "a {} must have <{}> as its root element",
                     self.schema.kind, self.schema.root
@@ -262,11 +274,9 @@ impl Walk<'_, '_, '_> {
             return Err(self.reject(pos, name, None, None, why.to_string()));
         }
         let Some(rule) = self.schema.element(name) else {
-            return Err(self.reject(
+            return Err(self.refuse_element(
                 pos,
                 name,
-                None,
-                None,
                 format!(
                     "it is not one of the elements lcsim accepts in a {}; remove it",
                     self.schema.kind
@@ -276,11 +286,9 @@ impl Walk<'_, '_, '_> {
         match parent {
             Some(p) if !rule.parents.contains(&p) => {
                 let allowed: Vec<String> = rule.parents.iter().map(|p| format!("<{p}>")).collect();
-                return Err(self.reject(
+                return Err(self.refuse_element(
                     pos,
                     name,
-                    None,
-                    None,
                     format!(
                         "it is accepted only directly inside {}, not inside <{p}>",
                         allowed.join(", ")
@@ -338,11 +346,10 @@ impl Walk<'_, '_, '_> {
                     continue;
                 }
                 Some(ns) => {
-                    return Err(self.reject(
+                    return Err(self.refuse_attribute(
                         pos,
                         el,
-                        Some(name),
-                        None,
+                        name,
                         format!(
                             "attributes from the XML namespace \"{ns}\" are not accepted; \
                              remove it"
@@ -352,11 +359,10 @@ impl Walk<'_, '_, '_> {
                 None => {}
             }
             if !rule.attrs.contains(&name) {
-                return Err(self.reject(
+                return Err(self.refuse_attribute(
                     pos,
                     el,
-                    Some(name),
-                    None,
+                    name,
                     format!(
                         "it is not one of the attributes lcsim accepts on <{el}> in a {}; \
                          remove it",
@@ -366,11 +372,10 @@ impl Walk<'_, '_, '_> {
             }
             if let Some(form) = self.schema.value_forms.iter().find(|f| f.attr == name) {
                 if !(form.accepts)(value) {
-                    return Err(self.reject(
+                    return Err(self.refuse_attribute(
                         pos,
                         el,
-                        Some(name),
-                        None,
+                        name,
                         format!("\"{value}\" is not {}", form.expected),
                     ));
                 }

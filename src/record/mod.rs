@@ -8,6 +8,6 @@ pub mod summary;
 pub mod trace;
 
 pub use fcd::fcd_export;
-pub use summary::{summarise, StepTimes, Summary};
 pub use result::RunResult;
+pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};
