@@ -125,7 +125,9 @@ pub fn sweep_field(mut e: ApiError) -> ApiError {
 /// `202 Accepted` for a new run or sweep.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct Accepted {
+    /// Id of the new run (`r...`) or sweep (`s...`).
     pub id: String,
+    /// Status of what was accepted: always `queued`.
     #[schema(example = "queued")]
     pub status: String,
     /// The runs of a sweep.
@@ -136,8 +138,11 @@ pub struct Accepted {
 /// A run as the API shows it.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct RunView {
+    /// The run's id.
     pub id: String,
+    /// Where the run is in its life.
     pub status: RunStatus,
+    /// The sweep the run belongs to, if any.
     pub sweep_id: Option<String>,
     /// The request, defaults filled in.
     #[schema(value_type = Object)]
@@ -149,9 +154,13 @@ pub struct RunView {
     /// `lcsim::run::Summary`, once the run succeeded.
     #[schema(value_type = Object)]
     pub summary: Option<Value>,
+    /// Why the run did not succeed, once it ended otherwise.
     pub error: Option<String>,
+    /// When the run was accepted (ms since the Unix epoch).
     pub created_at_ms: i64,
+    /// When a slot started the run (ms since the Unix epoch).
     pub started_at_ms: Option<i64>,
+    /// When the run reached a final state (ms since the Unix epoch).
     pub finished_at_ms: Option<i64>,
     /// The latest progress while running.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -159,6 +168,8 @@ pub struct RunView {
 }
 
 impl RunView {
+    /// The view of a stored run: `with_params` includes its parameter set (lists leave it
+    /// out), `progress` is its live progress while it runs.
     pub fn from_row(row: RunRow, with_params: bool, progress: Option<Progress>) -> Self {
         RunView {
             id: row.id,
@@ -192,23 +203,31 @@ pub struct ListQuery {
 /// `GET /api/runs`.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct RunList {
+    /// The runs of this page, newest first.
     pub runs: Vec<RunView>,
     /// Runs matching the filter, over all pages.
     pub total: u64,
+    /// The page size used.
     pub limit: u32,
+    /// The runs skipped before this page.
     pub offset: u32,
 }
 
 /// Mean, min, max of a summary figure over the runs that have it.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema, PartialEq)]
 pub struct Stats {
+    /// Number of values the figures are over.
     pub n: usize,
+    /// Arithmetic mean; None without values.
     pub mean: Option<f64>,
+    /// Smallest value; None without values.
     pub min: Option<f64>,
+    /// Largest value; None without values.
     pub max: Option<f64>,
 }
 
 impl Stats {
+    /// The figures of `values` (all None, `n` = 0, when it is empty).
     pub fn of(values: &[f64]) -> Stats {
         let n = values.len();
         let (min, max) = values
@@ -231,6 +250,7 @@ impl Stats {
 /// Aggregates over a sweep's succeeded runs.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct SweepAggregates {
+    /// Runs that succeeded (the ones the other figures are over).
     pub succeeded: usize,
     /// Runs that decided a lane change.
     pub lane_changes: usize,
@@ -238,43 +258,61 @@ pub struct SweepAggregates {
     pub collisions: u64,
     /// Runs with at least one collision.
     pub runs_with_collisions: usize,
+    /// Time the lane change was completed (s), over the runs that completed one.
     pub t_lane_change_done: Stats,
+    /// Smallest bumper-to-bumper gap of each run (m).
     pub min_gap_m: Stats,
+    /// Largest absolute yaw acceleration of each run (rad/s^2).
     pub max_abs_yaw_accel: Stats,
 }
 
 /// One row of a sweep's table.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct SweepRow {
+    /// The run's id.
     pub id: String,
+    /// Where the run is in its life.
     pub status: RunStatus,
+    /// The run's scenario name, as requested.
     pub scenario: Option<String>,
+    /// The run's controller, as requested.
     pub controller: Option<String>,
+    /// The run's aggressiveness as requested: `"auto"` or a number in [0, 1].
     #[schema(value_type = Object)]
     pub aggressiveness: Value,
+    /// The run's seed, as requested.
     pub seed: Option<u64>,
+    /// `lcsim::run::Summary`, once the run succeeded.
     #[schema(value_type = Object)]
     pub summary: Option<Value>,
+    /// Why the run did not succeed, if it ended otherwise.
     pub error: Option<String>,
 }
 
 /// `GET /api/sweeps/{id}`.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct SweepView {
+    /// The sweep's id.
     pub id: String,
+    /// The sweep request as it was submitted.
     #[schema(value_type = Object)]
     pub request: Value,
+    /// When the sweep was accepted (ms since the Unix epoch).
     pub created_at_ms: i64,
+    /// Runs in the sweep.
     pub total: usize,
     /// Runs in a final state.
     pub finished: usize,
     /// Runs per status.
     pub counts: std::collections::BTreeMap<String, usize>,
+    /// One row per run of the sweep.
     pub runs: Vec<SweepRow>,
+    /// Figures over the sweep's succeeded runs.
     pub aggregates: SweepAggregates,
 }
 
 impl SweepView {
+    /// The view of a stored sweep and its runs: counts per status, table and aggregates.
     pub fn build(sweep: super::store::SweepRow, runs: Vec<RunRow>) -> Self {
         let mut counts = std::collections::BTreeMap::new();
         for s in RunStatus::ALL {

@@ -15,29 +15,38 @@ use serde::Serialize;
 /// for a bad request field, the field's name.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApiError {
+    /// HTTP status of the response.
     pub status: StatusCode,
+    /// Stable machine-readable code, e.g. `invalid_field`, `not_found`.
     pub code: &'static str,
+    /// Explanation for people.
     pub message: String,
+    /// The request field at fault, if one is.
     pub field: Option<String>,
     /// Seconds, for 429.
     pub retry_after: Option<u64>,
 }
 
+/// The JSON body of every error response: `{"error": {...}}`.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
+    /// What went wrong.
     pub error: ErrorDetail,
 }
 
+/// The content of an error response.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct ErrorDetail {
     /// Stable code, e.g. `invalid_field`, `not_found`, `queue_full`.
     pub code: String,
+    /// Explanation for people.
     pub message: String,
     /// The request field at fault, if one is.
     pub field: Option<String>,
 }
 
 impl ApiError {
+    /// An error with this status, code and message, without a field.
     pub fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
         ApiError {
             status,
@@ -48,6 +57,7 @@ impl ApiError {
         }
     }
 
+    /// The same error, naming the request field at fault.
     pub fn with_field(mut self, field: impl Into<String>) -> Self {
         self.field = Some(field.into());
         self
@@ -63,14 +73,17 @@ impl ApiError {
         Self::new(StatusCode::BAD_REQUEST, "bad_request", message)
     }
 
+    /// 404: `what` does not exist.
     pub fn not_found(what: impl Into<String>) -> Self {
         Self::new(StatusCode::NOT_FOUND, "not_found", what)
     }
 
+    /// 409: the request does not fit the resource's current state.
     pub fn conflict(message: impl Into<String>) -> Self {
         Self::new(StatusCode::CONFLICT, "conflict", message)
     }
 
+    /// 401: the bearer token is missing or wrong.
     pub fn unauthorized() -> Self {
         Self::new(
             StatusCode::UNAUTHORIZED,

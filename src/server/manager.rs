@@ -22,18 +22,25 @@ use tokio::sync::{watch, Notify};
 /// The last word on a run, as the final server-sent event carries it.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct FinalEvent {
+    /// The run's id.
     pub id: String,
+    /// The final status.
     pub status: RunStatus,
+    /// `lcsim::run::Summary`, if the run succeeded.
     #[schema(value_type = Object)]
     pub summary: Option<Value>,
+    /// Why the run did not succeed, if it did not.
     pub error: Option<String>,
 }
 
 /// What a client following a run sees.
 #[derive(Debug, Clone, Default)]
 pub struct LiveState {
+    /// The run has started in a slot (false while queued).
     pub running: bool,
+    /// The latest progress reported, if any yet.
     pub progress: Option<Progress>,
+    /// Set once the run has reached a final state.
     pub done: Option<FinalEvent>,
 }
 
@@ -58,12 +65,17 @@ struct Queue {
 /// Counters for `/api/health` and the load tests.
 #[derive(Debug, Clone, Copy, Serialize, utoipa::ToSchema)]
 pub struct ManagerStats {
+    /// Executor slots.
     pub workers: usize,
+    /// Runs executing now.
     pub running: usize,
+    /// Runs waiting for a slot.
     pub queued: usize,
+    /// Most runs that may wait.
     pub queue_limit: usize,
     /// The longest the queue has been since start (never above `queue_limit`).
     pub queue_high_water: usize,
+    /// Runs refused since start because the queue was full.
     pub rejected: usize,
 }
 
@@ -76,12 +88,17 @@ pub enum Cancel {
     Requested,
 }
 
+/// How the run manager is sized.
 pub struct ManagerConfig {
+    /// Executor slots (runs at once); at least 1 is used.
     pub workers: usize,
+    /// Runs that may wait for a slot; more are refused with 429.
     pub queue_limit: usize,
+    /// Per-run wall-clock limit; None: no limit.
     pub run_timeout: Option<Duration>,
 }
 
+/// The run manager: queue, executor slots and the live state of queued and running runs.
 pub struct RunManager {
     executor: Arc<dyn RunExecutor>,
     store: Store,
@@ -132,10 +149,12 @@ impl RunManager {
         }
     }
 
+    /// The executor runs are handed to.
     pub fn executor(&self) -> &Arc<dyn RunExecutor> {
         &self.executor
     }
 
+    /// A snapshot of the counters.
     pub fn stats(&self) -> ManagerStats {
         let queued = self.queue.lock().map(|q| q.items.len()).unwrap_or(0);
         ManagerStats {

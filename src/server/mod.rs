@@ -35,7 +35,9 @@ use std::time::Duration;
 /// How to run the server.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
+    /// Address to listen on.
     pub addr: SocketAddr,
+    /// Path of the SQLite database file (created if missing).
     pub db: PathBuf,
     /// Executor slots (runs at once).
     pub workers: usize,
@@ -67,13 +69,18 @@ pub enum ServeError {
     /// The configuration is refused (exit code 2).
     #[error("{0}")]
     Config(String),
+    /// The store could not be opened or prepared.
     #[error(transparent)]
     Store(#[from] store::StoreError),
+    /// The listening socket could not be bound.
     #[error("cannot listen on {addr}: {source}")]
     Bind {
+        /// The address asked for.
         addr: SocketAddr,
+        /// The operating system's reason.
         source: std::io::Error,
     },
+    /// An I/O error while serving.
     #[error("server error: {0}")]
     Io(#[from] std::io::Error),
 }
@@ -128,14 +135,17 @@ impl AppState {
         })
     }
 
+    /// The run manager.
     pub fn manager(&self) -> &Arc<RunManager> {
         &self.inner.manager
     }
 
+    /// The SQLite store.
     pub fn store(&self) -> &Store {
         &self.inner.store
     }
 
+    /// The bearer token the `/api` routes require, if any (never empty).
     pub fn token(&self) -> Option<&str> {
         self.inner.token.as_deref()
     }

@@ -132,11 +132,15 @@ fn new_id(prefix: &str) -> String {
     format!("{prefix}{:016x}", h.finish())
 }
 
+/// `GET /api/health`.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct Health {
+    /// Always `ok`.
     #[schema(example = "ok")]
     pub status: &'static str,
+    /// lcsim's version.
     pub version: &'static str,
+    /// The run manager's counters.
     pub runs: ManagerStats,
 }
 
@@ -277,8 +281,10 @@ async fn get_run(
     Ok(Json(RunView::from_row(row, true, progress)))
 }
 
+/// `DELETE /api/runs/{id}`.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct CancelView {
+    /// The run's id.
     pub id: String,
     /// `cancelled` (it was queued) or `cancelling` (it stops at its next step).
     pub status: &'static str,

@@ -15,16 +15,24 @@ use std::sync::{Arc, Mutex};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RunStatus {
+    /// Accepted, waiting for an executor slot.
     Queued,
+    /// Executing in a slot.
     Running,
+    /// Ran to its end; it has a summary.
     Succeeded,
+    /// Ended with an error.
     Failed,
+    /// Cancelled by a client.
     Cancelled,
+    /// Stopped at the per-run wall-clock limit.
     TimedOut,
+    /// Left unfinished by a previous server process.
     Interrupted,
 }
 
 impl RunStatus {
+    /// Every status, in life order.
     pub const ALL: [RunStatus; 7] = [
         RunStatus::Queued,
         RunStatus::Running,
@@ -35,6 +43,7 @@ impl RunStatus {
         RunStatus::Interrupted,
     ];
 
+    /// The status's name in the API and the store (snake_case).
     pub fn as_str(self) -> &'static str {
         match self {
             RunStatus::Queued => "queued",
@@ -47,6 +56,7 @@ impl RunStatus {
         }
     }
 
+    /// The status of this name (see [`RunStatus::as_str`]), if it is one.
     pub fn parse(s: &str) -> Option<RunStatus> {
         RunStatus::ALL.into_iter().find(|r| r.as_str() == s)
     }
@@ -60,44 +70,64 @@ impl RunStatus {
 /// A stored run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRow {
+    /// The run's id.
     pub id: String,
+    /// The sweep it belongs to, if any.
     pub sweep_id: Option<String>,
+    /// Where the run is in its life.
     pub status: RunStatus,
+    /// The run request as JSON, defaults filled in.
     pub request: Value,
+    /// The exact parameter set of the run, as JSON.
     pub params: Value,
+    /// When the run was accepted (ms since the Unix epoch).
     pub created_ms: i64,
+    /// When the run started (ms since the Unix epoch).
     pub started_ms: Option<i64>,
+    /// When the run reached a final state (ms since the Unix epoch).
     pub finished_ms: Option<i64>,
+    /// The run's summary as JSON, once it succeeded.
     pub summary: Option<Value>,
+    /// Why the run did not succeed, if it did not.
     pub error: Option<String>,
 }
 
 /// A run to insert.
 #[derive(Debug, Clone)]
 pub struct NewRun {
+    /// The run's id.
     pub id: String,
+    /// The run request as JSON, defaults filled in.
     pub request: Value,
+    /// The exact parameter set of the run, as JSON.
     pub params: Value,
 }
 
 /// A stored sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepRow {
+    /// The sweep's id.
     pub id: String,
+    /// The sweep request as JSON.
     pub request: Value,
+    /// When the sweep was accepted (ms since the Unix epoch).
     pub created_ms: i64,
 }
 
 /// What a finished run leaves behind.
 #[derive(Debug, Clone, Default)]
 pub struct Finish<'a> {
+    /// The summary as JSON text, if the run succeeded.
     pub summary: Option<&'a str>,
+    /// Why the run did not succeed, if it did not.
     pub error: Option<&'a str>,
     /// The trace as JSON (an array of trace steps).
     pub trace: Option<&'a [u8]>,
+    /// SUMO's FCD export (XML), if the run made one.
     pub fcd: Option<&'a str>,
 }
 
+/// A failure of the store (SQLite or JSON), with its message.
 #[derive(Debug, thiserror::Error)]
 #[error("store: {0}")]
 pub struct StoreError(String);
@@ -114,6 +144,7 @@ impl From<serde_json::Error> for StoreError {
     }
 }
 
+/// The result of a store operation.
 pub type StoreResult<T> = Result<T, StoreError>;
 
 /// Stored in `PRAGMA user_version`; a newer file is refused rather than misread.
@@ -344,6 +375,7 @@ impl Store {
         })
     }
 
+    /// The run of this id, if there is one.
     pub fn get_run(&self, id: &str) -> StoreResult<Option<RunRow>> {
         self.read(|c| {
             let row = c
@@ -398,6 +430,7 @@ impl Store {
         })
     }
 
+    /// The stored FCD export (XML), if any.
     pub fn fcd(&self, id: &str) -> StoreResult<Option<String>> {
         self.read(|c| {
             Ok(
@@ -409,6 +442,7 @@ impl Store {
         })
     }
 
+    /// The sweep of this id and its runs, if there is one.
     pub fn get_sweep(&self, id: &str) -> StoreResult<Option<(SweepRow, Vec<RunRow>)>> {
         self.read(|c| {
             let sweep = c

@@ -82,7 +82,9 @@ pub enum CosimError {
     /// A run failed for a reason of the given kind; the worker that ran it is still usable.
     #[error("{kind} error: {message}{}", fmt_tail(stderr_tail))]
     Run {
+        /// What kind of failure it was.
         kind: FailureKind,
+        /// What went wrong.
         message: String,
         /// The end of what the worker (SUMO) printed during this run, possibly empty.
         stderr_tail: String,
@@ -94,8 +96,11 @@ pub enum CosimError {
         fmt_tail(stderr_tail)
     )]
     WorkerDied {
+        /// The dead worker's process id.
         pid: u32,
+        /// How it ended (exit status or signal, and whether the pool killed it for the run timeout).
         status: String,
+        /// The end of what the worker printed, possibly empty.
         stderr_tail: String,
     },
     /// A worker process could not be started or did not come up.
@@ -104,15 +109,25 @@ pub enum CosimError {
         fmt_tail(stderr_tail)
     )]
     Spawn {
+        /// Why the worker could not be started.
         message: String,
+        /// The end of what the worker printed, possibly empty.
         stderr_tail: String,
     },
     /// The caller cancelled the run; its worker was ended and is replaced.
     #[error("the run was cancelled (worker process {pid} ended)")]
-    Cancelled { pid: u32 },
+    Cancelled {
+        /// The ended worker's process id.
+        pid: u32,
+    },
     /// The worker sent something that is not the protocol.
     #[error("protocol error with worker process {pid}: {message}")]
-    Protocol { pid: u32, message: String },
+    Protocol {
+        /// The worker's process id.
+        pid: u32,
+        /// What was wrong with what it sent.
+        message: String,
+    },
 }
 
 impl CosimError {

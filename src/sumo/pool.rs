@@ -43,6 +43,7 @@ pub struct PoolConfig {
 }
 
 impl PoolConfig {
+    /// Workers of `worker_exe`, at most `size` (at least 1), without a run time limit.
     pub fn new(worker_exe: impl Into<PathBuf>, size: usize) -> Self {
         PoolConfig {
             worker_exe: worker_exe.into(),
@@ -68,7 +69,10 @@ impl PoolConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunEvent {
     /// The run was handed to the worker with this pid.
-    Started { pid: u32 },
+    Started {
+        /// The worker's pid.
+        pid: u32,
+    },
     /// The worker reports its progress.
     Progress {
         /// The worker's pid.
@@ -375,6 +379,7 @@ pub struct Pool {
 }
 
 impl Pool {
+    /// A pool with no worker yet; workers start on demand (or with [`Pool::warm_up`]).
     pub fn new(config: PoolConfig) -> Self {
         Pool {
             config,
@@ -386,6 +391,7 @@ impl Pool {
         }
     }
 
+    /// How the pool starts workers.
     pub fn config(&self) -> &PoolConfig {
         &self.config
     }

@@ -24,13 +24,23 @@ pub enum Request {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub enum Reply {
     /// Sent once, when Python, libsumo and the bridge are loaded.
-    Ready { pid: u32, sumo_version: String },
+    Ready {
+        /// The worker's process id.
+        pid: u32,
+        /// SUMO's version string, as libsumo reports it.
+        sumo_version: String,
+    },
     /// During a run, every `cosim.progress_interval` of simulated time.
     Progress(Progress),
     /// The run finished.
     Done(Box<SumoOutcome>),
     /// The run failed; the worker is still usable.
-    Failed { kind: FailureKind, message: String },
+    Failed {
+        /// What kind of failure it was.
+        kind: FailureKind,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 /// Write one message and flush it.

@@ -28,8 +28,11 @@ pub const ROUTE_EDGES: &str = "e0 e1 e2";
 pub const EGO_ID: &str = "ego";
 /// File names inside a run directory.
 pub const NET_FILE: &str = "net.net.xml";
+/// The route file inside a run directory.
 pub const ROUTE_FILE: &str = "routes.rou.xml";
+/// The SUMO configuration inside a run directory.
 pub const SUMOCFG_FILE: &str = "run.sumocfg";
+/// SUMO's FCD output inside a run directory.
 pub const FCD_FILE: &str = "fcd.xml";
 
 /// The embedded net of a built-in network.

@@ -25,6 +25,7 @@ pub struct SimStart {
 /// The ego command in SUMO's frame (front bumper, navigational angle).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SumoCommand {
+    /// Where the ego is to be placed.
     pub pose: SumoPose,
     /// m/s
     pub speed: f64,
@@ -33,7 +34,9 @@ pub struct SumoCommand {
 /// One vehicle as SUMO reports it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SumoVehicle {
+    /// SUMO's vehicle id.
     pub id: String,
+    /// Where the vehicle is.
     pub pose: SumoPose,
     /// m/s
     pub speed: f64,
@@ -48,6 +51,7 @@ pub struct SumoVehicle {
 /// Where SUMO has the ego.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SumoEgoLane {
+    /// SUMO's id of the ego's lane (e.g. `e1_0`).
     pub lane_id: String,
     /// Lanes on the ego's edge.
     pub lane_count: usize,
@@ -69,5 +73,6 @@ pub struct SimState {
     pub vehicles: Vec<SumoVehicle>,
     /// None once the ego has left the network.
     pub ego: Option<SumoEgoLane>,
+    /// Collisions SUMO detected in this step.
     pub collisions: Vec<Collision>,
 }
