@@ -31,13 +31,7 @@ pub struct Vehicle {
 impl Vehicle {
     /// The vehicle's rectangle.
     pub fn footprint(&self) -> Footprint {
-        Footprint {
-            x: self.x,
-            y: self.y,
-            psi: self.psi,
-            length: self.length,
-            width: self.width,
-        }
+        Footprint::new(self.x, self.y, self.psi, self.length, self.width)
     }
 }
 
@@ -57,6 +51,17 @@ pub struct Footprint {
 }
 
 impl Footprint {
+    /// The rectangle of a body centred at (x, y) with heading `psi` and the given size.
+    pub fn new(x: f64, y: f64, psi: f64, length: f64, width: f64) -> Self {
+        Footprint {
+            x,
+            y,
+            psi,
+            length,
+            width,
+        }
+    }
+
     /// The four corners, counter-clockwise from front-left.
     pub fn corners(&self) -> [[f64; 2]; 4] {
         let (s, c) = self.psi.sin_cos();

@@ -34,11 +34,11 @@ fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
     // gaps 35 / 5 / 20 m bumper to bumper, in lanes 0 / 1 / 1.
     let first = &o.trace[0];
     assert!(
-        first.ego.x.abs() < 1e-6 && first.ego.y.abs() < 1e-6,
+        first.ego.state.x.abs() < 1e-6 && first.ego.state.y.abs() < 1e-6,
         "{:?}",
         first.ego
     );
-    assert_eq!(first.ego.vx, 13.0);
+    assert_eq!(first.ego.state.vx, 13.0);
     assert_eq!(first.sumo_lane.as_ref().unwrap().index, 0);
     let lane_of = |id: &str| first.others.iter().find(|v| v.id == id).unwrap().lane;
     assert_eq!(
@@ -54,7 +54,7 @@ fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
         assert!(e < 0.01, "sync error {e} m at t = {}", s.t);
         assert!(s.sync_yaw_error_rad.unwrap() < 1e-4);
         assert!(
-            (s.ego.vx - 13.0).abs() < 1e-9,
+            (s.ego.state.vx - 13.0).abs() < 1e-9,
             "SUMO sees the commanded speed"
         );
         assert_eq!(s.sumo_lane.as_ref().unwrap().index, 0);
@@ -62,7 +62,11 @@ fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
     assert_eq!(o.sync_violations, 0);
     assert!(o.max_sync_error < 0.01);
     let last = o.trace.last().unwrap();
-    assert!((last.ego.x - 13.0 * 19.95).abs() < 1e-6, "{}", last.ego.x);
+    assert!(
+        (last.ego.state.x - 13.0 * 19.95).abs() < 1e-6,
+        "{}",
+        last.ego.state.x
+    );
     assert!((last.t - 19.95).abs() < 1e-6);
     assert!(first.t.abs() < 1e-9, "the insertion state is t = 0");
 }
@@ -79,7 +83,7 @@ fn sumo_controller_drives_paper_medium_without_collision() {
     assert!(o.collisions.is_empty(), "{:?}", o.collisions);
     assert!(o.trace.iter().all(|s| s.sync_error_m.is_none()));
     // SUMO drove it: it moved forward, and never closer than bumper contact to anyone.
-    assert!(o.trace.last().unwrap().ego.x > 100.0);
+    assert!(o.trace.last().unwrap().ego.state.x > 100.0);
     // LC2013 overtakes the slower preceding vehicle through the left lane.
     assert!(
         o.trace.iter().any(|s| s.ego.lane == 1),
@@ -134,7 +138,7 @@ fn three_lane_network_runs_with_the_left_lane_as_target() {
     assert_eq!(r.outcome.trace.len(), 100);
     assert_eq!(r.outcome.sync_violations, 0);
     let first = &r.outcome.trace[0];
-    assert_eq!(first.ego.vx, 9.0);
+    assert_eq!(first.ego.state.vx, 9.0);
     assert!(first.others.iter().filter(|v| v.lane == 1).count() == 2);
     // the SUMO driver can use all three lanes without incident
     let scenario = Scenario::Paper {
@@ -197,9 +201,9 @@ print(json.dumps(out))
         assert!((t - s.t).abs() < 1e-6, "time {t} vs {}", s.t);
         let front = centre_to_sumo(
             CentrePose {
-                x: s.ego.x,
-                y: s.ego.y,
-                psi: s.ego.psi,
+                x: s.ego.state.x,
+                y: s.ego.state.y,
+                psi: s.ego.state.psi,
             },
             s.ego.length,
         );
@@ -213,7 +217,7 @@ print(json.dumps(out))
             "t = {t}: {angle} vs {}",
             front.angle
         );
-        assert!((speed - s.ego.vx).abs() < 0.006);
+        assert!((speed - s.ego.state.vx).abs() < 0.006);
         assert_eq!(&s.sumo_lane.as_ref().unwrap().id, lane, "t = {t}");
         lanes.insert(lane.clone());
     }
@@ -235,7 +239,7 @@ print(json.dumps(out))
     let mut centre_disagrees = false;
     for s in trace {
         let sumo = s.sumo_lane.as_ref().unwrap();
-        let front_y = s.ego.y + 0.5 * s.ego.length * s.ego.psi.sin();
+        let front_y = s.ego.state.y + 0.5 * s.ego.length * s.ego.state.psi.sin();
         let expected = if front_y < 1.75 - 0.01 {
             0
         } else if front_y > 1.75 + 0.01 {
@@ -247,10 +251,10 @@ print(json.dumps(out))
         assert!((sumo.lateral_offset - (front_y - 3.5 * expected as f64)).abs() < 1e-6);
         assert_eq!(
             s.ego.lane,
-            usize::from(s.ego.y >= 1.75),
+            usize::from(s.ego.state.y >= 1.75),
             "lane under the centre"
         );
-        centre_disagrees |= (s.ego.y < 1.75) != (front_y < 1.75);
+        centre_disagrees |= (s.ego.state.y < 1.75) != (front_y < 1.75);
     }
     assert!(
         centre_disagrees,
@@ -396,7 +400,7 @@ fn a_pool_serves_runs_from_several_threads_with_at_most_size_workers() {
     for (case, r) in results {
         let r = r.unwrap();
         assert_eq!(
-            r.outcome.trace[0].ego.vx,
+            r.outcome.trace[0].ego.state.vx,
             case.ego_speed(&Default::default())
         );
         assert_eq!(r.outcome.sync_violations, 0);
@@ -420,8 +424,10 @@ fn an_external_ego_may_drive_faster_than_its_sumo_desired_speed_without_warnings
     );
     let o = &r.outcome;
     assert_eq!(o.sync_violations, 0);
-    assert!(o.trace[1..].iter().all(|s| (s.ego.vx - 20.0).abs() < 1e-9));
-    assert!((o.trace.last().unwrap().ego.x - 20.0 * 1.95).abs() < 1e-6);
+    assert!(o.trace[1..]
+        .iter()
+        .all(|s| (s.ego.state.vx - 20.0).abs() < 1e-9));
+    assert!((o.trace.last().unwrap().ego.state.x - 20.0 * 1.95).abs() < 1e-6);
     // the worker's messages of this run are in the result, and SUMO had nothing to warn about
     assert!(
         r.stderr_tail.contains("starting SUMO on"),

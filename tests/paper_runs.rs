@@ -45,18 +45,18 @@ fn assert_safe(r: &RunResult) {
         );
         let half = 0.5 * step.ego.width;
         assert!(
-            step.ego.y - half >= -1.75 - 1e-6,
+            step.ego.state.y - half >= -1.75 - 1e-6,
             "t = {}: off the road (y = {})",
             step.t,
-            step.ego.y
+            step.ego.state.y
         );
         if let Some(c) = &step.corridor {
-            if let Some(k) = c.x.iter().position(|x| *x >= step.ego.x) {
+            if let Some(k) = c.x.iter().position(|x| *x >= step.ego.state.x) {
                 assert!(
-                    step.ego.y >= c.lower[k] - 0.05 && step.ego.y <= c.upper[k] + 0.05,
+                    step.ego.state.y >= c.lower[k] - 0.05 && step.ego.state.y <= c.upper[k] + 0.05,
                     "t = {}: ego centre y {} outside the corridor [{}, {}]",
                     step.t,
-                    step.ego.y,
+                    step.ego.state.y,
                     c.lower[k],
                     c.upper[k]
                 );
@@ -102,10 +102,10 @@ fn check_table_ii(world: World) {
         );
         let last = r.trace.last().unwrap();
         assert!(
-            (last.ego.y - 3.5).abs() < 0.2,
+            (last.ego.state.y - 3.5).abs() < 0.2,
             "{} ends at y = {}",
             r.scenario,
-            last.ego.y
+            last.ego.state.y
         );
     }
     let x_medium = medium.summary.x_intention.unwrap();
@@ -116,7 +116,7 @@ fn check_table_ii(world: World) {
     assert!(high.summary.t_intention.unwrap() < medium.summary.t_intention.unwrap());
     assert_eq!(low.summary.decision, Decision::LaneKeep);
     assert!(
-        low.trace.iter().all(|s| s.ego.y.abs() < 0.1),
+        low.trace.iter().all(|s| s.ego.state.y.abs() < 0.1),
         "the low ego keeps its lane"
     );
     assert!(low
@@ -250,9 +250,9 @@ fn same_request_same_trace() {
             .map(|s| {
                 (
                     s.t,
-                    s.ego.x,
-                    s.ego.y,
-                    s.ego.vx,
+                    s.ego.state.x,
+                    s.ego.state.y,
+                    s.ego.state.vx,
                     s.decision.as_ref().map(|d| d.decision),
                 )
             })

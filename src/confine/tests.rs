@@ -2,8 +2,9 @@
 //! write them; every refusal test names what must be named.
 
 use super::*;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
+#[cfg(feature = "sumo")]
+use std::{path::PathBuf, process::Command};
 
 fn manifest() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -47,12 +48,14 @@ fn committed_networks_pass() {
     }
 }
 
+#[cfg(feature = "sumo")]
 fn venv_tool(name: &str) -> PathBuf {
     let p = manifest().join(".venv/bin").join(name);
     assert!(p.exists(), "{} missing: run `make setup`", p.display());
     p
 }
 
+#[cfg(feature = "sumo")]
 fn run(cmd: &mut Command) {
     let out = cmd.output().expect("spawn");
     assert!(
@@ -65,6 +68,8 @@ fn run(cmd: &mut Command) {
 /// Nets generated now, with netconvert's and netgenerate's defaults plus the options that
 /// bring in more elements (roundabouts, opposite-direction lanes, sidewalks and crossings,
 /// typed edges with stop offsets and params, actuated traffic lights).
+// netconvert and netgenerate come with the SUMO venv, which only the `sumo` feature needs.
+#[cfg(feature = "sumo")]
 #[test]
 fn nets_generated_by_netconvert_and_netgenerate_pass() {
     let dir = tempfile::tempdir().unwrap();

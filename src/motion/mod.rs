@@ -65,13 +65,7 @@ impl Obstacle {
 
     /// The obstacle's rectangle.
     pub fn footprint(&self) -> Footprint {
-        Footprint {
-            x: self.x,
-            y: self.y,
-            psi: self.psi,
-            length: self.length,
-            width: self.width,
-        }
+        Footprint::new(self.x, self.y, self.psi, self.length, self.width)
     }
 
     /// x of the rear bumper (of the bounding box).

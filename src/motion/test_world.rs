@@ -110,13 +110,7 @@ pub fn run(
             controller.step(&ego, &u_prev, &others, &scenario.road, manoeuvre, v_target);
         let s = ego.to_array();
         let u = out.input.to_array();
-        let body = Footprint {
-            x: ego.x,
-            y: ego.y,
-            psi: ego.psi,
-            length: vp.length,
-            width: vp.width,
-        };
+        let body = Footprint::new(ego.x, ego.y, ego.psi, vp.length, vp.width);
         let min_gap = others
             .iter()
             .map(|o| body.distance(&o.footprint()))

@@ -15,11 +15,11 @@ pub fn fcd_export(trace: &[TraceStep]) -> String {
         let _ = writeln!(
             out,
             "        <vehicle id=\"ego\" x=\"{:.2}\" y=\"{:.2}\" angle=\"{:.2}\" type=\"ego\" speed=\"{:.2}\" pos=\"{:.2}\" lane=\"road_{}\"/>",
-            e.x,
-            e.y,
-            angle(e.psi),
-            e.vx.hypot(e.vy),
-            e.x,
+            e.state.x,
+            e.state.y,
+            angle(e.state.psi),
+            e.state.vx.hypot(e.state.vy),
+            e.state.x,
             e.lane
         );
         for o in &step.others {

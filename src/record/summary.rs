@@ -101,9 +101,9 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
             let gap = ego.longitudinal_gap(&fp);
             min_gap = Some(min_gap.map_or(gap, |m| m.min(gap)));
             let closing = if fp.x > ego.x {
-                step.ego.vx - other.speed
+                step.ego.state.vx - other.speed
             } else {
-                other.speed - step.ego.vx
+                other.speed - step.ego.state.vx
             };
             if closing > 0.0 && gap > 0.0 {
                 let ttc = gap / closing;
@@ -113,10 +113,12 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
     }
 
     let pairs = || trace.windows(2).filter(|w| w[1].t > w[0].t);
-    let max_abs_yaw_accel = max_abs(pairs().map(|w| (w[1].ego.r - w[0].ego.r) / (w[1].t - w[0].t)));
-    let max_abs_lat_accel = max_abs(
-        pairs().map(|w| (w[1].ego.vy - w[0].ego.vy) / (w[1].t - w[0].t) + w[0].ego.vx * w[0].ego.r),
-    );
+    let max_abs_yaw_accel =
+        max_abs(pairs().map(|w| (w[1].ego.state.r - w[0].ego.state.r) / (w[1].t - w[0].t)));
+    let max_abs_lat_accel = max_abs(pairs().map(|w| {
+        (w[1].ego.state.vy - w[0].ego.state.vy) / (w[1].t - w[0].t)
+            + w[0].ego.state.vx * w[0].ego.state.r
+    }));
 
     let mut times: Vec<f64> = trace.iter().map(|s| s.step_time_us).collect();
     times.sort_by(f64::total_cmp);
@@ -157,7 +159,7 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
             Decision::LaneKeep
         },
         t_intention: intention.map(|s| s.t),
-        x_intention: intention.map(|s| s.ego.x),
+        x_intention: intention.map(|s| s.ego.state.x),
         t_decision: first(&|s| {
             flag(s, |d| {
                 d.decision == Decision::LaneChange || d.phase == Phase::KeepingLane
@@ -169,7 +171,7 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
         collisions,
         min_gap_m: min_gap,
         min_ttc_s: min_ttc,
-        max_abs_yaw_rate: max_abs(trace.iter().map(|s| s.ego.r)),
+        max_abs_yaw_rate: max_abs(trace.iter().map(|s| s.ego.state.r)),
         max_abs_yaw_accel,
         max_abs_lat_accel,
         max_sync_error_m: trace.iter().filter_map(|s| s.sync_error_m).reduce(f64::max),
@@ -186,6 +188,7 @@ mod tests {
     use super::*;
     use crate::decision::{DecisionInput, DecisionMaker};
     use crate::geometry::Vehicle;
+    use crate::motion::{EgoState, Input};
     use crate::params::Params;
     use crate::record::EgoSample;
 
@@ -206,14 +209,15 @@ mod tests {
         TraceStep {
             t,
             ego: EgoSample {
-                x: 13.0 * t,
-                y: ego_y,
-                psi: 0.0,
-                vx: 13.0,
-                vy: 0.0,
-                r,
-                delta_f: 0.0,
-                a_x: 0.0,
+                state: EgoState {
+                    x: 13.0 * t,
+                    y: ego_y,
+                    psi: 0.0,
+                    vx: 13.0,
+                    vy: 0.0,
+                    r,
+                },
+                input: Input::default(),
                 lane: (ego_y / 3.5).round() as usize,
                 length: 4.5,
                 width: 1.8,

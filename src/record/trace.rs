@@ -3,29 +3,21 @@
 
 use crate::decision::{DecisionOutput, Neighbour};
 use crate::geometry::{Footprint, Vehicle};
+use crate::motion::{EgoState, Input};
 use serde::{Deserialize, Serialize};
 
 /// The ego at one step: the state of the 3-DOF model (centre of mass, SI) and the inputs
-/// applied from this step on. For an ego SUMO drives, the state is SUMO's (v_y = 0, the yaw
-/// rate from the heading's finite difference) and the inputs are 0.
+/// applied from this step on, flattened into one JSON object. For an ego the world drives,
+/// the state is the world's (v_y = 0, the yaw rate from the heading's finite difference)
+/// and the inputs are 0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EgoSample {
-    /// Centre (m).
-    pub x: f64,
-    /// Centre (m).
-    pub y: f64,
-    /// Heading (rad, counter-clockwise from +x).
-    pub psi: f64,
-    /// Longitudinal speed in the body frame (m/s).
-    pub vx: f64,
-    /// Lateral speed in the body frame (m/s).
-    pub vy: f64,
-    /// Yaw rate (rad/s).
-    pub r: f64,
-    /// Front steering angle (rad).
-    pub delta_f: f64,
-    /// Longitudinal acceleration command (m/s^2).
-    pub a_x: f64,
+    /// x, y, psi, v_x, v_y, r.
+    #[serde(flatten)]
+    pub state: EgoState,
+    /// delta_f, a_x.
+    #[serde(flatten)]
+    pub input: Input,
     /// Lane under the ego's centre (0 = rightmost), from the road's geometry: the same
     /// definition in every world.
     pub lane: usize,
@@ -38,13 +30,8 @@ pub struct EgoSample {
 impl EgoSample {
     /// The ego's rectangle.
     pub fn footprint(&self) -> Footprint {
-        Footprint {
-            x: self.x,
-            y: self.y,
-            psi: self.psi,
-            length: self.length,
-            width: self.width,
-        }
+        let s = &self.state;
+        Footprint::new(s.x, s.y, s.psi, self.length, self.width)
     }
 }
 

@@ -1,11 +1,11 @@
 //! One run, end to end, in either world: what `lcsim run` and the server execute.
 
 use super::request::{Run, WorldKind};
-use crate::record::{summarise, Progress, RunResult, TraceStep};
+use crate::record::{summarise, Progress, RunResult};
 #[cfg(feature = "sumo")]
 use crate::sumo::CosimError;
 use crate::world::constant_speed::{ConstantSpeedWorld, Scene};
-use crate::world::{simulate, InvalidRun, LoopError, Outcome, Scenario};
+use crate::world::{InvalidRun, LoopError, Outcome, Scenario};
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -80,37 +80,27 @@ pub fn execute(
                 )
                 .into());
             };
-            let params = &spec.params;
-            let scene = Scene::paper(case, network, params);
-            let mut world = ConstantSpeedWorld::new(scene, params.cosim.step_length);
-            let mut driver = spec.driver.build(params);
-            let total = Progress::total_steps(spec.duration_s, params.cosim.step_length);
-            let mut step = 0;
-            let outcome = simulate(
-                &mut world,
-                driver.as_mut(),
-                params,
-                spec.duration_s,
-                &mut |record: &TraceStep| {
-                    progress(&Progress::of(record, step, total));
-                    step += 1;
+            let scene = Scene::paper(case, network, &spec.params);
+            let mut world = ConstantSpeedWorld::new(scene, spec.params.cosim.step_length);
+            let outcome = spec
+                .run_in(&mut world, &mut |p| {
+                    progress(p);
                     if cancel.load(Ordering::Relaxed) {
                         ControlFlow::Break(())
                     } else {
                         ControlFlow::Continue(())
                     }
-                },
-            )
-            .map_err(|e| match e {
-                LoopError::Stopped => RunError::Cancelled,
-                LoopError::Driver { .. } => RunError::Driver(e.to_string()),
-                LoopError::World(e) => RunError::Driver(e.to_string()),
-            })?;
+                })
+                .map_err(|e| match e {
+                    LoopError::Stopped => RunError::Cancelled,
+                    LoopError::Driver { .. } => RunError::Driver(e.to_string()),
+                    LoopError::World(e) => RunError::Driver(e.to_string()),
+                })?;
             (outcome, None, None)
         }
         #[cfg(not(feature = "sumo"))]
         WorldKind::Sumo => {
-            let _ = pool;
+            let _ = (pool, run_dir);
             return Err(RunError::NoSumo);
         }
         #[cfg(feature = "sumo")]

@@ -6,6 +6,6 @@ mod request;
 
 pub use execute::{execute, RunError, RunOutcome, SumoPool};
 pub use request::{
-    params_error, Aggressiveness, ControllerChoice, Run, RunRequest, WorldKind, DEFAULT_DURATION_S,
-    MAX_XML_BYTES,
+    params_error, AggressivenessChoice, ControllerChoice, Run, RunRequest, WorldKind,
+    DEFAULT_DURATION_S, MAX_XML_BYTES,
 };

@@ -5,8 +5,10 @@
 use crate::motion::ControllerKind;
 use crate::params::{Params, ParamsError};
 use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_SEED};
+use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use utoipa::ToSchema;
 
 /// Simulated time when a request does not say (s).
 pub const DEFAULT_DURATION_S: f64 = 20.0;
@@ -15,16 +17,7 @@ pub const MAX_XML_BYTES: usize = 2 * 1024 * 1024;
 
 /// Where the run happens.
 #[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-    utoipa::ToSchema,
+    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ValueEnum, ToSchema,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum WorldKind {
@@ -47,16 +40,7 @@ impl WorldKind {
 
 /// Who drives the ego.
 #[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-    utoipa::ToSchema,
+    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ValueEnum, ToSchema,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerChoice {
@@ -94,7 +78,7 @@ impl ControllerChoice {
 
 /// rho_e: estimated by the fuzzy inference (`"auto"`), or fixed in [0, 1].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub enum Aggressiveness {
+pub enum AggressivenessChoice {
     /// The fuzzy estimate of Section III-B.
     #[default]
     Auto,
@@ -102,48 +86,48 @@ pub enum Aggressiveness {
     Fixed(f64),
 }
 
-impl Aggressiveness {
+impl AggressivenessChoice {
     /// The fixed value, if any.
     pub fn fixed(self) -> Option<f64> {
         match self {
-            Aggressiveness::Auto => None,
-            Aggressiveness::Fixed(r) => Some(r),
+            AggressivenessChoice::Auto => None,
+            AggressivenessChoice::Fixed(r) => Some(r),
         }
     }
 }
 
-impl std::str::FromStr for Aggressiveness {
+impl std::str::FromStr for AggressivenessChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
-            "auto" => Ok(Aggressiveness::Auto),
+            "auto" => Ok(AggressivenessChoice::Auto),
             _ => s
                 .parse::<f64>()
-                .map(Aggressiveness::Fixed)
+                .map(AggressivenessChoice::Fixed)
                 .map_err(|_| format!("expected \"auto\" or a number in [0, 1], got {s:?}")),
         }
     }
 }
 
-impl std::fmt::Display for Aggressiveness {
+impl std::fmt::Display for AggressivenessChoice {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Aggressiveness::Auto => f.write_str("auto"),
-            Aggressiveness::Fixed(r) => write!(f, "{r}"),
+            AggressivenessChoice::Auto => f.write_str("auto"),
+            AggressivenessChoice::Fixed(r) => write!(f, "{r}"),
         }
     }
 }
 
-impl Serialize for Aggressiveness {
+impl Serialize for AggressivenessChoice {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
-            Aggressiveness::Auto => s.serialize_str("auto"),
-            Aggressiveness::Fixed(r) => s.serialize_f64(*r),
+            AggressivenessChoice::Auto => s.serialize_str("auto"),
+            AggressivenessChoice::Fixed(r) => s.serialize_f64(*r),
         }
     }
 }
 
-impl<'de> Deserialize<'de> for Aggressiveness {
+impl<'de> Deserialize<'de> for AggressivenessChoice {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         #[derive(Deserialize)]
         #[serde(untagged)]
@@ -152,8 +136,8 @@ impl<'de> Deserialize<'de> for Aggressiveness {
             Text(String),
         }
         match Given::deserialize(d)? {
-            Given::Number(r) => Ok(Aggressiveness::Fixed(r)),
-            Given::Text(t) if t == "auto" => Ok(Aggressiveness::Auto),
+            Given::Number(r) => Ok(AggressivenessChoice::Fixed(r)),
+            Given::Text(t) if t == "auto" => Ok(AggressivenessChoice::Auto),
             Given::Text(t) => Err(serde::de::Error::custom(format!(
                 "expected \"auto\" or a number in [0, 1], got {t:?}"
             ))),
@@ -206,7 +190,7 @@ fn read_params_file(path: &str) -> Result<Value, String> {
 }
 
 /// One run as a user asks for it: `lcsim run` flags, or the body of `POST /api/runs`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema, clap::Args)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct RunRequest {
     /// A built-in scenario: `paper-medium`, `paper-high` or `paper-low` (Table II), with
@@ -236,7 +220,7 @@ pub struct RunRequest {
     #[arg(long, alias = "rho", default_value_t, allow_negative_numbers = true)]
     #[serde(default)]
     #[schema(schema_with = aggressiveness_schema)]
-    pub aggressiveness: Aggressiveness,
+    pub aggressiveness: AggressivenessChoice,
     /// SUMO's random seed, at most 2147483647 (same scenario, parameters and seed give the
     /// same trace).
     #[arg(long, default_value_t = 0)]
@@ -264,7 +248,7 @@ impl Default for RunRequest {
             ego: None,
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
-            aggressiveness: Aggressiveness::Auto,
+            aggressiveness: AggressivenessChoice::Auto,
             seed: 0,
             duration_s: DEFAULT_DURATION_S,
             params: None,

@@ -5,7 +5,8 @@ use super::error::ApiError;
 use super::store::{RunRow, RunStatus};
 use crate::record::Progress;
 use crate::run::{
-    Aggressiveness, ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
+    AggressivenessChoice, ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S,
+    MAX_XML_BYTES,
 };
 use crate::world::InvalidRun;
 use serde::{Deserialize, Serialize};
@@ -39,7 +40,7 @@ pub struct SweepRequest {
     /// Each `"auto"` or a number in [0, 1]; default `["auto"]`.
     #[serde(default)]
     #[schema(value_type = Vec<Object>)]
-    pub aggressiveness: Vec<Aggressiveness>,
+    pub aggressiveness: Vec<AggressivenessChoice>,
     /// Default `[0]`.
     #[serde(default)]
     pub seeds: Vec<u64>,
@@ -66,7 +67,7 @@ impl SweepRequest {
         };
         let controllers = or(&self.controllers);
         let aggressiveness = if self.aggressiveness.is_empty() {
-            vec![Aggressiveness::Auto]
+            vec![AggressivenessChoice::Auto]
         } else {
             self.aggressiveness.clone()
         };
@@ -313,7 +314,7 @@ pub struct SweepView {
 
 impl SweepView {
     /// The view of a stored sweep and its runs: counts per status, table and aggregates.
-    pub fn build(sweep: super::store::SweepRow, runs: Vec<RunRow>) -> Self {
+    pub fn build(sweep: super::store::SweepRecord, runs: Vec<RunRow>) -> Self {
         let mut counts = std::collections::BTreeMap::new();
         for s in RunStatus::ALL {
             counts.insert(s.as_str().to_string(), 0);

@@ -105,7 +105,7 @@ pub struct NewRun {
 
 /// A stored sweep.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SweepRow {
+pub struct SweepRecord {
     /// The sweep's id.
     pub id: String,
     /// The sweep request as JSON.
@@ -443,7 +443,7 @@ impl Store {
     }
 
     /// The sweep of this id and its runs, if there is one.
-    pub fn get_sweep(&self, id: &str) -> StoreResult<Option<(SweepRow, Vec<RunRow>)>> {
+    pub fn get_sweep(&self, id: &str) -> StoreResult<Option<(SweepRecord, Vec<RunRow>)>> {
         self.read(|c| {
             let sweep = c
                 .query_row(
@@ -472,7 +472,7 @@ impl Store {
                 .map(decode)
                 .collect::<StoreResult<Vec<_>>>()?;
             Ok(Some((
-                SweepRow {
+                SweepRecord {
                     id,
                     request: serde_json::from_str(&request)?,
                     created_ms,

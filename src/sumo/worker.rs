@@ -11,7 +11,7 @@ use super::scenario::PreparedRun;
 use super::sumo_world::SumoWorld;
 use super::{CosimError, FailureKind, SumoOutcome};
 use crate::record::Progress;
-use crate::world::{simulate, LoopError};
+use crate::world::LoopError;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
 use std::ops::ControlFlow;
@@ -139,32 +139,24 @@ fn run(
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<SumoOutcome, CosimError> {
     let started = Instant::now();
-    let spec = &job.spec;
-    let params = &spec.params;
-    let mut driver = spec.driver.build(params);
+    let interval = job.spec.params.cosim.progress_interval;
+    let mut next_report = interval;
     let mut world = SumoWorld::new(bridge, job.sim.clone());
-    let total_steps = Progress::total_steps(spec.duration_s, params.cosim.step_length);
-    let mut next_report = params.cosim.progress_interval;
-    let mut step = 0;
-    let outcome = simulate(
-        &mut world,
-        driver.as_mut(),
-        params,
-        spec.duration_s,
-        &mut |record| {
-            step += 1;
-            let elapsed = step as f64 * params.cosim.step_length;
+    let outcome = job
+        .spec
+        .run_in(&mut world, &mut |progress| {
+            // Steps done so far, in simulated time.
+            let elapsed = progress.t + job.spec.params.cosim.step_length;
             if elapsed + 1e-9 >= next_report {
-                on_progress(&Progress::of(record, step - 1, total_steps));
-                next_report += params.cosim.progress_interval;
+                on_progress(progress);
+                next_report += interval;
             }
             ControlFlow::Continue(())
-        },
-    )
-    .map_err(|e| match e {
-        LoopError::World(e) => e,
-        other => CosimError::run(FailureKind::Driver, other.to_string()),
-    })?;
+        })
+        .map_err(|e| match e {
+            LoopError::World(e) => e,
+            other => CosimError::run(FailureKind::Driver, other.to_string()),
+        })?;
     Ok(SumoOutcome {
         outcome,
         sumo_version: sumo_version.to_string(),

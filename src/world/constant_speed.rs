@@ -175,7 +175,7 @@ mod tests {
             fixed_rho: None,
         }
         .build(&params);
-        simulate(&mut world, driver.as_mut(), &params, 20.0, &mut |s| {
+        simulate(&mut world, driver.as_mut(), &params, 20.0, &mut |s, _| {
             if stop_at.is_some_and(|t| s.t >= t - 1e-9) {
                 ControlFlow::Break(())
             } else {
@@ -206,7 +206,7 @@ mod tests {
         assert_eq!(trace.len(), 400);
         for w in trace.windows(2) {
             assert!((w[1].t - w[0].t - 0.05).abs() < 1e-9);
-            assert!(w[1].ego.x > w[0].ego.x, "the ego moves forward");
+            assert!(w[1].ego.state.x > w[0].ego.state.x, "the ego moves forward");
             for (a, b) in w[0].others.iter().zip(&w[1].others) {
                 assert_eq!(a.y, b.y);
                 assert!((b.x - a.x - a.speed * 0.05).abs() < 1e-9);

@@ -3,7 +3,7 @@
 use super::drivers::{DriverStep, EgoDriver};
 use super::{EgoCommand, Snapshot, World};
 use crate::geometry::wrap_angle;
-use crate::motion::Road;
+use crate::motion::{EgoState, Input, Road};
 use crate::params::Params;
 use crate::record::{CorridorSample, EgoSample, EndReason, TraceStep};
 use serde::{Deserialize, Serialize};
@@ -45,31 +45,29 @@ pub enum LoopError<E: std::error::Error> {
     Stopped,
 }
 
+/// Closes its world when dropped: whatever way the loop ends, SUMO writes its outputs.
+struct Closing<'w, W: World>(&'w mut W);
+
+impl<W: World> Drop for Closing<'_, W> {
+    fn drop(&mut self) {
+        self.0.close();
+    }
+}
+
 /// Run `driver` in `world` for `duration` seconds of simulated time (steps of
-/// `cosim.step_length`). `on_step` sees every record as it is made and may stop the run.
-/// The world is closed whatever the outcome.
+/// `cosim.step_length`). `on_step` sees every record and its 0-based step index as it is
+/// made, and may stop the run. The world is closed whatever the outcome.
 pub fn simulate<W: World>(
     world: &mut W,
     driver: &mut dyn EgoDriver,
     params: &Params,
     duration: f64,
-    on_step: &mut dyn FnMut(&TraceStep) -> ControlFlow<()>,
+    on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
 ) -> Result<Outcome, LoopError<W::Error>> {
-    let result = run_loop(world, driver, params, duration, on_step);
-    world.close();
-    result
-}
-
-fn run_loop<W: World>(
-    world: &mut W,
-    driver: &mut dyn EgoDriver,
-    params: &Params,
-    duration: f64,
-    on_step: &mut dyn FnMut(&TraceStep) -> ControlFlow<()>,
-) -> Result<Outcome, LoopError<W::Error>> {
+    let world = Closing(world);
     let dt = params.cosim.step_length;
     let steps = crate::record::Progress::total_steps(duration, dt);
-    let mut current = world.start().map_err(LoopError::World)?;
+    let mut current = world.0.start().map_err(LoopError::World)?;
     let mut outcome = Outcome {
         trace: Vec::with_capacity(steps),
         end: EndReason::Duration,
@@ -78,7 +76,7 @@ fn run_loop<W: World>(
         sync_violations: 0,
     };
     let mut previous_psi: Option<f64> = None;
-    for _ in 0..steps {
+    for index in 0..steps {
         let started = Instant::now();
         let step = driver
             .step(&current, dt)
@@ -88,7 +86,7 @@ fn run_loop<W: World>(
             })?;
         let step_time_us = started.elapsed().as_secs_f64() * 1e6;
         check_command(&step.command, current.t)?;
-        let next = world.step(&step.command).map_err(LoopError::World)?;
+        let next = world.0.step(&step.command).map_err(LoopError::World)?;
 
         let mut record = record(&current, &step, step_time_us, dt, previous_psi);
         previous_psi = Some(current.ego.psi);
@@ -109,7 +107,7 @@ fn run_loop<W: World>(
                 .collect();
             outcome.collisions.extend(next.collisions.iter().cloned());
         }
-        let flow = on_step(&record);
+        let flow = on_step(&record, index);
         outcome.trace.push(record);
         match next {
             None => {
@@ -151,33 +149,26 @@ fn record(
     let e = &state.ego;
     // Drivers that own the ego's dynamics report their model state; for the others the
     // world's pose is the state (no lateral slip; yaw rate from the heading's difference).
-    let ego = match step.model {
-        Some((m, input)) => EgoSample {
-            x: m.x,
-            y: m.y,
-            psi: m.psi,
-            vx: m.vx,
-            vy: m.vy,
-            r: m.r,
-            delta_f: input.delta_f,
-            a_x: input.a_x,
-            lane: road.lane_of(m.y),
-            length: e.length,
-            width: e.width,
-        },
-        None => EgoSample {
-            x: e.x,
-            y: e.y,
-            psi: e.psi,
-            vx: e.speed,
-            vy: 0.0,
-            r: previous_psi.map_or(0.0, |p| wrap_angle(e.psi - p) / dt),
-            delta_f: 0.0,
-            a_x: 0.0,
-            lane: road.lane_of(e.y),
-            length: e.length,
-            width: e.width,
-        },
+    let (model, input) = step.model.unwrap_or_else(|| {
+        let r = previous_psi.map_or(0.0, |p| wrap_angle(e.psi - p) / dt);
+        (
+            EgoState {
+                x: e.x,
+                y: e.y,
+                psi: e.psi,
+                vx: e.speed,
+                vy: 0.0,
+                r,
+            },
+            Input::default(),
+        )
+    });
+    let ego = EgoSample {
+        lane: road.lane_of(model.y),
+        state: model,
+        input,
+        length: e.length,
+        width: e.width,
     };
     let pilot = step.pilot.as_ref();
     TraceStep {

@@ -3,8 +3,12 @@
 //! [`RunSpec`]; both worlds run a `RunSpec`.
 
 use super::drivers::DriverSpec;
+use super::simulate::{simulate, LoopError, Outcome};
+use super::World;
 use crate::params::{Network, PaperCase, Params};
+use crate::record::Progress;
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 
 /// Longest run accepted (simulated seconds): the one duration limit of lcsim.
 pub const MAX_DURATION_S: f64 = 600.0;
@@ -138,6 +142,25 @@ pub fn check_id(field: &str, value: &str) -> Result<(), InvalidRun> {
 }
 
 impl RunSpec {
+    /// Run this spec's driver in `world` (the one loop), reporting [`Progress`] after every
+    /// step; `on_progress` may stop the run.
+    pub fn run_in<W: World>(
+        &self,
+        world: &mut W,
+        on_progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<Outcome, LoopError<W::Error>> {
+        let params = &self.params;
+        let mut driver = self.driver.build(params);
+        let total = Progress::total_steps(self.duration_s, params.cosim.step_length);
+        simulate(
+            world,
+            driver.as_mut(),
+            params,
+            self.duration_s,
+            &mut |record, index| on_progress(&Progress::of(record, index, total)),
+        )
+    }
+
     /// Every check a run must pass before any work is done, in one place: the CLI, the
     /// server and the SUMO worker all call it.
     pub fn check(&self) -> Result<(), InvalidRun> {
