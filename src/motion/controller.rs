@@ -95,19 +95,9 @@ impl Controller {
         }
     }
 
-    /// Which controller this is.
-    pub fn kind(&self) -> ControllerKind {
-        self.kind
-    }
-
     /// The motion parameters it runs with.
     pub fn config(&self) -> &MotionConfig {
         &self.cfg
-    }
-
-    /// Forget the previous plan.
-    pub fn reset(&mut self) {
-        self.plan.clear();
     }
 
     /// The plan of the last step (H_c inputs; empty before the first step).

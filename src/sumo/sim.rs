@@ -6,7 +6,7 @@ use crate::world::Collision;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// How to start one simulation (validated and written by [`crate::cosim::scenario`]).
+/// How to start one simulation (validated and written by [`super::scenario`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimStart {
     /// The `.sumocfg` lcsim wrote into the run directory; it names every input and output.
