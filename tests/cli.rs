@@ -216,3 +216,27 @@ fn calibrate_prints_breakpoints_that_reproduce_the_paper() {
     assert!(v["max_error"].as_f64().unwrap() < 1e-4, "{v}");
     assert_eq!(v["field_centres"].as_array().unwrap().len(), 5);
 }
+
+#[test]
+fn out_of_range_server_settings_exit_2_without_a_panic() {
+    for (args, needle) in [
+        (&["--run-timeout", "1e20"][..], "--run-timeout"),
+        (&["--run-timeout", "NaN"][..], "--run-timeout"),
+        (&["--run-timeout", "-1"][..], "--run-timeout"),
+        (&["--queue-limit", "0"][..], "--queue-limit"),
+        (&["--workers", "0"][..], "--workers"),
+    ] {
+        let mut all = vec![
+            "serve",
+            "--addr",
+            "127.0.0.1:0",
+            "--db",
+            "/nonexistent/x.sqlite",
+        ];
+        all.extend_from_slice(args);
+        let out = lcsim(&all);
+        assert_user_error(&out, needle);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}

@@ -83,18 +83,20 @@ fn malformed_route_file_fails_its_run_and_the_worker_is_reused() {
     let pool = pool(1);
     let first = good_run(&pool, &dir.path().join("warm"));
     let cases = [
-        // not well-formed XML
+        // not well-formed XML: lcsim's own input check refuses it, naming the line
         (
             "<routes>\n  <vehicle id=\"ego\" depart=\"0\" route=\"nowhere\">\n</routes>\n",
-            "line/column 4/3",
+            FailureKind::Config,
+            "line 3: the file is refused: it is not well-formed XML",
         ),
-        // well-formed, but the route uses an edge the net does not have
+        // well-formed, but the route uses an edge the net does not have: SUMO's reason
         (
             "<routes>\n  <route id=\"r\" edges=\"nowhere\"/>\n  <vehicle id=\"ego\" depart=\"0\" route=\"r\"/>\n</routes>\n",
+            FailureKind::Sumo,
             "The edge 'nowhere' within the route 'r' is not known",
         ),
     ];
-    for (k, (xml, reason)) in cases.into_iter().enumerate() {
+    for (k, (xml, expected, reason)) in cases.into_iter().enumerate() {
         let routes = dir.path().join(format!("bad{k}.rou.xml"));
         std::fs::write(&routes, xml).unwrap();
         let err = pool
@@ -105,16 +107,9 @@ fn malformed_route_file_fails_its_run_and_the_worker_is_reused() {
             .unwrap_err();
         let text = err.to_string();
         assert!(
-            matches!(
-                err,
-                CosimError::Run {
-                    kind: FailureKind::Sumo,
-                    ..
-                }
-            ),
-            "expected a SUMO run error, got {text}"
+            matches!(err, CosimError::Run { kind, .. } if kind == expected),
+            "expected a {expected} error, got {text}"
         );
-        // SUMO's own reason, naming the file
         assert!(text.contains(reason), "{text}");
         // the worker survived and serves the next run
         assert_eq!(good_run(&pool, &dir.path().join(format!("good{k}"))), first);
@@ -291,5 +286,70 @@ fn driving_the_ego_off_the_road_is_a_clear_error() {
         "{text}"
     );
     assert!(text.contains("not on any lane"), "{text}");
+    good_run(&pool, &dir.path().join("b"));
+}
+
+/// Start a long run, SIGSTOP its worker at the first progress event, then `stop` it
+/// (cancel or time limit); returns the error and how long after the stop the run ended.
+fn stopped_worker_run(
+    pool: &Pool,
+    dir: &Path,
+    cancel: &AtomicBool,
+    set_cancel: bool,
+) -> (CosimError, std::time::Duration) {
+    let mut stopped_at = None;
+    let err = pool
+        .run_cancellable(
+            &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 600.0),
+            dir,
+            &mut |e| {
+                if let RunEvent::Progress { pid, .. } = e {
+                    if stopped_at.is_none() {
+                        // SAFETY: stopping the worker process this run started.
+                        unsafe { libc::kill(*pid as i32, libc::SIGSTOP) };
+                        stopped_at = Some(std::time::Instant::now());
+                        if set_cancel {
+                            cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+                        }
+                    }
+                }
+            },
+            cancel,
+        )
+        .unwrap_err();
+    (err, stopped_at.expect("the run made progress").elapsed())
+}
+
+#[test]
+fn cancelling_a_run_whose_worker_hangs_ends_it_within_two_seconds() {
+    let dir = tempfile::tempdir().unwrap();
+    let pool = pool(1);
+    let cancel = AtomicBool::new(false);
+    let (err, took) = stopped_worker_run(&pool, &dir.path().join("a"), &cancel, true);
+    assert!(matches!(err, CosimError::Cancelled { .. }), "{err}");
+    assert!(took < std::time::Duration::from_secs(2), "{took:?}");
+    assert_eq!(pool.live_workers(), 0, "the stopped worker is gone");
+    good_run(&pool, &dir.path().join("b"));
+}
+
+#[test]
+fn the_time_limit_holds_when_the_worker_hangs_mid_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
+    cfg.python = Some(common::venv_python());
+    cfg.run_timeout = Some(std::time::Duration::from_secs(3));
+    let pool = Pool::new(cfg);
+    good_run(&pool, &dir.path().join("warm"));
+    let started = std::time::Instant::now();
+    let (err, _) = stopped_worker_run(&pool, &dir.path().join("a"), &AtomicBool::new(false), false);
+    let took = started.elapsed();
+    assert!(
+        matches!(&err, CosimError::WorkerDied { status, .. } if status.contains("run timeout of 3.0 s")),
+        "{err}"
+    );
+    assert!(
+        took < std::time::Duration::from_secs(5),
+        "limit 3 s + 2 s: {took:?}"
+    );
     good_run(&pool, &dir.path().join("b"));
 }

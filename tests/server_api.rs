@@ -220,6 +220,85 @@ async fn fixed_aggressiveness_changes_the_outcome() {
 }
 
 #[tokio::test]
+async fn requests_that_used_to_abort_or_fail_late_are_refused_up_front() {
+    // Issue 12: a step length of 1 ns for 600 s reserved 360 TB and aborted the server; a
+    // seed beyond SUMO's 32 bits was queued and failed later; a progress interval of 1e9 s
+    // held a slot with nobody able to cancel it.
+    let dir = tempfile::tempdir().unwrap();
+    let (_, router) = app(&config(&dir, 1, 16));
+    for (body, field) in [
+        (
+            json!({"scenario": "paper-medium", "world": "kinematic", "params": {"mpc": {"ts": 1e-9}}, "duration_s": 600}),
+            "params.mpc.ts",
+        ),
+        (
+            json!({"scenario": "paper-medium", "world": "kinematic", "params": {"cosim": {"step_length": 1e-9}}, "duration_s": 600}),
+            "params.cosim.step_length",
+        ),
+        (
+            json!({"scenario": "paper-medium", "world": "kinematic", "seed": 3_000_000_000u64}),
+            "seed",
+        ),
+        (
+            json!({"scenario": "paper-medium", "params": {"cosim": {"progress_interval": 1e9}}}),
+            "params.cosim.progress_interval",
+        ),
+        (
+            json!({"scenario": "paper-medium", "params": {"mpc": {"hp": 200, "ts": 0.5}}}),
+            "params.mpc.hp",
+        ),
+    ] {
+        let (status, _, reply) =
+            call(&router, Method::POST, "/api/runs", Some(body.clone()), None).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {reply}");
+        assert_eq!(error_field(&reply), Some(field), "{body}: {reply}");
+    }
+    // The server is still there and nothing was queued.
+    let (status, _, list) = call(&router, Method::GET, "/api/runs", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(list["runs"].as_array().map(Vec::len), Some(0), "{list}");
+}
+
+#[tokio::test]
+async fn a_route_file_that_would_make_sumo_write_elsewhere_is_refused_naming_the_param() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, router) = app(&config(&dir, 1, 16));
+    let outside = dir.path().join("owned.sqlite");
+    let net = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sumo_networks/two_lane.net.xml"),
+    )
+    .unwrap();
+    let routes = format!(
+        r#"<routes>
+    <route id="r" edges="e0 e1 e2"/>
+    <vehicle id="ego" route="r" depart="0">
+        <param key="has.ssm.device" value="true"/>
+        <param key="device.ssm.file" value="{}"/>
+    </vehicle>
+</routes>"#,
+        outside.display()
+    );
+    let (status, _, reply) = call(
+        &router,
+        Method::POST,
+        "/api/runs",
+        Some(json!({"world": "sumo", "net": net, "routes": routes, "ego": "ego"})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{reply}");
+    assert_eq!(error_field(&reply), Some("routes"), "{reply}");
+    assert!(
+        reply["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("has.ssm.device"),
+        "{reply}"
+    );
+    assert!(!outside.exists());
+}
+
+#[tokio::test]
 async fn bad_requests_get_our_json_errors() {
     let dir = tempfile::tempdir().unwrap();
     let (_, router) = app(&config(&dir, 1, 16));

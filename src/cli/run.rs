@@ -44,9 +44,13 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     };
     #[cfg(feature = "sumo")]
     let pool = match run.world {
-        WorldKind::Sumo => Some(Pool::new(
-            PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?,
-        )),
+        WorldKind::Sumo => {
+            let mut config =
+                PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
+            // The worker may write only into this run's directory.
+            config.write_dir = Some(run_dir.clone());
+            Some(Pool::new(config))
+        }
         WorldKind::Kinematic => None,
     };
     #[cfg(not(feature = "sumo"))]

@@ -6,6 +6,14 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// Longest per-run wall-clock limit (s): a day; a run of 600 simulated seconds takes well
+/// under a minute.
+const MAX_RUN_TIMEOUT_S: f64 = 86_400.0;
+/// Most queued runs: each waiting run holds its request (up to a few MB with SUMO files).
+const MAX_QUEUE_LIMIT: usize = 100_000;
+/// Most executor slots: each SUMO slot is a worker process of about 100 MB.
+const MAX_WORKERS: usize = 256;
+
 #[derive(Debug, clap::Args)]
 pub struct ServeArgs {
     /// Address to listen on; loopback unless a token is set.
@@ -21,7 +29,12 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 256, value_name = "N")]
     pub queue_limit: usize,
     /// Wall-clock limit per run (s, fractions allowed); 0 for none.
-    #[arg(long, default_value_t = 600.0, value_name = "SECS")]
+    #[arg(
+        long,
+        default_value_t = 600.0,
+        value_name = "SECS",
+        allow_negative_numbers = true
+    )]
     pub run_timeout: f64,
     /// Bearer token required on every /api route but /api/health.
     #[arg(long, env = "LCSIM_TOKEN", hide_env_values = true, value_name = "T")]
@@ -32,10 +45,21 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
     if args.workers == Some(0) {
         return Err(CliError::Usage("--workers must be at least 1".into()));
     }
-    if !(args.run_timeout.is_finite() && args.run_timeout >= 0.0) {
+    if !(args.run_timeout.is_finite() && (0.0..=MAX_RUN_TIMEOUT_S).contains(&args.run_timeout)) {
         return Err(CliError::Usage(format!(
-            "--run-timeout must be a finite number >= 0, got {}",
+            "--run-timeout must lie in [0, {MAX_RUN_TIMEOUT_S}] s (0: no limit), got {}",
             args.run_timeout
+        )));
+    }
+    if args.queue_limit == 0 || args.queue_limit > MAX_QUEUE_LIMIT {
+        return Err(CliError::Usage(format!(
+            "--queue-limit must lie in [1, {MAX_QUEUE_LIMIT}], got {}",
+            args.queue_limit
+        )));
+    }
+    if args.workers.is_some_and(|n| n > MAX_WORKERS) {
+        return Err(CliError::Usage(format!(
+            "--workers must be at most {MAX_WORKERS}"
         )));
     }
     let _ = tracing_subscriber::fmt()

@@ -32,14 +32,21 @@ param_section! {
 
 impl CosimParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_positive(self.step_length, "cosim.step_length")?;
+        // SUMO's own resolution is 1 ms; with the 600 s run limit that bounds a run at
+        // 600 000 steps, so a trace's size is bounded too.
         require(
-            self.step_length <= 1.0,
+            self.step_length.is_finite() && (0.001..=1.0).contains(&self.step_length),
             "cosim.step_length",
-            "must be at most 1 s",
+            "must lie in [0.001, 1] s",
         )?;
         require_positive(self.sync_tolerance, "cosim.sync_tolerance")?;
         require_positive(self.neighbour_range, "cosim.neighbour_range")?;
-        require_positive(self.progress_interval, "cosim.progress_interval")
+        // Progress is also when a client sees a run move: at most a minute apart.
+        require(
+            self.progress_interval.is_finite()
+                && (self.step_length..=60.0).contains(&self.progress_interval),
+            "cosim.progress_interval",
+            "must lie between cosim.step_length and 60 s",
+        )
     }
 }

@@ -160,6 +160,18 @@ impl Params {
         self.field.check()?;
         self.cosim.check()?;
         self.scenario.check()?;
+        // Cross-field: the controller plans at least one period ahead of the loop, and its
+        // horizon stays within the ten seconds the decision core looks ahead.
+        require(
+            self.mpc.ts >= self.cosim.step_length - 1e-12,
+            "mpc.ts",
+            "must be at least cosim.step_length (the MPC cannot plan finer than it is called)",
+        )?;
+        require(
+            self.mpc.ts * self.mpc.hp as f64 <= 10.0,
+            "mpc.hp",
+            "mpc.hp * mpc.ts (the prediction horizon) must be at most 10 s",
+        )?;
         Ok(())
     }
 

@@ -114,7 +114,13 @@ param_section! {
 
 impl MpcParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_positive(self.ts, "mpc.ts")?;
+        // Below a millisecond the 0.5 s horizon would need thousands of stages; above a
+        // second the bicycle model's RK4 step is no longer accurate at motorway speeds.
+        require(
+            self.ts.is_finite() && (0.001..=1.0).contains(&self.ts),
+            "mpc.ts",
+            "must lie in [0.001, 1] s",
+        )?;
         require(self.hc >= 1, "mpc.hc", "must be at least 1")?;
         require(self.hp >= self.hc, "mpc.hp", "must be >= mpc.hc")?;
         require(self.hp <= 200, "mpc.hp", "must be at most 200")?;

@@ -37,18 +37,24 @@ use std::sync::Arc;
 /// folder next to the database.
 /// Without the `sumo` feature, the constant-speed world only.
 pub fn default_executor(config: &ServerConfig) -> Result<Arc<dyn RunExecutor>, ServeError> {
+    let mut runs_dir = config.db.clone().into_os_string();
+    runs_dir.push(".runs");
+    let runs_dir = PathBuf::from(runs_dir);
     #[cfg(feature = "sumo")]
     let pool = {
         let mut pool = crate::sumo::PoolConfig::from_current_exe()
             .map_err(|e| ServeError::Config(format!("cannot set up the SUMO workers: {e}")))?;
         pool.size = config.workers.max(1);
+        // The workers may write only beneath the runs directory, never next to the store.
+        std::fs::create_dir_all(&runs_dir).map_err(|e| {
+            ServeError::Config(format!("cannot create {}: {e}", runs_dir.display()))
+        })?;
+        pool.write_dir = Some(runs_dir.clone());
         Some(Arc::new(crate::sumo::Pool::new(pool)))
     };
     #[cfg(not(feature = "sumo"))]
     let pool = None;
-    let mut runs_dir = config.db.clone().into_os_string();
-    runs_dir.push(".runs");
-    Ok(Arc::new(LcsimExecutor::new(pool, PathBuf::from(runs_dir))))
+    Ok(Arc::new(LcsimExecutor::new(pool, runs_dir)))
 }
 
 /// Refuse to listen beyond loopback without a token.

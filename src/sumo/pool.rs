@@ -12,6 +12,7 @@
 use super::protocol::{read_message, write_message, ReadError, Reply, Request};
 use super::python::PYTHON_ENV;
 use super::scenario::{self, PreparedRun};
+use super::worker::WRITE_DIR_ENV;
 use super::{CosimError, SumoOutcome};
 use crate::record::Progress;
 use crate::world::RunSpec;
@@ -24,8 +25,11 @@ use std::path::Path;
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Condvar, Mutex, MutexGuard};
+use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::Duration;
+
+/// How often the watchdog looks at a run's cancel flag and time limit.
+const WATCHDOG_PERIOD: Duration = Duration::from_millis(20);
 
 /// How the pool starts workers.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,6 +44,9 @@ pub struct PoolConfig {
     pub stderr_tail_bytes: usize,
     /// Wall time after which a run's worker is killed (a hung SUMO cannot block the pool).
     pub run_timeout: Option<Duration>,
+    /// The only directory the workers may write beneath (Landlock, see
+    /// [`crate::confine`]); every run directory must lie inside it. None: unconfined.
+    pub write_dir: Option<PathBuf>,
 }
 
 impl PoolConfig {
@@ -51,6 +58,7 @@ impl PoolConfig {
             python: None,
             stderr_tail_bytes: 2048,
             run_timeout: None,
+            write_dir: None,
         }
     }
 
@@ -146,6 +154,9 @@ impl Worker {
         if let Some(python) = &cfg.python {
             cmd.env(PYTHON_ENV, python);
         }
+        if let Some(dir) = &cfg.write_dir {
+            cmd.env(WRITE_DIR_ENV, dir);
+        }
         let mut child = cmd.spawn().map_err(|e| {
             spawn_err(format!(
                 "cannot run {} worker: {e}",
@@ -213,7 +224,9 @@ impl Worker {
         text.trim_end().to_string()
     }
 
-    /// Run one prepared run, killing the worker if it takes longer than `timeout`.
+    /// Run one prepared run. A watchdog thread kills the worker as soon as `cancel` is set
+    /// or the run takes longer than `timeout`, whatever the worker is doing (a SUMO step
+    /// that hangs, a stopped process): the pool never depends on the worker answering.
     /// On error, the bool says whether the worker is still usable.
     fn run(
         &mut self,
@@ -222,48 +235,66 @@ impl Worker {
         on_event: &mut dyn FnMut(&RunEvent),
         cancel: &AtomicBool,
     ) -> Result<SumoOutcome, (CosimError, bool)> {
-        let Some(timeout) = timeout else {
-            return self.run_inner(job, on_event, cancel);
-        };
-        let (done, wait) = mpsc::channel::<()>();
-        let fired = Arc::new(AtomicBool::new(false));
-        let watchdog = {
-            let fired = Arc::clone(&fired);
-            let pid = self.pid as libc::pid_t;
-            std::thread::spawn(move || {
-                if let Err(mpsc::RecvTimeoutError::Timeout) = wait.recv_timeout(timeout) {
-                    fired.store(true, Ordering::SeqCst);
-                    // SAFETY: kill(2) on our own child, which has not been reaped yet (we
-                    // only reap it after this thread is joined).
+        #[derive(PartialEq)]
+        enum Fired {
+            No,
+            Cancelled,
+            TimedOut,
+        }
+        let done = AtomicBool::new(false);
+        let fired = Mutex::new(Fired::No);
+        let pid = self.pid as libc::pid_t;
+        let started = std::time::Instant::now();
+        let result = std::thread::scope(|scope| {
+            scope.spawn(|| {
+                while !done.load(Ordering::SeqCst) {
+                    let why = if cancel.load(Ordering::SeqCst) {
+                        Fired::Cancelled
+                    } else if timeout.is_some_and(|t| started.elapsed() >= t) {
+                        Fired::TimedOut
+                    } else {
+                        std::thread::sleep(WATCHDOG_PERIOD);
+                        continue;
+                    };
+                    *fired.lock().unwrap_or_else(|e| e.into_inner()) = why;
+                    // The only way to stop libsumo mid-step is to end its process; SIGKILL
+                    // ends a stopped process too. SAFETY: kill(2) on our own child, which is
+                    // reaped only after this scope has joined the thread.
                     unsafe { libc::kill(pid, libc::SIGKILL) };
+                    return;
                 }
-            })
-        };
-        let result = self.run_inner(job, on_event, cancel);
-        let _ = done.send(());
-        let _ = watchdog.join();
-        match result {
-            Err((
-                CosimError::WorkerDied {
-                    pid,
-                    status,
-                    stderr_tail,
-                },
-                _,
-            )) if fired.load(Ordering::SeqCst) => Err((
-                CosimError::WorkerDied {
-                    pid,
-                    status: format!(
-                        "killed after the run timeout of {:.1} s: {status}",
-                        timeout.as_secs_f64()
-                    ),
-                    stderr_tail,
-                },
-                false,
-            )),
-            // The watchdog fired just as the run finished: the worker is gone regardless.
-            Ok(_) | Err(_) if fired.load(Ordering::SeqCst) => Err((self.died(), false)),
-            other => other,
+            });
+            let result = self.run_inner(job, on_event);
+            done.store(true, Ordering::SeqCst);
+            result
+        });
+        let fired = fired.into_inner().unwrap_or_else(|e| e.into_inner());
+        match (fired, result) {
+            (Fired::No, result) => result,
+            (Fired::Cancelled, _) => {
+                let _ = self.died();
+                Err((CosimError::Cancelled { pid: self.pid }, false))
+            }
+            (Fired::TimedOut, _) => {
+                let limit = timeout.unwrap_or_default().as_secs_f64();
+                match self.died() {
+                    CosimError::WorkerDied {
+                        pid,
+                        status,
+                        stderr_tail,
+                    } => Err((
+                        CosimError::WorkerDied {
+                            pid,
+                            status: format!(
+                                "killed after the run timeout of {limit:.1} s: {status}"
+                            ),
+                            stderr_tail,
+                        },
+                        false,
+                    )),
+                    other => Err((other, false)),
+                }
+            }
         }
     }
 
@@ -271,7 +302,6 @@ impl Worker {
         &mut self,
         job: &PreparedRun,
         on_event: &mut dyn FnMut(&RunEvent),
-        cancel: &AtomicBool,
     ) -> Result<SumoOutcome, (CosimError, bool)> {
         let _ = self.stderr.set_len(0);
         let request = Request::Run(Box::new(job.clone()));
@@ -285,13 +315,6 @@ impl Worker {
                         pid: self.pid,
                         progress,
                     });
-                    if cancel.load(Ordering::SeqCst) {
-                        // The only way to stop libsumo mid-run is to end its process; the
-                        // pool replaces the worker.
-                        // SAFETY: kill(2) on our own child, not reaped yet.
-                        unsafe { libc::kill(self.pid as libc::pid_t, libc::SIGKILL) };
-                        return Err((CosimError::Cancelled { pid: self.pid }, false));
-                    }
                 }
                 Ok(Reply::Done(mut result)) => {
                     result.stderr_tail = self.stderr_tail();
@@ -479,6 +502,19 @@ impl Pool {
         cancel: &AtomicBool,
     ) -> Result<SumoOutcome, CosimError> {
         let job = scenario::prepare(spec, run_dir)?;
+        if let Some(allowed) = &self.config.write_dir {
+            let allowed = allowed.canonicalize().unwrap_or_else(|_| allowed.clone());
+            if !job.run_dir.starts_with(&allowed) {
+                return Err(CosimError::run(
+                    super::FailureKind::Config,
+                    format!(
+                        "the run directory {} is outside the workers' write directory {}",
+                        job.run_dir.display(),
+                        allowed.display()
+                    ),
+                ));
+            }
+        }
         let mut worker = self.checkout()?;
         on_event(&RunEvent::Started { pid: worker.pid });
         match worker.run(&job, self.config.run_timeout, on_event, cancel) {

@@ -32,6 +32,10 @@ fn failure(e: &CosimError) -> Reply {
     }
 }
 
+/// The environment variable through which the pool names the only directory a worker may
+/// write beneath.
+pub const WRITE_DIR_ENV: &str = "LCSIM_WORKER_WRITE_DIR";
+
 /// Move the protocol off fd 1: returns the protocol's output.
 fn protocol_output() -> std::io::Result<File> {
     // SAFETY: plain descriptor calls on this process's own fds 1 and 2; the duplicate is
@@ -52,6 +56,22 @@ fn protocol_output() -> std::io::Result<File> {
 
 /// Entry point of `lcsim worker`.
 pub fn worker_main() -> ExitCode {
+    // First, before Python or SUMO exist: if the pool names a write directory, this process
+    // may create or change files only beneath it (Landlock), whatever a run's files ask
+    // SUMO to write. The pool checks that every run directory lies inside it.
+    if let Some(dir) = std::env::var_os(WRITE_DIR_ENV).filter(|d| !d.is_empty()) {
+        match crate::confine::restrict_writes_to(std::path::Path::new(&dir)) {
+            Ok(()) => {}
+            Err(crate::confine::ConfineError::Unsupported { reason }) => eprintln!(
+                "lcsim worker: warning: this kernel cannot confine the worker's writes \
+                 ({reason:?}); only the input checks protect the file system"
+            ),
+            Err(e) => {
+                eprintln!("lcsim worker: cannot confine writes to {dir:?}: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
     let out = match protocol_output() {
         Ok(f) => f,
         Err(e) => {

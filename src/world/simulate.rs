@@ -69,7 +69,8 @@ pub fn simulate<W: World>(
     let steps = crate::record::Progress::total_steps(duration, dt);
     let mut current = world.0.start().map_err(LoopError::World)?;
     let mut outcome = Outcome {
-        trace: Vec::with_capacity(steps),
+        // Grown as the run goes: a run the ego leaves early never holds the full reservation.
+        trace: Vec::with_capacity(steps.min(4096)),
         end: EndReason::Duration,
         collisions: Vec::new(),
         max_sync_error: 0.0,

@@ -191,8 +191,13 @@ impl RunSpec {
                 ),
             ));
         }
-        if let Scenario::Custom { ego, .. } = &self.scenario {
+        if let Scenario::Custom { net, routes, ego } = &self.scenario {
             check_id("ego", ego)?;
+            // Users' SUMO files are inputs only: nothing in them may make SUMO read or
+            // write another file (device outputs, includes, paths).
+            crate::confine::check_net(net).map_err(|e| InvalidRun::new("net", e.to_string()))?;
+            crate::confine::check_routes(routes)
+                .map_err(|e| InvalidRun::new("routes", e.to_string()))?;
         }
         self.driver.check().map_err(|m| {
             let field = match self.driver {
@@ -255,6 +260,26 @@ mod tests {
             ..spec()
         };
         assert_eq!(field(custom), "ego");
+        // A route file asking for a device output anywhere is refused, naming the param.
+        let two_lane = include_str!("../../sumo_networks/two_lane.net.xml");
+        let ssm = RunSpec {
+            scenario: Scenario::Custom {
+                net: two_lane.into(),
+                routes: r#"<routes>
+    <route id="r" edges="e0 e1 e2"/>
+    <vehicle id="ego" route="r" depart="0">
+        <param key="has.ssm.device" value="true"/>
+        <param key="device.ssm.file" value="/tmp/lcsim-owned.sqlite"/>
+    </vehicle>
+</routes>"#
+                    .into(),
+                ego: "ego".into(),
+            },
+            ..spec()
+        };
+        let err = ssm.check().unwrap_err();
+        assert_eq!(err.field, "routes");
+        assert!(err.message.contains("has.ssm.device"), "{}", err.message);
         let rho = RunSpec {
             driver: DriverSpec::Pilot {
                 controller: crate::motion::ControllerKind::CdtApfMpc,
