@@ -25,7 +25,7 @@ use std::path::Path;
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Condvar, Mutex, MutexGuard};
+use std::sync::{mpsc, Condvar, Mutex, MutexGuard};
 use std::time::Duration;
 
 /// How often the watchdog looks at a run's cancel flag and time limit.
@@ -241,31 +241,35 @@ impl Worker {
             Cancelled,
             TimedOut,
         }
-        let done = AtomicBool::new(false);
+        // The run's end wakes the watchdog at once (the channel closes); until then it looks
+        // at the flag and the clock every WATCHDOG_PERIOD.
+        let (finished, wait) = mpsc::channel::<()>();
         let fired = Mutex::new(Fired::No);
+        let fired_ref = &fired;
         let pid = self.pid as libc::pid_t;
         let started = std::time::Instant::now();
         let result = std::thread::scope(|scope| {
-            scope.spawn(|| {
-                while !done.load(Ordering::SeqCst) {
-                    let why = if cancel.load(Ordering::SeqCst) {
-                        Fired::Cancelled
-                    } else if timeout.is_some_and(|t| started.elapsed() >= t) {
-                        Fired::TimedOut
-                    } else {
-                        std::thread::sleep(WATCHDOG_PERIOD);
-                        continue;
-                    };
-                    *fired.lock().unwrap_or_else(|e| e.into_inner()) = why;
-                    // The only way to stop libsumo mid-step is to end its process; SIGKILL
-                    // ends a stopped process too. SAFETY: kill(2) on our own child, which is
-                    // reaped only after this scope has joined the thread.
-                    unsafe { libc::kill(pid, libc::SIGKILL) };
-                    return;
+            scope.spawn(move || loop {
+                match wait.recv_timeout(WATCHDOG_PERIOD) {
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    _ => return,
                 }
+                let why = if cancel.load(Ordering::SeqCst) {
+                    Fired::Cancelled
+                } else if timeout.is_some_and(|t| started.elapsed() >= t) {
+                    Fired::TimedOut
+                } else {
+                    continue;
+                };
+                *fired_ref.lock().unwrap_or_else(|e| e.into_inner()) = why;
+                // The only way to stop libsumo mid-step is to end its process; SIGKILL ends a
+                // stopped process too. SAFETY: kill(2) on our own child, which is reaped only
+                // after this scope has joined the thread.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+                return;
             });
             let result = self.run_inner(job, on_event);
-            done.store(true, Ordering::SeqCst);
+            drop(finished);
             result
         });
         let fired = fired.into_inner().unwrap_or_else(|e| e.into_inner());
