@@ -36,6 +36,10 @@ pub struct ServeArgs {
         allow_negative_numbers = true
     )]
     pub run_timeout: f64,
+    /// Keep only the newest N finished runs (with their traces); older ones are deleted as
+    /// new ones finish. Default: keep every run.
+    #[arg(long, value_name = "N")]
+    pub keep_runs: Option<usize>,
     /// Bearer token required on every /api route but /api/health.
     #[arg(long, env = "LCSIM_TOKEN", hide_env_values = true, value_name = "T")]
     pub token: Option<String>,
@@ -79,6 +83,10 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
     config.run_timeout =
         (args.run_timeout > 0.0).then(|| Duration::from_secs_f64(args.run_timeout));
     config.token = args.token.filter(|t| !t.is_empty());
+    if args.keep_runs == Some(0) {
+        return Err(CliError::Usage("--keep-runs must be at least 1".into()));
+    }
+    config.keep_runs = args.keep_runs;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()

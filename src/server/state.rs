@@ -23,6 +23,8 @@ pub struct ServerConfig {
     pub run_timeout: Option<Duration>,
     /// Bearer token for every `/api` route but `/api/health`.
     pub token: Option<String>,
+    /// Retention: keep the newest N finished runs (None: keep every run).
+    pub keep_runs: Option<usize>,
 }
 
 impl ServerConfig {
@@ -35,6 +37,7 @@ impl ServerConfig {
             queue_limit: 256,
             run_timeout: Some(Duration::from_secs(600)),
             token: None,
+            keep_runs: None,
         }
     }
 }
@@ -82,7 +85,7 @@ impl AppState {
                 "--queue-limit must be at least 1".into(),
             ));
         }
-        let store = Store::open(&config.db)?;
+        let store = Store::open(&config.db)?.with_retention(config.keep_runs);
         let interrupted = store.mark_interrupted(
             "the server stopped (crash, kill or shutdown) before the run finished",
         )?;

@@ -148,7 +148,12 @@ impl From<serde_json::Error> for StoreError {
 pub type StoreResult<T> = Result<T, StoreError>;
 
 /// Stored in `PRAGMA user_version`; a newer file is refused rather than misread.
-pub const SCHEMA_VERSION: i64 = 1;
+/// Version 2: traces and FCD exports are stored zstd-compressed (`encoding` says how).
+pub const SCHEMA_VERSION: i64 = 2;
+
+/// zstd level of stored traces and FCD: level 3 is zstd's default, a few ms per run for
+/// about 6x on a trace and 15x on an FCD export; higher levels gain little on float-heavy JSON.
+const COMPRESSION_LEVEL: i32 = 3;
 
 const SCHEMA: &str = "
 CREATE TABLE IF NOT EXISTS runs (
@@ -171,8 +176,9 @@ CREATE TABLE IF NOT EXISTS traces (
     body     BLOB NOT NULL
 );
 CREATE TABLE IF NOT EXISTS fcd (
-    run_id TEXT PRIMARY KEY REFERENCES runs(id),
-    xml    TEXT NOT NULL
+    run_id   TEXT PRIMARY KEY REFERENCES runs(id),
+    xml      BLOB NOT NULL,
+    encoding TEXT NOT NULL DEFAULT 'xml'
 );
 CREATE TABLE IF NOT EXISTS sweeps (
     id         TEXT PRIMARY KEY,
@@ -180,6 +186,20 @@ CREATE TABLE IF NOT EXISTS sweeps (
     created_ms INTEGER NOT NULL
 );
 ";
+
+fn compress(bytes: &[u8]) -> StoreResult<Vec<u8>> {
+    zstd::encode_all(bytes, COMPRESSION_LEVEL).map_err(|e| StoreError(format!("compressing: {e}")))
+}
+
+/// A stored body in its encoding: plain (`json`, `xml`, schema version 1) or `*+zstd`.
+fn decode_body(body: Vec<u8>, encoding: &str) -> StoreResult<Vec<u8>> {
+    match encoding {
+        "json" | "xml" => Ok(body),
+        "json+zstd" | "xml+zstd" => zstd::decode_all(&body[..])
+            .map_err(|e| StoreError(format!("decompressing a stored {encoding} body: {e}"))),
+        other => Err(StoreError(format!("unknown stored encoding `{other}`"))),
+    }
+}
 
 /// Milliseconds since the Unix epoch.
 pub fn now_ms() -> i64 {
@@ -194,6 +214,8 @@ pub fn now_ms() -> i64 {
 pub struct Store {
     writer: Arc<Mutex<Connection>>,
     reader: Arc<Mutex<Connection>>,
+    /// Retention: how many finished runs to keep (None: all).
+    keep_runs: Option<usize>,
 }
 
 fn open_connection(path: &Path) -> StoreResult<Connection> {
@@ -256,12 +278,25 @@ impl Store {
             )));
         }
         writer.execute_batch(SCHEMA)?;
+        if version == 1 {
+            // Version 1 stored FCD as plain text without an encoding column.
+            writer
+                .execute_batch("ALTER TABLE fcd ADD COLUMN encoding TEXT NOT NULL DEFAULT 'xml'")?;
+        }
         writer.execute_batch(&format!("PRAGMA user_version = {SCHEMA_VERSION}"))?;
         let reader = open_connection(path)?;
         Ok(Store {
             writer: Arc::new(Mutex::new(writer)),
             reader: Arc::new(Mutex::new(reader)),
+            keep_runs: None,
         })
+    }
+
+    /// Keep only the newest `n` finished runs (and their traces and FCD); older ones are
+    /// deleted as new runs finish. Queued and running runs are never pruned.
+    pub fn with_retention(mut self, keep_runs: Option<usize>) -> Self {
+        self.keep_runs = keep_runs;
+        self
     }
 
     fn write<T>(&self, f: impl FnOnce(&mut Connection) -> StoreResult<T>) -> StoreResult<T> {
@@ -351,6 +386,10 @@ impl Store {
     /// Record a run's final state with what it left behind, in one transaction.
     pub fn finish(&self, id: &str, status: RunStatus, what: Finish<'_>) -> StoreResult<()> {
         let now = now_ms();
+        // Compressed before the writer lock is taken, so other writes do not wait on it.
+        let trace = what.trace.map(compress).transpose()?;
+        let fcd = what.fcd.map(|x| compress(x.as_bytes())).transpose()?;
+        let keep = self.keep_runs;
         self.write(|c| {
             let tx = c.transaction()?;
             tx.execute(
@@ -358,16 +397,32 @@ impl Store {
                  WHERE id = ?1",
                 params![id, status.as_str(), now, what.summary, what.error],
             )?;
-            if let Some(body) = what.trace {
+            if let Some(body) = &trace {
                 tx.execute(
-                    "INSERT OR REPLACE INTO traces (run_id, encoding, body) VALUES (?1, 'json', ?2)",
+                    "INSERT OR REPLACE INTO traces (run_id, encoding, body) VALUES (?1, 'json+zstd', ?2)",
                     params![id, body],
                 )?;
             }
-            if let Some(xml) = what.fcd {
+            if let Some(xml) = &fcd {
                 tx.execute(
-                    "INSERT OR REPLACE INTO fcd (run_id, xml) VALUES (?1, ?2)",
+                    "INSERT OR REPLACE INTO fcd (run_id, xml, encoding) VALUES (?1, ?2, 'xml+zstd')",
                     params![id, xml],
+                )?;
+            }
+            if let Some(keep) = keep {
+                // The newest `keep` finished runs stay; older finished ones go, with their
+                // traces and FCD (rowid order is creation order).
+                let old = "SELECT id FROM runs WHERE status NOT IN ('queued', 'running')
+                           ORDER BY rowid DESC LIMIT -1 OFFSET ?1";
+                for table in ["traces", "fcd"] {
+                    tx.execute(
+                        &format!("DELETE FROM {table} WHERE run_id IN ({old})"),
+                        params![keep as i64],
+                    )?;
+                }
+                tx.execute(
+                    &format!("DELETE FROM runs WHERE id IN ({old})"),
+                    params![keep as i64],
                 )?;
             }
             tx.commit()?;
@@ -418,27 +473,51 @@ impl Store {
         })
     }
 
-    /// The stored trace (JSON bytes), if any.
+    /// The stored trace (JSON bytes), if any. Only the compressed blob is read under the
+    /// reader lock; it is decompressed after the lock is released.
     pub fn trace(&self, id: &str) -> StoreResult<Option<Vec<u8>>> {
-        self.read(|c| {
+        let stored: Option<(Vec<u8>, String)> = self.read(|c| {
             Ok(c.query_row(
-                "SELECT body FROM traces WHERE run_id = ?1",
+                "SELECT body, encoding FROM traces WHERE run_id = ?1",
                 params![id],
-                |r| r.get(0),
+                |r| Ok((r.get(0)?, r.get(1)?)),
             )
             .optional()?)
-        })
+        })?;
+        stored
+            .map(|(body, encoding)| decode_body(body, &encoding))
+            .transpose()
     }
 
     /// The stored FCD export (XML), if any.
     pub fn fcd(&self, id: &str) -> StoreResult<Option<String>> {
-        self.read(|c| {
-            Ok(
-                c.query_row("SELECT xml FROM fcd WHERE run_id = ?1", params![id], |r| {
-                    r.get(0)
-                })
-                .optional()?,
+        let stored: Option<(Vec<u8>, String)> = self.read(|c| {
+            Ok(c.query_row(
+                "SELECT CAST(xml AS BLOB), encoding FROM fcd WHERE run_id = ?1",
+                params![id],
+                |r| Ok((r.get(0)?, r.get(1)?)),
             )
+            .optional()?)
+        })?;
+        stored
+            .map(|(body, encoding)| {
+                let bytes = decode_body(body, &encoding)?;
+                String::from_utf8(bytes).map_err(|e| StoreError(format!("FCD is not UTF-8: {e}")))
+            })
+            .transpose()
+    }
+
+    /// Bytes the store holds for one run's trace and FCD as stored (for the README's figures
+    /// and the retention tests).
+    pub fn stored_bytes(&self, id: &str) -> StoreResult<u64> {
+        self.read(|c| {
+            let n: i64 = c.query_row(
+                "SELECT COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
+                      + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)",
+                params![id],
+                |r| r.get(0),
+            )?;
+            Ok(n as u64)
         })
     }
 
@@ -552,5 +631,100 @@ mod tests {
             .unwrap();
         let err = Store::open(&path).err().expect("refused");
         assert!(err.to_string().contains("schema version 99"), "{err}");
+    }
+
+    #[test]
+    fn traces_and_fcd_are_stored_compressed_and_read_back_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("s.sqlite")).unwrap();
+        store.insert_runs(&[new_run("c")], None).unwrap();
+        // A trace-like body: repetitive JSON, as real traces are.
+        let trace: Vec<u8> = serde_json::to_vec(
+            &(0..2000)
+                .map(|k| serde_json::json!({"t": k as f64 * 0.05, "ego": {"x": k as f64 * 0.65, "y": 0.0}}))
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let fcd = "<fcd-export>\n".to_string() + &"  <timestep time=\"0.00\"/>\n".repeat(2000);
+        store
+            .finish(
+                "c",
+                RunStatus::Succeeded,
+                Finish {
+                    summary: Some("{}"),
+                    error: None,
+                    trace: Some(&trace),
+                    fcd: Some(&fcd),
+                },
+            )
+            .unwrap();
+        assert_eq!(store.trace("c").unwrap().unwrap(), trace);
+        assert_eq!(store.fcd("c").unwrap().unwrap(), fcd);
+        let stored = store.stored_bytes("c").unwrap();
+        assert!(
+            stored * 10 < (trace.len() + fcd.len()) as u64,
+            "{stored} bytes stored for {} + {}",
+            trace.len(),
+            fcd.len()
+        );
+    }
+
+    #[test]
+    fn a_version_1_store_is_migrated_and_its_plain_bodies_still_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v1.sqlite");
+        {
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(
+                "CREATE TABLE runs (id TEXT PRIMARY KEY, sweep_id TEXT, status TEXT NOT NULL,
+                     request TEXT NOT NULL, params TEXT NOT NULL, created_ms INTEGER NOT NULL,
+                     started_ms INTEGER, finished_ms INTEGER, summary TEXT, error TEXT);
+                 CREATE TABLE traces (run_id TEXT PRIMARY KEY, encoding TEXT NOT NULL, body BLOB NOT NULL);
+                 CREATE TABLE fcd (run_id TEXT PRIMARY KEY, xml TEXT NOT NULL);
+                 INSERT INTO runs VALUES ('old', NULL, 'succeeded', '{}', '{}', 1, 2, 3, '{}', NULL);
+                 INSERT INTO traces VALUES ('old', 'json', CAST('[1,2]' AS BLOB));
+                 INSERT INTO fcd VALUES ('old', '<fcd-export/>');
+                 PRAGMA user_version = 1;",
+            )
+            .unwrap();
+        }
+        let store = Store::open(&path).unwrap();
+        assert_eq!(store.trace("old").unwrap().unwrap(), b"[1,2]");
+        assert_eq!(store.fcd("old").unwrap().unwrap(), "<fcd-export/>");
+    }
+
+    #[test]
+    fn retention_keeps_the_newest_finished_runs_and_never_a_queued_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("r.sqlite"))
+            .unwrap()
+            .with_retention(Some(2));
+        let ids = ["r1", "r2", "r3", "r4"];
+        store.insert_runs(&ids.map(new_run), None).unwrap();
+        for id in &ids[..3] {
+            store
+                .finish(
+                    id,
+                    RunStatus::Succeeded,
+                    Finish {
+                        summary: Some("{}"),
+                        error: None,
+                        trace: Some(b"[]"),
+                        fcd: None,
+                    },
+                )
+                .unwrap();
+        }
+        assert!(
+            store.get_run("r1").unwrap().is_none(),
+            "the oldest finished run is gone"
+        );
+        assert!(store.trace("r1").unwrap().is_none());
+        assert!(store.get_run("r2").unwrap().is_some() && store.get_run("r3").unwrap().is_some());
+        assert_eq!(
+            store.get_run("r4").unwrap().unwrap().status,
+            RunStatus::Queued,
+            "queued runs are never pruned"
+        );
     }
 }
