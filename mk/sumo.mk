@@ -2,20 +2,24 @@
 #
 # - the Debian libraries libsumo links but does not bundle (installed only when missing);
 # - .venv with pinned eclipse-sumo (sumo, netconvert, SUMO_HOME data) and libsumo, which
-#   pyo3 builds against through .cargo/config.toml (PYO3_PYTHON = .venv/bin/python).
+#   pyo3 builds against through .cargo/config.toml (PYO3_PYTHON = .venv/bin/python);
+# - pinned schemathesis in the same venv, which tests/schemathesis.rs runs against the real
+#   server to check that the OpenAPI document states what the server enforces.
 # Idempotent: a stamp file makes a second `make setup` take well under a second.
 
 SUMO_VERSION := 1.28.0
 VENV ?= .venv
 VENV_PY := $(VENV)/bin/python
 VENV_STAMP := $(VENV)/.lcsim-sumo-$(SUMO_VERSION).stamp
+SCHEMATHESIS_VERSION := 4.32.5
+SCHEMATHESIS_STAMP := $(VENV)/.lcsim-schemathesis-$(SCHEMATHESIS_VERSION).stamp
 SUMO_DEBS := libgl1 libx11-6 libxext6 libxrender1
 PYTHON3 ?= python3
 
 .PHONY: venv sumo-debs networks
 
 ## The venv with SUMO and libsumo (and the system libraries they need).
-venv: sumo-debs $(VENV_STAMP)
+venv: sumo-debs $(VENV_STAMP) $(SCHEMATHESIS_STAMP)
 
 sumo-debs:
 	@missing=""; \
@@ -34,6 +38,13 @@ $(VENV_STAMP): mk/sumo.mk
 	$(VENV_PY) -m pip install --quiet --disable-pip-version-check \
 		eclipse-sumo==$(SUMO_VERSION) libsumo==$(SUMO_VERSION)
 	$(VENV_PY) -c "import libsumo, sumolib; print('sumo.mk: libsumo', libsumo.getVersion()[1], 'ready')"
+	@touch $@
+
+# A second stamp, so bumping schemathesis does not reinstall SUMO (and vice versa).
+$(SCHEMATHESIS_STAMP): $(VENV_STAMP)
+	$(VENV_PY) -m pip install --quiet --disable-pip-version-check \
+		schemathesis==$(SCHEMATHESIS_VERSION)
+	$(VENV)/bin/schemathesis --version
 	@touch $@
 
 ## Regenerate sumo_networks/*.net.xml (netconvert) and the Table II route files (from params).

@@ -4,7 +4,7 @@
 
 use crate::motion::ControllerKind;
 use crate::params::{Params, ParamsError};
-use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_SEED};
+use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -145,7 +145,9 @@ impl<'de> Deserialize<'de> for AggressivenessChoice {
     }
 }
 
-fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
+/// The OpenAPI schema of one aggressiveness: `"auto"` or a number in [0, 1], as
+/// [`AggressivenessChoice`]'s serde and [`RunRequest::validate`] accept it.
+pub fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
     use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
     OneOfBuilder::new()
         .item(
@@ -164,6 +166,149 @@ fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
         ))
         .build()
         .into()
+}
+
+/// Every built-in scenario name [`Scenario::from_name`] accepts: the Table II cases, alone
+/// or with `@two-lane` / `@three-lane`. The OpenAPI document lists them as an enum, so a
+/// client (or a fuzzer) knows the only names the server takes.
+pub fn scenario_names() -> Vec<String> {
+    use crate::params::{Network, PaperCase};
+    let mut names = Vec::new();
+    for case in PaperCase::ALL {
+        names.push(case.name().to_string());
+        for net in Network::ALL {
+            names.push(format!("{}@{}", case.name(), net.name()));
+        }
+    }
+    names
+}
+
+/// The schema of a built-in scenario name (see [`scenario_names`]).
+pub fn scenario_name_schema() -> utoipa::openapi::schema::Object {
+    utoipa::openapi::schema::ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::Type::String)
+        .enum_values(Some(scenario_names()))
+        .build()
+}
+
+/// `scenario` in a [`RunRequest`]: a built-in name, or null when the request gives its own
+/// SUMO files (which of the two is required is stated by [`run_request_rules`]).
+fn optional_scenario_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{OneOfBuilder, Type};
+    OneOfBuilder::new()
+        .item(scenario_name_schema())
+        .item(utoipa::openapi::schema::ObjectBuilder::new().schema_type(Type::Null))
+        .build()
+        .into()
+}
+
+/// A seed's schema: SUMO's `--seed` is a signed 32-bit integer, so 0..=[`MAX_SEED`].
+pub fn seed_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, SchemaFormat, KnownFormat, Type};
+    ObjectBuilder::new()
+        .schema_type(Type::Integer)
+        .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
+        .minimum(Some(0))
+        .maximum(Some(MAX_SEED))
+        .build()
+}
+
+/// The parameter overrides' schema, derived from the parameter set itself: an object of
+/// the known sections, each an object of its known keys with the type of its default, and
+/// nothing else (every section is `deny_unknown_fields`). The ranges `Params::validate`
+/// checks are not part of it (they live in hand-written checks; see `lcsim params`).
+pub fn params_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{
+        AdditionalProperties, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, Type,
+    };
+    fn of(value: &Value) -> Schema {
+        match value {
+            Value::Bool(_) => ObjectBuilder::new().schema_type(Type::Boolean).into(),
+            Value::Number(n) if n.is_u64() => ObjectBuilder::new()
+                .schema_type(Type::Integer)
+                .minimum(Some(0))
+                .into(),
+            Value::Number(_) => ObjectBuilder::new().schema_type(Type::Number).into(),
+            Value::String(_) => ObjectBuilder::new().schema_type(Type::String).into(),
+            Value::Array(items) => {
+                let item = items.first().map_or_else(
+                    || ObjectBuilder::new().into(),
+                    of,
+                );
+                ArrayBuilder::new().items(utoipa::openapi::RefOr::T(item)).into()
+            }
+            Value::Object(map) => {
+                let mut o = ObjectBuilder::new()
+                    .schema_type(Type::Object)
+                    .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+                for (k, v) in map {
+                    o = o.property(k, of(v));
+                }
+                o.into()
+            }
+            Value::Null => ObjectBuilder::new().schema_type(Type::Null).into(),
+        }
+    }
+    let defaults = serde_json::to_value(Params::default()).unwrap_or(Value::Null);
+    OneOfBuilder::new()
+        .item(of(&defaults))
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .description(Some(
+            "partial parameter overrides: known sections and keys only; ranges as `lcsim params` lists them",
+        ))
+        .build()
+        .into()
+}
+
+/// What a [`RunRequest`] must hold beyond its fields' own schemas, as the request schema's
+/// `allOf` (added by the server's OpenAPI document): exactly one of `scenario` or
+/// `net` + `routes` + `ego`; your own files need the SUMO world; SUMO's own controller
+/// needs the SUMO world. These are the cross-field checks of [`RunRequest::validate`], so
+/// the document does not call valid what the server refuses.
+pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{AnyOfBuilder, ObjectBuilder, OneOfBuilder, Type};
+    let null = || ObjectBuilder::new().schema_type(Type::Null);
+    let only_sumo = || {
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some([WorldKind::Sumo.name()]))
+    };
+    let built_in = ObjectBuilder::new()
+        .property("scenario", scenario_name_schema())
+        .required("scenario")
+        .property("net", null())
+        .property("routes", null())
+        .property("ego", null());
+    let own_files = ObjectBuilder::new()
+        .property("scenario", null())
+        .property("net", ObjectBuilder::new().schema_type(Type::String))
+        .property("routes", ObjectBuilder::new().schema_type(Type::String))
+        .property(
+            "ego",
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .pattern(Some(format!("^[A-Za-z0-9_.-]{{1,{MAX_ID_LEN}}}$"))),
+        )
+        .property("world", only_sumo())
+        .required("net")
+        .required("routes")
+        .required("ego");
+    let which = OneOfBuilder::new().item(built_in).item(own_files).build();
+    let controller = AnyOfBuilder::new()
+        .item(ObjectBuilder::new().property("world", only_sumo()))
+        .item(
+            ObjectBuilder::new().property(
+                "controller",
+                ObjectBuilder::new()
+                    .schema_type(Type::String)
+                    .enum_values(Some([
+                        ControllerChoice::CdtApfMpc.name(),
+                        ControllerChoice::ApfMpc.name(),
+                    ])),
+            ),
+        )
+        .build();
+    vec![which.into(), controller.into()]
 }
 
 fn default_duration() -> f64 {
@@ -196,7 +341,7 @@ pub struct RunRequest {
     /// A built-in scenario: `paper-medium`, `paper-high` or `paper-low` (Table II), with
     /// `@three-lane` for the three-lane network. Or give `net`, `routes` and `ego`.
     #[arg(long, conflicts_with = "net")]
-    #[schema(example = "paper-medium")]
+    #[schema(schema_with = optional_scenario_schema, example = "paper-medium")]
     pub scenario: Option<String>,
     /// Your own SUMO network: in the API the contents of the `.net.xml` file (not a path);
     /// on the command line the file. Needs `routes` and `ego`.
@@ -225,7 +370,7 @@ pub struct RunRequest {
     /// same trace).
     #[arg(long, default_value_t = 0)]
     #[serde(default)]
-    #[schema(maximum = 2147483647)]
+    #[schema(schema_with = seed_schema)]
     pub seed: u64,
     /// Simulated seconds, in (0, 600].
     #[arg(long = "duration", default_value_t = DEFAULT_DURATION_S, allow_negative_numbers = true)]
@@ -235,7 +380,7 @@ pub struct RunRequest {
     /// Parameter overrides over the defaults (see `lcsim params`): in the API a partial
     /// JSON object, on the command line a partial TOML file. Unknown keys are refused.
     #[arg(long, value_name = "FILE", value_parser = read_params_file)]
-    #[schema(value_type = Option<Object>)]
+    #[schema(schema_with = params_schema)]
     pub params: Option<Value>,
 }
 

@@ -5,6 +5,7 @@ use super::error::ApiError;
 use super::store::{RunRow, RunStatus};
 use crate::record::Progress;
 use crate::run::{
+    aggressiveness_schema, params_schema, scenario_name_schema, seed_schema,
     AggressivenessChoice, ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S,
     MAX_XML_BYTES,
 };
@@ -31,28 +32,75 @@ fn default_duration() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
-    /// Named scenarios (see `GET /api/scenarios`).
-    #[schema(example = json!(["paper-medium", "paper-high"]))]
+    /// Named scenarios (see `GET /api/scenarios`), at least one.
+    #[schema(schema_with = scenarios_schema, example = json!(["paper-medium", "paper-high"]))]
     pub scenarios: Vec<String>,
     /// Default `["cdt-apf-mpc"]`.
     #[serde(default)]
     pub controllers: Vec<ControllerChoice>,
     /// Each `"auto"` or a number in [0, 1]; default `["auto"]`.
     #[serde(default)]
-    #[schema(value_type = Vec<Object>)]
+    #[schema(schema_with = aggressiveness_list_schema)]
     pub aggressiveness: Vec<AggressivenessChoice>,
-    /// Default `[0]`.
+    /// Each at most 2147483647; default `[0]`.
     #[serde(default)]
+    #[schema(schema_with = seeds_schema)]
     pub seeds: Vec<u64>,
     /// Where every run happens.
     #[serde(default)]
     pub world: WorldKind,
     /// Simulated seconds of every run, in (0, 600]; default 20.
     #[serde(default = "default_duration")]
+    #[schema(exclusive_minimum = 0.0, maximum = 600.0, default = 20.0)]
     pub duration_s: f64,
     /// Parameter overrides shared by every run.
-    #[schema(value_type = Option<Object>)]
+    #[schema(schema_with = params_schema)]
     pub params: Option<Value>,
+}
+
+/// `scenarios`: built-in names only, at least one (what [`SweepRequest::expand`] and
+/// each run's validation accept).
+fn scenarios_schema() -> utoipa::openapi::schema::Array {
+    utoipa::openapi::schema::ArrayBuilder::new()
+        .items(scenario_name_schema())
+        .min_items(Some(1))
+        .build()
+}
+
+fn aggressiveness_list_schema() -> utoipa::openapi::schema::Array {
+    utoipa::openapi::schema::ArrayBuilder::new()
+        .items(utoipa::openapi::RefOr::T(aggressiveness_schema()))
+        .build()
+}
+
+fn seeds_schema() -> utoipa::openapi::schema::Array {
+    utoipa::openapi::schema::ArrayBuilder::new()
+        .items(seed_schema())
+        .build()
+}
+
+/// What a [`SweepRequest`] must hold beyond its fields' own schemas, as its schema's
+/// `allOf`: SUMO's own controller needs the SUMO world (the check every run of the sweep
+/// gets). The product of the lists is bounded by [`MAX_SWEEP_RUNS`], which a schema
+/// cannot state; the server answers 422.
+pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
+    use utoipa::openapi::schema::{AnyOfBuilder, ArrayBuilder, ObjectBuilder, Type};
+    let only_sumo = ObjectBuilder::new()
+        .schema_type(Type::String)
+        .enum_values(Some([WorldKind::Sumo.name()]));
+    let pilots = ArrayBuilder::new().items(
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some([
+                ControllerChoice::CdtApfMpc.name(),
+                ControllerChoice::ApfMpc.name(),
+            ])),
+    );
+    vec![AnyOfBuilder::new()
+        .item(ObjectBuilder::new().property("world", only_sumo))
+        .item(ObjectBuilder::new().property("controllers", pilots))
+        .build()
+        .into()]
 }
 
 impl SweepRequest {
@@ -152,8 +200,8 @@ pub struct RunView {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Object)]
     pub params: Option<Value>,
-    /// `lcsim::run::Summary`, once the run succeeded.
-    #[schema(value_type = Object)]
+    /// `lcsim::run::Summary`, once the run succeeded (null before, or otherwise).
+    #[schema(value_type = Option<Object>)]
     pub summary: Option<Value>,
     /// Why the run did not succeed, once it ended otherwise.
     pub error: Option<String>,
@@ -194,10 +242,13 @@ impl RunView {
 #[into_params(parameter_in = Query)]
 pub struct ListQuery {
     /// Only runs of this status.
+    #[param(value_type = Option<RunStatus>)]
     pub status: Option<String>,
     /// Page size, 1..=500 (default 50).
+    #[param(minimum = 1, maximum = 500)]
     pub limit: Option<u32>,
-    /// Runs to skip (default 0).
+    /// Runs to skip (default 0), at most 4294967295.
+    #[param(value_type = Option<i64>, minimum = 0, maximum = 4294967295_i64)]
     pub offset: Option<u32>,
 }
 
@@ -211,6 +262,7 @@ pub struct RunList {
     /// The page size used.
     pub limit: u32,
     /// The runs skipped before this page.
+    #[schema(value_type = i64, minimum = 0, maximum = 4294967295_i64)]
     pub offset: u32,
 }
 
@@ -279,12 +331,12 @@ pub struct SweepRow {
     /// The run's controller, as requested.
     pub controller: Option<String>,
     /// The run's aggressiveness as requested: `"auto"` or a number in [0, 1].
-    #[schema(value_type = Object)]
+    #[schema(schema_with = aggressiveness_schema)]
     pub aggressiveness: Value,
     /// The run's seed, as requested.
     pub seed: Option<u64>,
-    /// `lcsim::run::Summary`, once the run succeeded.
-    #[schema(value_type = Object)]
+    /// `lcsim::run::Summary`, once the run succeeded (null before, or otherwise).
+    #[schema(value_type = Option<Object>)]
     pub summary: Option<Value>,
     /// Why the run did not succeed, if it ended otherwise.
     pub error: Option<String>,

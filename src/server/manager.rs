@@ -26,8 +26,8 @@ pub struct FinalEvent {
     pub id: String,
     /// The final status.
     pub status: RunStatus,
-    /// `lcsim::run::Summary`, if the run succeeded.
-    #[schema(value_type = Object)]
+    /// `lcsim::run::Summary`, if the run succeeded (null otherwise).
+    #[schema(value_type = Option<Object>)]
     pub summary: Option<Value>,
     /// Why the run did not succeed, if it did not.
     pub error: Option<String>,

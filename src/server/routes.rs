@@ -424,7 +424,7 @@ fn status_event(f: &FinalEvent) -> Event {
 #[utoipa::path(get, path = "/api/runs/{id}/events", tag = "runs",
     params(("id" = String, Path, description = "run id")),
     responses(
-        (status = 200, description = "an event stream", content_type = "text/event-stream", body = String),
+        (status = 200, description = "an event stream; each event as `EventStreamEvent`", content_type = "text/event-stream", body = EventStreamEvent),
         (status = 404, description = "no such run", body = ErrorBody)))]
 async fn run_events(
     State(state): State<AppState>,
@@ -587,6 +587,99 @@ async fn get_sweep(
     Ok(Json(SweepView::build(sweep, runs)))
 }
 
+/// One server-sent event of `GET /api/runs/{id}/events`, as OpenAPI 3.1 describes an
+/// event stream (the schema of each event): `event` names it, `data` is its JSON text.
+/// Its real schema is [`sse_event_schema`] (a `progress` event carries a `Progress`, the
+/// `status` event a `FinalEvent`); this type only gives it a name in the document.
+pub struct EventStreamEvent;
+
+impl utoipa::PartialSchema for EventStreamEvent {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        sse_event_schema().into()
+    }
+}
+
+impl utoipa::ToSchema for EventStreamEvent {
+    fn schemas(
+        schemas: &mut Vec<(
+            String,
+            utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>,
+        )>,
+    ) {
+        use utoipa::PartialSchema;
+        schemas.push(("Progress".into(), crate::record::Progress::schema()));
+        schemas.push(("FinalEvent".into(), FinalEvent::schema()));
+        <crate::record::Progress as utoipa::ToSchema>::schemas(schemas);
+        <FinalEvent as utoipa::ToSchema>::schemas(schemas);
+    }
+}
+
+/// The schema of one event: `{event: "progress", data: <Progress as JSON>}` or
+/// `{event: "status", data: <FinalEvent as JSON>}` (`contentMediaType`/`contentSchema`
+/// say what the `data` text holds, so a client can check it).
+fn sse_event_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    let event = |name: &str, payload: &str| {
+        let mut data = ObjectBuilder::new()
+            .schema_type(Type::String)
+            .content_media_type("application/json")
+            .build();
+        data.extensions
+            .get_or_insert_with(Default::default)
+            .insert(
+                "contentSchema".into(),
+                serde_json::json!({ "$ref": format!("#/components/schemas/{payload}") }),
+            );
+        ObjectBuilder::new()
+            .property(
+                "event",
+                ObjectBuilder::new()
+                    .schema_type(Type::String)
+                    .enum_values(Some([name])),
+            )
+            .required("event")
+            .property("data", data)
+            .required("data")
+    };
+    OneOfBuilder::new()
+        .item(event("progress", "Progress"))
+        .item(event("status", "FinalEvent"))
+        .build()
+        .into()
+}
+
+/// States the request bodies' cross-field rules: each body's schema becomes `allOf` its
+/// fields' schema and the rules the server checks across fields.
+struct CrossFieldRules;
+
+impl utoipa::Modify for CrossFieldRules {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::schema::{AllOfBuilder, Schema};
+        use utoipa::openapi::RefOr;
+        let Some(components) = openapi.components.as_mut() else {
+            return;
+        };
+        for (name, rules) in [
+            ("RunRequest", crate::run::run_request_rules()),
+            ("SweepRequest", super::api::sweep_request_rules()),
+        ] {
+            if let Some(RefOr::T(schema)) = components.schemas.remove(name) {
+                let mut all = AllOfBuilder::new().item(schema.clone());
+                for rule in rules {
+                    all = all.item(rule);
+                }
+                let description = match &schema {
+                    Schema::Object(o) => o.description.clone(),
+                    _ => None,
+                };
+                components
+                    .schemas
+                    .insert(name.into(), RefOr::T(all.description(description).into()));
+            }
+        }
+    }
+}
+
 struct BearerScheme;
 
 impl utoipa::Modify for BearerScheme {
@@ -597,6 +690,47 @@ impl utoipa::Modify for BearerScheme {
             "bearer",
             SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
         );
+        // `require_token` answers 401 on every operation that needs the token (all but
+        // those that opt out with `security(())`): say so on each of them.
+        let unauthorized = utoipa::openapi::ResponseBuilder::new()
+            .description("the server has a token and the request does not carry it")
+            .header(
+                "WWW-Authenticate",
+                utoipa::openapi::HeaderBuilder::new()
+                    .schema(utoipa::openapi::schema::Object::with_type(
+                        utoipa::openapi::schema::Type::String,
+                    ))
+                    .build(),
+            )
+            .content(
+                "application/json",
+                utoipa::openapi::ContentBuilder::new()
+                    .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
+                    .build(),
+            )
+            .build();
+        for item in openapi.paths.paths.values_mut() {
+            for op in [
+                &mut item.get,
+                &mut item.post,
+                &mut item.delete,
+                &mut item.put,
+                &mut item.patch,
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let open = op
+                    .security
+                    .as_ref()
+                    .is_some_and(|s| s.iter().any(|r| r == &Default::default()));
+                if !open {
+                    op.responses
+                        .responses
+                        .insert("401".into(), unauthorized.clone().into());
+                }
+            }
+        }
     }
 }
 
@@ -606,7 +740,8 @@ impl utoipa::Modify for BearerScheme {
     info(title = "lcsim", description = "Co-simulation server for safe and personalised autonomous lane changes"),
     paths(health, openapi_json, list_scenarios, create_run, list_runs, get_run, cancel_run,
           get_trace, get_fcd, run_events, create_sweep, get_sweep),
-    modifiers(&BearerScheme),
+    components(schemas(EventStreamEvent)),
+    modifiers(&BearerScheme, &CrossFieldRules),
     security(("bearer" = [])),
 )]
 pub struct ApiDoc;
