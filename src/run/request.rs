@@ -204,7 +204,7 @@ fn optional_scenario_schema() -> utoipa::openapi::schema::Schema {
 
 /// A seed's schema: SUMO's `--seed` is a signed 32-bit integer, so 0..=[`MAX_SEED`].
 pub fn seed_schema() -> utoipa::openapi::schema::Object {
-    use utoipa::openapi::schema::{ObjectBuilder, SchemaFormat, KnownFormat, Type};
+    use utoipa::openapi::schema::{KnownFormat, ObjectBuilder, SchemaFormat, Type};
     ObjectBuilder::new()
         .schema_type(Type::Integer)
         .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
@@ -231,11 +231,12 @@ pub fn params_schema() -> utoipa::openapi::schema::Schema {
             Value::Number(_) => ObjectBuilder::new().schema_type(Type::Number).into(),
             Value::String(_) => ObjectBuilder::new().schema_type(Type::String).into(),
             Value::Array(items) => {
-                let item = items.first().map_or_else(
-                    || ObjectBuilder::new().into(),
-                    of,
-                );
-                ArrayBuilder::new().items(utoipa::openapi::RefOr::T(item)).into()
+                let item = items
+                    .first()
+                    .map_or_else(|| ObjectBuilder::new().into(), of);
+                ArrayBuilder::new()
+                    .items(utoipa::openapi::RefOr::T(item))
+                    .into()
             }
             Value::Object(map) => {
                 let mut o = ObjectBuilder::new()

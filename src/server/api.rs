@@ -5,9 +5,8 @@ use super::error::ApiError;
 use super::store::{RunRow, RunStatus};
 use crate::record::Progress;
 use crate::run::{
-    aggressiveness_schema, params_schema, scenario_name_schema, seed_schema,
-    AggressivenessChoice, ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S,
-    MAX_XML_BYTES,
+    aggressiveness_schema, params_schema, scenario_name_schema, seed_schema, AggressivenessChoice,
+    ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
 };
 use crate::world::InvalidRun;
 use serde::{Deserialize, Serialize};
@@ -88,14 +87,13 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
     let only_sumo = ObjectBuilder::new()
         .schema_type(Type::String)
         .enum_values(Some([WorldKind::Sumo.name()]));
-    let pilots = ArrayBuilder::new().items(
-        ObjectBuilder::new()
-            .schema_type(Type::String)
-            .enum_values(Some([
+    let pilots =
+        ArrayBuilder::new().items(ObjectBuilder::new().schema_type(Type::String).enum_values(
+            Some([
                 ControllerChoice::CdtApfMpc.name(),
                 ControllerChoice::ApfMpc.name(),
-            ])),
-    );
+            ]),
+        ));
     vec![AnyOfBuilder::new()
         .item(ObjectBuilder::new().property("world", only_sumo))
         .item(ObjectBuilder::new().property("controllers", pilots))

@@ -624,12 +624,10 @@ fn sse_event_schema() -> utoipa::openapi::schema::Schema {
             .schema_type(Type::String)
             .content_media_type("application/json")
             .build();
-        data.extensions
-            .get_or_insert_with(Default::default)
-            .insert(
-                "contentSchema".into(),
-                serde_json::json!({ "$ref": format!("#/components/schemas/{payload}") }),
-            );
+        data.extensions.get_or_insert_with(Default::default).insert(
+            "contentSchema".into(),
+            serde_json::json!({ "$ref": format!("#/components/schemas/{payload}") }),
+        );
         ObjectBuilder::new()
             .property(
                 "event",
