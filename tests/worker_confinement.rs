@@ -5,17 +5,16 @@
 
 mod common;
 
-use common::{manifest_dir, spec, venv_python};
+use common::{manifest_dir, spec, venv_python, WorkerProcess};
 use lcsim::params::PaperCase;
-use lcsim::sumo::protocol::{read_message, write_message, Reply, Request};
+use lcsim::sumo::protocol::Reply;
 use lcsim::sumo::scenario::{
     sumocfg_xml, PreparedRun, FCD_FILE, NET_FILE, ROUTE_FILE, SUMOCFG_FILE,
 };
 use lcsim::sumo::sim::SimStart;
 use lcsim::sumo::worker::WRITE_DIR_ENV;
 use lcsim::world::{DriverSpec, Scenario};
-use std::io::{BufReader, BufWriter};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 #[test]
 fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_says() {
@@ -66,35 +65,20 @@ fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_
     };
 
     let stderr_path = dir.path().join("worker.stderr");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lcsim"))
-        .arg("worker")
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lcsim"));
+    cmd.arg("worker")
         .env("LCSIM_PYTHON", venv_python())
-        .env(WRITE_DIR_ENV, &run_dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(&stderr_path).unwrap())
-        .spawn()
-        .unwrap();
-    let mut input = BufWriter::new(child.stdin.take().unwrap());
-    let mut output = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    let ready = read_message::<_, Reply>(&mut output, &mut line);
-    let stderr = || std::fs::read_to_string(&stderr_path).unwrap_or_default();
+        .env(WRITE_DIR_ENV, &run_dir);
+    let (mut worker, ready) = WorkerProcess::start(cmd, &stderr_path);
     assert!(
         matches!(ready, Ok(Reply::Ready { .. })),
         "{:?}: {}",
         ready.err(),
-        stderr()
+        worker.stderr()
     );
-    write_message(&mut input, &Request::Run(Box::new(job))).unwrap();
-    let done = loop {
-        match read_message::<_, Reply>(&mut output, &mut line) {
-            Ok(Reply::Progress(_)) => continue,
-            other => break other,
-        }
-    };
-    write_message(&mut input, &Request::Shutdown).unwrap();
-    let _ = child.wait();
+    let done = worker.run(job);
+    let stderr = worker.stderr();
+    worker.shutdown();
     // SUMO could not open the device's output outside the run directory...
     assert!(
         !outside.exists(),
@@ -103,14 +87,12 @@ fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_
     );
     match done {
         Ok(Reply::Failed { message, .. }) => assert!(
-            message.contains("ssm.xml") || stderr().contains("Permission denied"),
-            "{message}: {}",
-            stderr()
+            message.contains("ssm.xml") || stderr.contains("Permission denied"),
+            "{message}: {stderr}"
         ),
         other => panic!(
-            "expected SUMO to fail on the output file, got {:?}: {}",
-            other.map(|_| ()),
-            stderr()
+            "expected SUMO to fail on the output file, got {:?}: {stderr}",
+            other.map(|_| ())
         ),
     }
 }

@@ -39,3 +39,71 @@ pub fn gap_to(step: &TraceStep, id: &str) -> f64 {
     let other = step.others.iter().find(|o| o.id == id).unwrap();
     step.ego.footprint().longitudinal_gap(&other.footprint())
 }
+
+/// A `lcsim worker` process spoken to over its protocol, as the pool does, for tests that
+/// need to hand it a job directly.
+pub struct WorkerProcess {
+    child: std::process::Child,
+    input: std::io::BufWriter<std::process::ChildStdin>,
+    output: std::io::BufReader<std::process::ChildStdout>,
+    line: String,
+    stderr_path: PathBuf,
+}
+
+impl WorkerProcess {
+    /// Spawn `cmd` (a `lcsim worker` command with its environment) with its stderr in
+    /// `stderr_path`; returns it with its first message (Ready, if it started).
+    pub fn start(
+        mut cmd: std::process::Command,
+        stderr_path: &Path,
+    ) -> (Self, Result<lcsim::sumo::protocol::Reply, String>) {
+        use std::process::Stdio;
+        let mut child = cmd
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(stderr_path).unwrap())
+            .spawn()
+            .unwrap();
+        let mut worker = WorkerProcess {
+            input: std::io::BufWriter::new(child.stdin.take().unwrap()),
+            output: std::io::BufReader::new(child.stdout.take().unwrap()),
+            child,
+            line: String::new(),
+            stderr_path: stderr_path.to_path_buf(),
+        };
+        let ready = worker.read();
+        (worker, ready)
+    }
+
+    fn read(&mut self) -> Result<lcsim::sumo::protocol::Reply, String> {
+        lcsim::sumo::protocol::read_message(&mut self.output, &mut self.line)
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    /// What the worker printed so far.
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.stderr_path).unwrap_or_default()
+    }
+
+    /// Send `job` and return the worker's final reply (progress messages skipped).
+    pub fn run(
+        &mut self,
+        job: lcsim::sumo::scenario::PreparedRun,
+    ) -> Result<lcsim::sumo::protocol::Reply, String> {
+        use lcsim::sumo::protocol::{write_message, Reply, Request};
+        write_message(&mut self.input, &Request::Run(Box::new(job))).unwrap();
+        loop {
+            match self.read() {
+                Ok(Reply::Progress(_)) => continue,
+                other => return other,
+            }
+        }
+    }
+
+    /// Ask the worker to exit and wait for it; whether it exited cleanly.
+    pub fn shutdown(mut self) -> bool {
+        use lcsim::sumo::protocol::{write_message, Request};
+        let _ = write_message(&mut self.input, &Request::Shutdown);
+        self.child.wait().is_ok_and(|s| s.success())
+    }
+}
