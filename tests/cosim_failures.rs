@@ -238,32 +238,6 @@ fn a_worker_that_cannot_start_python_is_a_clear_spawn_error() {
 }
 
 #[test]
-fn a_run_over_its_timeout_is_killed_and_the_pool_recovers() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
-    cfg.python = Some(common::venv_python());
-    cfg.run_timeout = Some(std::time::Duration::from_millis(500));
-    let pool = Pool::new(cfg);
-    // warm up first, so that the timeout covers the run, not the worker's start
-    good_run(&pool, &dir.path().join("warm"));
-    // an ego standing still for ten minutes of simulated time: 12 000 steps, several seconds
-    let err = pool
-        .run(
-            &spec(
-                Scenario::paper(PaperCase::Medium),
-                DriverSpec::LaneKeeping { speed: Some(0.0) },
-                600.0,
-            ),
-            &dir.path().join("long"),
-        )
-        .unwrap_err();
-    let text = err.to_string();
-    assert!(matches!(err, CosimError::WorkerDied { .. }), "{text}");
-    assert!(text.contains("run timeout of 0.5 s"), "{text}");
-    good_run(&pool, &dir.path().join("after"));
-}
-
-#[test]
 fn driving_the_ego_off_the_road_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
@@ -332,6 +306,9 @@ fn cancelling_a_run_whose_worker_hangs_ends_it_within_two_seconds() {
     good_run(&pool, &dir.path().join("b"));
 }
 
+/// A run over its time limit is killed and the pool recovers. The worker is stopped mid-run
+/// so that the run cannot finish early on a fast machine (a standing ego's steps get very
+/// cheap once the traffic has left), and the limit must hold although it never answers.
 #[test]
 fn the_time_limit_holds_when_the_worker_hangs_mid_step() {
     let dir = tempfile::tempdir().unwrap();
