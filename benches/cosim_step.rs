@@ -56,7 +56,7 @@ fn main() {
         let mut bare = Vec::new();
         let mut bridged = Vec::new();
         for _ in 0..reps {
-            let state = bridge.start(&job.sim).expect("start");
+            let (state, _) = bridge.start(&job.sim).expect("start");
             let ego = state
                 .vehicles
                 .iter()
@@ -123,6 +123,7 @@ fn main() {
             DriverSpec::Pilot {
                 controller: ControllerKind::CdtApfMpc,
                 fixed_rho: None,
+                lane_rule: Default::default(),
             },
         ),
     ] {

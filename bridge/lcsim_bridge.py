@@ -90,6 +90,7 @@ def start(config):
             "unknown ego id %r: no such vehicle departed at the first step "
             "(vehicles present: %s)" % (ego, ", ".join(present) or "none")
         )
+    snapshot["route"] = _route_geometry(ego)
     if _state.ego_external:
         _vehicle.setSpeedMode(ego, 0)
         _vehicle.setLaneChangeMode(ego, 0)
@@ -166,6 +167,21 @@ def _on_departed(vid):
         if not st.traffic_lane_changes:
             _vehicle.setLaneChangeMode(vid, 0)
     return dims
+
+
+def _route_geometry(ego):
+    """The lanes of every edge of the ego's route, in route order: a list of
+    (edge_id, [(lane_id, index, width, [(x, y), ...]), ...]) with SUMO's lane centre shapes
+    in network coordinates. lcsim builds its road frame from them (src/road.rs)."""
+    edges = []
+    for edge in _vehicle.getRoute(ego):
+        lanes = []
+        for index in range(libsumo.edge.getLaneNumber(edge)):
+            lane = "%s_%d" % (edge, index)
+            shape = [(float(x), float(y)) for x, y in libsumo.lane.getShape(lane)]
+            lanes.append((lane, index, float(libsumo.lane.getWidth(lane)), shape))
+        edges.append((edge, lanes))
+    return edges
 
 
 def _lane_geometry(lane_id):

@@ -1,8 +1,9 @@
 //! lcsim: safe and personalised autonomous lane changes, co-simulated with SUMO.
 //!
 //! The crate is layered (see ARCHITECTURE.md); each module uses only those listed before it:
-//! - [`params`] (every model parameter), [`geometry`] (vehicles as rectangles), [`confine`]
-//!   (users' SUMO files accepted only as inputs; OS write confinement);
+//! - [`params`] (every model parameter), [`geometry`] (vehicles as rectangles), [`road`]
+//!   (the road's own frame along a route), [`confine`] (users' SUMO files accepted only as
+//!   inputs; OS write confinement);
 //! - [`decision`] (paper Section III) and [`motion`] (Section IV): pure numerical cores;
 //! - [`pilot`]: the two cores together, one call per control period;
 //! - [`record`]: the trace, its summary, `result.json`;
@@ -19,6 +20,7 @@ pub mod motion;
 pub mod params;
 pub mod pilot;
 pub mod record;
+pub mod road;
 pub mod run;
 pub mod server;
 #[cfg(feature = "sumo")]

@@ -8,7 +8,7 @@
 
 use crate::decision::{
     thresholds::safe_distance, Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError,
-    Neighbour, Phase,
+    Neighbour, Phase, TargetReason,
 };
 use crate::geometry::Vehicle;
 use crate::motion::{
@@ -16,6 +16,91 @@ use crate::motion::{
     Obstacle, Road,
 };
 use crate::params::Params;
+use crate::road::RoadLayout;
+use serde::{Deserialize, Serialize};
+
+/// Which adjacent lanes the ego may change into on a road with several lanes (Remark 5.1:
+/// the decision evaluates both adjacent lanes where they exist).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum LaneRule {
+    /// Right-hand traffic: overtake on the left only; return to the right lane when it is
+    /// free and a lane change there is safe.
+    #[default]
+    KeepRight,
+    /// The mirror of keep-right (left-hand traffic).
+    KeepLeft,
+    /// Either side: of the adjacent lanes, the one with the higher P(LC) (Eq. 9).
+    Free,
+}
+
+/// Which adjacent lanes exist where the ego is and go on for a lane change's length, and
+/// whether the ego's own lane ends ahead: what the road's layout tells the pilot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LaneAvailability {
+    /// The lane to the left exists and continues.
+    pub left: bool,
+    /// The lane to the right exists and continues.
+    pub right: bool,
+    /// Distance to the end of the ego's own lane (m), if within `decision.lane_end_lookahead`.
+    pub own_lane_ends_in: Option<f64>,
+}
+
+impl LaneAvailability {
+    /// Every adjacent lane of `road` exists, none ends (a uniform straight road).
+    pub fn everywhere(road: &Road, lane: usize) -> Self {
+        LaneAvailability {
+            left: lane + 1 < road.lane_count,
+            right: lane > 0,
+            own_lane_ends_in: None,
+        }
+    }
+
+    /// What `layout` offers an ego at `s` in `lane` driving at `speed`.
+    pub fn at(layout: &RoadLayout, params: &Params, s: f64, lane: usize, speed: f64) -> Self {
+        let length = speed.max(1.0) * params.decision.lane_check_time;
+        LaneAvailability {
+            left: layout.lane_continues(s, lane + 1, length),
+            right: lane > 0 && layout.lane_continues(s, lane - 1, length),
+            own_lane_ends_in: layout.lane_ends_within(s, lane, params.decision.lane_end_lookahead),
+        }
+    }
+}
+
+/// One adjacent lane the pilot considered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaneOption {
+    /// The lane (0 = rightmost).
+    pub lane: usize,
+    /// P(LC) of its gap (Eq. 9).
+    pub p_lc: f64,
+    /// Whether the rule lets the ego change into it now.
+    pub allowed: bool,
+}
+
+/// Which lane the pilot made the target, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaneChoice {
+    /// The rule in force.
+    pub rule: LaneRule,
+    /// The adjacent lanes that exist and continue.
+    pub options: Vec<LaneOption>,
+    /// The target lane handed to the decision.
+    pub target: Option<usize>,
+    /// Why that lane.
+    pub reason: TargetReason,
+}
 
 /// What the pilot sees at one step.
 #[derive(Debug, Clone, Copy)]
@@ -26,6 +111,8 @@ pub struct Observation<'a> {
     pub ego: EgoState,
     /// The road in the pilot's frame.
     pub road: Road,
+    /// Which adjacent lanes exist ahead.
+    pub lanes: LaneAvailability,
     /// Every other vehicle the world reports.
     pub others: &'a [Vehicle],
 }
@@ -45,6 +132,8 @@ pub struct PilotStep {
     pub follower: Option<Neighbour>,
     /// The speed the controller was asked to track (m/s).
     pub v_target: f64,
+    /// How the target lane was chosen (`None` while a lane change is under way).
+    pub lane_choice: Option<LaneChoice>,
 }
 
 /// The decision maker and the controller of one ego, with their memories.
@@ -58,11 +147,19 @@ pub struct Pilot {
     u_prev: Input,
     obstacles: Vec<Obstacle>,
     ids: Vec<usize>,
+    lane_rule: LaneRule,
+    /// Why the lane change under way was started.
+    change_reason: TargetReason,
 }
 
 impl Pilot {
     /// A pilot with `kind` of controller; `fixed_rho` replaces the fuzzy estimate of rho_e.
-    pub fn new(params: Params, kind: ControllerKind, fixed_rho: Option<f64>) -> Self {
+    pub fn new(
+        params: Params,
+        kind: ControllerKind,
+        fixed_rho: Option<f64>,
+        lane_rule: LaneRule,
+    ) -> Self {
         Pilot {
             decision: DecisionMaker::new(params.clone(), fixed_rho),
             controller: Controller::new(kind, MotionConfig::from_params(&params)),
@@ -71,6 +168,8 @@ impl Pilot {
             u_prev: Input::default(),
             obstacles: Vec::new(),
             ids: Vec::new(),
+            lane_rule,
+            change_reason: TargetReason::Overtake,
         }
     }
 
@@ -122,13 +221,19 @@ impl Pilot {
             })
         };
 
-        let target_lane = match self.decision.phase() {
-            Phase::ChangingLanes { to, .. } => Some(to),
-            _ if lane + 1 < road.lane_count => Some(lane + 1),
-            _ if lane > 0 => Some(lane - 1),
-            _ => None,
-        };
         let preceding = nearest(lane, true);
+        let (target_lane, target_reason, lane_choice) = match self.decision.phase() {
+            Phase::ChangingLanes { to, .. } => (Some(to), self.change_reason, None),
+            _ => {
+                let choice = self.choose_lane(
+                    obs,
+                    lane,
+                    preceding.map(|p| (p.1, self.obstacles[p.0].speed)),
+                    &|l| (neighbour(nearest(l, true)), neighbour(nearest(l, false))),
+                );
+                (choice.target, choice.reason, Some(choice))
+            }
+        };
         let leader = target_lane.and_then(|t| nearest(t, true));
         let follower = target_lane.and_then(|t| nearest(t, false));
 
@@ -138,11 +243,15 @@ impl Pilot {
             ego_lane: lane,
             ego_lateral_offset: ego.y - road.lane_centre(lane),
             target_lane,
+            target_reason,
             preceding: neighbour(preceding),
             leader: neighbour(leader),
             follower: neighbour(follower),
         };
         let decision = self.decision.step(&input)?;
+        if decision.lane_change_started() {
+            self.change_reason = target_reason;
+        }
 
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => (
@@ -202,6 +311,80 @@ impl Pilot {
             decision,
             control,
             v_target,
+            lane_choice,
         })
+    }
+
+    /// The target lane under the pilot's rule (see [`LaneRule`]): a lane whose end is near
+    /// comes first, then a return to the preferred lane, then the overtaking side(s).
+    fn choose_lane(
+        &self,
+        obs: &Observation<'_>,
+        lane: usize,
+        preceding: Option<(f64, f64)>,
+        neighbours: &dyn Fn(usize) -> (Option<Neighbour>, Option<Neighbour>),
+    ) -> LaneChoice {
+        let v = obs.ego.vx.max(0.0);
+        let p_lc = |l: usize| {
+            let (leader, follower) = neighbours(l);
+            self.decision
+                .assess_gap(v, leader.as_ref(), follower.as_ref())
+                .p_lc
+        };
+        let left = obs.lanes.left.then_some(lane + 1);
+        let right = obs.lanes.right.then(|| lane - 1);
+        let (overtake_side, preferred) = match self.lane_rule {
+            LaneRule::KeepRight => ([left, None], right),
+            LaneRule::KeepLeft => ([right, None], left),
+            LaneRule::Free => ([left, right], None),
+        };
+        let mut options: Vec<LaneOption> = [left, right]
+            .into_iter()
+            .flatten()
+            .map(|l| LaneOption {
+                lane: l,
+                p_lc: p_lc(l),
+                allowed: false,
+            })
+            .collect();
+        let best_of = |lanes: &[Option<usize>], options: &[LaneOption]| {
+            options
+                .iter()
+                .filter(|o| lanes.contains(&Some(o.lane)))
+                .max_by(|a, b| a.p_lc.total_cmp(&b.p_lc))
+                .map(|o| o.lane)
+        };
+
+        let headway = self.params.decision.keep_right_headway * v;
+        let free = |l: usize| match neighbours(l).0 {
+            None => true,
+            Some(n) => n.gap >= headway && n.speed >= v - 0.5,
+        };
+        // Passing the preceding car on the preferred side is not a return but an overtaking
+        // on the wrong side: only return when nothing slower is close ahead.
+        let not_passing = preceding.is_none_or(|(gap, speed)| speed >= v - 0.5 || gap >= headway);
+
+        let (target, reason, allowed): (Option<usize>, TargetReason, Vec<usize>) =
+            if obs.lanes.own_lane_ends_in.is_some() {
+                let both = [left, right];
+                (best_of(&both, &options), TargetReason::LaneEnds, both.into_iter().flatten().collect())
+            } else if let Some(p) = preferred.filter(|&p| free(p) && not_passing) {
+                (Some(p), TargetReason::ReturnToPreferredLane, vec![p])
+            } else {
+                (
+                    best_of(&overtake_side, &options),
+                    TargetReason::Overtake,
+                    overtake_side.into_iter().flatten().collect(),
+                )
+            };
+        for o in &mut options {
+            o.allowed = allowed.contains(&o.lane);
+        }
+        LaneChoice {
+            rule: self.lane_rule,
+            options,
+            target,
+            reason,
+        }
     }
 }

@@ -25,6 +25,7 @@ use syn::visit::{self, Visit};
 /// when the layout changes; a top-level module missing from it fails the layer test.
 const LAYERS: &[&[&str]] = &[
     &["params", "geometry", "confine"],
+    &["road"],
     &["decision", "motion"],
     &["pilot"],
     &["record"],

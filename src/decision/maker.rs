@@ -51,12 +51,31 @@ pub struct DecisionInput {
     /// caller must pass the lane of [`DecisionOutput::drive_lane`]; otherwise its choice
     /// (left if there is one). `None` when there is no adjacent lane.
     pub target_lane: Option<usize>,
+    /// Why `target_lane` is the target: an overtaking candidate, for which the paper's
+    /// intention (Eq. 1-4) decides, or a lane the road's rules call for (lcsim's addition).
+    #[serde(default)]
+    pub target_reason: TargetReason,
     /// The vehicle ahead in the ego's lane.
     pub preceding: Option<Neighbour>,
     /// The nearest vehicle ahead in the target lane.
     pub leader: Option<Neighbour>,
     /// The nearest vehicle behind in the target lane.
     pub follower: Option<Neighbour>,
+}
+
+/// Why a lane is the target of a lane change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetReason {
+    /// To pass the preceding car: the paper's intention (past point B) must hold.
+    #[default]
+    Overtake,
+    /// Back to the lane the rule prefers (keep-right: the right lane, once it is free): no
+    /// intention needed, the gap acceptance still decides (lcsim's addition).
+    ReturnToPreferredLane,
+    /// The ego's lane ends ahead: the change is needed, the gap acceptance still decides
+    /// (lcsim's addition).
+    LaneEnds,
 }
 
 /// The manoeuvre the motion layer should execute.
@@ -93,6 +112,9 @@ pub enum Phase {
 pub struct DecisionOutput {
     /// Simulation time (s).
     pub t: f64,
+    /// Why the target lane was the target (see [`TargetReason`]); `None` without one.
+    #[serde(default)]
+    pub target_reason: Option<TargetReason>,
     /// The manoeuvre decided this step.
     pub decision: Decision,
     /// The lane the ego should drive in (the target lane during a lane change).
@@ -123,6 +145,13 @@ pub struct DecisionOutput {
     pub gap_acceptance: Option<GapAssessment>,
     /// True on the step at which a lane change completed (settled in the target lane).
     pub lane_change_completed: bool,
+}
+
+impl DecisionOutput {
+    /// True at the step a lane change was decided.
+    pub fn lane_change_started(&self) -> bool {
+        matches!(self.phase, Phase::ChangingLanes { since, .. } if since == self.t)
+    }
 }
 
 /// Input the decision core refuses: a non-finite or negative quantity.
@@ -193,6 +222,31 @@ impl DecisionMaker {
     /// Whether the run fixed rho_e instead of estimating it.
     pub fn rho_is_fixed(&self) -> bool {
         self.fixed_rho.is_some()
+    }
+
+    /// The gap acceptance (Eq. 6-9) of a candidate lane with this leader and follower, at
+    /// the ego's aggressiveness (0.5 before it is estimated): how the pilot ranks the
+    /// adjacent lanes when both are allowed.
+    pub fn assess_gap(
+        &self,
+        ego_speed: f64,
+        leader: Option<&Neighbour>,
+        follower: Option<&Neighbour>,
+    ) -> GapAssessment {
+        let side = |n: Option<&Neighbour>| {
+            n.map(|n| GapSide {
+                gap: n.gap,
+                speed: n.speed,
+            })
+        };
+        assess(
+            &self.params.gap_acceptance,
+            &self.params.dpf,
+            self.aggressiveness.map_or(0.5, |a| a.rho_e),
+            ego_speed,
+            side(leader),
+            side(follower),
+        )
     }
 
     /// Advance one control period.
@@ -312,6 +366,7 @@ impl DecisionMaker {
 
         Ok(DecisionOutput {
             t: input.t,
+            target_reason: input.target_lane.map(|_| input.target_reason),
             decision,
             drive_lane,
             phase: self.phase,

@@ -19,6 +19,7 @@ pub mod thresholds;
 pub use fuzzy::Level;
 pub use maker::{
     Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError, Neighbour, Phase,
+    TargetReason,
 };
 
 use crate::params::{PaperCase, Params};

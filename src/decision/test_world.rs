@@ -96,6 +96,7 @@ impl DecisionWorld {
             ego_lane: lane,
             ego_lateral_offset: self.ego_y - lane as f64 * LANE_WIDTH,
             target_lane: target,
+            target_reason: Default::default(),
             preceding: self.nearest(lane, true),
             leader: target.and_then(|t| self.nearest(t, true)),
             follower: target.and_then(|t| self.nearest(t, false)),

@@ -220,6 +220,7 @@ impl Controller {
             y_target,
             v_target: v_goal,
             weight_speed,
+            road_curvature: road.curvature,
         };
 
         // Guess: the previous plan shifted by one step, or u_prev held.
@@ -273,7 +274,7 @@ impl Controller {
                 self.plan = planned.clone();
                 ControlOutput {
                     input: planned[0],
-                    predicted: mpc::simulate(&self.cfg, ego, &planned),
+                    predicted: mpc::simulate(&self.cfg, ego, &planned, road.curvature),
                     planned,
                     corridor,
                     fallback: Some(fb),

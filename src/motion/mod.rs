@@ -8,8 +8,8 @@
 //! - [`controller`]: CDT-APF-MPC and the APF-MPC baseline over that one core.
 //! - `test_world` (tests only): forced manoeuvres in a constant-speed scene, and metrics.
 //!
-//! Frame: a straight road along +x, lane 0 centred on y = 0, lanes numbered towards +y,
-//! yaw counter-clockwise from +x. Positions are centres of the vehicles' bodies; for the
+//! Frame: a straight road along +x ([`Road`]: the road's own frame, see [`crate::road`]),
+//! lanes numbered towards +y, yaw counter-clockwise from +x. Positions are centres of the vehicles' bodies; for the
 //! ego, the centre of mass (the model's reference point) stands for the body centre.
 
 pub mod controller;
@@ -24,6 +24,8 @@ pub use controller::{ControlOutput, Controller, ControllerKind, Fallback};
 pub use corridor::{Corridor, CorridorError, CorridorSummary};
 pub use model::{EgoState, Input};
 pub use mpc::QpStatus;
+
+pub use crate::road::Road;
 
 use crate::geometry::Footprint;
 use serde::{Deserialize, Serialize};
@@ -71,53 +73,6 @@ impl Obstacle {
     /// x of the rear bumper (of the bounding box).
     pub fn rear(&self) -> f64 {
         self.bounding_box()[0]
-    }
-}
-
-/// A straight road along +x with `lane_count` lanes of `lane_width`, lane 0 centred on y = 0.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Road {
-    /// Right road edge, m.
-    pub y_min: f64,
-    /// Left road edge, m.
-    pub y_max: f64,
-    /// Lane width, m.
-    pub lane_width: f64,
-    /// Number of lanes.
-    pub lane_count: usize,
-}
-
-impl Road {
-    /// `lane_count` lanes of `lane_width`, lane 0 centred on y = 0.
-    pub fn straight(lane_width: f64, lane_count: usize) -> Self {
-        let y_min = -0.5 * lane_width;
-        Self {
-            y_min,
-            y_max: y_min + lane_width * lane_count as f64,
-            lane_width,
-            lane_count,
-        }
-    }
-
-    /// Centre line of a lane.
-    pub fn lane_centre(&self, lane: usize) -> f64 {
-        self.y_min + (lane as f64 + 0.5) * self.lane_width
-    }
-
-    /// [right edge, left edge] of a lane.
-    pub fn lane_band(&self, lane: usize) -> [f64; 2] {
-        let lo = self.y_min + lane as f64 * self.lane_width;
-        [lo, lo + self.lane_width]
-    }
-
-    /// The lane containing y (clamped to the road).
-    pub fn lane_of(&self, y: f64) -> usize {
-        let k = ((y - self.y_min) / self.lane_width).floor();
-        if k.is_nan() || k < 0.0 {
-            0
-        } else {
-            (k as usize).min(self.lane_count.saturating_sub(1))
-        }
     }
 }
 

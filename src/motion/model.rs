@@ -113,18 +113,30 @@ pub fn tyre_forces(p: &VehicleParams, s: &[f64; NX], delta_f: f64) -> (f64, f64)
     (p.c_f * alpha_f, p.c_r * alpha_r)
 }
 
-/// Eq. (11): the time derivative of [x, y, psi, v_x, v_y, r].
-pub fn derivative(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU]) -> [f64; NX] {
-    let (psi, vx, vy, r) = (s[2], s[3], s[4], s[5]);
+/// Eq. (11): the time derivative of [x, y, psi, v_x, v_y, r], on a reference line of
+/// curvature `kappa` (1/m, positive = left turn).
+///
+/// With `kappa` = 0 this is Eq. (11) in Cartesian coordinates. Otherwise (x, y, psi) are the
+/// road frame's (s, d, heading relative to the road, see [`crate::road`]), and the position
+/// equations are the exact Frenet kinematics: s' = (v_x cos psi - v_y sin psi) / (1 - kappa d),
+/// d' = v_x sin psi + v_y cos psi, psi' = r - kappa s'. The body dynamics (v_x, v_y, r) do
+/// not depend on the frame. This is the "curvature terms" choice: the cores plan on the
+/// unrolled road with the bend's effect on the relative heading predicted, so that a bend
+/// needs no offset to hold the lane centre.
+pub fn derivative(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], kappa: f64) -> [f64; NX] {
+    let (d, psi, vx, vy, r) = (s[1], s[2], s[3], s[4], s[5]);
     let delta = u[0];
     // No reverse gear: braking stops the car, it does not drive it backwards.
     let a_x = if vx <= 0.0 { u[1].max(0.0) } else { u[1] };
     let (f_cf, f_cr) = tyre_forces(p, s, delta);
     let (sp, cp) = psi.sin_cos();
+    // 1 - kappa d stays well above 0 on any road lcsim accepts (|d| of a few lanes, radii of
+    // tens of metres at least); the floor only keeps a wild prediction finite.
+    let s_dot = (vx * cp - vy * sp) / (1.0 - kappa * d).max(0.1);
     [
-        vx * cp - vy * sp,
+        s_dot,
         vx * sp + vy * cp,
-        r,
+        r - kappa * s_dot,
         r * vy + a_x,
         -r * vx + 2.0 / p.mass * (f_cf * delta.cos() + f_cr),
         2.0 / p.yaw_inertia * (p.l_f * f_cf - p.l_r * f_cr),
@@ -133,12 +145,12 @@ pub fn derivative(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU]) -> [f64; NX] 
 
 /// Yaw acceleration dr/dt at (s, u) (the fourth term of Eq. (12) penalises it).
 pub fn yaw_acceleration(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU]) -> f64 {
-    derivative(p, s, u)[5]
+    derivative(p, s, u, 0.0)[5]
 }
 
 /// Lateral acceleration of the centre of mass in the body frame, v_y' + r v_x.
 pub fn lateral_acceleration(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU]) -> f64 {
-    derivative(p, s, u)[4] + s[5] * s[3]
+    derivative(p, s, u, 0.0)[4] + s[5] * s[3]
 }
 
 /// RK4 sub-steps needed over `ts` at the speed of `s` (see the module doc).
@@ -155,7 +167,7 @@ pub fn substeps(p: &VehicleParams, s: &[f64; NX], ts: f64) -> usize {
 }
 
 /// One RK4 step of length `h`.
-fn rk4(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], h: f64) -> [f64; NX] {
+fn rk4(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], h: f64, kappa: f64) -> [f64; NX] {
     let add = |a: &[f64; NX], k: &[f64; NX], f: f64| -> [f64; NX] {
         let mut out = *a;
         for i in 0..NX {
@@ -163,10 +175,10 @@ fn rk4(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], h: f64) -> [f64; NX] {
         }
         out
     };
-    let k1 = derivative(p, s, u);
-    let k2 = derivative(p, &add(s, &k1, 0.5 * h), u);
-    let k3 = derivative(p, &add(s, &k2, 0.5 * h), u);
-    let k4 = derivative(p, &add(s, &k3, h), u);
+    let k1 = derivative(p, s, u, kappa);
+    let k2 = derivative(p, &add(s, &k1, 0.5 * h), u, kappa);
+    let k3 = derivative(p, &add(s, &k2, 0.5 * h), u, kappa);
+    let k4 = derivative(p, &add(s, &k3, h), u, kappa);
     let mut out = *s;
     for i in 0..NX {
         out[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -175,11 +187,18 @@ fn rk4(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], h: f64) -> [f64; NX] {
 }
 
 /// x_{k+1} = f^d(x_k, u_k) over `ts` with a fixed number of RK4 sub-steps.
-pub fn step_with(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], ts: f64, n: usize) -> [f64; NX] {
+pub fn step_with(
+    p: &VehicleParams,
+    s: &[f64; NX],
+    u: &[f64; NU],
+    ts: f64,
+    n: usize,
+    kappa: f64,
+) -> [f64; NX] {
     let h = ts / n as f64;
     let mut x = *s;
     for _ in 0..n {
-        x = rk4(p, &x, u, h);
+        x = rk4(p, &x, u, h, kappa);
     }
     if x[3] < 0.0 {
         // Braking within a step can overshoot zero speed slightly: the car stops.
@@ -188,9 +207,9 @@ pub fn step_with(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], ts: f64, n: us
     x
 }
 
-/// x_{k+1} = f^d(x_k, u_k): the discretised Eq. (11) over `ts`.
-pub fn step(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], ts: f64) -> [f64; NX] {
-    step_with(p, s, u, ts, substeps(p, s, ts))
+/// x_{k+1} = f^d(x_k, u_k): the discretised Eq. (11) over `ts` (curvature as in [`derivative`]).
+pub fn step(p: &VehicleParams, s: &[f64; NX], u: &[f64; NU], ts: f64, kappa: f64) -> [f64; NX] {
+    step_with(p, s, u, ts, substeps(p, s, ts), kappa)
 }
 
 /// The discrete map and its Jacobians A = df^d/dx, B = df^d/du at (s, u), by forward
@@ -201,16 +220,17 @@ pub fn linearise(
     s: &[f64; NX],
     u: &[f64; NU],
     ts: f64,
+    kappa: f64,
 ) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX]) {
     let n = substeps(p, s, ts);
-    let f0 = step_with(p, s, u, ts, n);
+    let f0 = step_with(p, s, u, ts, n, kappa);
     let mut a = [[0.0; NX]; NX];
     let mut b = [[0.0; NU]; NX];
     for j in 0..NX {
         let e = 1e-7 * (1.0 + s[j].abs());
         let mut sp = *s;
         sp[j] += e;
-        let fp = step_with(p, &sp, u, ts, n);
+        let fp = step_with(p, &sp, u, ts, n, kappa);
         for i in 0..NX {
             a[i][j] = (fp[i] - f0[i]) / e;
         }
@@ -219,7 +239,7 @@ pub fn linearise(
         let e = 1e-7 * (1.0 + u[j].abs());
         let mut up = *u;
         up[j] += e;
-        let fp = step_with(p, s, &up, ts, n);
+        let fp = step_with(p, s, &up, ts, n, kappa);
         for i in 0..NX {
             b[i][j] = (fp[i] - f0[i]) / e;
         }
@@ -248,7 +268,7 @@ mod tests {
         let p = car();
         let mut s = EgoState::straight(0.0, 0.0, 13.0).to_array();
         for _ in 0..100 {
-            s = step(&p, &s, &[0.0, 0.0], 0.05);
+            s = step(&p, &s, &[0.0, 0.0], 0.05, 0.0);
         }
         // 100 steps of 0.05 s at 13 m/s: 65 m, nothing else moves.
         assert!((s[0] - 65.0).abs() < 1e-9, "x = {}", s[0]);
@@ -262,7 +282,7 @@ mod tests {
         let p = car();
         let mut s = EgoState::straight(0.0, 0.0, 10.0).to_array();
         for _ in 0..20 {
-            s = step(&p, &s, &[0.0, 2.0], 0.05);
+            s = step(&p, &s, &[0.0, 2.0], 0.05, 0.0);
         }
         // 1 s at 2 m/s^2 from 10 m/s: v = 12 m/s, x = 10 + 1 = 11 m (RK4 is exact here).
         assert!((s[3] - 12.0).abs() < 1e-12);
@@ -274,7 +294,7 @@ mod tests {
         let p = car();
         let mut s = EgoState::straight(0.0, 0.0, 1.0).to_array();
         for _ in 0..40 {
-            s = step(&p, &s, &[0.0, -5.0], 0.05);
+            s = step(&p, &s, &[0.0, -5.0], 0.05, 0.0);
         }
         assert_eq!(s[3], 0.0);
         // From 1 m/s at 5 m/s^2 it stops within 0.1 m (v^2 / 2a) and stays there.
@@ -296,7 +316,7 @@ mod tests {
             let mut s = EgoState::straight(0.0, 0.0, v).to_array();
             let delta = 0.01;
             for _ in 0..200 {
-                s = step(&p, &s, &[delta, 0.0], 0.05);
+                s = step(&p, &s, &[delta, 0.0], 0.05, 0.0);
                 // Hold the speed: with a_x = 0 the r v_y term of Eq. (11) changes v_x.
                 s[3] = v;
             }
@@ -317,7 +337,7 @@ mod tests {
         let p = car();
         let mut s = [0.0, 0.0, 0.0, 1.0, 0.3, 0.5];
         for _ in 0..200 {
-            s = step(&p, &s, &[0.3, 0.0], 0.05);
+            s = step(&p, &s, &[0.3, 0.0], 0.05, 0.0);
             assert!(s.iter().all(|v| v.is_finite()));
         }
         assert!(s[4].abs() < 5.0 && s[5].abs() < 5.0, "{s:?}");
@@ -330,8 +350,8 @@ mod tests {
         let p = car();
         let s = [1.0, 0.5, 0.05, 13.0, 0.2, 0.1];
         let u = [0.03, 1.0];
-        let (f0, a, b) = linearise(&p, &s, &u, 0.05);
-        assert_eq!(f0, step(&p, &s, &u, 0.05));
+        let (f0, a, b) = linearise(&p, &s, &u, 0.05, 0.0);
+        assert_eq!(f0, step(&p, &s, &u, 0.05, 0.0));
         let ds = [0.0, 0.01, 0.002, 0.05, -0.01, 0.005];
         let du = [0.002, -0.1];
         let mut sp = s;
@@ -342,12 +362,40 @@ mod tests {
         for i in 0..NU {
             up[i] += du[i];
         }
-        let f1 = step(&p, &sp, &up, 0.05);
+        let f1 = step(&p, &sp, &up, 0.05, 0.0);
         for i in 0..NX {
             let lin: f64 = f0[i]
                 + (0..NX).map(|j| a[i][j] * ds[j]).sum::<f64>()
                 + (0..NU).map(|j| b[i][j] * du[j]).sum::<f64>();
             assert!((lin - f1[i]).abs() < 1e-4, "row {i}: {lin} vs {}", f1[i]);
         }
+    }
+
+    #[test]
+    fn holding_the_steady_state_steer_on_a_bend_keeps_the_road_frame_pose() {
+        // On a left bend of radius R, the steady-state cornering of the linear bicycle
+        // (delta = L / R + K a_y) keeps d and the relative heading constant in the road frame
+        // (up to the body slip, which settles too).
+        let p = VehicleParams::default();
+        let (r_bend, v) = (400.0, 20.0);
+        let kappa = 1.0 / r_bend;
+        let delta = (p.l_f + p.l_r) * kappa + understeer_gradient(&p) * v * v * kappa;
+        let mut s = [0.0, 0.0, 0.0, v, 0.0, v * kappa];
+        let mut last = s;
+        for _ in 0..400 {
+            last = s;
+            s = step(&p, &s, &[delta, 0.0], 0.05, kappa);
+        }
+        // after 20 s the pose in the road frame no longer moves
+        assert!((s[1] - last[1]).abs() < 1e-4, "d drifts: {s:?}");
+        assert!((s[2] - last[2]).abs() < 1e-5, "relative heading drifts: {s:?}");
+        assert!(s[1].abs() < 0.5, "d stays near the start: {s:?}");
+        assert!((s[5] - v * kappa).abs() < 1e-4, "yaw rate = v / R: {s:?}");
+        // the same steer on a straight frame turns the car off its lane
+        let mut c = [0.0, 0.0, 0.0, v, 0.0, v * kappa];
+        for _ in 0..400 {
+            c = step(&p, &c, &[delta, 0.0], 0.05, 0.0);
+        }
+        assert!(c[2] > 0.9, "{c:?}");
     }
 }

@@ -47,6 +47,9 @@ pub struct CostSpec<'a> {
     pub v_target: f64,
     /// Weight of the speed residual (H, or the baseline's attractive-field weight).
     pub weight_speed: f64,
+    /// Curvature of the road the prediction runs on (1/m), held over the horizon (see
+    /// [`model::derivative`]).
+    pub road_curvature: f64,
 }
 
 impl CostSpec<'_> {
@@ -134,12 +137,23 @@ fn stage_input(inputs: &[[f64; NU]], k: usize) -> [f64; NU] {
 }
 
 /// Simulate x_0 .. x_{H_p} under the plan with the nonlinear model.
-pub fn simulate(cfg: &MotionConfig, x0: &EgoState, inputs: &[Input]) -> Vec<EgoState> {
+pub fn simulate(
+    cfg: &MotionConfig,
+    x0: &EgoState,
+    inputs: &[Input],
+    road_curvature: f64,
+) -> Vec<EgoState> {
     let u: Vec<[f64; NU]> = inputs.iter().map(|u| u.to_array()).collect();
     let mut s = x0.to_array();
     let mut out = vec![*x0];
     for k in 0..cfg.mpc.hp {
-        s = model::step(&cfg.vehicle, &s, &stage_input(&u, k), cfg.mpc.ts);
+        s = model::step(
+            &cfg.vehicle,
+            &s,
+            &stage_input(&u, k),
+            cfg.mpc.ts,
+            road_curvature,
+        );
         out.push(EgoState::from_array(&s));
     }
     out
@@ -179,7 +193,7 @@ pub fn residuals(
     inputs: &[Input],
 ) -> Vec<f64> {
     let w = RootWeights::new(cfg, cost);
-    let traj = simulate(cfg, x0, inputs);
+    let traj = simulate(cfg, x0, inputs, cost.road_curvature);
     let mut out = Vec::with_capacity(5 * cfg.mpc.hp + 2 * inputs.len());
     for k in 1..=cfg.mpc.hp {
         let s = &traj[k];
@@ -226,7 +240,7 @@ pub fn assemble(
     let mut r_prev_row = vec![0.0; nz];
     for k in 0..hp {
         let uk = stage_input(&u, k);
-        let (next, a, b) = model::linearise(&cfg.vehicle, &s, &uk, cfg.mpc.ts);
+        let (next, a, b) = model::linearise(&cfg.vehicle, &s, &uk, cfg.mpc.ts, cost.road_curvature);
         // S_{k+1} = A S_k + B T_k.
         for i in 0..NX {
             let row = &mut next_sens[i * nz..(i + 1) * nz];
@@ -486,7 +500,7 @@ pub fn solve(
             break;
         }
     }
-    let predicted = simulate(cfg, x0, &plan);
+    let predicted = simulate(cfg, x0, &plan, cost.road_curvature);
     let cost_value = residuals(cfg, cost, x0, &plan).iter().map(|r| r * r).sum();
     Ok(MpcSolution {
         inputs: plan,
@@ -515,6 +529,7 @@ mod tests {
             y_target,
             v_target: 14.0,
             weight_speed: 1.0,
+            road_curvature: 0.0,
         }
     }
 

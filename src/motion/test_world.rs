@@ -135,7 +135,7 @@ pub fn run(
             fallback: out.fallback.clone(),
             qp_iterations: out.qp_iterations,
         });
-        ego = EgoState::from_array(&model::step(&vp, &s, &u, ts));
+        ego = EgoState::from_array(&model::step(&vp, &s, &u, ts, 0.0));
         for o in others.iter_mut() {
             o.x += o.speed * o.psi.cos() * ts;
             o.y += o.speed * o.psi.sin() * ts;

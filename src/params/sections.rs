@@ -201,6 +201,15 @@ param_section! {
         /// Vehicles farther ahead or behind the ego than this are not perceived
         perception_range: f64 = 150.0, unit = "m",
             source = "chosen: well beyond Table II's 35 m; farther vehicles neither feel the field (sigma_x = 25 m gives exp(-18) at 150 m) nor matter to a 0.5 s horizon";
+        /// A target lane must exist ahead for the distance the ego covers in this time (the lane change's length), or it is not a candidate
+        lane_check_time: f64 = 6.0, unit = "s",
+            source = "chosen: Table II's lane changes settle within 5-6.6 s of the decision (README); lanes that end sooner would strand the ego";
+        /// The ego changes out of a lane that ends within this distance (a lane drop) without waiting for the intention
+        lane_end_lookahead: f64 = 300.0, unit = "m",
+            source = "chosen (lcsim's addition, the paper has no lane drops): about 10 s at motorway speed, the order of distance at which SUMO's LC2013 makes its strategic changes urgent";
+        /// Under keep-right (keep-left) the preferred lane counts as free when no vehicle in it is ahead within this time headway at the ego's speed, nor slower than the ego
+        keep_right_headway: f64 = 6.0, unit = "s",
+            source = "chosen (lcsim's addition): three times the 2 s rule, so that a return is not followed at once by a new overtaking";
         /// Keep point C at or above point S (d_C >= d_s) even for a very aggressive ego
         clamp_c_to_s: bool = true, unit = "1",
             source = "chosen: Section III-C requires C above S, but Eq. (5) puts C below S once exp(beta_i rho_e)/e > 1; the clamp keeps the paper's intent";
@@ -210,6 +219,9 @@ param_section! {
 impl DecisionParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
         require_positive(self.settle_tolerance, "decision.settle_tolerance")?;
-        require_positive(self.perception_range, "decision.perception_range")
+        require_positive(self.perception_range, "decision.perception_range")?;
+        require_positive(self.lane_check_time, "decision.lane_check_time")?;
+        require_positive(self.lane_end_lookahead, "decision.lane_end_lookahead")?;
+        require_positive(self.keep_right_headway, "decision.keep_right_headway")
     }
 }

@@ -202,6 +202,7 @@ mod tests {
                 ego_lateral_offset: 0.0,
                 target_lane: None,
                 preceding: None,
+                target_reason: Default::default(),
                 leader: None,
                 follower: None,
             })
@@ -218,6 +219,11 @@ mod tests {
                     r,
                 },
                 input: Input::default(),
+                road: crate::road::RoadPose {
+                    s: 13.0 * t,
+                    d: ego_y - 5.25,
+                    psi: 0.0,
+                },
                 lane: (ego_y / 3.5).round() as usize,
                 length: 4.5,
                 width: 1.8,

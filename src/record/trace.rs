@@ -4,9 +4,11 @@
 use crate::decision::{DecisionOutput, Neighbour};
 use crate::geometry::{Footprint, Vehicle};
 use crate::motion::{EgoState, Input};
+use crate::road::RoadPose;
 use serde::{Deserialize, Serialize};
 
-/// The ego at one step: the state of the 3-DOF model (centre of mass, SI) and the inputs
+/// The ego at one step: the state of the 3-DOF model (centre of mass, SI, network
+/// coordinates) and the inputs
 /// applied from this step on, flattened into one JSON object. For an ego the world drives,
 /// the state is the world's (v_y = 0, the yaw rate from the heading's finite difference)
 /// and the inputs are 0.
@@ -18,6 +20,9 @@ pub struct EgoSample {
     /// delta_f, a_x.
     #[serde(flatten)]
     pub input: Input,
+    /// The same pose in the road's own frame (s along the route, d from the reference line,
+    /// heading relative to the road; see `crate::road`).
+    pub road: RoadPose,
     /// Lane under the ego's centre (0 = rightmost), from the road's geometry: the same
     /// definition in every world.
     pub lane: usize,
@@ -49,7 +54,8 @@ pub struct SumoLane {
     pub width: f64,
 }
 
-/// The safe corridor's boundary sampled along x (m), as the controller used it.
+/// The safe corridor's boundary sampled along the road (the road frame: x is s, the bounds
+/// are d), as the controller used it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CorridorSample {
     /// Sample abscissae (m).

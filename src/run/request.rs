@@ -4,6 +4,7 @@
 
 use crate::motion::ControllerKind;
 use crate::params::{Params, ParamsError};
+use crate::pilot::LaneRule;
 use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
@@ -63,10 +64,11 @@ impl ControllerChoice {
         }
     }
 
-    fn driver(self, fixed_rho: Option<f64>) -> DriverSpec {
+    fn driver(self, fixed_rho: Option<f64>, lane_rule: LaneRule) -> DriverSpec {
         let pilot = |controller| DriverSpec::Pilot {
             controller,
             fixed_rho,
+            lane_rule,
         };
         match self {
             ControllerChoice::CdtApfMpc => pilot(ControllerKind::CdtApfMpc),
@@ -367,6 +369,12 @@ pub struct RunRequest {
     #[serde(default)]
     #[schema(schema_with = aggressiveness_schema)]
     pub aggressiveness: AggressivenessChoice,
+    /// Which adjacent lanes the ego may change into on roads with several lanes:
+    /// `keep-right` (overtake on the left, return right when free), `keep-left`, or `free`
+    /// (either side, the better gap). Not used by the `sumo` controller.
+    #[arg(long, value_enum, default_value_t)]
+    #[serde(default)]
+    pub lane_rule: LaneRule,
     /// SUMO's random seed, at most 2147483647 (same scenario, parameters and seed give the
     /// same trace).
     #[arg(long, default_value_t = 0)]
@@ -395,6 +403,7 @@ impl Default for RunRequest {
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
             aggressiveness: AggressivenessChoice::Auto,
+            lane_rule: LaneRule::default(),
             seed: 0,
             duration_s: DEFAULT_DURATION_S,
             params: None,
@@ -509,7 +518,7 @@ impl RunRequest {
             })?;
         let spec = RunSpec {
             scenario,
-            driver: self.controller.driver(fixed_rho),
+            driver: self.controller.driver(fixed_rho, self.lane_rule),
             seed,
             duration_s: self.duration_s,
             params,
@@ -599,7 +608,8 @@ mod tests {
             run.spec.driver,
             DriverSpec::Pilot {
                 controller: ControllerKind::CdtApfMpc,
-                fixed_rho: Some(0.3)
+                fixed_rho: Some(0.3),
+                lane_rule: Default::default(),
             }
         );
         assert_eq!(run.spec.scenario.name(), "paper-low@three-lane");

@@ -5,7 +5,9 @@
 //! This module and [`super::python`] are the only ones that use pyo3.
 
 use super::frames::SumoPose;
-use super::sim::{SimStart, SimState, SumoCommand, SumoEgoLane, SumoVehicle};
+use super::sim::{
+    SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoRouteLane, SumoVehicle,
+};
 use super::{python, CosimError, FailureKind};
 use crate::world::Collision;
 use pyo3::prelude::*;
@@ -17,6 +19,26 @@ pub const BRIDGE_SOURCE: &str = include_str!("../../bridge/lcsim_bridge.py");
 
 type VehicleTuple = (String, f64, f64, f64, f64, i32, f64, f64);
 type CollisionTuple = (String, String, String, f64, f64, f64);
+type RouteTuple = Vec<(String, Vec<(String, usize, f64, Vec<(f64, f64)>)>)>;
+
+fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
+    let route: RouteTuple = obj.get_item("route")?.extract()?;
+    Ok(route
+        .into_iter()
+        .map(|(id, lanes)| SumoRouteEdge {
+            id,
+            lanes: lanes
+                .into_iter()
+                .map(|(id, index, width, shape)| SumoRouteLane {
+                    id,
+                    index,
+                    width,
+                    shape: shape.into_iter().map(|(x, y)| [x, y]).collect(),
+                })
+                .collect(),
+        })
+        .collect())
+}
 
 /// libsumo, in this process. Only one may run a simulation at a time per process; the
 /// worker owns exactly one.
@@ -121,7 +143,11 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
 
 impl Bridge {
     /// Start the simulation and run the insertion step; the ego must exist afterwards.
-    pub fn start(&mut self, start: &SimStart) -> Result<SimState, CosimError> {
+    /// Returns the state and the lanes of the ego's route.
+    pub fn start(
+        &mut self,
+        start: &SimStart,
+    ) -> Result<(SimState, Vec<SumoRouteEdge>), CosimError> {
         Python::attach(|py| {
             let config = PyDict::new(py);
             let set = |k: &str, v: Bound<'_, PyAny>| config.set_item(k, v);
@@ -153,8 +179,11 @@ impl Bridge {
                 .getattr("start")
                 .and_then(|f| f.call1((config,)))
                 .map_err(|e| py_error(FailureKind::Sumo, "starting SUMO", e))?;
-            convert_state(&ret)
-                .map_err(|e| py_error(FailureKind::Python, "reading SUMO's state", e))
+            let state = convert_state(&ret)
+                .map_err(|e| py_error(FailureKind::Python, "reading SUMO's state", e))?;
+            let route = convert_route(&ret)
+                .map_err(|e| py_error(FailureKind::Python, "reading the ego's route", e))?;
+            Ok((state, route))
         })
     }
 

@@ -64,6 +64,28 @@ pub struct SumoEgoLane {
     pub lateral_offset: f64,
 }
 
+/// One lane of the ego's route as SUMO has it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SumoRouteLane {
+    /// SUMO's lane id.
+    pub id: String,
+    /// Index on its edge (0 = rightmost).
+    pub index: usize,
+    /// m
+    pub width: f64,
+    /// The lane's centre line, network coordinates (m).
+    pub shape: Vec<[f64; 2]>,
+}
+
+/// One edge of the ego's route and its lanes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SumoRouteEdge {
+    /// SUMO's edge id.
+    pub id: String,
+    /// Its lanes, rightmost first.
+    pub lanes: Vec<SumoRouteLane>,
+}
+
 /// The state after one step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimState {

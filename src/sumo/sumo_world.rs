@@ -3,11 +3,71 @@
 
 use super::bridge::Bridge;
 use super::frames::{centre_to_sumo, sumo_to_centre, CentrePose};
-use super::sim::{SimStart, SimState, SumoCommand, SumoVehicle};
+use super::sim::{SimStart, SimState, SumoCommand, SumoRouteEdge, SumoVehicle};
 use super::{CosimError, FailureKind};
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;
+use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
 use crate::world::{EgoCommand, Snapshot, World};
+use std::sync::Arc;
+
+/// The road frame of a route (see [`crate::road`]): the reference line is the left border
+/// of each edge's leftmost lane, the edges' borders joined straight across the junctions
+/// between them; one lane section per edge.
+///
+/// Limits, stated rather than guessed around: the lanes of one edge must share a width
+/// (SUMO allows per-lane widths; lcsim takes the leftmost lane's and refuses a spread of
+/// more than 0.5 m); lane permissions are not read (a bus or emergency lane counts as a
+/// lane).
+pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
+    let mut points: Vec<[f64; 2]> = Vec::new();
+    let mut starts = Vec::new();
+    let mut lanes = Vec::new();
+    for edge in route {
+        let Some(left) = edge.lanes.last() else {
+            return Err(RoadError(format!("edge {} has no lanes", edge.id)));
+        };
+        let (lo, hi) = edge.lanes.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
+            (lo.min(l.width), hi.max(l.width))
+        });
+        if hi - lo > 0.5 {
+            return Err(RoadError(format!(
+                "the lanes of edge {} have widths from {lo} m to {hi} m; lcsim needs one width per edge",
+                edge.id
+            )));
+        }
+        let border = ReferenceLine::new(&left.shape)?.offset(0.5 * left.width)?;
+        starts.push((edge.id.clone(), border.points()[0], edge.lanes.len(), left.width));
+        points.extend_from_slice(border.points());
+        lanes.extend(edge.lanes.iter().map(|l| LaneShape {
+            id: l.id.clone(),
+            index: l.index,
+            width: l.width,
+            shape: l.shape.clone(),
+        }));
+    }
+    let reference = ReferenceLine::new(&points)?;
+    let sections = starts
+        .into_iter()
+        .enumerate()
+        .map(|(k, (edge, first, lane_count, lane_width))| LaneSection {
+            edge,
+            s_start: if k == 0 {
+                0.0
+            } else {
+                reference.project(first[0], first[1]).s
+            },
+            lane_count,
+            lane_width,
+        })
+        .collect();
+    Ok(RoadLayout {
+        reference,
+        sections,
+        curvature_half_window: crate::road::CURVATURE_HALF_WINDOW_M,
+        lanes,
+    })
+}
 
 /// One SUMO simulation on a loaded bridge.
 pub struct SumoWorld<'a> {
@@ -15,6 +75,8 @@ pub struct SumoWorld<'a> {
     start: SimStart,
     /// The ego's length, for the command's centre -> front bumper conversion.
     ego_length: f64,
+    /// The road along the ego's route, built at the start.
+    road: Option<Arc<RoadLayout>>,
 }
 
 impl<'a> SumoWorld<'a> {
@@ -24,6 +86,7 @@ impl<'a> SumoWorld<'a> {
             bridge,
             start,
             ego_length: 0.0,
+            road: None,
         }
     }
 
@@ -40,6 +103,7 @@ impl<'a> SumoWorld<'a> {
         }
         let ego = ego?;
         self.ego_length = ego.length;
+        let road = self.road.clone()?;
         Some(Snapshot {
             t: state.t,
             sumo_lane: Some(SumoLane {
@@ -50,9 +114,7 @@ impl<'a> SumoWorld<'a> {
             }),
             ego,
             others,
-            lane_count: lane.lane_count,
-            lane_width: lane.lane_width,
-            road_heading: lane.road_heading,
+            road,
             collisions: state.collisions,
         })
     }
@@ -76,7 +138,14 @@ impl World for SumoWorld<'_> {
     type Error = CosimError;
 
     fn start(&mut self) -> Result<Snapshot, CosimError> {
-        let state = self.bridge.start(&self.start)?;
+        let (state, route) = self.bridge.start(&self.start)?;
+        let road = road_layout(&route).map_err(|e| {
+            CosimError::run(
+                FailureKind::Config,
+                format!("the ego's route cannot be driven by lcsim: {e}"),
+            )
+        })?;
+        self.road = Some(Arc::new(road));
         self.snapshot(state).ok_or_else(|| {
             CosimError::run(
                 FailureKind::Sumo,

@@ -4,6 +4,8 @@
 use super::{Collision, EgoCommand, Snapshot, World};
 use crate::geometry::Vehicle;
 use crate::motion::Road;
+use crate::road::RoadLayout;
+use std::sync::Arc;
 use crate::params::{Network, PaperCase, Params};
 
 /// A constant-speed scene: the road, the ego and the other vehicles at t = 0.
@@ -11,6 +13,8 @@ use crate::params::{Network, PaperCase, Params};
 pub struct Scene {
     /// The road (lane 0 centred on y = 0).
     pub road: Road,
+    /// The same road as a layout along +x (the frame every driver converts into).
+    pub layout: Arc<RoadLayout>,
     /// The ego's initial pose and speed.
     pub ego: Vehicle,
     /// The other vehicles' initial poses and speeds.
@@ -40,6 +44,12 @@ impl Scene {
             .collect();
         Scene {
             road,
+            layout: Arc::new(RoadLayout::straight(
+                road.lane_width,
+                road.lane_count,
+                -1000.0,
+                100_000.0,
+            )),
             ego: Vehicle {
                 id: "ego".into(),
                 x: 0.0,
@@ -79,7 +89,6 @@ impl ConstantSpeedWorld {
     }
 
     fn snapshot(&self, t: f64, ego: Vehicle, others: Vec<Vehicle>) -> Snapshot {
-        let road = &self.scene.road;
         let body = ego.footprint();
         let collisions = others
             .iter()
@@ -97,9 +106,7 @@ impl ConstantSpeedWorld {
             t,
             ego,
             others,
-            lane_count: road.lane_count,
-            lane_width: road.lane_width,
-            road_heading: 0.0,
+            road: self.scene.layout.clone(),
             sumo_lane: None,
             collisions,
         }
@@ -173,6 +180,7 @@ mod tests {
         let mut driver = DriverSpec::Pilot {
             controller: kind,
             fixed_rho: None,
+            lane_rule: Default::default(),
         }
         .build(&params);
         simulate(&mut world, driver.as_mut(), &params, 20.0, &mut |s, _| {

@@ -3,9 +3,11 @@
 //! per step; the same drivers run in every world.
 
 use super::{EgoCommand, Snapshot};
-use crate::motion::{model, ControllerKind, EgoState, Input, Road};
+use crate::geometry::Vehicle;
+use crate::motion::{model, ControllerKind, EgoState, Input};
 use crate::params::Params;
-use crate::pilot::{Observation, Pilot, PilotStep};
+use crate::pilot::{LaneAvailability, LaneRule, Observation, Pilot, PilotStep};
+use crate::road::{RoadLayout, RoadPose};
 use serde::{Deserialize, Serialize};
 
 /// What a driver did at one step.
@@ -66,6 +68,9 @@ pub enum DriverSpec {
         controller: ControllerKind,
         /// rho_e in [0, 1], or None for the estimate.
         fixed_rho: Option<f64>,
+        /// Which adjacent lanes the ego may change into (Remark 5.1), default keep-right.
+        #[serde(default)]
+        lane_rule: LaneRule,
     },
 }
 
@@ -110,7 +115,13 @@ impl DriverSpec {
             DriverSpec::Pilot {
                 controller,
                 fixed_rho,
-            } => Box::new(PilotDriver::new(params.clone(), *controller, *fixed_rho)),
+                lane_rule,
+            } => Box::new(PilotDriver::new(
+                params.clone(),
+                *controller,
+                *fixed_rho,
+                *lane_rule,
+            )),
             DriverSpec::LaneKeeping { speed } => Box::new(LaneKeeping::new(*speed)),
             DriverSpec::ScriptedLaneChange {
                 start_time,
@@ -143,24 +154,34 @@ impl EgoDriver for WorldDriven {
 struct PilotDriver {
     pilot: Pilot,
     params: Params,
+    /// The ego's model state, network coordinates.
     state: Option<EgoState>,
+    /// The other vehicles in the road frame (reused buffer).
+    others: Vec<Vehicle>,
 }
 
 impl PilotDriver {
-    fn new(params: Params, controller: ControllerKind, fixed_rho: Option<f64>) -> Self {
+    fn new(
+        params: Params,
+        controller: ControllerKind,
+        fixed_rho: Option<f64>,
+        lane_rule: LaneRule,
+    ) -> Self {
         PilotDriver {
-            pilot: Pilot::new(params.clone(), controller, fixed_rho),
+            pilot: Pilot::new(params.clone(), controller, fixed_rho, lane_rule),
             params,
             state: None,
+            others: Vec::new(),
         }
     }
 }
 
 impl EgoDriver for PilotDriver {
     fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String> {
-        let road = Road::straight(snapshot.lane_width, snapshot.lane_count.max(1));
+        let layout = snapshot.road.as_ref();
         let e = &snapshot.ego;
-        let ego = *self.state.get_or_insert(EgoState {
+        // The plant: the 3-DOF model in network coordinates (exact, no frame involved).
+        let plant = *self.state.get_or_insert(EgoState {
             x: e.x,
             y: e.y,
             psi: e.psi,
@@ -168,21 +189,44 @@ impl EgoDriver for PilotDriver {
             vy: 0.0,
             r: 0.0,
         });
+        // The cores see the road unrolled: the ego and every other vehicle in (s, d).
+        let pose = layout.to_road(plant.x, plant.y, plant.psi);
+        let road = layout.road_at(pose.s);
+        let ego = EgoState {
+            x: pose.s,
+            y: pose.d,
+            psi: pose.psi,
+            ..plant
+        };
+        self.others.clear();
+        self.others.extend(snapshot.others.iter().map(|o| {
+            let p = layout.to_road(o.x, o.y, o.psi);
+            Vehicle {
+                x: p.s,
+                y: p.d,
+                psi: p.psi,
+                lane: layout.lane_of(p.s, p.d),
+                ..o.clone()
+            }
+        }));
+        let lanes = LaneAvailability::at(layout, &self.params, pose.s, road.lane_of(pose.d), e.speed);
         let step = self
             .pilot
             .step(&Observation {
                 t: snapshot.t,
                 ego,
                 road,
-                others: &snapshot.others,
+                lanes,
+                others: &self.others,
             })
             .map_err(|e| e.to_string())?;
         let input = step.control.input;
         let next = EgoState::from_array(&model::step(
             &self.params.vehicle,
-            &ego.to_array(),
+            &plant.to_array(),
             &input.to_array(),
             dt,
+            0.0,
         ));
         if !next.is_finite() {
             return Err(format!("the ego's model state became non-finite: {next:?}"));
@@ -195,14 +239,15 @@ impl EgoDriver for PilotDriver {
                 psi: next.psi,
                 speed: next.vx.max(0.0),
             },
-            model: Some((ego, input)),
+            model: Some((plant, input)),
             pilot: Some(step),
         })
     }
 }
 
-/// Kinematic lane keeping: constant speed along the road from the ego's initial pose. Its
-/// own state is the reference, so the world's reports never feed back into the command.
+/// Kinematic lane keeping: constant speed along the road from the ego's initial pose, at a
+/// constant offset in the road's frame (so it follows a bend). Its own state is the
+/// reference, so the world's reports never feed back into the command.
 struct LaneKeeping {
     speed: Option<f64>,
     state: Option<Reference>,
@@ -210,11 +255,9 @@ struct LaneKeeping {
 
 #[derive(Debug, Clone, Copy)]
 struct Reference {
-    /// Distance travelled along the road from the initial centre (m).
+    /// Road-frame position of the ego's centre (m).
     s: f64,
-    x0: f64,
-    y0: f64,
-    heading: f64,
+    d: f64,
     speed: f64,
     t0: f64,
 }
@@ -227,28 +270,36 @@ impl LaneKeeping {
     /// Advance one step; the reference after it and the time since the start.
     fn advance(&mut self, snapshot: &Snapshot, dt: f64) -> (Reference, f64) {
         let speed = self.speed;
-        let st = self.state.get_or_insert_with(|| Reference {
-            s: 0.0,
-            x0: snapshot.ego.x,
-            y0: snapshot.ego.y,
-            heading: snapshot.road_heading,
-            speed: speed.unwrap_or(snapshot.ego.speed),
-            t0: snapshot.t,
+        let st = self.state.get_or_insert_with(|| {
+            let p = snapshot.road.to_road(snapshot.ego.x, snapshot.ego.y, snapshot.ego.psi);
+            Reference {
+                s: p.s,
+                d: p.d,
+                speed: speed.unwrap_or(snapshot.ego.speed),
+                t0: snapshot.t,
+            }
         });
         st.s += st.speed * dt;
         (*st, snapshot.t + dt - st.t0)
     }
 }
 
+/// The network pose of road-frame (s, d) with heading `psi` relative to the road.
+fn pose_on(road: &RoadLayout, s: f64, d: f64, psi: f64, speed: f64) -> EgoCommand {
+    let (x, y, psi) = road.to_network(&RoadPose { s, d, psi });
+    EgoCommand::Pose { x, y, psi, speed }
+}
+
 impl EgoDriver for LaneKeeping {
     fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String> {
         let (st, _) = self.advance(snapshot, dt);
-        Ok(DriverStep::command(EgoCommand::Pose {
-            x: st.x0 + st.s * st.heading.cos(),
-            y: st.y0 + st.s * st.heading.sin(),
-            psi: st.heading,
-            speed: st.speed,
-        }))
+        Ok(DriverStep::command(pose_on(
+            &snapshot.road,
+            st.s,
+            st.d,
+            0.0,
+            st.speed,
+        )))
     }
 }
 
@@ -272,13 +323,13 @@ impl EgoDriver for ScriptedLaneChange {
         } else {
             0.0
         };
-        let (c, s) = (st.heading.cos(), st.heading.sin());
-        Ok(DriverStep::command(EgoCommand::Pose {
-            x: st.x0 + st.s * c - d * s,
-            y: st.y0 + st.s * s + d * c,
-            psi: st.heading + dd_ds.atan(),
-            speed: st.speed,
-        }))
+        Ok(DriverStep::command(pose_on(
+            &snapshot.road,
+            st.s,
+            st.d + d,
+            dd_ds.atan(),
+            st.speed,
+        )))
     }
 }
 
@@ -301,9 +352,7 @@ mod tests {
                 width: 1.8,
             },
             others: vec![],
-            lane_count: 2,
-            lane_width: 3.5,
-            road_heading: 0.0,
+            road: std::sync::Arc::new(RoadLayout::straight(3.5, 2, -100.0, 2000.0)),
             sumo_lane: None,
             collisions: vec![],
         }

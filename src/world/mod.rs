@@ -7,7 +7,8 @@
 //! lane change, or SUMO's own model), applies the driver's [`EgoCommand`], checks that the
 //! world put the ego where it was told, and records one [`TraceStep`] per step.
 //!
-//! Everything here is in lcsim's frame (see [`crate::geometry`]).
+//! Everything here is in network coordinates, lcsim's vehicle frame (see [`crate::geometry`]);
+//! the drivers convert into the road's own frame ([`crate::road`]) themselves.
 
 pub mod constant_speed;
 pub mod drivers;
@@ -21,6 +22,8 @@ pub use spec::{check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_L
 
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;
+use crate::road::RoadLayout;
+use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 /// What a world reports of itself after each step (and after its start).
@@ -32,12 +35,9 @@ pub struct Snapshot {
     pub ego: Vehicle,
     /// Every other vehicle.
     pub others: Vec<Vehicle>,
-    /// Lanes of the ego's road.
-    pub lane_count: usize,
-    /// Width of the ego's lane (m).
-    pub lane_width: f64,
-    /// Heading of the ego's lane (rad, counter-clockwise from +x).
-    pub road_heading: f64,
+    /// The road along the ego's route: its frame and lane layout (the same for every step
+    /// of a run, shared).
+    pub road: Arc<RoadLayout>,
     /// SUMO's own view of the ego's lane (SUMO world only).
     pub sumo_lane: Option<SumoLane>,
     /// Collisions the world detected during the step that led to this state.

@@ -3,9 +3,10 @@
 use super::drivers::{DriverStep, EgoDriver};
 use super::{EgoCommand, Snapshot, World};
 use crate::geometry::wrap_angle;
-use crate::motion::{EgoState, Input, Road};
+use crate::motion::{EgoState, Input};
 use crate::params::Params;
 use crate::record::{CorridorSample, EgoSample, EndReason, TraceStep};
+use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -24,6 +25,9 @@ pub struct Outcome {
     pub max_sync_error: f64,
     /// Steps whose sync error exceeded `cosim.sync_tolerance`.
     pub sync_violations: u64,
+    /// The road the run drove on: frame, lane layout and lane shapes (network coordinates).
+    #[serde(default)]
+    pub road: Option<RoadLayout>,
 }
 
 /// Why the loop stopped early.
@@ -75,6 +79,7 @@ pub fn simulate<W: World>(
         collisions: Vec::new(),
         max_sync_error: 0.0,
         sync_violations: 0,
+        road: Some(current.road.as_ref().clone()),
     };
     let mut previous_psi: Option<f64> = None;
     for index in 0..steps {
@@ -146,7 +151,6 @@ fn record(
     dt: f64,
     previous_psi: Option<f64>,
 ) -> TraceStep {
-    let road = Road::straight(state.lane_width, state.lane_count.max(1));
     let e = &state.ego;
     // Drivers that own the ego's dynamics report their model state; for the others the
     // world's pose is the state (no lateral slip; yaw rate from the heading's difference).
@@ -164,8 +168,10 @@ fn record(
             Input::default(),
         )
     });
+    let road = state.road.to_road(model.x, model.y, model.psi);
     let ego = EgoSample {
-        lane: road.lane_of(model.y),
+        lane: state.road.lane_of(road.s, road.d),
+        road,
         state: model,
         input,
         length: e.length,

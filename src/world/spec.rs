@@ -284,6 +284,7 @@ mod tests {
             driver: DriverSpec::Pilot {
                 controller: crate::motion::ControllerKind::CdtApfMpc,
                 fixed_rho: Some(1.5),
+                lane_rule: Default::default(),
             },
             ..spec()
         };

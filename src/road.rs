@@ -1,0 +1,601 @@
+//! The road's own frame: a curvilinear (Frenet) frame along the ego's route, and the lane
+//! layout in it.
+//!
+//! The decision and motion cores work on a straight road ([`Road`]: lanes are bands of `y`,
+//! the road runs along `+x`). On a SUMO network that straight road is the route *unrolled*:
+//! `x` is `s`, the distance along a reference line, and `y` is `d`, the signed offset from it
+//! (positive to the left). The reference line is the **left border of the leftmost lane** of
+//! each edge of the route, joined across junctions. That line is where netconvert draws an
+//! edge with its default `spreadType="right"`, and it stays continuous where a motorway
+//! loses or gains a lane on the right (lane drops, on-ramps), so `d` does not jump there.
+//! Lane `i` of an edge with `n` lanes of width `w` is the band `d` in
+//! `[-(n - i) w, -(n - i - 1) w]`.
+//!
+//! The frame is exact and invertible: each vertex of the reference polyline carries a miter
+//! normal (the bisector, scaled so that the offset lines stay parallel to their segments), and
+//! a point at fraction `t` of a segment with offset `d` is
+//! `(1 - t) (p_i + d n_i) + t (p_i+1 + d n_i+1)`. Within a segment's sector `d` is the
+//! perpendicular distance to the segment; across vertices the frame is continuous (no gap or
+//! fold for `|d|` below the radius of the bend), so a pose round-trips network <-> road
+//! coordinates to rounding error, also on a bend.
+
+use serde::{Deserialize, Serialize};
+
+/// A straight road along +x: `lane_count` lanes of `lane_width` between `y_min` (the right
+/// edge) and `y_max` (the left edge), lane 0 the rightmost, and the curvature of the real road
+/// at the ego (the motion core's prediction runs on it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Road {
+    /// Right road edge, m.
+    pub y_min: f64,
+    /// Left road edge, m.
+    pub y_max: f64,
+    /// Lane width, m.
+    pub lane_width: f64,
+    /// Number of lanes.
+    pub lane_count: usize,
+    /// Curvature of the reference line at the ego (1/m, positive when the road turns left).
+    pub curvature: f64,
+}
+
+impl Road {
+    /// `lane_count` lanes of `lane_width`, lane 0 centred on y = 0, no curvature: the frame of
+    /// the constant-speed world and of the cores' own tests.
+    pub fn straight(lane_width: f64, lane_count: usize) -> Self {
+        let y_min = -0.5 * lane_width;
+        Self {
+            y_min,
+            y_max: y_min + lane_width * lane_count as f64,
+            lane_width,
+            lane_count,
+            curvature: 0.0,
+        }
+    }
+
+    /// Centre line of a lane.
+    pub fn lane_centre(&self, lane: usize) -> f64 {
+        self.y_min + (lane as f64 + 0.5) * self.lane_width
+    }
+
+    /// [right edge, left edge] of a lane.
+    pub fn lane_band(&self, lane: usize) -> [f64; 2] {
+        let lo = self.y_min + lane as f64 * self.lane_width;
+        [lo, lo + self.lane_width]
+    }
+
+    /// The lane containing y (clamped to the road).
+    pub fn lane_of(&self, y: f64) -> usize {
+        let k = ((y - self.y_min) / self.lane_width).floor();
+        if k.is_nan() || k < 0.0 {
+            0
+        } else {
+            (k as usize).min(self.lane_count.saturating_sub(1))
+        }
+    }
+}
+
+/// Why a road frame could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("cannot build the road frame: {0}")]
+pub struct RoadError(pub String);
+
+/// A point in the road frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FramePoint {
+    /// Distance along the reference line (m).
+    pub s: f64,
+    /// Offset from it (m, positive to the left).
+    pub d: f64,
+    /// Heading of the frame's longitudinal axis there (rad, CCW from +x).
+    pub heading: f64,
+}
+
+/// A polyline with miter normals: the reference line of a road frame (module doc).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceLine {
+    points: Vec<[f64; 2]>,
+    /// Arc length at each vertex.
+    s: Vec<f64>,
+    /// Miter normal at each vertex (unit on straight stretches, longer at a bend).
+    normals: Vec<[f64; 2]>,
+}
+
+/// Vertices closer than this are merged (m): SUMO's shapes repeat points at edge joins.
+const MIN_SEGMENT_M: f64 = 1e-3;
+
+impl ReferenceLine {
+    /// The line through `points` (at least two distinct ones, finite, no reversal).
+    pub fn new(points: &[[f64; 2]]) -> Result<Self, RoadError> {
+        let mut pts: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+        for p in points {
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return Err(RoadError(format!("non-finite point {p:?}")));
+            }
+            if pts
+                .last()
+                .is_none_or(|q| (p[0] - q[0]).hypot(p[1] - q[1]) >= MIN_SEGMENT_M)
+            {
+                pts.push(*p);
+            }
+        }
+        if pts.len() < 2 {
+            return Err(RoadError("the reference line needs two distinct points".into()));
+        }
+        let seg_normal = |a: [f64; 2], b: [f64; 2]| {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let l = dx.hypot(dy);
+            [-dy / l, dx / l]
+        };
+        let n = pts.len();
+        let mut normals = Vec::with_capacity(n);
+        for i in 0..n {
+            let before = (i > 0).then(|| seg_normal(pts[i - 1], pts[i]));
+            let after = (i + 1 < n).then(|| seg_normal(pts[i], pts[i + 1]));
+            normals.push(match (before, after) {
+                (Some(a), Some(b)) => {
+                    let c = 1.0 + a[0] * b[0] + a[1] * b[1];
+                    if c < 0.5 {
+                        // a turn of more than 120 degrees between two segments
+                        return Err(RoadError(format!(
+                            "the reference line turns back on itself at ({:.2}, {:.2})",
+                            pts[i][0], pts[i][1]
+                        )));
+                    }
+                    [(a[0] + b[0]) / c, (a[1] + b[1]) / c]
+                }
+                (Some(a), None) | (None, Some(a)) => a,
+                (None, None) => unreachable!("two points at least"),
+            });
+        }
+        let mut s = Vec::with_capacity(n);
+        let mut acc = 0.0;
+        s.push(0.0);
+        for w in pts.windows(2) {
+            acc += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            s.push(acc);
+        }
+        Ok(ReferenceLine {
+            points: pts,
+            s,
+            normals,
+        })
+    }
+
+    /// A straight line from `start` along `heading` (rad) of `length` m.
+    pub fn straight(start: [f64; 2], heading: f64, length: f64) -> Self {
+        let end = [
+            start[0] + length * heading.cos(),
+            start[1] + length * heading.sin(),
+        ];
+        Self::new(&[start, end]).expect("a straight line of positive length")
+    }
+
+    /// The vertices.
+    pub fn points(&self) -> &[[f64; 2]] {
+        &self.points
+    }
+
+    /// Total length (m).
+    pub fn length(&self) -> f64 {
+        *self.s.last().expect("two points at least")
+    }
+
+    fn segment_count(&self) -> usize {
+        self.points.len() - 1
+    }
+
+    /// Network point of segment `i` at fraction `t` (any real) and offset `d`.
+    fn point_on(&self, i: usize, t: f64, d: f64) -> [f64; 2] {
+        let (a, b) = (self.points[i], self.points[i + 1]);
+        let (na, nb) = (self.normals[i], self.normals[i + 1]);
+        [
+            (1.0 - t) * (a[0] + d * na[0]) + t * (b[0] + d * nb[0]),
+            (1.0 - t) * (a[1] + d * na[1]) + t * (b[1] + d * nb[1]),
+        ]
+    }
+
+    /// Heading of the frame on segment `i` at fraction `t`: the interpolated normal turned
+    /// by -90 degrees (continuous across vertices).
+    fn heading_on(&self, i: usize, t: f64) -> f64 {
+        let (na, nb) = (self.normals[i], self.normals[i + 1]);
+        let t = t.clamp(0.0, 1.0);
+        let n = [(1.0 - t) * na[0] + t * nb[0], (1.0 - t) * na[1] + t * nb[1]];
+        n[1].atan2(n[0]) - std::f64::consts::FRAC_PI_2
+    }
+
+    /// Segment and fraction of arc length `s` (beyond the ends: the end segments, extended).
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let last = self.segment_count() - 1;
+        let i = match self.s.binary_search_by(|v| v.total_cmp(&s)) {
+            Ok(k) => k.min(last),
+            Err(k) => k.saturating_sub(1).min(last),
+        };
+        let len = self.s[i + 1] - self.s[i];
+        (i, (s - self.s[i]) / len)
+    }
+
+    /// Network coordinates of road-frame `(s, d)`, and the frame's heading there.
+    pub fn to_network(&self, s: f64, d: f64) -> ([f64; 2], f64) {
+        let (i, t) = self.locate(s);
+        (self.point_on(i, t, d), self.heading_on(i, t))
+    }
+
+    /// (t, d) of `p` in segment `i`'s parametrisation, if `p` is in that segment's sector
+    /// (t in [0, 1], or beyond for the end segments).
+    fn solve_segment(&self, i: usize, p: [f64; 2]) -> Option<(f64, f64)> {
+        let (a, b) = (self.points[i], self.points[i + 1]);
+        let (na, nb) = (self.normals[i], self.normals[i + 1]);
+        let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+        let w = [p[0] - a[0], p[1] - a[1]];
+        let e = [b[0] - a[0], b[1] - a[1]];
+        let m = [nb[0] - na[0], nb[1] - na[1]];
+        // cross(w - t e, na + t m) = 0, a quadratic in t.
+        let qa = -cross(e, m);
+        let qb = cross(w, m) - cross(e, na);
+        let qc = cross(w, na);
+        let t = if qa.abs() < 1e-12 * qb.abs().max(1e-12) {
+            if qb.abs() < 1e-300 {
+                return None;
+            }
+            -qc / qb
+        } else {
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc < 0.0 {
+                return None;
+            }
+            let sq = disc.sqrt();
+            // The numerically stable pair of roots; take the one nearest the segment.
+            let q = -0.5 * (qb + qb.signum() * sq);
+            let r1 = q / qa;
+            let r2 = if q != 0.0 { qc / q } else { r1 };
+            let dist = |t: f64| (t - t.clamp(0.0, 1.0)).abs();
+            if dist(r1) <= dist(r2) {
+                r1
+            } else {
+                r2
+            }
+        };
+        let first = i == 0;
+        let last = i + 1 == self.segment_count();
+        let tol = 1e-9;
+        if (t < -tol && !first) || (t > 1.0 + tol && !last) || !t.is_finite() {
+            return None;
+        }
+        let n = [(1.0 - t) * na[0] + t * nb[0], (1.0 - t) * na[1] + t * nb[1]];
+        let foot = [a[0] + t * e[0], a[1] + t * e[1]];
+        let r = [p[0] - foot[0], p[1] - foot[1]];
+        let d = (r[0] * n[0] + r[1] * n[1]) / (n[0] * n[0] + n[1] * n[1]);
+        Some((t, d))
+    }
+
+    /// Road-frame coordinates of network point `(x, y)`: of all segments whose sector holds
+    /// the point, the one nearest to it.
+    pub fn project(&self, x: f64, y: f64) -> FramePoint {
+        let p = [x, y];
+        let mut best: Option<(usize, f64, f64)> = None;
+        for i in 0..self.segment_count() {
+            if let Some((t, d)) = self.solve_segment(i, p) {
+                if best.is_none_or(|(_, _, bd)| d.abs() < bd.abs()) {
+                    best = Some((i, t, d));
+                }
+            }
+        }
+        let (i, t, d) = best.unwrap_or_else(|| {
+            // Not in any sector (only far beyond a sharp bend's inner side): nearest vertex.
+            let (k, _) = self
+                .points
+                .iter()
+                .enumerate()
+                .map(|(k, q)| (k, (q[0] - x).hypot(q[1] - y)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("two points at least");
+            let i = k.min(self.segment_count() - 1);
+            let t = if k == i { 0.0 } else { 1.0 };
+            let n = self.normals[k];
+            let q = self.points[k];
+            let d = ((x - q[0]) * n[0] + (y - q[1]) * n[1]) / (n[0] * n[0] + n[1] * n[1]);
+            (i, t, d)
+        });
+        let len = self.s[i + 1] - self.s[i];
+        FramePoint {
+            s: self.s[i] + t * len,
+            d,
+            heading: self.heading_on(i, t),
+        }
+    }
+
+    /// Heading of the frame at arc length `s` (rad).
+    pub fn heading_at(&self, s: f64) -> f64 {
+        let (i, t) = self.locate(s);
+        self.heading_on(i, t)
+    }
+
+    /// Mean curvature over [s - half_window, s + half_window] (1/m, positive = left turn):
+    /// the heading change across the window over its length. SUMO's shapes are polylines,
+    /// so a pointwise curvature would be a train of spikes at the vertices.
+    pub fn curvature_at(&self, s: f64, half_window: f64) -> f64 {
+        let lo = (s - half_window).max(0.0);
+        let hi = (s + half_window).min(self.length());
+        if hi - lo < 1e-6 {
+            return 0.0;
+        }
+        let dh = crate::geometry::wrap_angle(self.heading_at(hi) - self.heading_at(lo));
+        dh / (hi - lo)
+    }
+
+    /// The line offset by `d` (m, positive = left): a lane border from a lane's centre.
+    pub fn offset(&self, d: f64) -> Result<ReferenceLine, RoadError> {
+        let pts: Vec<[f64; 2]> = self
+            .points
+            .iter()
+            .zip(&self.normals)
+            .map(|(p, n)| [p[0] + d * n[0], p[1] + d * n[1]])
+            .collect();
+        ReferenceLine::new(&pts)
+    }
+}
+
+/// One stretch of the route with a constant lane layout (one SUMO edge).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaneSection {
+    /// The SUMO edge (or a name for a built-in road).
+    pub edge: String,
+    /// Where the stretch begins along the reference line (m); it lasts until the next
+    /// section begins.
+    pub s_start: f64,
+    /// Lanes on it.
+    pub lane_count: usize,
+    /// Their width (m).
+    pub lane_width: f64,
+}
+
+/// The road along the ego's route: the reference line and the lane layout along it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoadLayout {
+    /// The frame's reference line: the left border of the leftmost lane.
+    pub reference: ReferenceLine,
+    /// Stretches in order of `s_start` (the first starts at or before 0).
+    pub sections: Vec<LaneSection>,
+    /// Half the window over which the curvature is averaged (m).
+    pub curvature_half_window: f64,
+    /// Every lane's centre line along the route, network coordinates (for drawing).
+    #[serde(default)]
+    pub lanes: Vec<LaneShape>,
+}
+
+/// One lane's centre line in network coordinates (for drawing the road).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaneShape {
+    /// SUMO's lane id (or a name for a built-in road).
+    pub id: String,
+    /// Index on its edge (0 = rightmost).
+    pub index: usize,
+    /// m
+    pub width: f64,
+    /// Centre line, network coordinates (m).
+    pub shape: Vec<[f64; 2]>,
+}
+
+/// Half the window over which the reference line's curvature is averaged (m): a few of
+/// SUMO's shape points on a bend, short against the 300 m and more of a motorway radius.
+pub const CURVATURE_HALF_WINDOW_M: f64 = 10.0;
+
+/// A vehicle pose in the road frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RoadPose {
+    /// Distance along the reference line (m).
+    pub s: f64,
+    /// Offset from it (m, positive = left).
+    pub d: f64,
+    /// Heading relative to the road (rad).
+    pub psi: f64,
+}
+
+impl RoadLayout {
+    /// A straight road in the constant-speed world's frame: along +x, lane 0 centred on y = 0,
+    /// `lane_count` lanes of `lane_width`, from x = `x_start` for `length` m.
+    pub fn straight(lane_width: f64, lane_count: usize, x_start: f64, length: f64) -> Self {
+        let road = Road::straight(lane_width, lane_count);
+        let lanes = (0..lane_count)
+            .map(|i| LaneShape {
+                id: format!("road_{i}"),
+                index: i,
+                width: lane_width,
+                shape: vec![
+                    [x_start, road.lane_centre(i)],
+                    [x_start + length, road.lane_centre(i)],
+                ],
+            })
+            .collect();
+        RoadLayout {
+            reference: ReferenceLine::straight([x_start, road.y_max], 0.0, length),
+            sections: vec![LaneSection {
+                edge: "road".into(),
+                s_start: 0.0,
+                lane_count,
+                lane_width,
+            }],
+            curvature_half_window: CURVATURE_HALF_WINDOW_M,
+            lanes,
+        }
+    }
+
+    /// The section at `s`.
+    pub fn section_at(&self, s: f64) -> &LaneSection {
+        let k = self.sections.partition_point(|sec| sec.s_start <= s);
+        &self.sections[k.saturating_sub(1)]
+    }
+
+    /// The straight road the cores see at `s`: its lanes and the curvature there.
+    pub fn road_at(&self, s: f64) -> Road {
+        let sec = self.section_at(s);
+        let y_max = 0.0;
+        Road {
+            y_min: y_max - sec.lane_width * sec.lane_count as f64,
+            y_max,
+            lane_width: sec.lane_width,
+            lane_count: sec.lane_count,
+            curvature: self.reference.curvature_at(s, self.curvature_half_window),
+        }
+    }
+
+    /// Whether the lane that is lane `lane` at `s` (a band of `d`, counted from the left
+    /// border) exists all the way over [s, s + length].
+    pub fn lane_continues(&self, s: f64, lane: usize, length: f64) -> bool {
+        let here = self.section_at(s);
+        if lane >= here.lane_count {
+            return false;
+        }
+        let from_left = here.lane_count - lane;
+        let end = s + length;
+        self.sections
+            .iter()
+            .enumerate()
+            .filter(|(k, sec)| {
+                let next = self.sections.get(k + 1).map_or(f64::INFINITY, |n| n.s_start);
+                next > s && sec.s_start < end
+            })
+            .all(|(_, sec)| sec.lane_count >= from_left)
+    }
+
+    /// Distance from `s` to where lane `lane` (as numbered at `s`) ends, if within `horizon`.
+    pub fn lane_ends_within(&self, s: f64, lane: usize, horizon: f64) -> Option<f64> {
+        let here = self.section_at(s);
+        let from_left = here.lane_count.checked_sub(lane)?;
+        self.sections
+            .iter()
+            .filter(|sec| sec.s_start > s && sec.s_start <= s + horizon)
+            .find(|sec| sec.lane_count < from_left)
+            .map(|sec| sec.s_start - s)
+    }
+
+    /// The road-frame pose of a network pose (x, y, yaw).
+    pub fn to_road(&self, x: f64, y: f64, psi: f64) -> RoadPose {
+        let p = self.reference.project(x, y);
+        RoadPose {
+            s: p.s,
+            d: p.d,
+            psi: crate::geometry::wrap_angle(psi - p.heading),
+        }
+    }
+
+    /// The network pose (x, y, yaw) of a road-frame pose.
+    pub fn to_network(&self, pose: &RoadPose) -> (f64, f64, f64) {
+        let (p, heading) = self.reference.to_network(pose.s, pose.d);
+        (p[0], p[1], crate::geometry::wrap_angle(pose.psi + heading))
+    }
+
+    /// The lane under road-frame point (s, d), numbered as at s (0 = rightmost).
+    pub fn lane_of(&self, s: f64, d: f64) -> usize {
+        self.road_at_lanes(s).lane_of(d)
+    }
+
+    /// [`Self::road_at`] without the curvature (cheaper, for lane look-ups).
+    fn road_at_lanes(&self, s: f64) -> Road {
+        let sec = self.section_at(s);
+        Road {
+            y_min: -sec.lane_width * sec.lane_count as f64,
+            y_max: 0.0,
+            lane_width: sec.lane_width,
+            lane_count: sec.lane_count,
+            curvature: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    /// An arc of radius `r` turning left by `angle`, from the origin heading +x, sampled
+    /// every `step` m (as SUMO samples a bend).
+    fn arc(r: f64, angle: f64, step: f64) -> Vec<[f64; 2]> {
+        let n = ((r * angle) / step).ceil() as usize;
+        (0..=n)
+            .map(|k| {
+                let a = angle * k as f64 / n as f64;
+                [r * a.sin(), r - r * a.cos()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn straight_line_is_the_plain_frame() {
+        let l = ReferenceLine::straight([10.0, 2.0], 0.0, 100.0);
+        let p = l.project(30.0, -1.5);
+        assert!((p.s - 20.0).abs() < 1e-12 && (p.d + 3.5).abs() < 1e-12 && p.heading == 0.0);
+        // beyond the ends the frame extends
+        let p = l.project(5.0, 2.0);
+        assert!((p.s + 5.0).abs() < 1e-12 && p.d.abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_line_at_thirty_degrees_and_one_along_minus_x() {
+        for heading in [PI / 6.0, PI, -2.0] {
+            let l = ReferenceLine::straight([0.0, 0.0], heading, 500.0);
+            let (p, h) = l.to_network(120.0, -5.25);
+            let back = l.project(p[0], p[1]);
+            assert!((back.s - 120.0).abs() < 1e-9 && (back.d + 5.25).abs() < 1e-9);
+            assert!(crate::geometry::wrap_angle(h - heading).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn on_an_arc_d_is_the_radial_offset_and_the_curvature_is_one_over_r() {
+        let r = 300.0;
+        let l = ReferenceLine::new(&arc(r, 1.0, 2.0)).unwrap();
+        assert!((l.length() - r).abs() < 0.01 * r);
+        // A point 5 m outside the arc (to the right of a left turn) at angle 0.5 rad.
+        let a: f64 = 0.5;
+        let (x, y) = ((r + 5.0) * a.sin(), r - (r + 5.0) * a.cos());
+        let p = l.project(x, y);
+        assert!((p.d + 5.0).abs() < 1e-3, "{p:?}");
+        assert!((p.s - r * a).abs() < 0.05, "{p:?}");
+        assert!((p.heading - a).abs() < 0.01, "{p:?}");
+        let k = l.curvature_at(150.0, 10.0);
+        assert!((k - 1.0 / r).abs() < 0.02 / r, "{k}");
+    }
+
+    #[test]
+    fn lane_layout_counts_from_the_left_border() {
+        let mut road = RoadLayout::straight(3.5, 3, 0.0, 1000.0);
+        road.sections.push(LaneSection {
+            edge: "two".into(),
+            s_start: 400.0,
+            lane_count: 2,
+            lane_width: 3.5,
+        });
+        // lane 0 of three at s = 100 is the one that ends at 400
+        let d0 = road.road_at(100.0).lane_centre(0);
+        assert_eq!(road.lane_of(100.0, d0), 0);
+        assert_eq!(road.lane_of(500.0, d0), 0, "clamped: that lane is gone");
+        assert!(!road.lane_continues(100.0, 0, 400.0));
+        assert!(road.lane_continues(100.0, 0, 250.0));
+        assert!(road.lane_continues(100.0, 1, 400.0));
+        assert_eq!(road.lane_ends_within(100.0, 0, 500.0), Some(300.0));
+        assert_eq!(road.lane_ends_within(100.0, 1, 500.0), None);
+        // lane 1 of three is lane 0 of two: the same band
+        let d1 = road.road_at(100.0).lane_centre(1);
+        assert_eq!(road.lane_of(500.0, d1), 0);
+    }
+
+    proptest! {
+        #[test]
+        fn poses_round_trip_on_a_bend(sf in 0.0..1.0f64, d in -12.0..2.0f64, psi in -0.5..0.5f64,
+                                     r in 300.0..1000.0f64, step in 0.5..10.0f64) {
+            let mut pts = vec![[-200.0, 0.0]];
+            pts.extend(arc(r, 0.8, step));
+            let mut road = RoadLayout::straight(3.5, 3, 0.0, 10.0);
+            road.reference = ReferenceLine::new(&pts).unwrap();
+            let s = sf * road.reference.length();
+            let pose = RoadPose { s, d, psi };
+            let (x, y, yaw) = road.to_network(&pose);
+            let back = road.to_road(x, y, yaw);
+            prop_assert!((back.s - s).abs() < 1e-7, "{back:?} vs {pose:?}");
+            prop_assert!((back.d - d).abs() < 1e-7, "{back:?} vs {pose:?}");
+            prop_assert!((back.psi - psi).abs() < 1e-9);
+        }
+    }
+}
