@@ -43,26 +43,38 @@ fn assert_safe(r: &RunResult) {
             step.t,
             step.collisions
         );
+        // In the road's frame the left border of the road is d = 0 and the right one
+        // d = -lane_count * 3.5 (lcsim's frame, see src/road.rs).
         let half = 0.5 * step.ego.width;
+        let right_edge = -3.5 * lane_count(r) as f64;
+        let d = step.ego.road.d;
         assert!(
-            step.ego.state.y - half >= -1.75 - 1e-6,
-            "t = {}: off the road (y = {})",
+            d - half >= right_edge - 1e-6 && d + half <= 1e-6,
+            "t = {}: off the road (d = {d})",
             step.t,
-            step.ego.state.y
         );
         if let Some(c) = &step.corridor {
-            if let Some(k) = c.x.iter().position(|x| *x >= step.ego.state.x) {
+            if let Some(k) = c.x.iter().position(|x| *x >= step.ego.road.s) {
                 assert!(
-                    step.ego.state.y >= c.lower[k] - 0.05 && step.ego.state.y <= c.upper[k] + 0.05,
-                    "t = {}: ego centre y {} outside the corridor [{}, {}]",
+                    d >= c.lower[k] - 0.05 && d <= c.upper[k] + 0.05,
+                    "t = {}: ego centre d {d} outside the corridor [{}, {}]",
                     step.t,
-                    step.ego.state.y,
                     c.lower[k],
                     c.upper[k]
                 );
             }
         }
     }
+}
+
+/// Lanes of the run's road.
+fn lane_count(r: &RunResult) -> usize {
+    r.road.as_ref().expect("a run records its road").sections[0].lane_count
+}
+
+/// d of the centre of `lane` on a road of `lanes` lanes of 3.5 m.
+fn lane_centre(lane: usize, lanes: usize) -> f64 {
+    -3.5 * (lanes - lane) as f64 + 1.75
 }
 
 fn check_table_ii(world: World) {
@@ -102,10 +114,10 @@ fn check_table_ii(world: World) {
         );
         let last = r.trace.last().unwrap();
         assert!(
-            (last.ego.state.y - 3.5).abs() < 0.2,
-            "{} ends at y = {}",
+            last.ego.lane == 1 && (last.ego.road.d - lane_centre(1, 2)).abs() < 0.2,
+            "{} ends at d = {}",
             r.scenario,
-            last.ego.state.y
+            last.ego.road.d
         );
     }
     let x_medium = medium.summary.x_intention.unwrap();
@@ -116,7 +128,9 @@ fn check_table_ii(world: World) {
     assert!(high.summary.t_intention.unwrap() < medium.summary.t_intention.unwrap());
     assert_eq!(low.summary.decision, Decision::LaneKeep);
     assert!(
-        low.trace.iter().all(|s| s.ego.state.y.abs() < 0.1),
+        low.trace
+            .iter()
+            .all(|s| (s.ego.road.d - lane_centre(0, 2)).abs() < 0.1),
         "the low ego keeps its lane"
     );
     assert!(low

@@ -20,12 +20,19 @@ pub struct RunResult {
     pub seed: u32,
     /// rho_e fixed by the run instead of estimated, if any.
     pub fixed_rho_e: Option<f64>,
+    /// The lane rule the pilot drove by (`None` for SUMO's own controller).
+    #[serde(default)]
+    pub lane_rule: Option<crate::pilot::LaneRule>,
     /// SUMO's version, for SUMO runs.
     pub sumo_version: Option<String>,
     /// Why the run stopped.
     pub end: EndReason,
     /// The exact parameter set the run used.
     pub params: Params,
+    /// The road the run drove on: its frame, lane layout and every lane's shape (network
+    /// coordinates), so a bend can be drawn as a bend.
+    #[serde(default)]
+    pub road: Option<crate::road::RoadLayout>,
     /// The figures the run is judged by, computed from `trace`.
     pub summary: Summary,
     /// One entry per step.

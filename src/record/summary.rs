@@ -34,7 +34,8 @@ pub struct Summary {
     pub decision: Decision,
     /// First step with LC_intention.
     pub t_intention: Option<f64>,
-    /// The ego's x at that step.
+    /// The distance the ego had driven along the road from its start by that step (m): the
+    /// paper's x of the intention, whose ego starts at x = 0.
     pub x_intention: Option<f64>,
     /// When the decision was taken: a lane change decided, or lane keeping locked at C.
     pub t_decision: Option<f64>,
@@ -159,7 +160,9 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
             Decision::LaneKeep
         },
         t_intention: intention.map(|s| s.t),
-        x_intention: intention.map(|s| s.ego.state.x),
+        x_intention: intention
+            .zip(trace.first())
+            .map(|(s, first)| s.ego.road.s - first.ego.road.s),
         t_decision: first(&|s| {
             flag(s, |d| {
                 d.decision == Decision::LaneChange || d.phase == Phase::KeepingLane
