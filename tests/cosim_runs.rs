@@ -30,11 +30,12 @@ fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
     let o = &r.outcome;
     assert_eq!(o.end, EndReason::Duration);
     assert_eq!(o.trace.len(), 400, "one record per step");
-    // Table II as SUMO has it after insertion: ego centre at (0, 0) in lane 0 at 13 m/s,
-    // gaps 35 / 5 / 20 m bumper to bumper, in lanes 0 / 1 / 1.
+    // Table II as SUMO has it after insertion: ego centre 200 m into the road (past the
+    // run-in) on the centre of lane 0 (d = -5.25: lanes lie right of the edge line) at
+    // 13 m/s, gaps 35 / 5 / 20 m bumper to bumper, in lanes 0 / 1 / 1.
     let first = &o.trace[0];
     assert!(
-        first.ego.state.x.abs() < 1e-6 && first.ego.state.y.abs() < 1e-6,
+        (first.ego.road.s - 200.0).abs() < 1e-6 && (first.ego.road.d + 5.25).abs() < 1e-6,
         "{:?}",
         first.ego
     );
@@ -63,9 +64,9 @@ fn lane_keeping_paper_medium_is_synchronised_within_1cm_at_every_step() {
     assert!(o.max_sync_error < 0.01);
     let last = o.trace.last().unwrap();
     assert!(
-        (last.ego.state.x - 13.0 * 19.95).abs() < 1e-6,
+        (last.ego.road.s - first.ego.road.s - 13.0 * 19.95).abs() < 1e-6,
         "{}",
-        last.ego.state.x
+        last.ego.road.s
     );
     assert!((last.t - 19.95).abs() < 1e-6);
     assert!(first.t.abs() < 1e-9, "the insertion state is t = 0");
@@ -239,22 +240,20 @@ print(json.dumps(out))
     let mut centre_disagrees = false;
     for s in trace {
         let sumo = s.sumo_lane.as_ref().unwrap();
-        let front_y = s.ego.state.y + 0.5 * s.ego.length * s.ego.state.psi.sin();
-        let expected = if front_y < 1.75 - 0.01 {
+        // The road frame: the lane line between lanes 0 and 1 is d = -3.5.
+        let d = s.ego.road.d;
+        let front_y = d + 0.5 * s.ego.length * s.ego.road.psi.sin();
+        let expected = if front_y < -3.5 - 0.01 {
             0
-        } else if front_y > 1.75 + 0.01 {
+        } else if front_y > -3.5 + 0.01 {
             1
         } else {
             sumo.index
         };
-        assert_eq!(sumo.index, expected, "t = {}: front y = {front_y}", s.t);
-        assert!((sumo.lateral_offset - (front_y - 3.5 * expected as f64)).abs() < 1e-6);
-        assert_eq!(
-            s.ego.lane,
-            usize::from(s.ego.state.y >= 1.75),
-            "lane under the centre"
-        );
-        centre_disagrees |= (s.ego.state.y < 1.75) != (front_y < 1.75);
+        assert_eq!(sumo.index, expected, "t = {}: front d = {front_y}", s.t);
+        assert!((sumo.lateral_offset - (front_y + 5.25 - 3.5 * expected as f64)).abs() < 1e-6);
+        assert_eq!(s.ego.lane, usize::from(d >= -3.5), "lane under the centre");
+        centre_disagrees |= (d < -3.5) != (front_y < -3.5);
     }
     assert!(
         centre_disagrees,
@@ -427,7 +426,9 @@ fn an_external_ego_may_drive_faster_than_its_sumo_desired_speed_without_warnings
     assert!(o.trace[1..]
         .iter()
         .all(|s| (s.ego.state.vx - 20.0).abs() < 1e-9));
-    assert!((o.trace.last().unwrap().ego.state.x - 20.0 * 1.95).abs() < 1e-6);
+    assert!(
+        (o.trace.last().unwrap().ego.state.x - o.trace[0].ego.state.x - 20.0 * 1.95).abs() < 1e-6
+    );
     // the worker's messages of this run are in the result, and SUMO had nothing to warn about
     assert!(
         r.stderr_tail.contains("starting SUMO on"),
