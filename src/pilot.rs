@@ -228,6 +228,7 @@ impl Pilot {
                 let choice = self.choose_lane(
                     obs,
                     lane,
+                    desired,
                     preceding.map(|p| (p.1, self.obstacles[p.0].speed)),
                     &|l| (neighbour(nearest(l, true)), neighbour(nearest(l, false))),
                 );
@@ -321,6 +322,7 @@ impl Pilot {
         &self,
         obs: &Observation<'_>,
         lane: usize,
+        desired: f64,
         preceding: Option<(f64, f64)>,
         neighbours: &dyn Fn(usize) -> (Option<Neighbour>, Option<Neighbour>),
     ) -> LaneChoice {
@@ -361,13 +363,19 @@ impl Pilot {
             Some(n) => n.gap >= headway && n.speed >= v - 0.5,
         };
         // Passing the preceding car on the preferred side is not a return but an overtaking
-        // on the wrong side: only return when nothing slower is close ahead.
-        let not_passing = preceding.is_none_or(|(gap, speed)| speed >= v - 0.5 || gap >= headway);
+        // on the wrong side: only return when nothing slower than the ego wants to drive is
+        // close ahead (the ego may already have slowed down behind it).
+        let not_passing =
+            preceding.is_none_or(|(gap, speed)| speed >= desired.max(v) - 0.5 || gap >= headway);
 
         let (target, reason, allowed): (Option<usize>, TargetReason, Vec<usize>) =
             if obs.lanes.own_lane_ends_in.is_some() {
                 let both = [left, right];
-                (best_of(&both, &options), TargetReason::LaneEnds, both.into_iter().flatten().collect())
+                (
+                    best_of(&both, &options),
+                    TargetReason::LaneEnds,
+                    both.into_iter().flatten().collect(),
+                )
             } else if let Some(p) = preferred.filter(|&p| free(p) && not_passing) {
                 (Some(p), TargetReason::ReturnToPreferredLane, vec![p])
             } else {

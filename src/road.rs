@@ -98,10 +98,89 @@ pub struct ReferenceLine {
     s: Vec<f64>,
     /// Miter normal at each vertex (unit on straight stretches, longer at a bend).
     normals: Vec<[f64; 2]>,
+    /// The line's turns for the curvature: (start, end, angle) per turning vertex of the
+    /// given points, each turn spread over half of each adjacent segment.
+    turns: Vec<[f64; 3]>,
+}
+
+/// The turn at every interior vertex of `pts` as (s_start, s_end, signed angle): the angle
+/// spread from the middle of the segment before to the middle of the one after. On a bend
+/// sampled at equal spacing this gives exactly 1 / R between the vertices.
+fn turn_spread(pts: &[[f64; 2]]) -> Vec<[f64; 3]> {
+    // Vertices on a straight stretch (such as those `localise_turns` adds) do not count:
+    // the spread reaches to the neighbouring turning vertices.
+    let heading = |a: [f64; 2], b: [f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
+    let mut kept: Vec<[f64; 2]> = vec![pts[0]];
+    for i in 1..pts.len() {
+        if i + 1 == pts.len()
+            || crate::geometry::wrap_angle(
+                heading(pts[i], pts[i + 1]) - heading(pts[i - 1], pts[i]),
+            )
+            .abs()
+                > 1e-9
+        {
+            kept.push(pts[i]);
+        }
+    }
+    let pts = kept;
+    let mut s = 0.0;
+    let mut out = Vec::new();
+    for w in pts.windows(3) {
+        let (a, b, c) = (w[0], w[1], w[2]);
+        let l1 = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let l2 = (c[0] - b[0]).hypot(c[1] - b[1]);
+        s += l1;
+        let h1 = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let h2 = (c[1] - b[1]).atan2(c[0] - b[0]);
+        let turn = crate::geometry::wrap_angle(h2 - h1);
+        if turn != 0.0 {
+            out.push([s - 0.5 * l1, s + 0.5 * l2, turn]);
+        }
+    }
+    out
 }
 
 /// Vertices closer than this are merged (m): SUMO's shapes repeat points at edge joins.
 const MIN_SEGMENT_M: f64 = 1e-3;
+
+/// How far before and after a vertex where the line turns the frame's normal turns (m).
+/// The normal is interpolated along each segment; without extra vertices next to a turn, a
+/// long straight segment before a kink would rotate the frame along its whole length.
+const TURN_TRANSITION_M: f64 = 1.0;
+
+/// `pts` with a vertex inserted [`TURN_TRANSITION_M`] (at most a third of the segment) on
+/// each side of every vertex where the line turns, so the frame turns only there.
+fn localise_turns(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = pts.len();
+    let dir = |a: [f64; 2], b: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l = dx.hypot(dy);
+        ([dx / l, dy / l], l)
+    };
+    let turns = |i: usize| {
+        i > 0 && i + 1 < n && {
+            let (u, _) = dir(pts[i - 1], pts[i]);
+            let (v, _) = dir(pts[i], pts[i + 1]);
+            (u[0] * v[1] - u[1] * v[0]).abs() > 1e-9
+        }
+    };
+    let mut out = Vec::with_capacity(3 * n);
+    for i in 0..n {
+        out.push(pts[i]);
+        if i + 1 == n {
+            break;
+        }
+        let (u, len) = dir(pts[i], pts[i + 1]);
+        let step = TURN_TRANSITION_M.min(len / 3.0);
+        if turns(i) {
+            out.push([pts[i][0] + step * u[0], pts[i][1] + step * u[1]]);
+        }
+        if turns(i + 1) {
+            out.push([pts[i + 1][0] - step * u[0], pts[i + 1][1] - step * u[1]]);
+        }
+    }
+    out
+}
 
 impl ReferenceLine {
     /// The line through `points` (at least two distinct ones, finite, no reversal).
@@ -119,8 +198,12 @@ impl ReferenceLine {
             }
         }
         if pts.len() < 2 {
-            return Err(RoadError("the reference line needs two distinct points".into()));
+            return Err(RoadError(
+                "the reference line needs two distinct points".into(),
+            ));
         }
+        let turns = turn_spread(&pts);
+        let pts = localise_turns(&pts);
         let seg_normal = |a: [f64; 2], b: [f64; 2]| {
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             let l = dx.hypot(dy);
@@ -158,6 +241,7 @@ impl ReferenceLine {
             points: pts,
             s,
             normals,
+            turns,
         })
     }
 
@@ -310,17 +394,24 @@ impl ReferenceLine {
         self.heading_on(i, t)
     }
 
-    /// Mean curvature over [s - half_window, s + half_window] (1/m, positive = left turn):
-    /// the heading change across the window over its length. SUMO's shapes are polylines,
-    /// so a pointwise curvature would be a train of spikes at the vertices.
+    /// Mean curvature over [s - half_window, s + half_window] (1/m, positive = left turn).
+    /// SUMO's shapes are polylines, so a pointwise curvature would be a train of spikes at
+    /// the vertices: each vertex's turn is spread over half of each adjacent segment (see
+    /// `turn_spread`) and the spread turns are averaged over the window.
     pub fn curvature_at(&self, s: f64, half_window: f64) -> f64 {
-        let lo = (s - half_window).max(0.0);
-        let hi = (s + half_window).min(self.length());
+        let (lo, hi) = (s - half_window, s + half_window);
         if hi - lo < 1e-6 {
             return 0.0;
         }
-        let dh = crate::geometry::wrap_angle(self.heading_at(hi) - self.heading_at(lo));
-        dh / (hi - lo)
+        let turned: f64 = self
+            .turns
+            .iter()
+            .map(|&[a, b, angle]| {
+                let overlap = (hi.min(b) - lo.max(a)).max(0.0);
+                angle * overlap / (b - a).max(1e-9)
+            })
+            .sum();
+        turned / (hi - lo)
     }
 
     /// The line offset by `d` (m, positive = left): a lane border from a lane's centre.
@@ -452,7 +543,10 @@ impl RoadLayout {
             .iter()
             .enumerate()
             .filter(|(k, sec)| {
-                let next = self.sections.get(k + 1).map_or(f64::INFINITY, |n| n.s_start);
+                let next = self
+                    .sections
+                    .get(k + 1)
+                    .map_or(f64::INFINITY, |n| n.s_start);
                 next > s && sec.s_start < end
             })
             .all(|(_, sec)| sec.lane_count >= from_left)

@@ -339,14 +339,23 @@ impl DecisionMaker {
         });
         let lc_safety = gap_acceptance.is_some_and(|g| g.accept);
 
+        // A target the road's rules call for (a return to the preferred lane, a lane that
+        // ends) needs no intention: only the gap acceptance decides (lcsim's addition; the
+        // paper's overtaking keeps its Eq. 1-4 intention).
+        let forced = input.target_reason != TargetReason::Overtake && input.target_lane.is_some();
         let lc_intention = match self.phase {
             // The intention lasts until the ego's centre has crossed the lane line.
             Phase::ChangingLanes { from, .. } => input.ego_lane == from,
-            _ => past_b,
+            _ => past_b || forced,
         };
 
         match (self.phase, input.target_lane) {
-            (Phase::Cruising, Some(to)) if lc_intention && lc_safety && to != input.ego_lane => {
+            (Phase::Cruising | Phase::KeepingLane, Some(to))
+                if lc_intention
+                    && lc_safety
+                    && to != input.ego_lane
+                    && (self.phase == Phase::Cruising || forced) =>
+            {
                 self.phase = Phase::ChangingLanes {
                     from: input.ego_lane,
                     to,

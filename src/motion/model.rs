@@ -388,7 +388,10 @@ mod tests {
         }
         // after 20 s the pose in the road frame no longer moves
         assert!((s[1] - last[1]).abs() < 1e-4, "d drifts: {s:?}");
-        assert!((s[2] - last[2]).abs() < 1e-5, "relative heading drifts: {s:?}");
+        assert!(
+            (s[2] - last[2]).abs() < 1e-5,
+            "relative heading drifts: {s:?}"
+        );
         assert!(s[1].abs() < 0.5, "d stays near the start: {s:?}");
         assert!((s[5] - v * kappa).abs() < 1e-4, "yaw rate = v / R: {s:?}");
         // the same steer on a straight frame turns the car off its lane

@@ -245,6 +245,7 @@ mod tests {
             preceding: None,
             leader: None,
             follower: None,
+            lane_choice: None,
             corridor: None,
             controller_fallback: None,
             step_time_us: time_us,

@@ -85,6 +85,9 @@ pub struct TraceStep {
     pub leader: Option<Neighbour>,
     /// The pilot's follower in the target lane.
     pub follower: Option<Neighbour>,
+    /// How the pilot chose its target lane at this step (rule, candidates with P(LC), reason).
+    #[serde(default)]
+    pub lane_choice: Option<crate::pilot::LaneChoice>,
     /// The corridor the controller used.
     pub corridor: Option<CorridorSample>,
     /// Why the controller fell back (failed QP, no corridor), if it did.

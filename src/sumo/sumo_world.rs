@@ -11,6 +11,30 @@ use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
 use crate::world::{EgoCommand, Snapshot, World};
 use std::sync::Arc;
 
+/// Append `next` to the polyline `line`, dropping the points of `next` that do not lie at
+/// least [`JOIN_MIN_STEP_M`] ahead of `line`'s end along its last direction: netconvert
+/// shortens edges at junctions, so one edge's border may start a few millimetres behind the
+/// previous one's end, and that backward stub would twist the frame.
+fn append_joined(line: &mut Vec<[f64; 2]>, next: &[[f64; 2]]) {
+    let mut rest = next;
+    if let [.., a, b] = line.as_slice() {
+        let (a, b) = (*a, *b);
+        let dir = [b[0] - a[0], b[1] - a[1]];
+        let len = dir[0].hypot(dir[1]);
+        while let Some(p) = rest.first() {
+            let ahead = ((p[0] - b[0]) * dir[0] + (p[1] - b[1]) * dir[1]) / len;
+            if ahead >= JOIN_MIN_STEP_M {
+                break;
+            }
+            rest = &rest[1..];
+        }
+    }
+    line.extend_from_slice(rest);
+}
+
+/// The shortest step from one edge's border into the next one's (m).
+const JOIN_MIN_STEP_M: f64 = 0.5;
+
 /// The road frame of a route (see [`crate::road`]): the reference line is the left border
 /// of each edge's leftmost lane, the edges' borders joined straight across the junctions
 /// between them; one lane section per edge.
@@ -27,9 +51,12 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
         let Some(left) = edge.lanes.last() else {
             return Err(RoadError(format!("edge {} has no lanes", edge.id)));
         };
-        let (lo, hi) = edge.lanes.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
-            (lo.min(l.width), hi.max(l.width))
-        });
+        let (lo, hi) = edge
+            .lanes
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
+                (lo.min(l.width), hi.max(l.width))
+            });
         if hi - lo > 0.5 {
             return Err(RoadError(format!(
                 "the lanes of edge {} have widths from {lo} m to {hi} m; lcsim needs one width per edge",
@@ -37,8 +64,13 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
             )));
         }
         let border = ReferenceLine::new(&left.shape)?.offset(0.5 * left.width)?;
-        starts.push((edge.id.clone(), border.points()[0], edge.lanes.len(), left.width));
-        points.extend_from_slice(border.points());
+        starts.push((
+            edge.id.clone(),
+            border.points()[0],
+            edge.lanes.len(),
+            left.width,
+        ));
+        append_joined(&mut points, border.points());
         lanes.extend(edge.lanes.iter().map(|l| LaneShape {
             id: l.id.clone(),
             index: l.index,

@@ -4,9 +4,9 @@
 use super::{Collision, EgoCommand, Snapshot, World};
 use crate::geometry::Vehicle;
 use crate::motion::Road;
+use crate::params::{Network, PaperCase, Params};
 use crate::road::RoadLayout;
 use std::sync::Arc;
-use crate::params::{Network, PaperCase, Params};
 
 /// A constant-speed scene: the road, the ego and the other vehicles at t = 0.
 #[derive(Debug, Clone, PartialEq)]

@@ -209,7 +209,8 @@ impl EgoDriver for PilotDriver {
                 ..o.clone()
             }
         }));
-        let lanes = LaneAvailability::at(layout, &self.params, pose.s, road.lane_of(pose.d), e.speed);
+        let lanes =
+            LaneAvailability::at(layout, &self.params, pose.s, road.lane_of(pose.d), e.speed);
         let step = self
             .pilot
             .step(&Observation {
@@ -271,7 +272,9 @@ impl LaneKeeping {
     fn advance(&mut self, snapshot: &Snapshot, dt: f64) -> (Reference, f64) {
         let speed = self.speed;
         let st = self.state.get_or_insert_with(|| {
-            let p = snapshot.road.to_road(snapshot.ego.x, snapshot.ego.y, snapshot.ego.psi);
+            let p = snapshot
+                .road
+                .to_road(snapshot.ego.x, snapshot.ego.y, snapshot.ego.psi);
             Reference {
                 s: p.s,
                 d: p.d,

@@ -23,8 +23,8 @@ pub use spec::{check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_L
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;
 use crate::road::RoadLayout;
-use std::sync::Arc;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// What a world reports of itself after each step (and after its start).
 #[derive(Debug, Clone, PartialEq)]

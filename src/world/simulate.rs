@@ -186,6 +186,7 @@ fn record(
         preceding: pilot.and_then(|p| p.preceding.clone()),
         leader: pilot.and_then(|p| p.leader.clone()),
         follower: pilot.and_then(|p| p.follower.clone()),
+        lane_choice: pilot.and_then(|p| p.lane_choice.clone()),
         corridor: pilot
             .and_then(|p| p.control.corridor.as_ref())
             .map(|c| CorridorSample {
