@@ -4,11 +4,12 @@
 CARGO ?= cargo
 
 include mk/sumo.mk
+include mk/web.mk
 
 .PHONY: serve test build lint docs-check setup
 
 ## Set up the machine-level prerequisites (idempotent).
-setup: venv
+setup: venv web-test-deps
 	@true
 
 build: setup
@@ -16,6 +17,7 @@ build: setup
 
 ## The main job: the REST/JSON server on http://127.0.0.1:8080 with its SQLite store.
 serve: build
+	@echo "lcsim: open http://127.0.0.1:8080/ (the web page; the API is under /api)"
 	./target/release/lcsim serve --addr 127.0.0.1:8080 --db lcsim.sqlite
 
 lint:

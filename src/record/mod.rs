@@ -4,10 +4,12 @@
 
 mod fcd;
 mod result;
+pub mod series;
 pub mod summary;
 pub mod trace;
 
 pub use fcd::fcd_export;
 pub use result::RunResult;
+pub use series::{downsample_indices, field_value, SERIES_FIELDS};
 pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};

@@ -7,7 +7,9 @@
 //! - [`store`]: SQLite in WAL mode (runs, traces, FCD, sweeps);
 //! - [`api`]: request/response bodies and their validation;
 //! - [`routes`]: handlers, route table, router, OpenAPI document;
-//! - [`error`]: [`ApiError`] and the extractors that produce it.
+//! - [`error`]: [`ApiError`] and the extractors that produce it;
+//! - [`figures`]: what the web page draws (downsampled series, frames of a window, sweeps);
+//! - [`page`]: the web page itself (`web/`, embedded), served at `/`.
 //!
 //! Dependency rule: `server` uses `run` (the request, its execution, through the executor
 //! seam) and `record` (the run record); nothing in the crate depends on `server`.
@@ -15,8 +17,10 @@
 pub mod api;
 pub mod error;
 pub mod executor;
+pub mod figures;
 pub mod lcsim_executor;
 pub mod manager;
+pub mod page;
 pub mod routes;
 mod state;
 pub mod store;

@@ -5,10 +5,14 @@
 
 use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
+use super::figures::{
+    FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
+};
 use super::executor::ScenarioInfo;
 use super::manager::{Cancel, FinalEvent, ManagerStats};
 use super::store::{NewRun, RunRow, RunStatus};
 use super::AppState;
+use crate::record::TraceStep;
 use crate::run::RunRequest;
 use axum::extract::{Path, Request, State};
 use axum::http::{header, HeaderValue, Method, StatusCode};
@@ -37,18 +41,24 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
         (Method::GET, "/api/runs/{id}", get(get_run)),
         (Method::DELETE, "/api/runs/{id}", delete(cancel_run)),
         (Method::GET, "/api/runs/{id}/trace", get(get_trace)),
+        (Method::GET, "/api/runs/{id}/series", get(get_series)),
+        (Method::GET, "/api/runs/{id}/frames", get(get_frames)),
         (Method::GET, "/api/runs/{id}/fcd", get(get_fcd)),
         (Method::GET, "/api/runs/{id}/events", get(run_events)),
         (Method::POST, "/api/sweeps", post(create_sweep)),
+        (Method::GET, "/api/sweeps", get(list_sweeps)),
         (Method::GET, "/api/sweeps/{id}", get(get_sweep)),
     ]
 }
 
-/// The router over `state`: the route table, JSON 404/405 fallbacks, the body limit, the
-/// optional bearer token and request tracing.
+/// The router over `state`: the route table, the web page at `/`, JSON 404/405
+/// fallbacks, the body limit, the optional bearer token and request tracing.
 pub fn router(state: AppState) -> Router {
     let mut r = Router::new();
     for (_, path, handler) in route_table() {
+        r = r.route(path, handler);
+    }
+    for (path, handler) in super::page::page_routes() {
         r = r.route(path, handler);
     }
     r.fallback(route_not_found)
@@ -366,6 +376,70 @@ async fn get_trace(
     }
 }
 
+/// A run's trace, parsed; 404 when the run does not exist or has no trace (yet).
+async fn load_trace(state: &AppState, id: &str) -> Result<Vec<TraceStep>, ApiError> {
+    let lookup = id.to_string();
+    let trace = state
+        .store()
+        .call(move |s| {
+            s.trace(&lookup)?
+                .map(|bytes| serde_json::from_slice::<Vec<TraceStep>>(&bytes))
+                .transpose()
+                .map_err(Into::into)
+        })
+        .await
+        .map_err(|e| ApiError::internal("reading a trace", e))?;
+    match trace {
+        Some(t) => Ok(t),
+        None => {
+            let row = load_run(state, id.to_string()).await?;
+            Err(ApiError::not_found(format!(
+                "run `{}` has no trace ({})",
+                row.id,
+                row.status.as_str()
+            )))
+        }
+    }
+}
+
+/// Named quantities of a run's trace as time series, downsampled to at most `max_points`
+/// samples (the first and last step always among them): what a plot draws.
+#[utoipa::path(get, path = "/api/runs/{id}/series", tag = "runs",
+    params(("id" = String, Path, description = "run id"), SeriesQuery),
+    responses(
+        (status = 200, description = "the series", body = SeriesView),
+        (status = 404, description = "no such run, or it has no trace (yet)", body = ErrorBody),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
+async fn get_series(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<SeriesQuery>,
+) -> Result<Json<SeriesView>, ApiError> {
+    // Check the query before reading the trace: a bad query is 422 for any run.
+    q.field_names()?;
+    q.max_points()?;
+    let trace = load_trace(&state, &id).await?;
+    Ok(Json(q.view(id, &trace)?))
+}
+
+/// The trace steps of a time window (`from <= t <= to`), at most `limit` of them: what the
+/// replay shows around its time slider.
+#[utoipa::path(get, path = "/api/runs/{id}/frames", tag = "runs",
+    params(("id" = String, Path, description = "run id"), FramesQuery),
+    responses(
+        (status = 200, description = "the window's steps", body = FramesView),
+        (status = 404, description = "no such run, or it has no trace (yet)", body = ErrorBody),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
+async fn get_frames(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<FramesQuery>,
+) -> Result<Json<FramesView>, ApiError> {
+    q.view(id.clone(), &[])?;
+    let trace = load_trace(&state, &id).await?;
+    Ok(Json(q.view(id, &trace)?))
+}
+
 /// A run's SUMO floating-car data (FCD) export.
 #[utoipa::path(get, path = "/api/runs/{id}/fcd", tag = "runs",
     params(("id" = String, Path, description = "run id")),
@@ -567,6 +641,33 @@ async fn create_sweep(
         .into_response())
 }
 
+/// Sweeps, newest first, with their progress counts.
+#[utoipa::path(get, path = "/api/sweeps", tag = "sweeps", params(SweepListQuery),
+    responses(
+        (status = 200, description = "a page of sweeps", body = SweepList),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
+async fn list_sweeps(
+    State(state): State<AppState>,
+    ApiQuery(q): ApiQuery<SweepListQuery>,
+) -> Result<Json<SweepList>, ApiError> {
+    let limit = q.limit.unwrap_or(50);
+    if !(1..=500).contains(&limit) {
+        return Err(ApiError::invalid("limit", "`limit` must be in 1..=500"));
+    }
+    let offset = q.offset.unwrap_or(0);
+    let (rows, total) = state
+        .store()
+        .call(move |s| s.list_sweeps(limit, offset))
+        .await
+        .map_err(|e| ApiError::internal("listing sweeps", e))?;
+    Ok(Json(SweepList {
+        sweeps: rows.into_iter().map(SweepItem::of).collect(),
+        total,
+        limit,
+        offset,
+    }))
+}
+
 /// A sweep: progress counts, a table of per-run summaries, aggregates.
 #[utoipa::path(get, path = "/api/sweeps/{id}", tag = "sweeps",
     params(("id" = String, Path, description = "sweep id")),
@@ -737,7 +838,8 @@ impl utoipa::Modify for BearerScheme {
 #[openapi(
     info(title = "lcsim", description = "Co-simulation server for safe and personalised autonomous lane changes"),
     paths(health, openapi_json, list_scenarios, create_run, list_runs, get_run, cancel_run,
-          get_trace, get_fcd, run_events, create_sweep, get_sweep),
+          get_trace, get_series, get_frames, get_fcd, run_events, create_sweep, list_sweeps,
+          get_sweep),
     components(schemas(EventStreamEvent)),
     modifiers(&BearerScheme, &CrossFieldRules),
     security(("bearer" = [])),

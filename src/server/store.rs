@@ -521,6 +521,51 @@ impl Store {
         })
     }
 
+    /// Sweeps, newest first, each with its number of runs and of finished runs; and the
+    /// number of sweeps.
+    pub fn list_sweeps(
+        &self,
+        limit: u32,
+        offset: u32,
+    ) -> StoreResult<(Vec<(SweepRecord, u64, u64)>, u64)> {
+        self.read(|c| {
+            let total: i64 = c.query_row("SELECT COUNT(*) FROM sweeps", [], |r| r.get(0))?;
+            let mut stmt = c.prepare(
+                "SELECT s.id, s.request, s.created_ms,
+                        (SELECT COUNT(*) FROM runs r WHERE r.sweep_id = s.id),
+                        (SELECT COUNT(*) FROM runs r WHERE r.sweep_id = s.id
+                            AND r.status NOT IN ('queued', 'running'))
+                 FROM sweeps s ORDER BY s.rowid DESC LIMIT ?1 OFFSET ?2",
+            )?;
+            let rows = stmt
+                .query_map(params![limit, offset], |r| {
+                    Ok((
+                        r.get::<_, String>(0)?,
+                        r.get::<_, String>(1)?,
+                        r.get::<_, i64>(2)?,
+                        r.get::<_, i64>(3)?,
+                        r.get::<_, i64>(4)?,
+                    ))
+                })?
+                .collect::<Result<Vec<_>, _>>()?;
+            let sweeps = rows
+                .into_iter()
+                .map(|(id, request, created_ms, n, done)| {
+                    Ok((
+                        SweepRecord {
+                            id,
+                            request: serde_json::from_str(&request)?,
+                            created_ms,
+                        },
+                        n as u64,
+                        done as u64,
+                    ))
+                })
+                .collect::<StoreResult<Vec<_>>>()?;
+            Ok((sweeps, total as u64))
+        })
+    }
+
     /// The sweep of this id and its runs, if there is one.
     pub fn get_sweep(&self, id: &str) -> StoreResult<Option<(SweepRecord, Vec<RunRow>)>> {
         self.read(|c| {

@@ -1,0 +1,144 @@
+//! Named per-step quantities of a trace as plain time series, and the downsampling the web
+//! page and `lcsim plot` share: what a figure draws, without the whole trace.
+
+use super::trace::TraceStep;
+
+/// The quantities a series can hold, by name: the ego's state and inputs, the decision
+/// flags (1 or 0) and the quantities behind them, the neighbours' gaps and speeds.
+pub const SERIES_FIELDS: &[&str] = &[
+    "t",
+    "x",
+    "y",
+    "psi",
+    "vx",
+    "vy",
+    "r",
+    "delta_f",
+    "a_x",
+    "lane",
+    "lc_intention",
+    "lc_safety",
+    "lk_safety",
+    "rho_e",
+    "u",
+    "u_b",
+    "u_c",
+    "d_pe",
+    "g_l",
+    "g_f",
+    "gap_lead",
+    "gap_lag",
+    "p_lead",
+    "p_lag",
+    "p_lc",
+    "v_preceding",
+    "v_leader",
+    "v_follower",
+    "step_time_us",
+];
+
+/// The value of the named quantity at `step`: `None` when the step does not have it (no
+/// decision core, no preceding car) or the name is not one of [`SERIES_FIELDS`].
+pub fn field_value(step: &TraceStep, name: &str) -> Option<f64> {
+    let e = &step.ego;
+    let d = step.decision.as_ref();
+    let g = d.and_then(|d| d.gap_acceptance.as_ref());
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    match name {
+        "t" => Some(step.t),
+        "x" => Some(e.state.x),
+        "y" => Some(e.state.y),
+        "psi" => Some(e.state.psi),
+        "vx" => Some(e.state.vx),
+        "vy" => Some(e.state.vy),
+        "r" => Some(e.state.r),
+        "delta_f" => Some(e.input.delta_f),
+        "a_x" => Some(e.input.a_x),
+        "lane" => Some(e.lane as f64),
+        "lc_intention" => d.map(|d| flag(d.lc_intention)),
+        "lc_safety" => d.map(|d| flag(d.lc_safety)),
+        "lk_safety" => d.map(|d| flag(d.lk_safety)),
+        "rho_e" => d.and_then(|d| d.rho_e),
+        "u" => d.and_then(|d| d.u),
+        "u_b" => d.and_then(|d| d.u_b),
+        "u_c" => d.and_then(|d| d.u_c),
+        "d_pe" => d.and_then(|d| d.d_pe),
+        "g_l" => g.map(|g| g.g_l),
+        "g_f" => g.map(|g| g.g_f),
+        "gap_lead" => g.and_then(|g| g.gap_lead),
+        "gap_lag" => g.and_then(|g| g.gap_lag),
+        "p_lead" => g.map(|g| g.p_lead),
+        "p_lag" => g.map(|g| g.p_lag),
+        "p_lc" => g.map(|g| g.p_lc),
+        "v_preceding" => step.preceding.as_ref().map(|n| n.speed),
+        "v_leader" => step.leader.as_ref().map(|n| n.speed),
+        "v_follower" => step.follower.as_ref().map(|n| n.speed),
+        "step_time_us" => Some(step.step_time_us),
+        _ => None,
+    }
+    .filter(|v| v.is_finite())
+}
+
+/// At most `max_points` indices into `0..n`, evenly spread, always holding the first and
+/// the last (every index when `n <= max_points`). `max_points` below 2 counts as 2.
+pub fn downsample_indices(n: usize, max_points: usize) -> Vec<usize> {
+    let m = max_points.max(2);
+    if n <= m {
+        return (0..n).collect();
+    }
+    // m < n: the rounded positions k (n-1)/(m-1) are strictly increasing.
+    (0..m)
+        .map(|k| ((k as f64) * (n - 1) as f64 / (m - 1) as f64).round() as usize)
+        .collect()
+}
+
+/// The named quantity at the given steps.
+pub fn series(trace: &[TraceStep], indices: &[usize], name: &str) -> Vec<Option<f64>> {
+    indices
+        .iter()
+        .map(|&i| trace.get(i).and_then(|s| field_value(s, name)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn downsampling_keeps_the_ends_and_the_bound() {
+        for (n, m) in [(0, 5), (1, 5), (5, 5), (6, 5), (400, 2), (400, 7), (12_000, 1000)] {
+            let idx = downsample_indices(n, m);
+            assert_eq!(idx.len(), n.min(m), "n = {n}, m = {m}");
+            if n > 0 {
+                assert_eq!(idx[0], 0);
+                assert_eq!(*idx.last().unwrap(), n - 1);
+            }
+            assert!(idx.windows(2).all(|w| w[0] < w[1]), "n = {n}, m = {m}");
+        }
+        // Evenly spread: 0, 2, 4 of 0..5.
+        assert_eq!(downsample_indices(5, 3), vec![0, 2, 4]);
+        assert_eq!(downsample_indices(10, 1), vec![0, 9]);
+    }
+
+    #[test]
+    fn every_named_field_is_known() {
+        let json = serde_json::json!({
+            "t": 1.0,
+            "ego": {"x": 2.0, "y": 3.0, "psi": 0.0, "vx": 13.0, "vy": 0.0, "r": 0.5,
+                    "delta_f": 0.0, "a_x": 0.0, "lane": 1, "length": 4.5, "width": 1.8},
+            "others": [], "decision": null,
+            "preceding": {"id": "p", "gap": 30.0, "speed": 10.0},
+            "leader": null, "follower": null, "corridor": null, "controller_fallback": null,
+            "step_time_us": 80.0, "sync_error_m": null, "sync_yaw_error_rad": null,
+            "sumo_lane": null, "collisions": []
+        });
+        let step: TraceStep = serde_json::from_value(json).unwrap();
+        assert_eq!(field_value(&step, "x"), Some(2.0));
+        assert_eq!(field_value(&step, "r"), Some(0.5));
+        assert_eq!(field_value(&step, "lane"), Some(1.0));
+        assert_eq!(field_value(&step, "v_preceding"), Some(10.0));
+        assert_eq!(field_value(&step, "lc_intention"), None);
+        assert_eq!(field_value(&step, "nonsense"), None);
+        assert_eq!(series(&[step], &[0, 5], "t"), vec![Some(1.0), None]);
+    }
+}
