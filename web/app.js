@@ -1,0 +1,843 @@
+// lcsim's web page: launch runs, follow them live, draw the paper's figures from a run's
+// trace. Plain JavaScript, no dependencies; everything comes from lcsim's own API.
+"use strict";
+
+const SVG_NS = "http://www.w3.org/2000/svg";
+const $ = (id) => document.getElementById(id);
+const COLORS = ["#1f5fbf", "#d2553a", "#2e8b57", "#8e44ad", "#c99a06", "#555"];
+// What the run figures need, fetched downsampled (never the whole trace).
+const RUN_FIELDS = ["t", "x", "y", "psi", "vx", "r", "lane", "lc_intention", "lc_safety",
+  "lk_safety", "u", "u_b", "u_c", "d_pe", "g_l", "g_f", "gap_lead", "gap_lag", "p_lc",
+  "v_preceding"];
+const MAX_POINTS = 2000;
+const FRAME_WINDOW = 200; // steps fetched around the slider
+
+const state = {
+  scenarios: [],
+  runs: [],
+  run: null,        // {view, series, frames: Map(index -> step), steps, dt, t0}
+  playing: null,
+  live: null,
+};
+
+// ---------------------------------------------------------------------------------------
+// The API
+
+function headers(extra) {
+  const h = Object.assign({}, extra || {});
+  const token = $("token").value.trim();
+  if (token) h["Authorization"] = "Bearer " + token;
+  return h;
+}
+
+/** fetch + JSON; a non-2xx answer becomes an Error with the API's message and field. */
+async function api(path, options) {
+  const opts = Object.assign({}, options || {});
+  opts.headers = headers(opts.headers);
+  let res;
+  try {
+    res = await fetch(path, opts);
+  } catch (e) {
+    throw new Error(`cannot reach the server (${e.message})`);
+  }
+  const text = await res.text();
+  let body = null;
+  try { body = text ? JSON.parse(text) : null; } catch (_) { body = null; }
+  if (!res.ok) {
+    const err = body && body.error;
+    const msg = err
+      ? `${res.status} ${err.code}${err.field ? " (" + err.field + ")" : ""}: ${err.message}`
+      : `${res.status} ${res.statusText}: ${text.slice(0, 200)}`;
+    const e = new Error(msg);
+    e.field = err && err.field;
+    e.status = res.status;
+    throw e;
+  }
+  return body;
+}
+
+function showError(el, err) {
+  if (!err) { el.hidden = true; el.textContent = ""; return; }
+  el.hidden = false;
+  el.textContent = err.message || String(err);
+}
+
+const fmt = (v, digits = 2, unit = "") =>
+  v === null || v === undefined || Number.isNaN(v) ? "-" : `${Number(v).toFixed(digits)}${unit}`;
+
+// ---------------------------------------------------------------------------------------
+// SVG helpers
+
+function el(name, attrs, parent) {
+  const e = document.createElementNS(SVG_NS, name);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (parent) parent.appendChild(e);
+  return e;
+}
+
+function text(parent, x, y, s, attrs) {
+  const t = el("text", Object.assign({ x, y }, attrs || {}), parent);
+  t.textContent = s;
+  return t;
+}
+
+function clear(svg) { while (svg.firstChild) svg.removeChild(svg.firstChild); }
+
+function viewSize(svg) {
+  const vb = svg.viewBox.baseVal;
+  return { W: vb.width, H: vb.height };
+}
+
+function niceTicks(lo, hi, n) {
+  if (!(hi > lo)) return [lo];
+  const raw = (hi - lo) / Math.max(1, n);
+  const mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((s) => s >= raw) || raw;
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(+v.toFixed(10));
+  return out;
+}
+
+function extent(values, pad) {
+  let lo = Infinity, hi = -Infinity;
+  for (const v of values) if (v !== null && v !== undefined && Number.isFinite(v)) {
+    lo = Math.min(lo, v); hi = Math.max(hi, v);
+  }
+  if (!Number.isFinite(lo)) return [0, 1];
+  if (hi - lo < 1e-9) { lo -= 0.5; hi += 0.5; }
+  const p = (hi - lo) * (pad === undefined ? 0.05 : pad);
+  return [lo - p, hi + p];
+}
+
+/**
+ * A plot frame in `svg`: axes, ticks, labels, title. Returns the scales and the plot group;
+ * the group carries its domain and pixel box as data attributes, so a test (or a reader)
+ * can map drawn coordinates back to data.
+ */
+function frame(svg, o) {
+  clear(svg);
+  const { W, H } = viewSize(svg);
+  const m = { l: 58, r: 14, t: 22, b: 34 };
+  const w = W - m.l - m.r, h = H - m.t - m.b;
+  const [x0, x1] = o.xDomain, [y0, y1] = o.yDomain;
+  const sx = (x) => m.l + ((x - x0) / (x1 - x0)) * w;
+  const sy = (y) => m.t + h - ((y - y0) / (y1 - y0)) * h;
+  if (o.title) text(svg, m.l, 15, o.title, { class: "title" });
+  const grid = el("g", { class: "grid" }, svg);
+  const axis = el("g", { class: "axis" }, svg);
+  for (const v of niceTicks(x0, x1, 8)) {
+    el("line", { x1: sx(v), x2: sx(v), y1: m.t, y2: m.t + h }, grid);
+    text(axis, sx(v), m.t + h + 13, String(+v.toPrecision(6)), { "text-anchor": "middle" });
+  }
+  for (const v of niceTicks(y0, y1, o.yTicks || 5)) {
+    el("line", { x1: m.l, x2: m.l + w, y1: sy(v), y2: sy(v) }, grid);
+    text(axis, m.l - 4, sy(v) + 4, o.yTickFormat ? o.yTickFormat(v) : String(+v.toPrecision(6)),
+      { "text-anchor": "end" });
+  }
+  el("rect", { x: m.l, y: m.t, width: w, height: h, fill: "none", stroke: "#999" }, axis);
+  if (o.xLabel) text(axis, m.l + w / 2, H - 4, o.xLabel, { "text-anchor": "middle" });
+  if (o.yLabel) text(axis, 12, m.t + h / 2, o.yLabel,
+    { "text-anchor": "middle", transform: `rotate(-90 12 ${m.t + h / 2})` });
+  const clipId = svg.id + "-clip";
+  const defs = el("defs", {}, svg);
+  const clip = el("clipPath", { id: clipId }, defs);
+  el("rect", { x: m.l, y: m.t, width: w, height: h }, clip);
+  const plot = el("g", {
+    class: "plot", "clip-path": `url(#${clipId})`,
+    "data-x0": x0, "data-x1": x1, "data-y0": y0, "data-y1": y1,
+    "data-left": m.l, "data-top": m.t, "data-width": w, "data-height": h,
+  }, svg);
+  return { sx, sy, plot, svg, m, w, h };
+}
+
+/** One data series as polylines (broken where a value is missing), in a group that says
+ * its name and its number of points. */
+function polyline(f, name, xs, ys, color, extra) {
+  const g = el("g", { class: "series", "data-series": name }, f.plot);
+  let pts = [], n = 0;
+  const flush = () => {
+    if (pts.length) el("polyline", Object.assign({
+      points: pts.join(" "), fill: "none", stroke: color, "stroke-width": 1.6,
+    }, extra || {}), g);
+    pts = [];
+  };
+  for (let i = 0; i < xs.length; i++) {
+    const x = xs[i], y = ys[i];
+    if (x === null || y === null || x === undefined || y === undefined) { flush(); continue; }
+    pts.push(`${f.sx(x).toFixed(2)},${f.sy(y).toFixed(2)}`);
+    n++;
+  }
+  flush();
+  g.setAttribute("data-n", n);
+  return g;
+}
+
+function legend(f, items) {
+  let x = f.m.l + f.w - 6;
+  const y = f.m.t + 12;
+  const g = el("g", { class: "legend" }, f.svg);
+  for (const it of items.slice().reverse()) {
+    const t = text(g, x, y, it.name, { "text-anchor": "end" });
+    let len = it.name.length * 6.8 + 4;
+    try { len = t.getComputedTextLength() + 4; } catch (_) { /* not laid out yet */ }
+    el("line", { x1: x - len - 18, x2: x - len - 2, y1: y - 4, y2: y - 4, stroke: it.color,
+      "stroke-width": 2, "stroke-dasharray": it.dash || "" }, g);
+    x -= len + 34;
+  }
+}
+
+/** A line chart of several series over a shared x. */
+function lineChart(svg, o) {
+  const ys = [];
+  for (const s of o.series) ys.push(...s.y);
+  const xs = [];
+  for (const s of o.series) xs.push(...s.x);
+  const f = frame(svg, Object.assign({
+    xDomain: o.xDomain || extent(xs, 0),
+    yDomain: o.yDomain || extent(ys),
+  }, o));
+  o.series.forEach((s, i) => polyline(f, s.name, s.x, s.y, s.color || COLORS[i % COLORS.length],
+    s.dash ? { "stroke-dasharray": s.dash } : {}));
+  legend(f, o.series.map((s, i) => ({ name: s.label || s.name, color: s.color || COLORS[i % COLORS.length], dash: s.dash })));
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------
+// The road, vehicles, corridor, triangles (the replay and Fig. 8)
+
+/** The road's lanes: SUMO's lane shapes when the run has them (`road.lanes`), otherwise
+ * straight lanes from the scenario (lane 0 centred on y = 0). */
+function roadLanes(view, xRange) {
+  const road = view.road || (view.result && view.result.road);
+  if (road && Array.isArray(road.lanes) && road.lanes.length) return road.lanes;
+  const scenario = (view.request && view.request.scenario) || "";
+  const info = state.scenarios.find((s) => s.name === scenario);
+  let lanes = info ? info.lanes : (scenario.includes("three-lane") ? 3 : 2);
+  lanes = Math.max(lanes, (state.run && state.run.maxLane + 1) || 0);
+  const width = 3.5;
+  const out = [];
+  for (let i = 0; i < lanes; i++) {
+    out.push({ id: `lane_${i}`, index: i, width, shape: [[xRange[0], i * width], [xRange[1], i * width]] });
+  }
+  return out;
+}
+
+const pt = (p) => (Array.isArray(p) ? { x: p[0], y: p[1] } : { x: p.x, y: p.y });
+
+function drawRoad(f, lanes) {
+  const g = el("g", { class: "road" }, f.plot);
+  const pxPerM = Math.abs(f.sy(0) - f.sy(1));
+  for (const lane of lanes) {
+    const points = lane.shape.map(pt).map((p) => `${f.sx(p.x).toFixed(2)},${f.sy(p.y).toFixed(2)}`).join(" ");
+    el("polyline", { points, fill: "none", stroke: "#c9ced6", "stroke-width": Math.max(1, lane.width * pxPerM - 1),
+      "data-lane": lane.id }, g);
+    el("polyline", { points, fill: "none", stroke: "#fff", "stroke-width": 0.8,
+      "stroke-dasharray": "6 6", "data-lane-centre": lane.id }, g);
+  }
+  return g;
+}
+
+function corners(v) {
+  const c = Math.cos(v.psi || 0), s = Math.sin(v.psi || 0);
+  const hl = v.length / 2, hw = v.width / 2;
+  return [[hl, hw], [hl, -hw], [-hl, -hw], [-hl, hw]].map(([a, b]) => ({
+    x: v.x + a * c - b * s, y: v.y + a * s + b * c,
+  }));
+}
+
+function drawVehicle(f, g, v, cls, color) {
+  const points = corners(v).map((p) => `${f.sx(p.x).toFixed(2)},${f.sy(p.y).toFixed(2)}`).join(" ");
+  const poly = el("polygon", { points, fill: color, stroke: "#222", "stroke-width": 0.8, class: cls,
+    "data-id": v.id || "ego" }, g);
+  const title = el("title", {}, poly);
+  title.textContent = `${v.id || "ego"}: x = ${fmt(v.x)} m, y = ${fmt(v.y)} m, v = ${fmt(v.speed !== undefined ? v.speed : v.vx)} m/s`;
+}
+
+function drawVehicles(f, step) {
+  const g = el("g", { class: "vehicles" }, f.plot);
+  for (const o of step.others || []) drawVehicle(f, g, o, "other", "#8a94a6");
+  drawVehicle(f, g, Object.assign({ id: "ego" }, step.ego), "ego", "#e8542f");
+  return g;
+}
+
+function drawCorridor(f, step) {
+  const c = step.corridor;
+  if (!c || !c.x || !c.x.length) return null;
+  const g = el("g", { class: "corridor" }, f.plot);
+  const up = c.x.map((x, i) => `${f.sx(x).toFixed(2)},${f.sy(c.upper[i]).toFixed(2)}`);
+  const lo = c.x.map((x, i) => `${f.sx(x).toFixed(2)},${f.sy(c.lower[i]).toFixed(2)}`);
+  el("polygon", { points: up.concat(lo.reverse()).join(" "), fill: "rgba(46,139,87,0.18)", stroke: "none" }, g);
+  polyline(f, "corridor-upper", c.x, c.upper, "#2e8b57", { "stroke-width": 1.4 }).setAttribute("data-kind", "corridor");
+  polyline(f, "corridor-lower", c.x, c.lower, "#2e8b57", { "stroke-width": 1.4 }).setAttribute("data-kind", "corridor");
+  return g;
+}
+
+/** The constrained Delaunay triangles of the step, when the trace holds them (`triangles`,
+ * or `channel` as a list of triangles or `{triangles}`): each a list of three points,
+ * [x, y] or {x, y}. */
+function stepTriangles(step) {
+  let t = step.triangles;
+  if (!t && step.channel) t = Array.isArray(step.channel) ? step.channel : step.channel.triangles;
+  return Array.isArray(t) ? t : [];
+}
+
+function drawTriangles(f, step) {
+  const tris = stepTriangles(step);
+  if (!tris.length) return null;
+  const g = el("g", { class: "triangles", "data-n": tris.length }, f.plot);
+  for (const tri of tris) {
+    const ps = (Array.isArray(tri) ? tri : [tri.a, tri.b, tri.c]).map(pt);
+    el("polygon", { points: ps.map((p) => `${f.sx(p.x).toFixed(2)},${f.sy(p.y).toFixed(2)}`).join(" "),
+      fill: "none", stroke: "#6c7bd1", "stroke-width": 0.6 }, g);
+  }
+  return g;
+}
+
+// ---------------------------------------------------------------------------------------
+// Runs list, launch form, live view
+
+async function loadScenarios() {
+  const list = await api("/api/scenarios");
+  state.scenarios = list;
+  const sel = $("f-scenario");
+  sel.innerHTML = "";
+  for (const s of list) {
+    const o = document.createElement("option");
+    o.value = s.name; o.textContent = s.name; o.title = s.description;
+    sel.appendChild(o);
+  }
+  if (list.some((s) => s.name === "paper-medium")) sel.value = "paper-medium";
+}
+
+function runLabel(r) {
+  const q = r.request || {};
+  const agg = q.aggressiveness === undefined ? "" : ` rho ${q.aggressiveness}`;
+  return `${q.scenario || "custom"} · ${q.controller || ""} · ${q.world || ""} · seed ${q.seed}${agg}`;
+}
+
+async function refreshRuns() {
+  try {
+    const list = await api("/api/runs?limit=100");
+    state.runs = list.runs;
+    showError($("global-error"), null);
+  } catch (e) {
+    showError($("global-error"), e);
+    return;
+  }
+  const ul = $("run-list");
+  ul.innerHTML = "";
+  for (const r of state.runs) {
+    const li = document.createElement("li");
+    li.dataset.id = r.id;
+    li.dataset.status = r.status;
+    if (state.run && state.run.view.id === r.id) li.classList.add("selected");
+    const badge = document.createElement("span");
+    badge.className = `status ${r.status}`;
+    badge.textContent = r.status;
+    li.appendChild(badge);
+    li.appendChild(document.createTextNode(" " + runLabel(r)));
+    li.title = r.id;
+    li.tabIndex = 0;
+    li.addEventListener("click", () => openRun(r.id));
+    li.addEventListener("keydown", (e) => { if (e.key === "Enter") openRun(r.id); });
+    ul.appendChild(li);
+  }
+  fillCompareSelects();
+}
+
+function formRequest() {
+  const body = {
+    scenario: $("f-scenario").value,
+    controller: $("f-controller").value,
+    world: $("f-world").value,
+  };
+  body.aggressiveness = $("f-agg-fixed").checked ? numberOrText($("f-agg-value").value) : "auto";
+  body.seed = numberOrText($("f-seed").value);
+  body.duration_s = numberOrText($("f-duration").value);
+  return body;
+}
+
+// What the user typed, as a number when it is one; otherwise as typed, so the API names
+// the field at fault instead of the page guessing.
+function numberOrText(s) {
+  const t = String(s).trim();
+  if (t !== "" && Number.isFinite(Number(t))) return Number(t);
+  return t === "" ? null : t;
+}
+
+async function launch(ev) {
+  ev.preventDefault();
+  const err = $("launch-error");
+  showError(err, null);
+  for (const i of document.querySelectorAll("#launch-form [aria-invalid]")) i.removeAttribute("aria-invalid");
+  try {
+    const accepted = await api("/api/runs", {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      body: JSON.stringify(formRequest()),
+    });
+    await refreshRuns();
+    follow(accepted.id);
+  } catch (e) {
+    showError(err, e);
+    const byField = { seed: "f-seed", scenario: "f-scenario", controller: "f-controller",
+      world: "f-world", duration_s: "f-duration", aggressiveness: "f-agg-value" };
+    if (e.field && byField[e.field]) $(byField[e.field]).setAttribute("aria-invalid", "true");
+  }
+}
+
+function setFlag(id, on, label) {
+  const f = $(id);
+  f.classList.toggle("on", !!on);
+  if (label) f.textContent = label;
+}
+
+function showProgress(p) {
+  const frac = p.total_steps ? Math.min(1, (p.step + 1) / p.total_steps) : 0;
+  $("live-progress").value = frac;
+  $("live-text").textContent = `step ${p.step + 1} of ${p.total_steps}, t = ${fmt(p.t)} s (${Math.round(frac * 100)} %)`;
+  setFlag("flag-intention", p.lc_intention);
+  setFlag("flag-safety", p.lc_safety);
+  setFlag("flag-decision", p.decision === "lane_change", p.decision);
+}
+
+async function finished(id, f) {
+  stopLive();
+  $("live-status").textContent = `finished: ${f.status}${f.error ? " (" + f.error + ")" : ""}`;
+  if (f.status === "succeeded") $("live-progress").value = 1;
+  await refreshRuns();
+  if (f.status === "succeeded") await openRun(id);
+}
+
+function stopLive() {
+  if (state.live) {
+    if (state.live.es) state.live.es.close();
+    if (state.live.timer) clearInterval(state.live.timer);
+  }
+  state.live = null;
+}
+
+/** The live view of a queued or running run: the event stream (or, with a token, which
+ * EventSource cannot send, polling). */
+function follow(id) {
+  stopLive();
+  $("live").hidden = false;
+  $("live-id").textContent = id;
+  $("live-progress").value = 0;
+  $("live-text").textContent = "queued";
+  $("live-status").textContent = "running";
+  setFlag("flag-intention", false);
+  setFlag("flag-safety", false);
+  setFlag("flag-decision", false, "lane_keep");
+  const live = { id };
+  state.live = live;
+  const poll = () => {
+    live.timer = setInterval(async () => {
+      try {
+        const r = await api(`/api/runs/${id}`);
+        if (r.progress) showProgress(r.progress);
+        if (!["queued", "running"].includes(r.status)) await finished(id, r);
+      } catch (e) { showError($("global-error"), e); }
+    }, 500);
+  };
+  if ($("token").value.trim()) { poll(); return; }
+  const es = new EventSource(`/api/runs/${id}/events`);
+  live.es = es;
+  es.addEventListener("progress", (e) => showProgress(JSON.parse(e.data)));
+  es.addEventListener("status", (e) => finished(id, JSON.parse(e.data)));
+  es.onerror = () => {
+    if (state.live !== live) return;
+    es.close();
+    live.es = null;
+    poll();
+  };
+}
+
+// ---------------------------------------------------------------------------------------
+// A finished run: its figures
+
+async function openRun(id) {
+  const view = await api(`/api/runs/${id}`).catch((e) => { showError($("global-error"), e); return null; });
+  if (!view) return;
+  for (const li of document.querySelectorAll("#run-list li")) li.classList.toggle("selected", li.dataset.id === id);
+  if (view.status === "queued" || view.status === "running") { follow(id); return; }
+  stopPlay();
+  $("run").hidden = false;
+  $("run-id").textContent = id;
+  if (view.status !== "succeeded") {
+    state.run = null;
+    for (const s of document.querySelectorAll("#run svg")) clear(s);
+    $("run-summary").textContent = `${view.status}: ${view.error || "no trace"}`;
+    return;
+  }
+  let series;
+  try {
+    series = await api(`/api/runs/${id}/series?fields=${RUN_FIELDS.join(",")}&max_points=${MAX_POINTS}`);
+  } catch (e) {
+    $("run-summary").textContent = "";
+    showError($("global-error"), e);
+    return;
+  }
+  const t = series.fields.t;
+  const n = series.steps;
+  const dt = t.length > 1 ? (t[t.length - 1] - t[0]) / (series.indices[series.indices.length - 1] - series.indices[0]) : 0.05;
+  const maxLane = Math.max(0, ...series.fields.lane.filter((v) => v !== null));
+  state.run = { view, series, frames: new Map(), steps: n, dt, t0: t[0], maxLane, pending: null };
+  const s = view.summary || {};
+  $("run-summary").textContent =
+    `${runLabel(view)} — ${n} steps; rho_e ${fmt(s.rho_e, 4)} (${s.level || "-"}), ${s.decision || "-"}; ` +
+    `intention ${fmt(s.t_intention)} s at x = ${fmt(s.x_intention, 1)} m; lane change done ${fmt(s.t_lane_change_done)} s; ` +
+    `min gap ${fmt(s.min_gap_m)} m; collisions ${s.collisions}`;
+  const slider = $("slider");
+  slider.max = Math.max(0, n - 1);
+  const intention = series.indices[series.fields.lc_intention.findIndex((v) => v === 1)];
+  slider.value = intention !== undefined ? intention : 0;
+  drawSeriesFigures();
+  await showInstant(+slider.value);
+}
+
+function timeOf(index) {
+  const r = state.run;
+  return r.t0 + index * r.dt;
+}
+
+async function frameAt(index) {
+  const r = state.run;
+  if (r.frames.has(index)) return r.frames.get(index);
+  const from = timeOf(Math.max(0, index - 10)) - r.dt / 2;
+  const to = timeOf(index + FRAME_WINDOW) + r.dt / 2;
+  const id = r.view.id;
+  const got = await api(`/api/runs/${id}/frames?from=${from}&to=${to}&limit=${FRAME_WINDOW + 20}`);
+  if (state.run !== r) return null;
+  got.frames.forEach((f, k) => r.frames.set(got.first_index + k, f));
+  // Keep the cache bounded on long runs.
+  if (r.frames.size > 4000) {
+    for (const k of r.frames.keys()) if (Math.abs(k - index) > 2000) r.frames.delete(k);
+  }
+  return r.frames.get(index) || null;
+}
+
+async function showInstant(index) {
+  const r = state.run;
+  if (!r) return;
+  let step;
+  try {
+    step = await frameAt(index);
+  } catch (e) { showError($("global-error"), e); return; }
+  if (!step || state.run !== r) return;
+  $("slider-time").textContent = `${fmt(step.t)} s`;
+  drawReplay(step);
+  drawFig8(step);
+  for (const id of ["fig-9-time", "fig-9-speed", "fig-u", "fig-gaps", "fig-plc"]) cursor(id, step.t);
+  cursor("fig-9-x", step.ego.x);
+}
+
+/** A vertical line at the slider's instant on a time (or x) plot. */
+function cursor(svgId, v) {
+  const svg = $(svgId);
+  const plot = svg.querySelector("g.plot");
+  if (!plot) return;
+  let line = plot.querySelector("line.cursor");
+  const x0 = +plot.dataset.x0, x1 = +plot.dataset.x1;
+  const px = +plot.dataset.left + ((v - x0) / (x1 - x0)) * +plot.dataset.width;
+  if (!line) line = el("line", { class: "cursor", stroke: "#e8542f", "stroke-width": 1, "stroke-dasharray": "3 3" }, plot);
+  line.setAttribute("x1", px); line.setAttribute("x2", px);
+  line.setAttribute("y1", plot.dataset.top); line.setAttribute("y2", +plot.dataset.top + +plot.dataset.height);
+}
+
+function laneYRange(lanes) {
+  let lo = Infinity, hi = -Infinity;
+  for (const l of lanes) for (const p of l.shape.map(pt)) {
+    lo = Math.min(lo, p.y - l.width / 2); hi = Math.max(hi, p.y + l.width / 2);
+  }
+  return [lo - 0.5, hi + 0.5];
+}
+
+function drawReplay(step) {
+  const svg = $("fig-replay");
+  const { W, H } = viewSize(svg);
+  const r = state.run;
+  const lanesAll = roadLanes(r.view, [step.ego.x - 200, step.ego.x + 400]);
+  const [y0, y1] = laneYRange(lanesAll);
+  // Equal scales on x and y: the window follows the ego.
+  const plotW = W - 72, plotH = H - 56;
+  const span = (plotW / plotH) * (y1 - y0);
+  const x0 = step.ego.x - span * 0.3;
+  const f = frame(svg, { xDomain: [x0, x0 + span], yDomain: [y0, y1], title: `Replay at t = ${fmt(step.t)} s`,
+    xLabel: "x (m)", yLabel: "y (m)", yTicks: 3 });
+  drawRoad(f, lanesAll);
+  drawCorridor(f, step);
+  drawTriangles(f, step);
+  drawVehicles(f, step);
+}
+
+function drawFig8(step) {
+  const r = state.run;
+  const xs = r.series.fields.x, ys = r.series.fields.y;
+  const xr = extent(xs.concat((step.others || []).map((o) => o.x)), 0.03);
+  const lanes = roadLanes(r.view, xr);
+  const f = frame($("fig-8"), { xDomain: xr, yDomain: laneYRange(lanes),
+    title: `Fig. 8: the ego's trajectory, the vehicles and the corridor at t = ${fmt(step.t)} s`,
+    xLabel: "x (m)", yLabel: "y (m)", yTicks: 4 });
+  drawRoad(f, lanes);
+  drawTriangles(f, step);
+  drawCorridor(f, step);
+  const traj = polyline(f, "trajectory", xs, ys, "#1f5fbf", { "stroke-width": 1.8 });
+  traj.setAttribute("data-kind", "trajectory");
+  drawVehicles(f, step);
+  legend(f, [{ name: "ego trajectory", color: "#1f5fbf" }, { name: "corridor", color: "#2e8b57" }]);
+}
+
+function drawSeriesFigures() {
+  const r = state.run;
+  const F = r.series.fields;
+  const t = F.t, x = F.x;
+  const flag = (v, off) => v.map((a) => (a === null ? null : a * 0.8 + off));
+  const flags = (xs, svgId, xLabel, title) => {
+    const f = lineChart($(svgId), {
+      title, xLabel, yLabel: "flag", yDomain: [-0.2, 3.0], yTicks: 3,
+      yTickFormat: () => "",
+      series: [
+        { name: "lk_safety", label: "LK_safety", x: xs, y: flag(F.lk_safety, 0), color: COLORS[2] },
+        { name: "lc_safety", label: "LC_safety", x: xs, y: flag(F.lc_safety, 1), color: COLORS[1] },
+        { name: "lc_intention", label: "LC_intention", x: xs, y: flag(F.lc_intention, 2), color: COLORS[0] },
+      ],
+    });
+    for (const [off, name] of [[0, "LK_safety"], [1, "LC_safety"], [2, "LC_intention"]]) {
+      text(f.svg, f.m.l + 4, f.sy(off + 0.8) - 3, name, { style: "font-size:10px" });
+    }
+  };
+  flags(t, "fig-9-time", "t (s)", "Fig. 9: LC_intention, LC_safety, LK_safety over time");
+  flags(x, "fig-9-x", "x (m)", "Fig. 9: the same flags over the ego's longitudinal position");
+  lineChart($("fig-9-speed"), {
+    title: "Fig. 9: the ego's speed against the target speed (the preceding car's; the trace has no v_target)",
+    xLabel: "t (s)", yLabel: "m/s",
+    series: [
+      { name: "vx", label: "ego v_x", x: t, y: F.vx },
+      { name: "v_preceding", label: "target (preceding car)", x: t, y: F.v_preceding, dash: "5 3" },
+    ],
+  });
+  lineChart($("fig-u"), {
+    title: "U (Eq. 3) against the thresholds U_B (Eq. 4) and U_C (Eq. 5)", xLabel: "t (s)", yLabel: "U",
+    series: [
+      { name: "u", label: "U", x: t, y: F.u },
+      { name: "u_b", label: "U_B", x: t, y: F.u_b, dash: "5 3" },
+      { name: "u_c", label: "U_C", x: t, y: F.u_c, dash: "2 3" },
+    ],
+  });
+  lineChart($("fig-gaps"), {
+    title: "Critical gaps G_l, G_f (Eq. 6) against the real lead and lag gaps", xLabel: "t (s)", yLabel: "m",
+    series: [
+      { name: "g_l", label: "G_l", x: t, y: F.g_l, dash: "5 3", color: COLORS[0] },
+      { name: "gap_lead", label: "lead gap", x: t, y: F.gap_lead, color: COLORS[0] },
+      { name: "g_f", label: "G_f", x: t, y: F.g_f, dash: "5 3", color: COLORS[1] },
+      { name: "gap_lag", label: "lag gap", x: t, y: F.gap_lag, color: COLORS[1] },
+    ],
+  });
+  lineChart($("fig-plc"), {
+    title: "P(LC) (Eq. 7); the lane change is judged safe above 0.5", xLabel: "t (s)", yLabel: "P(LC)",
+    yDomain: [0, 1.05],
+    series: [
+      { name: "p_lc", label: "P(LC)", x: t, y: F.p_lc },
+      { name: "half", label: "0.5", x: [t[0], t[t.length - 1]], y: [0.5, 0.5], dash: "2 3", color: "#999" },
+    ],
+  });
+}
+
+// Playback: one step per period of the trace, in real time.
+function stopPlay() {
+  if (state.playing) clearInterval(state.playing);
+  state.playing = null;
+  $("play").textContent = "Play";
+}
+
+function togglePlay() {
+  if (state.playing) { stopPlay(); return; }
+  if (!state.run) return;
+  const slider = $("slider");
+  if (+slider.value >= +slider.max) slider.value = 0;
+  $("play").textContent = "Pause";
+  let busy = false;
+  state.playing = setInterval(async () => {
+    if (busy) return;
+    busy = true;
+    const next = Math.min(+slider.max, +slider.value + 1);
+    slider.value = next;
+    await showInstant(next);
+    busy = false;
+    if (next >= +slider.max) stopPlay();
+  }, Math.max(20, (state.run.dt || 0.05) * 1000));
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 10: two runs
+
+function fillCompareSelects() {
+  const done = state.runs.filter((r) => r.status === "succeeded");
+  for (const [id, pick] of [["cmp-a", 0], ["cmp-b", 1]]) {
+    const sel = $(id);
+    const keep = sel.value;
+    sel.innerHTML = "";
+    for (const r of done) {
+      const o = document.createElement("option");
+      o.value = r.id; o.textContent = `${runLabel(r)} (${r.id.slice(0, 7)})`;
+      sel.appendChild(o);
+    }
+    if (keep && done.some((r) => r.id === keep)) sel.value = keep;
+    else if (done[pick]) sel.value = done[pick].id;
+  }
+}
+
+async function compare(ev) {
+  ev.preventDefault();
+  const a = $("cmp-a").value, b = $("cmp-b").value;
+  const err = $("compare-error");
+  showError(err, null);
+  if (!a || !b) { showError(err, new Error("pick two finished runs")); return; }
+  try {
+    const q = "fields=t,x,y,r&max_points=" + MAX_POINTS;
+    const [sa, sb] = await Promise.all([api(`/api/runs/${a}/series?${q}`), api(`/api/runs/${b}/series?${q}`)]);
+    const label = (id) => { const r = state.runs.find((x) => x.id === id); return r ? `${r.request.controller} (${id.slice(0, 7)})` : id; };
+    $("compare-figures").hidden = false;
+    lineChart($("fig-10-y"), {
+      title: "Fig. 10: trajectories y(x)", xLabel: "x (m)", yLabel: "y (m)",
+      series: [{ name: "A", label: "A: " + label(a), x: sa.fields.x, y: sa.fields.y },
+               { name: "B", label: "B: " + label(b), x: sb.fields.x, y: sb.fields.y, dash: "5 3" }],
+    });
+    lineChart($("fig-10-r"), {
+      title: "Fig. 10: yaw rate r(t)", xLabel: "t (s)", yLabel: "r (rad/s)",
+      series: [{ name: "A", label: "A: " + label(a), x: sa.fields.t, y: sa.fields.r },
+               { name: "B", label: "B: " + label(b), x: sb.fields.t, y: sb.fields.r, dash: "5 3" }],
+    });
+    $("fig-10-note").textContent = "The repulsive force along the path is not in the trace, so it is not drawn.";
+  } catch (e) { showError(err, e); }
+}
+
+// ---------------------------------------------------------------------------------------
+// Sweeps
+
+const SWEEP_METRICS = ["rho_e", "t_intention", "x_intention", "t_decision", "t_lane_departure",
+  "t_lane_change_done", "collisions", "min_gap_m", "min_ttc_s", "max_abs_yaw_rate",
+  "max_abs_yaw_accel", "max_abs_lat_accel", "controller_fallbacks"];
+const SWEEP_COLUMNS = ["id", "status", "scenario", "controller", "aggressiveness", "seed", "decision"]
+  .concat(SWEEP_METRICS);
+
+async function refreshSweeps() {
+  let list;
+  try { list = await api("/api/sweeps?limit=50"); } catch (e) { showError($("global-error"), e); return; }
+  const ul = $("sweep-list");
+  ul.innerHTML = "";
+  for (const s of list.sweeps) {
+    const li = document.createElement("li");
+    li.dataset.id = s.id;
+    li.tabIndex = 0;
+    li.textContent = `${s.id.slice(0, 9)} · ${s.finished}/${s.total} finished · ${(s.request.scenarios || []).join(", ")}`;
+    li.addEventListener("click", () => openSweep(s.id));
+    li.addEventListener("keydown", (e) => { if (e.key === "Enter") openSweep(s.id); });
+    ul.appendChild(li);
+  }
+}
+
+function sweepValue(row, col) {
+  if (["id", "status", "scenario", "controller", "aggressiveness", "seed"].includes(col)) return row[col];
+  return row.summary ? row.summary[col] : null;
+}
+
+async function openSweep(id) {
+  let sweep;
+  try { sweep = await api(`/api/sweeps/${id}`); } catch (e) { showError($("global-error"), e); return; }
+  state.sweep = { view: sweep, sort: { col: "seed", dir: 1 } };
+  $("sweep").hidden = false;
+  $("sweep-id").textContent = id;
+  const a = sweep.aggregates;
+  $("sweep-counts").textContent = `${sweep.finished} of ${sweep.total} finished; ` +
+    Object.entries(sweep.counts).filter(([, n]) => n).map(([k, n]) => `${k} ${n}`).join(", ") +
+    `; lane changes ${a.lane_changes}, collisions ${a.collisions}, min gap mean ${fmt(a.min_gap_m.mean)} m`;
+  const sel = $("sweep-metric");
+  if (!sel.options.length) for (const m of SWEEP_METRICS) {
+    const o = document.createElement("option"); o.value = m; o.textContent = m; sel.appendChild(o);
+  }
+  if (!sel.value) sel.value = "min_gap_m";
+  drawSweep();
+}
+
+function drawSweep() {
+  const s = state.sweep;
+  if (!s) return;
+  const { col, dir } = s.sort;
+  const rows = s.view.runs.slice().sort((a, b) => {
+    const va = sweepValue(a, col), vb = sweepValue(b, col);
+    if (va === vb) return 0;
+    if (va === null || va === undefined) return 1;
+    if (vb === null || vb === undefined) return -1;
+    return (va < vb ? -1 : 1) * dir;
+  });
+  const table = $("sweep-table");
+  const thead = table.tHead, tbody = table.tBodies[0];
+  thead.innerHTML = ""; tbody.innerHTML = "";
+  const tr = thead.insertRow();
+  for (const c of SWEEP_COLUMNS) {
+    const th = document.createElement("th");
+    th.textContent = c; th.scope = "col"; th.tabIndex = 0;
+    if (c === col) th.setAttribute("aria-sort", dir > 0 ? "ascending" : "descending");
+    const sortBy = () => { s.sort = { col: c, dir: c === col ? -dir : 1 }; drawSweep(); };
+    th.addEventListener("click", sortBy);
+    th.addEventListener("keydown", (e) => { if (e.key === "Enter") sortBy(); });
+    tr.appendChild(th);
+  }
+  for (const r of rows) {
+    const row = tbody.insertRow();
+    for (const c of SWEEP_COLUMNS) {
+      const v = sweepValue(r, c);
+      const td = row.insertCell();
+      td.textContent = typeof v === "number" && !Number.isInteger(v) ? v.toFixed(3) : (v === null || v === undefined ? "-" : String(v));
+      if (c === "id") { td.style.cursor = "pointer"; td.addEventListener("click", () => openRun(r.id)); }
+    }
+  }
+  const metric = $("sweep-metric").value;
+  const xs = rows.map((_, i) => i + 1);
+  const ys = rows.map((r) => { const v = sweepValue(r, metric); return typeof v === "number" ? v : null; });
+  const f = lineChart($("fig-sweep"), {
+    title: `${metric} across the sweep's runs (in the table's order, sorted by ${col})`,
+    xLabel: "run (row of the table)", yLabel: metric, xDomain: [0.5, Math.max(1.5, rows.length + 0.5)],
+    series: [{ name: metric, x: xs, y: ys }],
+  });
+  const g = f.plot.querySelector("g.series");
+  xs.forEach((x, i) => { if (ys[i] !== null) el("circle", { cx: f.sx(x), cy: f.sy(ys[i]), r: 3, fill: COLORS[0] }, g); });
+}
+
+// ---------------------------------------------------------------------------------------
+
+function wire() {
+  $("launch-form").addEventListener("submit", launch);
+  for (const r of document.querySelectorAll("input[name=agg-mode]")) {
+    r.addEventListener("change", () => { $("f-agg-value").disabled = !$("f-agg-fixed").checked; });
+  }
+  $("runs-refresh").addEventListener("click", refreshRuns);
+  $("sweeps-refresh").addEventListener("click", refreshSweeps);
+  $("slider").addEventListener("input", (e) => showInstant(+e.target.value));
+  $("play").addEventListener("click", togglePlay);
+  $("compare-form").addEventListener("submit", compare);
+  $("sweep-metric").addEventListener("change", drawSweep);
+  const saved = sessionStorage.getItem("lcsim-token");
+  if (saved) $("token").value = saved;
+  $("token").addEventListener("change", () => {
+    sessionStorage.setItem("lcsim-token", $("token").value.trim());
+    init();
+  });
+}
+
+async function init() {
+  try {
+    await loadScenarios();
+    showError($("global-error"), null);
+  } catch (e) { showError($("global-error"), e); }
+  await refreshRuns();
+  await refreshSweeps();
+  document.body.dataset.ready = "true";
+}
+
+wire();
+init();
+// The list follows runs started elsewhere (other tabs, sweeps, curl).
+setInterval(() => { if (!document.hidden) refreshRuns(); }, 5000);
