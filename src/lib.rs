@@ -9,7 +9,8 @@
 //! - [`world`]: the `World` trait, the drivers, the one simulation loop, the constant-speed world;
 //! - `sumo` (feature `sumo`): SUMO as a world, through libsumo in worker processes;
 //! - [`run`]: the run request shared by the CLI and the API, and its execution;
-//! - `server`: the REST/JSON API over SQLite.
+//! - `server`: the REST/JSON API over SQLite, and the web page;
+//! - [`plot`]: the paper's figures of a `result.json` as SVG files (`lcsim plot`).
 #![warn(missing_docs)]
 
 pub mod confine;
@@ -18,6 +19,7 @@ pub mod geometry;
 pub mod motion;
 pub mod params;
 pub mod pilot;
+pub mod plot;
 pub mod record;
 pub mod run;
 pub mod server;

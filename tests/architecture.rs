@@ -32,6 +32,7 @@ const LAYERS: &[&[&str]] = &[
     &["sumo"],
     &["run"],
     &["server"],
+    &["plot"],
     &["cli"],
 ];
 

@@ -595,7 +595,7 @@ function drawSeriesFigures() {
   const flag = (v, off) => v.map((a) => (a === null ? null : a * 0.8 + off));
   const flags = (xs, svgId, xLabel, title) => {
     const f = lineChart($(svgId), {
-      title, xLabel, yLabel: "flag", yDomain: [-0.2, 3.0], yTicks: 3,
+      title, xLabel, yLabel: "flag", yDomain: [-0.2, 3.4], yTicks: 3,
       yTickFormat: () => "",
       series: [
         { name: "lk_safety", label: "LK_safety", x: xs, y: flag(F.lk_safety, 0), color: COLORS[2] },

@@ -5,6 +5,7 @@
 mod common;
 mod estimate;
 mod params_cmd;
+mod plot;
 mod run;
 mod serve;
 
@@ -36,8 +37,11 @@ pub enum Command {
     #[cfg(feature = "sumo")]
     #[command(hide = true)]
     Worker,
-    /// Run the REST/JSON co-simulation server (runs, sweeps, results, live progress).
+    /// Run the REST/JSON co-simulation server and its web page (runs, sweeps, results,
+    /// live progress, figures).
     Serve(serve::ServeArgs),
+    /// Write the paper's figures of a run (result.json) as SVG files.
+    Plot(plot::PlotArgs),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -51,6 +55,7 @@ pub fn main() -> ExitCode {
         #[cfg(feature = "sumo")]
         Command::Worker => return lcsim::sumo::worker::worker_main(),
         Command::Serve(args) => serve::run(args),
+        Command::Plot(args) => plot::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,580 @@
+//! `lcsim plot`: the paper's figures of a run (and of two runs compared) as SVG files,
+//! drawn with `plotters` from a `result.json` ([`crate::record::RunResult`]). The same
+//! figures as the web page: replay snapshots, Fig. 8 (trajectory, vehicles, corridor),
+//! Fig. 9 (flags over time and x, speed), the decision quantities, Fig. 10 (two runs).
+//!
+//! I/O (reads and writes files), so it sits above `record`; it uses only `record` and
+//! `params`.
+
+use crate::params::Network;
+use crate::record::series::field_value;
+use crate::record::{CorridorSample, RunResult, TraceStep};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// Why the figures could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The result file could not be read or parsed (the user's to fix).
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        message: String,
+    },
+    /// Writing or drawing failed.
+    #[error("{0}")]
+    Output(String),
+}
+
+/// One lane of the road as drawn: SUMO's lane shape in the run's frame, or a straight lane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaneShape {
+    /// The lane's id.
+    pub id: String,
+    /// 0 = rightmost.
+    pub index: usize,
+    /// Width (m).
+    pub width: f64,
+    /// The centre line's points (m).
+    pub shape: Vec<(f64, f64)>,
+}
+
+/// A run as `lcsim plot` draws it: the result, the road's lanes (from `road.lanes` when
+/// the file has them) and, per step, the constrained Delaunay triangles when the trace
+/// holds them (`triangles` or `channel` in a step).
+pub struct PlotRun {
+    /// The result.
+    pub result: RunResult,
+    /// The road's lanes, if the file has them.
+    pub road: Option<Vec<LaneShape>>,
+    /// Per step, its triangles (empty when the trace has none).
+    pub triangles: Vec<Vec<[(f64, f64); 3]>>,
+}
+
+fn point(v: &Value) -> Option<(f64, f64)> {
+    match v {
+        Value::Array(a) if a.len() >= 2 => Some((a[0].as_f64()?, a[1].as_f64()?)),
+        Value::Object(o) => Some((o.get("x")?.as_f64()?, o.get("y")?.as_f64()?)),
+        _ => None,
+    }
+}
+
+fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
+    let list = step.get("triangles").or_else(|| {
+        step.get("channel")
+            .map(|c| c.get("triangles").unwrap_or(c))
+    });
+    let Some(Value::Array(list)) = list else {
+        return Vec::new();
+    };
+    list.iter()
+        .filter_map(|t| {
+            let ps: Vec<(f64, f64)> = match t {
+                Value::Array(a) => a.iter().filter_map(point).collect(),
+                Value::Object(o) => ["a", "b", "c"]
+                    .iter()
+                    .filter_map(|k| o.get(*k).and_then(point))
+                    .collect(),
+                _ => Vec::new(),
+            };
+            (ps.len() == 3).then(|| [ps[0], ps[1], ps[2]])
+        })
+        .collect()
+}
+
+fn road_of(v: &Value) -> Option<Vec<LaneShape>> {
+    let lanes = v.get("road")?.get("lanes")?.as_array()?;
+    let out: Vec<LaneShape> = lanes
+        .iter()
+        .filter_map(|l| {
+            Some(LaneShape {
+                id: l.get("id")?.as_str()?.to_string(),
+                index: l.get("index")?.as_u64()? as usize,
+                width: l.get("width")?.as_f64()?,
+                shape: l.get("shape")?.as_array()?.iter().filter_map(point).collect(),
+            })
+        })
+        .collect();
+    (!out.is_empty()).then_some(out)
+}
+
+impl PlotRun {
+    /// Parse a `result.json`.
+    pub fn from_json(text: &str) -> Result<PlotRun, String> {
+        let value: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let road = road_of(&value);
+        let triangles = value
+            .get("trace")
+            .and_then(Value::as_array)
+            .map(|steps| steps.iter().map(triangles_of).collect())
+            .unwrap_or_default();
+        let result: RunResult = serde_json::from_value(value).map_err(|e| e.to_string())?;
+        Ok(PlotRun {
+            result,
+            road,
+            triangles,
+        })
+    }
+
+    /// Read and parse a `result.json`.
+    pub fn load(path: &Path) -> Result<PlotRun, PlotError> {
+        let input = |message: String| PlotError::Input {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| input(e.to_string()))?;
+        let run = Self::from_json(&text).map_err(input)?;
+        if run.result.trace.is_empty() {
+            return Err(input("the trace is empty".into()));
+        }
+        Ok(run)
+    }
+
+    /// The road's lanes: `road.lanes` when the file has them, otherwise the straight
+    /// lanes of the scenario's network (lane 0 centred on y = 0), spanning `x`.
+    pub fn lanes(&self, x: (f64, f64)) -> Vec<LaneShape> {
+        if let Some(road) = &self.road {
+            return road.clone();
+        }
+        let network = if self.result.scenario.contains("three-lane") {
+            Network::ThreeLane
+        } else {
+            Network::TwoLane
+        };
+        let seen = self
+            .result
+            .trace
+            .iter()
+            .flat_map(|s| s.others.iter().map(|o| o.lane).chain([s.ego.lane]))
+            .max()
+            .unwrap_or(0);
+        let w = network.lane_width();
+        (0..network.lane_count().max(seen + 1))
+            .map(|i| LaneShape {
+                id: format!("lane_{i}"),
+                index: i,
+                width: w,
+                shape: vec![(x.0, i as f64 * w), (x.1, i as f64 * w)],
+            })
+            .collect()
+    }
+
+    /// The instants the snapshots show: start, intention, lane departure, lane change
+    /// done (or the end), as step indices.
+    pub fn instants(&self) -> Vec<usize> {
+        let trace = &self.result.trace;
+        let s = &self.result.summary;
+        let at = |t: Option<f64>| {
+            t.map(|t| trace.partition_point(|st| st.t < t - 1e-9).min(trace.len() - 1))
+        };
+        let mut out = vec![0];
+        out.extend(at(s.t_intention));
+        out.extend(at(s.t_lane_departure));
+        out.push(at(s.t_lane_change_done).unwrap_or(trace.len() - 1));
+        out.dedup();
+        out
+    }
+}
+
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn out_err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Output(e.to_string())
+}
+
+const BLUE: RGBColor = RGBColor(31, 95, 191);
+const ORANGE: RGBColor = RGBColor(210, 85, 58);
+const GREEN: RGBColor = RGBColor(46, 139, 87);
+const GREY: RGBColor = RGBColor(138, 148, 166);
+const EGO: RGBColor = RGBColor(232, 84, 47);
+const ROAD: RGBColor = RGBColor(201, 206, 214);
+
+fn extent(values: impl IntoIterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.into_iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-9 {
+        lo -= 0.5;
+        hi += 0.5;
+    }
+    let p = (hi - lo) * pad;
+    (lo - p, hi + p)
+}
+
+fn chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    x: (f64, f64),
+    y: (f64, f64),
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, 'b>, PlotError> {
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 15))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(48)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(out_err)?;
+    c.configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(out_err)?;
+    Ok(c)
+}
+
+/// A named line through the points, broken where a sample is missing (`None`), with one
+/// legend entry.
+fn line(
+    c: &mut Chart<'_, '_>,
+    name: &str,
+    points: Vec<Option<(f64, f64)>>,
+    color: RGBColor,
+) -> Result<(), PlotError> {
+    let segments: Vec<Vec<(f64, f64)>> = points
+        .split(Option::is_none)
+        .map(|s| s.iter().flatten().copied().collect::<Vec<_>>())
+        .filter(|s| !s.is_empty())
+        .collect();
+    for (k, seg) in segments.into_iter().enumerate() {
+        let drawn = c
+            .draw_series(LineSeries::new(seg, color.stroke_width(2)))
+            .map_err(out_err)?;
+        if k == 0 {
+            drawn.label(name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+            });
+        }
+    }
+    Ok(())
+}
+
+fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>) -> Result<(), PlotError> {
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(out_err)
+}
+
+/// (x, y) of every step; `None` where the step lacks either.
+fn pairs(trace: &[TraceStep], x: &str, y: &str) -> Vec<Option<(f64, f64)>> {
+    trace
+        .iter()
+        .map(|s| Some((field_value(s, x)?, field_value(s, y)?)))
+        .collect()
+}
+
+fn corners(x: f64, y: f64, psi: f64, length: f64, width: f64) -> Vec<(f64, f64)> {
+    let (s, c) = psi.sin_cos();
+    [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)]
+        .iter()
+        .map(|(a, b)| {
+            let (dx, dy) = (a * length / 2.0, b * width / 2.0);
+            (x + dx * c - dy * s, y + dx * s + dy * c)
+        })
+        .collect()
+}
+
+fn lane_y_range(lanes: &[LaneShape]) -> (f64, f64) {
+    let lo = lanes
+        .iter()
+        .flat_map(|l| l.shape.iter().map(move |p| p.1 - l.width / 2.0))
+        .fold(f64::INFINITY, f64::min);
+    let hi = lanes
+        .iter()
+        .flat_map(|l| l.shape.iter().map(move |p| p.1 + l.width / 2.0))
+        .fold(f64::NEG_INFINITY, f64::max);
+    (lo - 0.5, hi + 0.5)
+}
+
+/// The road, the corridor and triangles of `step`, and every vehicle at `step`.
+fn scene(
+    c: &mut Chart<'_, '_>,
+    lanes: &[LaneShape],
+    step: &TraceStep,
+    triangles: &[[(f64, f64); 3]],
+    px_per_m_y: f64,
+) -> Result<(), PlotError> {
+    for l in lanes {
+        let w = (l.width * px_per_m_y - 1.0).max(1.0) as u32;
+        c.draw_series(std::iter::once(PathElement::new(
+            l.shape.clone(),
+            ROAD.stroke_width(w),
+        )))
+        .map_err(out_err)?;
+    }
+    for t in triangles {
+        c.draw_series(std::iter::once(Polygon::new(
+            t.to_vec(),
+            RGBColor(108, 123, 209).mix(0.15),
+        )))
+        .map_err(out_err)?;
+    }
+    if let Some(CorridorSample { x, lower, upper }) = &step.corridor {
+        let mut area: Vec<(f64, f64)> = x.iter().copied().zip(upper.iter().copied()).collect();
+        area.extend(x.iter().copied().zip(lower.iter().copied()).rev());
+        c.draw_series(std::iter::once(Polygon::new(area, GREEN.mix(0.18))))
+            .map_err(out_err)?;
+        line(
+            c,
+            "corridor boundary",
+            x.iter().copied().zip(upper.iter().copied()).map(Some).collect(),
+            GREEN,
+        )?;
+        c.draw_series(LineSeries::new(
+            x.iter().copied().zip(lower.iter().copied()),
+            GREEN.stroke_width(2),
+        ))
+        .map_err(out_err)?;
+    }
+    for o in &step.others {
+        c.draw_series(std::iter::once(Polygon::new(
+            corners(o.x, o.y, o.psi, o.length, o.width),
+            GREY.filled(),
+        )))
+        .map_err(out_err)?;
+    }
+    let e = &step.ego;
+    c.draw_series(std::iter::once(Polygon::new(
+        corners(e.state.x, e.state.y, e.state.psi, e.length, e.width),
+        EGO.filled(),
+    )))
+    .map_err(out_err)?;
+    Ok(())
+}
+
+const WIDTH: u32 = 1000;
+
+/// Replay snapshots at [`PlotRun::instants`]: the road, the vehicles, the corridor.
+pub fn replay_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
+    let trace = &run.result.trace;
+    let instants = run.instants();
+    let panel_h = 190;
+    let root = SVGBackend::new(path, (WIDTH, panel_h * instants.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(out_err)?;
+    for (area, &i) in root
+        .split_evenly((instants.len(), 1))
+        .iter()
+        .zip(&instants)
+    {
+        let step = &trace[i];
+        let lanes = run.lanes((step.ego.state.x - 200.0, step.ego.state.x + 400.0));
+        let y = lane_y_range(&lanes);
+        // Equal scales on both axes: the window follows the ego.
+        let (plot_w, plot_h) = ((WIDTH - 70) as f64, (panel_h - 70) as f64);
+        let span = plot_w / plot_h * (y.1 - y.0);
+        let x0 = step.ego.state.x - 0.3 * span;
+        let mut c = chart(
+            area,
+            &format!("Replay at t = {:.2} s", step.t),
+            (x0, x0 + span),
+            y,
+            "x (m)",
+            "y (m)",
+        )?;
+        let tri = run.triangles.get(i).map(Vec::as_slice).unwrap_or(&[]);
+        scene(&mut c, &lanes, step, tri, plot_h / (y.1 - y.0))?;
+    }
+    root.present().map_err(out_err)
+}
+
+/// Fig. 8: the road over the whole run, the ego's trajectory (one point per step), the
+/// vehicles, the corridor and its boundary (and the triangles when the trace has them) at
+/// step `at`.
+pub fn fig8_svg(run: &PlotRun, at: usize, path: &Path) -> Result<(), PlotError> {
+    let trace = &run.result.trace;
+    let step = &trace[at.min(trace.len() - 1)];
+    let traj = pairs(trace, "x", "y");
+    let x = extent(
+        traj.iter()
+            .flatten()
+            .map(|p| p.0)
+            .chain(step.others.iter().map(|o| o.x)),
+        0.03,
+    );
+    let lanes = run.lanes(x);
+    let y = lane_y_range(&lanes);
+    let h = 320;
+    let root = SVGBackend::new(path, (WIDTH, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(out_err)?;
+    let mut c = chart(
+        &root,
+        &format!(
+            "Fig. 8: trajectory, vehicles and the safe corridor at t = {:.2} s",
+            step.t
+        ),
+        x,
+        y,
+        "x (m)",
+        "y (m)",
+    )?;
+    let tri = run.triangles.get(at).map(Vec::as_slice).unwrap_or(&[]);
+    scene(&mut c, &lanes, step, tri, (h - 80) as f64 / (y.1 - y.0))?;
+    line(&mut c, "ego trajectory", traj, BLUE)?;
+    legend(&mut c)?;
+    root.present().map_err(out_err)
+}
+
+/// Fig. 9: LC_intention, LC_safety and LK_safety over time and over x (each flag offset
+/// by its row), and the ego's speed against the target speed (the preceding car's: the
+/// trace has no separate target).
+pub fn fig9_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
+    let trace = &run.result.trace;
+    let root = SVGBackend::new(path, (WIDTH, 3 * 260)).into_drawing_area();
+    root.fill(&WHITE).map_err(out_err)?;
+    let areas = root.split_evenly((3, 1));
+    for (area, (axis, desc)) in areas.iter().zip([("t", "t (s)"), ("x", "x (m)")]) {
+        let xr = extent(trace.iter().filter_map(|s| field_value(s, axis)), 0.0);
+        let mut c = chart(
+            area,
+            &format!("Fig. 9: LK_safety (0), LC_safety (1), LC_intention (2) over {axis}"),
+            xr,
+            (-0.2, 3.4),
+            desc,
+            "flag + row",
+        )?;
+        for (row, (name, color)) in [
+            ("lk_safety", GREEN),
+            ("lc_safety", ORANGE),
+            ("lc_intention", BLUE),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let pts = pairs(trace, axis, name)
+                .into_iter()
+                .map(|p| p.map(|(a, f)| (a, row as f64 + 0.8 * f)))
+                .collect();
+            line(&mut c, name, pts, color)?;
+        }
+        legend(&mut c)?;
+    }
+    let speed = pairs(trace, "t", "vx");
+    let target = pairs(trace, "t", "v_preceding");
+    let mut c = chart(
+        &areas[2],
+        "Fig. 9: the ego's speed against the target speed (the preceding car's)",
+        extent(speed.iter().flatten().map(|p| p.0), 0.0),
+        extent(speed.iter().chain(&target).flatten().map(|p| p.1), 0.05),
+        "t (s)",
+        "m/s",
+    )?;
+    line(&mut c, "ego v_x", speed, BLUE)?;
+    line(&mut c, "target (preceding car)", target, ORANGE)?;
+    legend(&mut c)?;
+    root.present().map_err(out_err)
+}
+
+/// The decision quantities: U against U_B and U_C; G_l and G_f against the real gaps;
+/// P(LC).
+pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
+    let trace = &run.result.trace;
+    let root = SVGBackend::new(path, (WIDTH, 3 * 250)).into_drawing_area();
+    root.fill(&WHITE).map_err(out_err)?;
+    let areas = root.split_evenly((3, 1));
+    let t = extent(trace.iter().map(|s| s.t), 0.0);
+    let panels: [(&str, &str, &[(&str, RGBColor)]); 3] = [
+        (
+            "U (Eq. 3) against U_B (Eq. 4) and U_C (Eq. 5)",
+            "U",
+            &[("u", BLUE), ("u_b", ORANGE), ("u_c", GREEN)],
+        ),
+        (
+            "Critical gaps G_l, G_f (Eq. 6) against the real lead and lag gaps",
+            "m",
+            &[
+                ("g_l", BLUE),
+                ("gap_lead", RGBColor(120, 160, 230)),
+                ("g_f", ORANGE),
+                ("gap_lag", RGBColor(235, 160, 140)),
+            ],
+        ),
+        ("P(LC) (Eq. 7)", "P(LC)", &[("p_lc", BLUE)]),
+    ];
+    for (area, (caption, unit, names)) in areas.iter().zip(panels) {
+        let all: Vec<Vec<Option<(f64, f64)>>> = names.iter().map(|(n, _)| pairs(trace, "t", n)).collect();
+        let y = if unit == "P(LC)" {
+            (0.0, 1.05)
+        } else {
+            extent(all.iter().flatten().flatten().map(|p| p.1), 0.05)
+        };
+        let mut c = chart(area, caption, t, y, "t (s)", unit)?;
+        for ((name, color), pts) in names.iter().zip(all) {
+            line(&mut c, name, pts, *color)?;
+        }
+        legend(&mut c)?;
+    }
+    root.present().map_err(out_err)
+}
+
+/// Fig. 10: two runs' trajectories y(x) and yaw rates r(t). The repulsive force along
+/// the path is not in the trace, so it is not drawn.
+pub fn fig10_svg(a: &PlotRun, b: &PlotRun, path: &Path) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (WIDTH, 2 * 280)).into_drawing_area();
+    root.fill(&WHITE).map_err(out_err)?;
+    let areas = root.split_evenly((2, 1));
+    let label = |r: &PlotRun, tag: &str| format!("{tag}: {} ({})", r.result.controller, r.result.scenario);
+    for (area, (x, y, caption, xd, yd)) in areas.iter().zip([
+        ("x", "y", "Fig. 10: trajectories y(x)", "x (m)", "y (m)"),
+        ("t", "r", "Fig. 10: yaw rate r(t)", "t (s)", "r (rad/s)"),
+    ]) {
+        let pa = pairs(&a.result.trace, x, y);
+        let pb = pairs(&b.result.trace, x, y);
+        let mut c = chart(
+            area,
+            caption,
+            extent(pa.iter().chain(&pb).flatten().map(|p| p.0), 0.0),
+            extent(pa.iter().chain(&pb).flatten().map(|p| p.1), 0.08),
+            xd,
+            yd,
+        )?;
+        line(&mut c, &label(a, "A"), pa, BLUE)?;
+        line(&mut c, &label(b, "B"), pb, ORANGE)?;
+        legend(&mut c)?;
+    }
+    root.present().map_err(out_err)
+}
+
+/// Every figure of `run` (and Fig. 10 against `compare`) into `out`; returns the files.
+pub fn write_figures(
+    run: &PlotRun,
+    compare: Option<&PlotRun>,
+    out: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| PlotError::Output(format!("cannot create {}: {e}", out.display())))?;
+    let file = |name: &str| out.join(name);
+    let mut written = Vec::new();
+    replay_svg(run, &file("replay.svg"))?;
+    written.push(file("replay.svg"));
+    // Fig. 8 at the intention (the paper's instant), else mid-run.
+    let at = run
+        .instants()
+        .get(1)
+        .copied()
+        .unwrap_or(run.result.trace.len() / 2);
+    fig8_svg(run, at, &file("fig8.svg"))?;
+    written.push(file("fig8.svg"));
+    fig9_svg(run, &file("fig9.svg"))?;
+    written.push(file("fig9.svg"));
+    decision_svg(run, &file("decision.svg"))?;
+    written.push(file("decision.svg"));
+    if let Some(other) = compare {
+        fig10_svg(run, other, &file("fig10.svg"))?;
+        written.push(file("fig10.svg"));
+    }
+    Ok(written)
+}
