@@ -754,10 +754,12 @@ async function openSweep(id) {
     Object.entries(sweep.counts).filter(([, n]) => n).map(([k, n]) => `${k} ${n}`).join(", ") +
     `; lane changes ${a.lane_changes}, collisions ${a.collisions}, min gap mean ${fmt(a.min_gap_m.mean)} m`;
   const sel = $("sweep-metric");
-  if (!sel.options.length) for (const m of SWEEP_METRICS) {
-    const o = document.createElement("option"); o.value = m; o.textContent = m; sel.appendChild(o);
+  if (!sel.options.length) {
+    for (const m of SWEEP_METRICS) {
+      const o = document.createElement("option"); o.value = m; o.textContent = m; sel.appendChild(o);
+    }
+    sel.value = "min_gap_m";
   }
-  if (!sel.value) sel.value = "min_gap_m";
   drawSweep();
 }
 

@@ -1,0 +1,161 @@
+"""The browser half of tests/web_page.rs: drives lcsim's page in headless Chromium (the
+system's, through pinned Playwright) and prints what the page drew as one JSON line; the
+Rust half compares it with the run's trace from the API.
+
+Usage: web_page.py BASE_URL SCREENSHOT_DIR SWEEP_ID
+"""
+
+import json
+import os
+import sys
+
+from playwright.sync_api import sync_playwright
+
+BASE, SHOTS, SWEEP = sys.argv[1], sys.argv[2], sys.argv[3]
+CHROMIUM = os.environ.get("LCSIM_CHROMIUM", "/usr/bin/chromium")
+# Bounds, not timing assertions: a SUMO run of 20 s takes well under a second.
+WAIT_MS = 180_000
+
+# What a plot group says about its data (the page's `frame()`), and every series in it.
+SERIES_JS = """(svgId) => {
+  const svg = document.getElementById(svgId);
+  const plot = svg.querySelector("g.plot");
+  if (!plot) return null;
+  const d = plot.dataset;
+  const series = {};
+  for (const g of plot.querySelectorAll("g.series")) {
+    const pts = [];
+    for (const p of g.querySelectorAll("polyline"))
+      for (const xy of p.getAttribute("points").trim().split(/\\s+/)) pts.push(xy.split(",").map(Number));
+    series[g.dataset.series] = { n: +g.dataset.n, points: pts };
+  }
+  return {
+    box: { x0: +d.x0, x1: +d.x1, y0: +d.y0, y1: +d.y1, left: +d.left, top: +d.top,
+           width: +d.width, height: +d.height },
+    series,
+    vehicles: plot.querySelectorAll("g.vehicles polygon").length,
+    ego: plot.querySelectorAll("g.vehicles polygon.ego").length,
+    lanes: plot.querySelectorAll("g.road polyline[data-lane]").length,
+  };
+}"""
+
+NO_OVERFLOW_JS = """() => {
+  const doc = document.documentElement;
+  const form = document.getElementById("launch-form");
+  const out = [];
+  for (const e of form.querySelectorAll("input, select, button, label"))
+    if (e.getBoundingClientRect().right > doc.clientWidth + 0.5) out.push(e.id || e.tagName);
+  return { scroll: doc.scrollWidth, client: doc.clientWidth, outside: out };
+}"""
+
+
+def launch(page, controller):
+    before = page.text_content("#live-id")
+    page.select_option("#f-scenario", "paper-medium")
+    page.select_option("#f-controller", controller)
+    page.select_option("#f-world", "sumo")
+    page.fill("#f-seed", "0")
+    page.click("#launch-button")
+    # This run's live view (not the previous run's) says it finished.
+    page.wait_for_function(
+        f"document.getElementById('live-id').textContent !== {json.dumps(before)}"
+        " && document.getElementById('live-status').textContent.startsWith('finished')",
+        timeout=WAIT_MS,
+    )
+    status = page.text_content("#live-status")
+    run_id = page.text_content("#live-id")
+    # The run view opens by itself once the run has succeeded.
+    page.wait_for_function(
+        f"document.getElementById('run-id').textContent === {json.dumps(run_id)}"
+        " && document.querySelector('#fig-8 g[data-kind=trajectory]') !== null",
+        timeout=WAIT_MS,
+    )
+    return run_id, status
+
+
+def main():
+    out = {}
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(BASE + "/")
+        page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
+        out["title"] = page.title()
+        out["scenarios"] = page.eval_on_selector_all("#f-scenario option", "os => os.map(o => o.value)")
+        # Every control of the form has a label.
+        out["unlabelled"] = page.evaluate("""() => [...document.querySelectorAll(
+            '#launch-form input, #launch-form select')].filter(e => !e.labels || !e.labels.length)
+            .map(e => e.id)""")
+
+        # The baseline first, then the paper's controller (so the figures show the latter).
+        base_id, base_status = launch(page, "apf-mpc")
+        run_id, status = launch(page, "cdt-apf-mpc")
+        out.update(run_id=run_id, status=status, base_id=base_id, base_status=base_status)
+        out["progress"] = page.eval_on_selector("#live-progress", "e => e.value")
+
+        # The slider at a chosen step: the replay and Fig. 8 show that step.
+        page.eval_on_selector("#slider", "e => { e.value = 60; e.dispatchEvent(new Event('input')); }")
+        page.wait_for_function("document.getElementById('slider-time').textContent === '3.00 s'",
+                               timeout=WAIT_MS)
+        out["slider_step"] = 60
+        for fig in ["fig-replay", "fig-8", "fig-9-time", "fig-9-x", "fig-9-speed", "fig-u",
+                    "fig-gaps", "fig-plc"]:
+            out[fig] = page.evaluate(SERIES_JS, fig)
+        out["run_summary"] = page.text_content("#run-summary")
+
+        # Play advances the slider; pause stops it.
+        page.eval_on_selector("#slider", "e => { e.value = 0; e.dispatchEvent(new Event('input')); }")
+        page.click("#play")
+        page.wait_for_function("+document.getElementById('slider').value >= 5", timeout=WAIT_MS)
+        page.click("#play")
+        out["play_label"] = page.text_content("#play")
+
+        shot = os.path.join(SHOTS, "page-1280x800.png")
+        page.screenshot(path=shot, full_page=True)
+        out["screenshots"] = [shot]
+
+        # Fig. 10: the two runs compared.
+        page.click("#runs-refresh")
+        page.wait_for_function(
+            f"[...document.querySelectorAll('#cmp-b option')].some(o => o.value === {json.dumps(base_id)})",
+            timeout=WAIT_MS)
+        page.select_option("#cmp-a", run_id)
+        page.select_option("#cmp-b", base_id)
+        page.click("#compare-form button")
+        page.wait_for_selector("#compare-figures:not([hidden]) #fig-10-r g.series", timeout=WAIT_MS)
+        out["fig-10-y"] = page.evaluate(SERIES_JS, "fig-10-y")
+        out["fig-10-r"] = page.evaluate(SERIES_JS, "fig-10-r")
+
+        # The sweep view: its table, sorted by a column, and the metric's plot.
+        page.click("#sweeps-refresh")
+        page.click(f"#sweep-list li[data-id='{SWEEP}']")
+        page.wait_for_selector("#sweep-table tbody tr", timeout=WAIT_MS)
+        page.click("#sweep-table th:text-is('seed')")
+        out["sweep_sort"] = page.get_attribute("#sweep-table th:text-is('seed')", "aria-sort")
+        out["sweep_seeds"] = page.eval_on_selector_all(
+            "#sweep-table tbody tr", "rs => rs.map(r => r.cells[5].textContent)")
+        out["fig-sweep"] = page.evaluate(SERIES_JS, "fig-sweep")
+
+        # An API error reaches the user: a seed the API refuses.
+        page.fill("#f-seed", "-1")
+        page.click("#launch-button")
+        page.wait_for_selector("#launch-error:not([hidden])", timeout=WAIT_MS)
+        out["launch_error"] = page.text_content("#launch-error")
+        out["seed_invalid"] = page.get_attribute("#f-seed", "aria-invalid")
+
+        # A narrow window: the form fits, nothing overflows horizontally.
+        page.set_viewport_size({"width": 400, "height": 800})
+        page.wait_for_timeout(100)
+        out["narrow"] = page.evaluate(NO_OVERFLOW_JS)
+        shot = os.path.join(SHOTS, "page-400x800.png")
+        page.screenshot(path=shot, full_page=False)
+        out["screenshots"].append(shot)
+        out["page_errors"] = errors
+        browser.close()
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,245 @@
+#![cfg(feature = "sumo")]
+//! The web page end to end: the real `lcsim serve` binary on a loopback port, headless
+//! Chromium (Debian's, installed by `make setup`) driven by pinned Playwright for Python
+//! (tests/web_page.py). The page launches two paper-medium SUMO runs from its form,
+//! follows them through the live view until they finish, and draws their figures; this
+//! test then checks each figure against the run's trace from the API (the trajectory's
+//! drawn points map back onto the trace's x and y, each series has one point per step),
+//! that an API error is shown to the user, that the form fits a 400 px window, and saves
+//! screenshots under the target directory.
+
+mod server_support;
+
+use serde_json::{json, Value};
+use server_support::{client, http_wait_final, ServerProcess};
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+/// One drawn series' points mapped back to data coordinates through the plot's box.
+fn data_points(fig: &Value, series: &str) -> Vec<(f64, f64)> {
+    let b = &fig["box"];
+    let f = |k: &str| b[k].as_f64().unwrap();
+    let (x0, x1, y0, y1) = (f("x0"), f("x1"), f("y0"), f("y1"));
+    let (left, top, w, h) = (f("left"), f("top"), f("width"), f("height"));
+    fig["series"][series]["points"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no series {series} in {fig}"))
+        .iter()
+        .map(|p| {
+            let (px, py) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            (
+                x0 + (px - left) / w * (x1 - x0),
+                y0 + (top + h - py) / h * (y1 - y0),
+            )
+        })
+        .collect()
+}
+
+/// Half a drawn pixel (points are written with 2 decimals) in data units, with margin.
+fn tolerance(fig: &Value, axis: &str) -> f64 {
+    let b = &fig["box"];
+    let span = b[format!("{axis}1")].as_f64().unwrap() - b[format!("{axis}0")].as_f64().unwrap();
+    let px = if axis == "x" { b["width"].as_f64().unwrap() } else { b["height"].as_f64().unwrap() };
+    0.01 * span / px
+}
+
+fn n_of(fig: &Value, series: &str) -> usize {
+    fig["series"][series]["n"].as_u64().unwrap_or_else(|| panic!("no series {series} in {fig}")) as usize
+}
+
+#[test]
+fn the_page_launches_runs_and_draws_their_figures() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let python = root.join(".venv/bin/python");
+    assert!(python.exists(), "{} is missing: run `make setup`", python.display());
+    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
+    std::fs::create_dir_all(&shots).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let server = ServerProcess::start(&dir.path().join("web.sqlite"), &["--workers", "1"]);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let http = client();
+
+    // A small sweep for the sweep view (constant-speed world: quick).
+    let sweep: Value = rt.block_on(async {
+        let accepted: Value = http
+            .post(format!("{}/api/sweeps", server.base))
+            .json(&json!({"scenarios": ["paper-medium"], "seeds": [2, 1], "world": "kinematic"}))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        for id in accepted["runs"].as_array().unwrap() {
+            http_wait_final(&http, &server.base, id.as_str().unwrap()).await;
+        }
+        accepted
+    });
+    let sweep_id = sweep["id"].as_str().unwrap();
+
+    let started = Instant::now();
+    let output = Command::new(&python)
+        .arg(root.join("tests/web_page.py"))
+        .arg(&server.base)
+        .arg(&shots)
+        .arg(sweep_id)
+        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
+        .env("NO_PROXY", "127.0.0.1")
+        .output()
+        .expect("run tests/web_page.py");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "the browser script failed:\n{stdout}\n{stderr}"
+    );
+    eprintln!("the browser part took {:.1} s", started.elapsed().as_secs_f64());
+    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
+    for shot in page["screenshots"].as_array().unwrap() {
+        let shot = shot.as_str().unwrap();
+        assert!(std::fs::metadata(shot).unwrap().len() > 10_000, "{shot}");
+        eprintln!("screenshot: {shot}");
+    }
+    assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
+    assert_eq!(page["title"], "lcsim");
+    assert!(page["scenarios"].as_array().unwrap().contains(&json!("paper-medium")));
+    assert_eq!(page["unlabelled"], json!([]), "form controls without a label");
+
+    // Both runs were launched from the form, in SUMO, and finished in the live view.
+    assert_eq!(page["status"], "finished: succeeded", "{page}");
+    assert_eq!(page["base_status"], "finished: succeeded", "{page}");
+    assert_eq!(page["progress"].as_f64(), Some(1.0));
+    let run_id = page["run_id"].as_str().unwrap();
+    let base_id = page["base_id"].as_str().unwrap();
+    let (run, trace, base_trace): (Value, Vec<Value>, Vec<Value>) = rt.block_on(async {
+        let get = |path: String| {
+            let http = http.clone();
+            async move {
+                let r = http.get(path).send().await.unwrap();
+                assert!(r.status().is_success());
+                r.json::<Value>().await.unwrap()
+            }
+        };
+        let base = &server.base;
+        (
+            get(format!("{base}/api/runs/{run_id}")).await,
+            serde_json::from_value(get(format!("{base}/api/runs/{run_id}/trace")).await).unwrap(),
+            serde_json::from_value(get(format!("{base}/api/runs/{base_id}/trace")).await).unwrap(),
+        )
+    });
+    assert_eq!(run["request"]["world"], "sumo");
+    assert_eq!(run["request"]["scenario"], "paper-medium");
+    assert_eq!(run["request"]["controller"], "cdt-apf-mpc");
+    let n = trace.len();
+    assert_eq!(n, 400, "a 20 s run at 0.05 s");
+    assert!(page["run_summary"].as_str().unwrap().contains("400 steps"));
+
+    // Fig. 8: the trajectory has one drawn point per step, each on the trace's (x, y).
+    let fig8 = &page["fig-8"];
+    assert_eq!(n_of(fig8, "trajectory"), n);
+    let (tx, ty) = (tolerance(fig8, "x"), tolerance(fig8, "y"));
+    for (k, (p, step)) in data_points(fig8, "trajectory").iter().zip(&trace).enumerate() {
+        let (x, y) = (step["ego"]["x"].as_f64().unwrap(), step["ego"]["y"].as_f64().unwrap());
+        assert!(
+            (p.0 - x).abs() <= tx && (p.1 - y).abs() <= ty,
+            "step {k}: drawn ({}, {}), trace ({x}, {y})",
+            p.0,
+            p.1
+        );
+    }
+    // ... and at the slider's step, every vehicle, the ego highlighted, and the corridor.
+    let at = &trace[page["slider_step"].as_u64().unwrap() as usize];
+    let others = at["others"].as_array().unwrap().len();
+    for fig in [fig8, &page["fig-replay"]] {
+        assert_eq!(fig["vehicles"], json!(others + 1), "{fig}");
+        assert_eq!(fig["ego"], json!(1));
+        assert!(fig["lanes"].as_u64().unwrap() >= 2);
+        let corridor = at["corridor"]["x"].as_array().expect("a corridor at 3 s").len();
+        assert_eq!(n_of(fig, "corridor-upper"), corridor);
+        assert_eq!(n_of(fig, "corridor-lower"), corridor);
+        let ty = tolerance(fig, "y");
+        for (p, up) in data_points(fig, "corridor-upper")
+            .iter()
+            .zip(at["corridor"]["upper"].as_array().unwrap())
+        {
+            assert!((p.1 - up.as_f64().unwrap()).abs() <= ty, "{p:?} {up}");
+        }
+    }
+
+    // Fig. 9: each flag has one sample per step and holds the trace's flag.
+    for fig in ["fig-9-time", "fig-9-x"] {
+        for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"].iter().enumerate() {
+            assert_eq!(n_of(&page[fig], flag), n, "{fig} {flag}");
+            let ty = tolerance(&page[fig], "y");
+            for (p, step) in data_points(&page[fig], flag).iter().zip(&trace) {
+                let on = step["decision"][flag].as_bool().unwrap();
+                let expected = row as f64 + if on { 0.8 } else { 0.0 };
+                assert!((p.1 - expected).abs() <= ty, "{fig} {flag} at t = {}", step["t"]);
+            }
+        }
+    }
+    let flag_x = data_points(&page["fig-9-x"], "lc_intention");
+    let tx = tolerance(&page["fig-9-x"], "x");
+    for (p, step) in flag_x.iter().zip(&trace) {
+        assert!((p.0 - step["ego"]["x"].as_f64().unwrap()).abs() <= tx);
+    }
+    assert_eq!(n_of(&page["fig-9-speed"], "vx"), n);
+    let with_preceding = trace.iter().filter(|s| !s["preceding"].is_null()).count();
+    assert_eq!(n_of(&page["fig-9-speed"], "v_preceding"), with_preceding);
+
+    // The decision quantities: as many samples as steps that have them.
+    let count = |f: &dyn Fn(&Value) -> &Value| trace.iter().filter(|s| f(s).is_number()).count();
+    assert_eq!(n_of(&page["fig-u"], "u"), count(&|s| &s["decision"]["u"]));
+    assert_eq!(n_of(&page["fig-u"], "u_b"), count(&|s| &s["decision"]["u_b"]));
+    assert_eq!(
+        n_of(&page["fig-gaps"], "g_l"),
+        count(&|s| &s["decision"]["gap_acceptance"]["g_l"])
+    );
+    assert_eq!(
+        n_of(&page["fig-gaps"], "gap_lag"),
+        count(&|s| &s["decision"]["gap_acceptance"]["gap_lag"])
+    );
+    let p_lc = count(&|s| &s["decision"]["gap_acceptance"]["p_lc"]);
+    assert!(p_lc > 0);
+    assert_eq!(n_of(&page["fig-plc"], "p_lc"), p_lc);
+    assert_eq!(page["play_label"], "Play", "paused again");
+
+    // Fig. 10: both runs' trajectories and yaw rates, one point per step each.
+    for (series, t) in [("A", &trace), ("B", &base_trace)] {
+        assert_eq!(n_of(&page["fig-10-y"], series), t.len());
+        assert_eq!(n_of(&page["fig-10-r"], series), t.len());
+        let ty = tolerance(&page["fig-10-r"], "y");
+        for (p, step) in data_points(&page["fig-10-r"], series).iter().zip(t.iter()) {
+            assert!((p.1 - step["ego"]["r"].as_f64().unwrap()).abs() <= ty);
+        }
+    }
+
+    // The sweep view: both runs, sorted by the clicked column, and the metric's plot.
+    let seeds: Vec<&str> = page["sweep_seeds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    match page["sweep_sort"].as_str() {
+        Some("ascending") => assert_eq!(seeds, ["1", "2"]),
+        Some("descending") => assert_eq!(seeds, ["2", "1"]),
+        other => panic!("aria-sort {other:?}"),
+    }
+    assert_eq!(n_of(&page["fig-sweep"], "min_gap_m"), 2);
+
+    // The API's refusal is shown to the user, naming the field.
+    let error = page["launch_error"].as_str().unwrap();
+    assert!(error.contains("422") && error.contains("seed"), "{error}");
+    assert_eq!(page["seed_invalid"], "true");
+
+    // 400 px wide: no horizontal overflow, every control inside the window.
+    let narrow = &page["narrow"];
+    assert!(
+        narrow["scroll"].as_f64() <= narrow["client"].as_f64(),
+        "{narrow}"
+    );
+    assert_eq!(narrow["outside"], json!([]), "{narrow}");
+}
