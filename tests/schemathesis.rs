@@ -33,8 +33,9 @@ const MAX_EXAMPLES: &str = "40";
 /// product of at most 1000 runs). Everywhere else it is on.
 ///
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
-/// (status `cancelled`). `ensure_resource_availability` is off for a run's trace and FCD
-/// export, which exist only once the run has ended (404 until then, as documented).
+/// (status `cancelled`). `ensure_resource_availability` is off for a run's trace (and its
+/// series and frames) and FCD export, which exist only once the run has ended (404 until
+/// then, as documented).
 const CONFIG: &str = r#"
 [warnings]
 display = ["missing_auth", "validation_mismatch", "missing_deserializer", "unused_openapi_auth",
@@ -46,7 +47,7 @@ fail-on = ["missing_auth", "validation_mismatch", "missing_deserializer", "unuse
 enabled = false
 
 [[operations]]
-include-operation-id-regex = "^get_(trace|fcd)$"
+include-operation-id-regex = "^get_(trace|series|frames|fcd)$"
 checks.ensure_resource_availability.enabled = false
 
 [[operations]]

@@ -178,8 +178,9 @@ function legend(f, items) {
   const g = el("g", { class: "legend" }, f.svg);
   for (const it of items.slice().reverse()) {
     const t = text(g, x, y, it.name, { "text-anchor": "end" });
-    let len = it.name.length * 6.8 + 4;
-    try { len = t.getComputedTextLength() + 4; } catch (_) { /* not laid out yet */ }
+    // Hidden SVGs measure text as 0 wide: never less than an estimate.
+    let len = it.name.length * 6.5 + 4;
+    try { len = Math.max(len, t.getComputedTextLength() + 4); } catch (_) { /* not laid out */ }
     el("line", { x1: x - len - 18, x2: x - len - 2, y1: y - 4, y2: y - 4, stroke: it.color,
       "stroke-width": 2, "stroke-dasharray": it.dash || "" }, g);
     x -= len + 34;
@@ -404,7 +405,10 @@ function showProgress(p) {
 async function finished(id, f) {
   stopLive();
   $("live-status").textContent = `finished: ${f.status}${f.error ? " (" + f.error + ")" : ""}`;
-  if (f.status === "succeeded") $("live-progress").value = 1;
+  if (f.status === "succeeded") {
+    $("live-progress").value = 1;
+    $("live-text").textContent = "every step done (100 %)";
+  }
   await refreshRuns();
   if (f.status === "succeeded") await openRun(id);
 }
@@ -604,7 +608,7 @@ function drawSeriesFigures() {
       ],
     });
     for (const [off, name] of [[0, "LK_safety"], [1, "LC_safety"], [2, "LC_intention"]]) {
-      text(f.svg, f.m.l + 4, f.sy(off + 0.8) - 3, name, { style: "font-size:10px" });
+      text(f.svg, f.m.l + 4, f.sy(off + 0.4) + 4, name, { style: "font-size:10px" });
     }
   };
   flags(t, "fig-9-time", "t (s)", "Fig. 9: LC_intention, LC_safety, LK_safety over time");

@@ -578,3 +578,57 @@ pub fn write_figures(
     }
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn road_lanes_and_triangles_are_read_when_the_file_has_them() {
+        let v = serde_json::json!({
+            "road": {"lanes": [
+                {"id": "e_0", "index": 0, "width": 3.2, "shape": [[0.0, 0.0], [50.0, 1.0], [100.0, 4.0]]},
+                {"id": "e_1", "index": 1, "width": 3.2, "shape": [[0.0, 3.2], [100.0, 7.2]]}
+            ]}
+        });
+        let road = road_of(&v).unwrap();
+        assert_eq!(road.len(), 2);
+        assert_eq!(road[0].shape, vec![(0.0, 0.0), (50.0, 1.0), (100.0, 4.0)]);
+        assert_eq!(road[1].width, 3.2);
+        assert_eq!(road_of(&serde_json::json!({})), None);
+
+        let step = serde_json::json!({"triangles": [
+            [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            [{"x": 1.0, "y": 1.0}, {"x": 2.0, "y": 1.0}, {"x": 1.0, "y": 2.0}],
+            [[0.0, 0.0], [1.0, 0.0]]
+        ]});
+        let t = triangles_of(&step);
+        assert_eq!(t.len(), 2, "the malformed one is left out");
+        assert_eq!(t[1][2], (1.0, 2.0));
+        let channel = serde_json::json!({"channel": {"triangles": [
+            {"a": [0.0, 0.0], "b": [1.0, 0.0], "c": [0.0, 1.0]}
+        ]}});
+        assert_eq!(triangles_of(&channel), vec![[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]]);
+        assert!(triangles_of(&serde_json::json!({"corridor": null})).is_empty());
+    }
+
+    #[test]
+    fn straight_lanes_follow_the_scenario() {
+        let text = |scenario: &str| {
+            serde_json::json!({
+                "lcsim_version": "0", "scenario": scenario, "controller": "cdt-apf-mpc",
+                "world": "kinematic", "seed": 0, "fixed_rho_e": null, "sumo_version": null,
+                "end": "duration", "params": crate::params::Params::default(),
+                "summary": crate::record::summarise(&[]), "trace": []
+            })
+            .to_string()
+        };
+        let two = PlotRun::from_json(&text("paper-medium")).unwrap();
+        let lanes = two.lanes((0.0, 10.0));
+        assert_eq!(lanes.len(), 2);
+        assert_eq!(lanes[1].shape, vec![(0.0, 3.5), (10.0, 3.5)]);
+        let three = PlotRun::from_json(&text("paper-medium@three-lane")).unwrap();
+        assert_eq!(three.lanes((0.0, 10.0)).len(), 3);
+        assert!(PlotRun::from_json("{").is_err());
+    }
+}
