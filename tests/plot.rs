@@ -121,11 +121,20 @@ fn plot_writes_the_figures_with_the_traces_data() {
     let flag = |name: &str, row: f64| -> Vec<f64> {
         trace
             .iter()
-            .map(|s| row + if s["decision"][name].as_bool().unwrap() { 0.8 } else { 0.0 })
+            .map(|s| {
+                row + if s["decision"][name].as_bool().unwrap() {
+                    0.8
+                } else {
+                    0.0
+                }
+            })
             .collect()
     };
     let fig9 = out.join("fig9.svg");
-    for (row, name) in ["lk_safety", "lc_safety", "lc_intention"].iter().enumerate() {
+    for (row, name) in ["lk_safety", "lc_safety", "lc_intention"]
+        .iter()
+        .enumerate()
+    {
         let f = flag(name, row as f64);
         assert!(drawing(&fig9, &t, &f) >= 1, "{name} over t");
         assert!(drawing(&fig9, &x, &f) >= 1, "{name} over x");
@@ -136,7 +145,11 @@ fn plot_writes_the_figures_with_the_traces_data() {
     let decision = out.join("decision.svg");
     assert!(drawing(&decision, &t, &field(&trace, |s| &s["decision"]["u"])) >= 1);
     assert!(
-        drawing(&decision, &t, &field(&trace, |s| &s["decision"]["gap_acceptance"]["p_lc"])) >= 1
+        drawing(
+            &decision,
+            &t,
+            &field(&trace, |s| &s["decision"]["gap_acceptance"]["p_lc"])
+        ) >= 1
     );
     // Fig. 10: both trajectories and both yaw rates.
     let fig10 = out.join("fig10.svg");
@@ -150,16 +163,26 @@ fn plot_writes_the_figures_with_the_traces_data() {
     let replay = std::fs::read_to_string(out.join("replay.svg")).unwrap();
     assert_eq!(replay.matches("Replay at t = ").count(), 4, "{replay}");
     for instant in ["0.00 s", "2.70 s", "3.85 s", "6.60 s"] {
-        assert!(replay.contains(&format!("Replay at t = {instant}")), "{instant}");
+        assert!(
+            replay.contains(&format!("Replay at t = {instant}")),
+            "{instant}"
+        );
     }
     // Without --compare there is no Fig. 10.
     let solo = dir.path().join("solo");
-    let o = lcsim(&["plot", "--run", a.to_str().unwrap(), "--out", solo.to_str().unwrap()]);
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        a.to_str().unwrap(),
+        "--out",
+        solo.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
     assert!(solo.join("fig8.svg").exists() && !solo.join("fig10.svg").exists());
 
     // The figure under docs/ is what `lcsim plot` makes of this run (LCSIM_BLESS=1 rewrites it).
-    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/fig8-paper-medium.svg");
+    let committed =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/fig8-paper-medium.svg");
     let made = std::fs::read_to_string(out.join("fig8.svg")).unwrap();
     if std::env::var_os("LCSIM_BLESS").is_some() {
         std::fs::write(&committed, &made).unwrap();
@@ -177,12 +200,24 @@ fn plot_refuses_a_missing_or_malformed_result() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let missing = dir.path().join("missing.json");
-    let o = lcsim(&["plot", "--run", missing.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        missing.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing.json"));
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, r#"{"trace": 3}"#).unwrap();
-    let o = lcsim(&["plot", "--run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.json"));
     assert!(!out.join("fig8.svg").exists());

@@ -23,7 +23,14 @@ async fn finished_run(router: &axum::Router) -> (String, Vec<Value>) {
     assert_eq!(status, StatusCode::ACCEPTED, "{body}");
     let id = body["id"].as_str().unwrap().to_string();
     assert_eq!(wait_final(router, &id, None).await["status"], "succeeded");
-    let (status, _, trace) = call(router, Method::GET, &format!("/api/runs/{id}/trace"), None, None).await;
+    let (status, _, trace) = call(
+        router,
+        Method::GET,
+        &format!("/api/runs/{id}/trace"),
+        None,
+        None,
+    )
+    .await;
     assert_eq!(status, StatusCode::OK);
     (id, trace.as_array().unwrap().clone())
 }
@@ -40,7 +47,9 @@ async fn series_are_downsampled_keeping_the_ends_and_the_trace_values() {
         let (status, _, s) = call(
             &router,
             Method::GET,
-            &format!("/api/runs/{id}/series?fields=t,x,lc_intention,p_lc,v_preceding&max_points={max}"),
+            &format!(
+                "/api/runs/{id}/series?fields=t,x,lc_intention,p_lc,v_preceding&max_points={max}"
+            ),
             None,
             None,
         )
@@ -61,15 +70,29 @@ async fn series_are_downsampled_keeping_the_ends_and_the_trace_values() {
             let step = &trace[i];
             assert_eq!(s["fields"]["t"][k], step["t"]);
             assert_eq!(s["fields"]["x"][k], step["ego"]["x"]);
-            let flag = if step["decision"]["lc_intention"].as_bool().unwrap() { 1.0 } else { 0.0 };
+            let flag = if step["decision"]["lc_intention"].as_bool().unwrap() {
+                1.0
+            } else {
+                0.0
+            };
             assert_eq!(s["fields"]["lc_intention"][k].as_f64(), Some(flag));
-            assert_eq!(s["fields"]["p_lc"][k], step["decision"]["gap_acceptance"]["p_lc"]);
+            assert_eq!(
+                s["fields"]["p_lc"][k],
+                step["decision"]["gap_acceptance"]["p_lc"]
+            );
             assert_eq!(s["fields"]["v_preceding"][k], step["preceding"]["speed"]);
         }
         assert_eq!(s["fields"].as_object().unwrap().len(), 5);
     }
     // No `fields`: every quantity; no `max_points`: up to 2000, so all 400 steps.
-    let (status, _, s) = call(&router, Method::GET, &format!("/api/runs/{id}/series"), None, None).await;
+    let (status, _, s) = call(
+        &router,
+        Method::GET,
+        &format!("/api/runs/{id}/series"),
+        None,
+        None,
+    )
+    .await;
     assert_eq!(status, StatusCode::OK);
     assert_eq!(s["indices"].as_array().unwrap().len(), n);
     assert_eq!(
@@ -88,8 +111,14 @@ async fn series_are_downsampled_keeping_the_ends_and_the_trace_values() {
         ("colour=red", "query"),
     ] {
         for run in [id.as_str(), "rnosuchrun"] {
-            let (status, _, body) =
-                call(&router, Method::GET, &format!("/api/runs/{run}/series?{query}"), None, None).await;
+            let (status, _, body) = call(
+                &router,
+                Method::GET,
+                &format!("/api/runs/{run}/series?{query}"),
+                None,
+                None,
+            )
+            .await;
             assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{query}: {body}");
             assert_eq!(body["error"]["code"], "invalid_field", "{query}");
             if field != "query" {
@@ -97,7 +126,14 @@ async fn series_are_downsampled_keeping_the_ends_and_the_trace_values() {
             }
         }
     }
-    let (status, _, body) = call(&router, Method::GET, "/api/runs/rnosuchrun/series", None, None).await;
+    let (status, _, body) = call(
+        &router,
+        Method::GET,
+        "/api/runs/rnosuchrun/series",
+        None,
+        None,
+    )
+    .await;
     assert_eq!(status, StatusCode::NOT_FOUND, "{body}");
 }
 
@@ -109,7 +145,16 @@ async fn frames_are_the_steps_of_a_time_window() {
     let get = |q: String| {
         let router = router.clone();
         let id = id.clone();
-        async move { call(&router, Method::GET, &format!("/api/runs/{id}/frames?{q}"), None, None).await }
+        async move {
+            call(
+                &router,
+                Method::GET,
+                &format!("/api/runs/{id}/frames?{q}"),
+                None,
+                None,
+            )
+            .await
+        }
     };
 
     let (status, _, f) = get("from=1.0&to=2.0".into()).await;
@@ -155,7 +200,14 @@ async fn frames_are_the_steps_of_a_time_window() {
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{query}: {body}");
         assert_eq!(body["error"]["field"], field, "{query}: {body}");
     }
-    let (status, _, _) = call(&router, Method::GET, "/api/runs/rnosuchrun/frames", None, None).await;
+    let (status, _, _) = call(
+        &router,
+        Method::GET,
+        "/api/runs/rnosuchrun/frames",
+        None,
+        None,
+    )
+    .await;
     assert_eq!(status, StatusCode::NOT_FOUND);
 }
 
@@ -187,11 +239,25 @@ async fn sweeps_are_listed_newest_first() {
     assert_eq!(list["sweeps"][0]["finished"], 2);
     assert_eq!(list["sweeps"][1]["id"], ids[0].as_str());
     assert_eq!(list["sweeps"][1]["request"]["seeds"], json!([0]));
-    let (_, _, page) = call(&router, Method::GET, "/api/sweeps?limit=1&offset=1", None, None).await;
+    let (_, _, page) = call(
+        &router,
+        Method::GET,
+        "/api/sweeps?limit=1&offset=1",
+        None,
+        None,
+    )
+    .await;
     assert_eq!(page["sweeps"].as_array().unwrap().len(), 1);
     assert_eq!(page["sweeps"][0]["id"], ids[0].as_str());
     for q in ["limit=0", "limit=501", "offset=-1"] {
-        let (status, _, _) = call(&router, Method::GET, &format!("/api/sweeps?{q}"), None, None).await;
+        let (status, _, _) = call(
+            &router,
+            Method::GET,
+            &format!("/api/sweeps?{q}"),
+            None,
+            None,
+        )
+        .await;
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{q}");
     }
 }
@@ -206,12 +272,22 @@ async fn the_page_is_served_at_the_root() {
         ("/app.js", "text/javascript", "/api/runs"),
         ("/style.css", "text/css", "@media"),
     ] {
-        let req = Request::builder().uri(path).body(axum::body::Body::empty()).unwrap();
-        let res = tower::ServiceExt::oneshot(router.clone(), req).await.unwrap();
+        let req = Request::builder()
+            .uri(path)
+            .body(axum::body::Body::empty())
+            .unwrap();
+        let res = tower::ServiceExt::oneshot(router.clone(), req)
+            .await
+            .unwrap();
         assert_eq!(res.status(), StatusCode::OK, "{path}");
-        let ct = res.headers()[header::CONTENT_TYPE].to_str().unwrap().to_string();
+        let ct = res.headers()[header::CONTENT_TYPE]
+            .to_str()
+            .unwrap()
+            .to_string();
         assert!(ct.starts_with(kind), "{path}: {ct}");
-        let body = axum::body::to_bytes(res.into_body(), usize::MAX).await.unwrap();
+        let body = axum::body::to_bytes(res.into_body(), usize::MAX)
+            .await
+            .unwrap();
         assert!(String::from_utf8_lossy(&body).contains(needle), "{path}");
     }
     // The page's files are the ones in web/ (embedded at build time).

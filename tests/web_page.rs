@@ -40,19 +40,29 @@ fn data_points(fig: &Value, series: &str) -> Vec<(f64, f64)> {
 fn tolerance(fig: &Value, axis: &str) -> f64 {
     let b = &fig["box"];
     let span = b[format!("{axis}1")].as_f64().unwrap() - b[format!("{axis}0")].as_f64().unwrap();
-    let px = if axis == "x" { b["width"].as_f64().unwrap() } else { b["height"].as_f64().unwrap() };
+    let px = if axis == "x" {
+        b["width"].as_f64().unwrap()
+    } else {
+        b["height"].as_f64().unwrap()
+    };
     0.01 * span / px
 }
 
 fn n_of(fig: &Value, series: &str) -> usize {
-    fig["series"][series]["n"].as_u64().unwrap_or_else(|| panic!("no series {series} in {fig}")) as usize
+    fig["series"][series]["n"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no series {series} in {fig}")) as usize
 }
 
 #[test]
 fn the_page_launches_runs_and_draws_their_figures() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let python = root.join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup`", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup`",
+        python.display()
+    );
     let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
     std::fs::create_dir_all(&shots).unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -94,7 +104,10 @@ fn the_page_launches_runs_and_draws_their_figures() {
         output.status.success(),
         "the browser script failed:\n{stdout}\n{stderr}"
     );
-    eprintln!("the browser part took {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "the browser part took {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
         .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
     for shot in page["screenshots"].as_array().unwrap() {
@@ -104,8 +117,15 @@ fn the_page_launches_runs_and_draws_their_figures() {
     }
     assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
     assert_eq!(page["title"], "lcsim");
-    assert!(page["scenarios"].as_array().unwrap().contains(&json!("paper-medium")));
-    assert_eq!(page["unlabelled"], json!([]), "form controls without a label");
+    assert!(page["scenarios"]
+        .as_array()
+        .unwrap()
+        .contains(&json!("paper-medium")));
+    assert_eq!(
+        page["unlabelled"],
+        json!([]),
+        "form controls without a label"
+    );
 
     // Both runs were launched from the form, in SUMO, and finished in the live view.
     assert_eq!(page["status"], "finished: succeeded", "{page}");
@@ -140,8 +160,15 @@ fn the_page_launches_runs_and_draws_their_figures() {
     let fig8 = &page["fig-8"];
     assert_eq!(n_of(fig8, "trajectory"), n);
     let (tx, ty) = (tolerance(fig8, "x"), tolerance(fig8, "y"));
-    for (k, (p, step)) in data_points(fig8, "trajectory").iter().zip(&trace).enumerate() {
-        let (x, y) = (step["ego"]["x"].as_f64().unwrap(), step["ego"]["y"].as_f64().unwrap());
+    for (k, (p, step)) in data_points(fig8, "trajectory")
+        .iter()
+        .zip(&trace)
+        .enumerate()
+    {
+        let (x, y) = (
+            step["ego"]["x"].as_f64().unwrap(),
+            step["ego"]["y"].as_f64().unwrap(),
+        );
         assert!(
             (p.0 - x).abs() <= tx && (p.1 - y).abs() <= ty,
             "step {k}: drawn ({}, {}), trace ({x}, {y})",
@@ -156,7 +183,10 @@ fn the_page_launches_runs_and_draws_their_figures() {
         assert_eq!(fig["vehicles"], json!(others + 1), "{fig}");
         assert_eq!(fig["ego"], json!(1));
         assert!(fig["lanes"].as_u64().unwrap() >= 2);
-        let corridor = at["corridor"]["x"].as_array().expect("a corridor at 3 s").len();
+        let corridor = at["corridor"]["x"]
+            .as_array()
+            .expect("a corridor at 3 s")
+            .len();
         assert_eq!(n_of(fig, "corridor-upper"), corridor);
         assert_eq!(n_of(fig, "corridor-lower"), corridor);
         let ty = tolerance(fig, "y");
@@ -170,13 +200,20 @@ fn the_page_launches_runs_and_draws_their_figures() {
 
     // Fig. 9: each flag has one sample per step and holds the trace's flag.
     for fig in ["fig-9-time", "fig-9-x"] {
-        for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"].iter().enumerate() {
+        for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"]
+            .iter()
+            .enumerate()
+        {
             assert_eq!(n_of(&page[fig], flag), n, "{fig} {flag}");
             let ty = tolerance(&page[fig], "y");
             for (p, step) in data_points(&page[fig], flag).iter().zip(&trace) {
                 let on = step["decision"][flag].as_bool().unwrap();
                 let expected = row as f64 + if on { 0.8 } else { 0.0 };
-                assert!((p.1 - expected).abs() <= ty, "{fig} {flag} at t = {}", step["t"]);
+                assert!(
+                    (p.1 - expected).abs() <= ty,
+                    "{fig} {flag} at t = {}",
+                    step["t"]
+                );
             }
         }
     }
@@ -192,7 +229,10 @@ fn the_page_launches_runs_and_draws_their_figures() {
     // The decision quantities: as many samples as steps that have them.
     let count = |f: &dyn Fn(&Value) -> &Value| trace.iter().filter(|s| f(s).is_number()).count();
     assert_eq!(n_of(&page["fig-u"], "u"), count(&|s| &s["decision"]["u"]));
-    assert_eq!(n_of(&page["fig-u"], "u_b"), count(&|s| &s["decision"]["u_b"]));
+    assert_eq!(
+        n_of(&page["fig-u"], "u_b"),
+        count(&|s| &s["decision"]["u_b"])
+    );
     assert_eq!(
         n_of(&page["fig-gaps"], "g_l"),
         count(&|s| &s["decision"]["gap_acceptance"]["g_l"])

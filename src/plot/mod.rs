@@ -64,10 +64,9 @@ fn point(v: &Value) -> Option<(f64, f64)> {
 }
 
 fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
-    let list = step.get("triangles").or_else(|| {
-        step.get("channel")
-            .map(|c| c.get("triangles").unwrap_or(c))
-    });
+    let list = step
+        .get("triangles")
+        .or_else(|| step.get("channel").map(|c| c.get("triangles").unwrap_or(c)));
     let Some(Value::Array(list)) = list else {
         return Vec::new();
     };
@@ -95,7 +94,12 @@ fn road_of(v: &Value) -> Option<Vec<LaneShape>> {
                 id: l.get("id")?.as_str()?.to_string(),
                 index: l.get("index")?.as_u64()? as usize,
                 width: l.get("width")?.as_f64()?,
-                shape: l.get("shape")?.as_array()?.iter().filter_map(point).collect(),
+                shape: l
+                    .get("shape")?
+                    .as_array()?
+                    .iter()
+                    .filter_map(point)
+                    .collect(),
             })
         })
         .collect();
@@ -169,7 +173,11 @@ impl PlotRun {
         let trace = &self.result.trace;
         let s = &self.result.summary;
         let at = |t: Option<f64>| {
-            t.map(|t| trace.partition_point(|st| st.t < t - 1e-9).min(trace.len() - 1))
+            t.map(|t| {
+                trace
+                    .partition_point(|st| st.t < t - 1e-9)
+                    .min(trace.len() - 1)
+            })
         };
         let mut out = vec![0];
         out.extend(at(s.t_intention));
@@ -331,7 +339,11 @@ fn scene(
         line(
             c,
             "corridor boundary",
-            x.iter().copied().zip(upper.iter().copied()).map(Some).collect(),
+            x.iter()
+                .copied()
+                .zip(upper.iter().copied())
+                .map(Some)
+                .collect(),
             GREEN,
         )?;
         c.draw_series(LineSeries::new(
@@ -365,11 +377,7 @@ pub fn replay_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
     let panel_h = 190;
     let root = SVGBackend::new(path, (WIDTH, panel_h * instants.len() as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(out_err)?;
-    for (area, &i) in root
-        .split_evenly((instants.len(), 1))
-        .iter()
-        .zip(&instants)
-    {
+    for (area, &i) in root.split_evenly((instants.len(), 1)).iter().zip(&instants) {
         let step = &trace[i];
         let lanes = run.lanes((step.ego.state.x - 200.0, step.ego.state.x + 400.0));
         let y = lane_y_range(&lanes);
@@ -478,6 +486,13 @@ pub fn fig9_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
     root.present().map_err(out_err)
 }
 
+/// One panel of the decision figure: caption, unit, and the series (name, colour).
+type Panel = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, RGBColor)],
+);
+
 /// The decision quantities: U against U_B and U_C; G_l and G_f against the real gaps;
 /// P(LC).
 pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
@@ -486,7 +501,7 @@ pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(out_err)?;
     let areas = root.split_evenly((3, 1));
     let t = extent(trace.iter().map(|s| s.t), 0.0);
-    let panels: [(&str, &str, &[(&str, RGBColor)]); 3] = [
+    let panels: [Panel; 3] = [
         (
             "U (Eq. 3) against U_B (Eq. 4) and U_C (Eq. 5)",
             "U",
@@ -505,7 +520,8 @@ pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
         ("P(LC) (Eq. 7)", "P(LC)", &[("p_lc", BLUE)]),
     ];
     for (area, (caption, unit, names)) in areas.iter().zip(panels) {
-        let all: Vec<Vec<Option<(f64, f64)>>> = names.iter().map(|(n, _)| pairs(trace, "t", n)).collect();
+        let all: Vec<Vec<Option<(f64, f64)>>> =
+            names.iter().map(|(n, _)| pairs(trace, "t", n)).collect();
         let y = if unit == "P(LC)" {
             (0.0, 1.05)
         } else {
@@ -526,7 +542,8 @@ pub fn fig10_svg(a: &PlotRun, b: &PlotRun, path: &Path) -> Result<(), PlotError>
     let root = SVGBackend::new(path, (WIDTH, 2 * 280)).into_drawing_area();
     root.fill(&WHITE).map_err(out_err)?;
     let areas = root.split_evenly((2, 1));
-    let label = |r: &PlotRun, tag: &str| format!("{tag}: {} ({})", r.result.controller, r.result.scenario);
+    let label =
+        |r: &PlotRun, tag: &str| format!("{tag}: {} ({})", r.result.controller, r.result.scenario);
     for (area, (x, y, caption, xd, yd)) in areas.iter().zip([
         ("x", "y", "Fig. 10: trajectories y(x)", "x (m)", "y (m)"),
         ("t", "r", "Fig. 10: yaw rate r(t)", "t (s)", "r (rad/s)"),
@@ -608,7 +625,10 @@ mod tests {
         let channel = serde_json::json!({"channel": {"triangles": [
             {"a": [0.0, 0.0], "b": [1.0, 0.0], "c": [0.0, 1.0]}
         ]}});
-        assert_eq!(triangles_of(&channel), vec![[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]]);
+        assert_eq!(
+            triangles_of(&channel),
+            vec![[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]]
+        );
         assert!(triangles_of(&serde_json::json!({"corridor": null})).is_empty());
     }
 

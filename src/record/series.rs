@@ -106,7 +106,15 @@ mod tests {
 
     #[test]
     fn downsampling_keeps_the_ends_and_the_bound() {
-        for (n, m) in [(0, 5), (1, 5), (5, 5), (6, 5), (400, 2), (400, 7), (12_000, 1000)] {
+        for (n, m) in [
+            (0, 5),
+            (1, 5),
+            (5, 5),
+            (6, 5),
+            (400, 2),
+            (400, 7),
+            (12_000, 1000),
+        ] {
             let idx = downsample_indices(n, m);
             assert_eq!(idx.len(), n.min(m), "n = {n}, m = {m}");
             if n > 0 {

@@ -3,7 +3,7 @@
 //! (`GET /api/runs/{id}/frames`), and the list of sweeps (`GET /api/sweeps`).
 
 use super::error::ApiError;
-use super::store::SweepRecord;
+use super::store::SweepCounts;
 use crate::record::series::{downsample_indices, series, SERIES_FIELDS};
 use crate::record::TraceStep;
 use serde::{Deserialize, Serialize};
@@ -66,18 +66,15 @@ impl SeriesQuery {
         };
         let mut out: Vec<&'static str> = Vec::new();
         for name in list.split(',') {
-            let known = SERIES_FIELDS
-                .iter()
-                .find(|f| **f == name)
-                .ok_or_else(|| {
-                    ApiError::invalid(
-                        "fields",
-                        format!(
-                            "unknown field `{name}`; one of: {}",
-                            SERIES_FIELDS.join(", ")
-                        ),
-                    )
-                })?;
+            let known = SERIES_FIELDS.iter().find(|f| **f == name).ok_or_else(|| {
+                ApiError::invalid(
+                    "fields",
+                    format!(
+                        "unknown field `{name}`; one of: {}",
+                        SERIES_FIELDS.join(", ")
+                    ),
+                )
+            })?;
             if !out.contains(known) {
                 out.push(known);
             }
@@ -217,7 +214,7 @@ pub struct SweepItem {
 
 impl SweepItem {
     /// The list entry of a stored sweep with its counts.
-    pub fn of((sweep, total, finished): (SweepRecord, u64, u64)) -> Self {
+    pub fn of((sweep, total, finished): SweepCounts) -> Self {
         SweepItem {
             id: sweep.id,
             request: sweep.request,

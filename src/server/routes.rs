@@ -5,10 +5,10 @@
 
 use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
+use super::executor::ScenarioInfo;
 use super::figures::{
     FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
 };
-use super::executor::ScenarioInfo;
 use super::manager::{Cancel, FinalEvent, ManagerStats};
 use super::store::{NewRun, RunRow, RunStatus};
 use super::AppState;

@@ -114,6 +114,9 @@ pub struct SweepRecord {
     pub created_ms: i64,
 }
 
+/// A stored sweep with its number of runs and of finished runs.
+pub type SweepCounts = (SweepRecord, u64, u64);
+
 /// What a finished run leaves behind.
 #[derive(Debug, Clone, Default)]
 pub struct Finish<'a> {
@@ -523,11 +526,7 @@ impl Store {
 
     /// Sweeps, newest first, each with its number of runs and of finished runs; and the
     /// number of sweeps.
-    pub fn list_sweeps(
-        &self,
-        limit: u32,
-        offset: u32,
-    ) -> StoreResult<(Vec<(SweepRecord, u64, u64)>, u64)> {
+    pub fn list_sweeps(&self, limit: u32, offset: u32) -> StoreResult<(Vec<SweepCounts>, u64)> {
         self.read(|c| {
             let total: i64 = c.query_row("SELECT COUNT(*) FROM sweeps", [], |r| r.get(0))?;
             let mut stmt = c.prepare(
