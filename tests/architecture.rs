@@ -33,6 +33,7 @@ const LAYERS: &[&[&str]] = &[
     &["sumo"],
     &["run"],
     &["server"],
+    &["plot"],
     &["cli"],
 ];
 
