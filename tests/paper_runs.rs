@@ -112,12 +112,16 @@ fn check_table_ii(world: World) {
             "{}: {s:?}",
             r.scenario
         );
-        let last = r.trace.last().unwrap();
+        // Settled in the target lane when the lane change completes. (Under the default
+        // keep-right rule the ego later returns to the right lane once it has passed the
+        // slower car: the paper's runs end before that, see the README.)
+        let done = s.t_lane_change_done.unwrap();
+        let settled = r.trace.iter().find(|t| (t.t - done).abs() < 1e-9).unwrap();
         assert!(
-            last.ego.lane == 1 && (last.ego.road.d - lane_centre(1, 2)).abs() < 0.2,
-            "{} ends at d = {}",
+            settled.ego.lane == 1 && (settled.ego.road.d - lane_centre(1, 2)).abs() < 0.2,
+            "{} settles at d = {}",
             r.scenario,
-            last.ego.road.d
+            settled.ego.road.d
         );
     }
     let x_medium = medium.summary.x_intention.unwrap();

@@ -24,6 +24,10 @@ fn run(dir: &Path, controller: &str) -> (PathBuf, Vec<Value>) {
         "kinematic",
         "--controller",
         controller,
+        // The paper's manoeuvre only (no keep-right return), so the car ahead and the
+        // decision quantities exist at every step and each draws as one polyline.
+        "--lane-rule",
+        "free",
         "--out",
         out.to_str().unwrap(),
     ]);

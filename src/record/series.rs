@@ -133,7 +133,8 @@ mod tests {
         let json = serde_json::json!({
             "t": 1.0,
             "ego": {"x": 2.0, "y": 3.0, "psi": 0.0, "vx": 13.0, "vy": 0.0, "r": 0.5,
-                    "delta_f": 0.0, "a_x": 0.0, "lane": 1, "length": 4.5, "width": 1.8},
+                    "delta_f": 0.0, "a_x": 0.0, "lane": 1, "length": 4.5, "width": 1.8,
+                    "road": {"s": 2.0, "d": -1.75, "psi": 0.0}},
             "others": [], "decision": null,
             "preceding": {"id": "p", "gap": 30.0, "speed": 10.0},
             "leader": null, "follower": null, "corridor": null, "controller_fallback": null,
