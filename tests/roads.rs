@@ -122,8 +122,9 @@ print(json.dumps(out))
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let steps: Vec<(f64, Vec<(String, f64, f64, f64)>)> =
-        serde_json::from_slice(&output.stdout).unwrap();
+    /// (time, [(id, x, y, angle)]) per FCD timestep.
+    type FcdStep = (f64, Vec<(String, f64, f64, f64)>);
+    let steps: Vec<FcdStep> = serde_json::from_slice(&output.stdout).unwrap();
     assert!(!steps.is_empty());
     let corners = |x: f64, y: f64, angle: f64| -> [[f64; 2]; 4] {
         let yaw = (90.0 - angle).to_radians();
@@ -237,9 +238,7 @@ fn a_lane_change_on_a_bend() {
             )
         })
         .collect();
-    let nodes = format!(
-        "    <node id=\"n0\" x=\"0\" y=\"0\"/>\n    <node id=\"n1\" x=\"100\" y=\"0\"/>\n    <node id=\"n2\" x=\"600\" y=\"500\"/>\n    <node id=\"n3\" x=\"600\" y=\"800\"/>\n"
-    );
+    let nodes = "    <node id=\"n0\" x=\"0\" y=\"0\"/>\n    <node id=\"n1\" x=\"100\" y=\"0\"/>\n    <node id=\"n2\" x=\"600\" y=\"500\"/>\n    <node id=\"n3\" x=\"600\" y=\"800\"/>\n".to_string();
     let edges = format!(
         "    <edge id=\"e0\" from=\"n0\" to=\"n1\" numLanes=\"2\" speed=\"33.33\"/>\n    <edge id=\"e1\" from=\"n1\" to=\"n2\" numLanes=\"2\" speed=\"33.33\" shape=\"{}\"/>\n    <edge id=\"e2\" from=\"n2\" to=\"n3\" numLanes=\"2\" speed=\"33.33\"/>\n",
         arc.join(" ")
