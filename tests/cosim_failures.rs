@@ -330,3 +330,44 @@ fn the_time_limit_holds_when_the_worker_hangs_mid_step() {
     );
     good_run(&pool, &dir.path().join("b"));
 }
+
+/// A reply above the protocol's size limit (here lowered to 200 KiB, so a 20 s run's reply
+/// of about 1 MB exceeds it while a 1 s run's does not): the run fails with a clear error,
+/// the worker is ended and its slot freed, and the next run works on a new worker.
+#[test]
+fn a_reply_over_the_size_limit_fails_its_run_and_frees_the_slot() {
+    let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), 1);
+    cfg.python = Some(common::venv_python());
+    cfg.max_reply_bytes = 200 * 1024;
+    let pool = Pool::new(cfg);
+    let dir = tempfile::tempdir().unwrap();
+    let mut pid = 0;
+    let err = run_with_events(
+        &pool,
+        &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 20.0),
+        &dir.path().join("big"),
+        &mut |e| {
+            if let RunEvent::Started { pid: p } = e {
+                pid = *p;
+            }
+        },
+    )
+    .expect_err("a 1 MB reply over a 200 KiB limit is refused");
+    assert!(
+        matches!(&err, CosimError::Protocol { pid: p, .. } if *p == pid),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("limit of 204800 bytes"),
+        "the error names the limit: {err}"
+    );
+    assert_eq!(pool.live_workers(), 0, "the worker is gone, its slot free");
+    assert!(
+        !Path::new(&format!("/proc/{pid}")).exists()
+            || std::fs::read_to_string(format!("/proc/{pid}/stat"))
+                .is_ok_and(|s| s.contains(") Z ")),
+        "worker {pid} was ended"
+    );
+    let next = good_run(&pool, &dir.path().join("small"));
+    assert_ne!(next, pid, "a new worker ran the next run");
+}

@@ -9,7 +9,7 @@
 //! with O_APPEND: the file is truncated at the start of every run, and whatever the worker
 //! wrote before replying or dying is already there when the pool reads its tail.
 
-use super::protocol::{read_message, write_message, ReadError, Reply, Request};
+use super::protocol::{read_message_within, write_message, ReadError, Reply, Request};
 use super::python::PYTHON_ENV;
 use super::scenario::{self, PreparedRun};
 use super::worker::WRITE_DIR_ENV;
@@ -47,6 +47,9 @@ pub struct PoolConfig {
     /// The only directory the workers may write beneath (Landlock, see
     /// [`crate::confine`]); every run directory must lie inside it. None: unconfined.
     pub write_dir: Option<PathBuf>,
+    /// Largest reply line accepted from a worker (bytes); a longer one fails its run and
+    /// ends the worker. [`super::protocol::MAX_MESSAGE_BYTES`] unless a test lowers it.
+    pub max_reply_bytes: usize,
 }
 
 impl PoolConfig {
@@ -59,6 +62,7 @@ impl PoolConfig {
             stderr_tail_bytes: 2048,
             run_timeout: None,
             write_dir: None,
+            max_reply_bytes: super::protocol::MAX_MESSAGE_BYTES,
         }
     }
 
@@ -98,6 +102,7 @@ struct Worker {
     stderr: File,
     line: String,
     tail_bytes: usize,
+    max_reply_bytes: usize,
 }
 
 fn describe_status(status: Option<ExitStatus>) -> String {
@@ -177,8 +182,9 @@ impl Worker {
             stderr,
             line: String::new(),
             tail_bytes: cfg.stderr_tail_bytes,
+            max_reply_bytes: cfg.max_reply_bytes,
         };
-        match read_message::<_, Reply>(&mut worker.output, &mut worker.line) {
+        match worker.read() {
             Ok(Reply::Ready { .. }) => Ok(worker),
             Ok(Reply::Failed { kind, message }) => Err(CosimError::Spawn {
                 message: format!("worker {pid} failed to start ({kind}): {message}"),
@@ -188,8 +194,8 @@ impl Worker {
                 message: format!("worker {pid} sent {other:?} instead of Ready"),
                 stderr_tail: worker.stderr_tail(),
             }),
-            Err(ReadError::Malformed(m)) => Err(CosimError::Spawn {
-                message: format!("worker {pid} sent garbage instead of Ready: {m}"),
+            Err(e @ (ReadError::Malformed(_) | ReadError::TooLong(_))) => Err(CosimError::Spawn {
+                message: format!("worker {pid} sent garbage instead of Ready: {e}"),
                 stderr_tail: worker.stderr_tail(),
             }),
             Err(ReadError::Closed(_)) => {
@@ -203,6 +209,11 @@ impl Worker {
                 })
             }
         }
+    }
+
+    /// The worker's next message, of at most `max_reply_bytes`.
+    fn read(&mut self) -> Result<Reply, ReadError> {
+        read_message_within(&mut self.output, &mut self.line, self.max_reply_bytes)
     }
 
     /// The last `tail_bytes` of the worker's stderr, starting at a line boundary.
@@ -313,7 +324,7 @@ impl Worker {
             return Err((self.died(), false));
         }
         loop {
-            match read_message::<_, Reply>(&mut self.output, &mut self.line) {
+            match self.read() {
                 Ok(Reply::Progress(progress)) => {
                     on_event(&RunEvent::Progress {
                         pid: self.pid,
@@ -348,6 +359,17 @@ impl Worker {
                         CosimError::Protocol {
                             pid: self.pid,
                             message: m,
+                        },
+                        false,
+                    ))
+                }
+                // The rest of the line is still in the pipe: the worker is out of step and
+                // is ended (dropped) by the caller, which frees its slot.
+                Err(e @ ReadError::TooLong(_)) => {
+                    return Err((
+                        CosimError::Protocol {
+                            pid: self.pid,
+                            message: format!("its reply was refused: {e}"),
                         },
                         false,
                     ))

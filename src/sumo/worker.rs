@@ -115,8 +115,8 @@ pub fn worker_main() -> ExitCode {
         let request = match read_message::<_, Request>(&mut input, &mut line) {
             Ok(r) => r,
             Err(ReadError::Closed(_)) => return ExitCode::SUCCESS,
-            Err(ReadError::Malformed(m)) => {
-                eprintln!("lcsim worker: malformed request: {m}");
+            Err(e @ (ReadError::Malformed(_) | ReadError::TooLong(_))) => {
+                eprintln!("lcsim worker: bad request: {e}");
                 return ExitCode::FAILURE;
             }
         };
