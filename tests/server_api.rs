@@ -816,3 +816,81 @@ async fn a_sweep_runs_the_product_and_aggregates() {
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(error_field(&body), Some("controlers"));
 }
+
+/// Posts a sweep of paper-medium SUMO runs (seeds 0 and 1) and waits for them; their ids.
+async fn sumo_sweep(router: &axum::Router, keep_traces: Option<bool>) -> Vec<String> {
+    let mut body = json!({"scenarios": ["paper-medium"], "seeds": [0, 1], "world": "sumo"});
+    if let Some(keep) = keep_traces {
+        body["keep_traces"] = json!(keep);
+    }
+    let (status, _, body) = call(router, Method::POST, "/api/sweeps", Some(body), None).await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{body}");
+    let runs: Vec<String> = body["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    for id in &runs {
+        let run = wait_final(router, id, None).await;
+        assert_eq!(run["status"], "succeeded", "{run}");
+    }
+    runs
+}
+
+/// A sweep keeps its runs' summaries only unless asked for their traces: the same runs
+/// in real SUMO then take less than a tenth of the bytes in the SQLite file, their summary
+/// is there, and their trace and FCD answer 410 `trace_not_kept` (a run with its traces
+/// answers 200).
+#[tokio::test]
+async fn a_summaries_only_sweep_stores_a_tenth_of_the_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(&dir, 2, 64);
+    let (_, router) = app(&cfg);
+    let full = sumo_sweep(&router, Some(true)).await;
+    let lean = sumo_sweep(&router, None).await;
+    // Measured in the file, through a connection of its own.
+    let store = lcsim::server::Store::open(&cfg.db).unwrap();
+    let bytes =
+        |ids: &[String]| -> u64 { ids.iter().map(|id| store.stored_bytes(id).unwrap()).sum() };
+    let (full_bytes, lean_bytes) = (bytes(&full), bytes(&lean));
+    eprintln!(
+        "paper-medium SUMO run, 20 s: {} bytes stored per run with its trace and FCD, {} \
+         with its summary only ({:.1}x less)",
+        full_bytes / 2,
+        lean_bytes / 2,
+        full_bytes as f64 / lean_bytes as f64
+    );
+    assert!(lean_bytes > 0, "the summary and parameters are stored");
+    assert!(
+        lean_bytes * 10 < full_bytes,
+        "summaries only: {lean_bytes} bytes, with traces: {full_bytes} bytes"
+    );
+    for (id, kept) in [(&full[0], true), (&lean[0], false)] {
+        let (status, _, run) =
+            call(&router, Method::GET, &format!("/api/runs/{id}"), None, None).await;
+        assert_eq!(status, StatusCode::OK);
+        assert_eq!(run["keep_trace"], kept);
+        assert_eq!(run["summary"]["decision"], "lane_change", "{run}");
+        for what in ["trace", "fcd"] {
+            let (status, _, body) = call(
+                &router,
+                Method::GET,
+                &format!("/api/runs/{id}/{what}"),
+                None,
+                None,
+            )
+            .await;
+            if kept {
+                assert_eq!(status, StatusCode::OK, "{what}: {body}");
+            } else {
+                assert_eq!(status, StatusCode::GONE, "{what}: {body}");
+                assert_eq!(body["error"]["code"], "trace_not_kept");
+                assert!(body["error"]["message"]
+                    .as_str()
+                    .unwrap()
+                    .contains("keep_traces"));
+            }
+        }
+    }
+}

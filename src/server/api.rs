@@ -55,6 +55,13 @@ pub struct SweepRequest {
     /// Parameter overrides shared by every run.
     #[schema(schema_with = params_schema)]
     pub params: Option<Value>,
+    /// Store every run's trace and FCD export (`GET /api/runs/{id}/trace`, `/fcd`).
+    /// Default false: a sweep's runs keep their summary, parameters and request (what the
+    /// sweep's table and aggregates use), about 80x less than with their traces; their
+    /// trace and FCD answer 410 `trace_not_kept`.
+    #[serde(default)]
+    #[schema(default = false)]
+    pub keep_traces: bool,
 }
 
 /// `scenarios`: built-in names only, at least one (what [`SweepRequest::expand`] and
@@ -209,6 +216,9 @@ pub struct RunView {
     pub started_at_ms: Option<i64>,
     /// When the run reached a final state (ms since the Unix epoch).
     pub finished_at_ms: Option<i64>,
+    /// Whether the run's trace and FCD export are stored (false for a sweep's run that
+    /// keeps its summary only, see `SweepRequest.keep_traces`).
+    pub keep_trace: bool,
     /// The latest progress while running.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress: Option<Progress>,
@@ -229,6 +239,7 @@ impl RunView {
             created_at_ms: row.created_ms,
             started_at_ms: row.started_ms,
             finished_at_ms: row.finished_ms,
+            keep_trace: row.keep_trace,
             progress,
         }
     }

@@ -54,6 +54,8 @@ struct LiveRun {
 struct Queued {
     id: String,
     spec: Arc<Run>,
+    /// Store the trace and FCD export (false: the summary only).
+    keep_trace: bool,
 }
 
 struct Queue {
@@ -223,6 +225,7 @@ impl RunManager {
         for (row, spec) in runs {
             q.items.push_back(Queued {
                 id: row.id,
+                keep_trace: row.keep_trace,
                 spec: Arc::new(spec),
             });
             self.notify.notify_one();
@@ -377,6 +380,7 @@ impl RunManager {
         let executor = Arc::clone(&self.executor);
         let worker_live = Arc::clone(&live);
         let spec = Arc::clone(&item.spec);
+        let keep_trace = item.keep_trace;
         let mut handle = tokio::task::spawn_blocking(move || {
             let mut last: Option<Instant> = None;
             let mut report = |p: &Progress| {
@@ -388,11 +392,14 @@ impl RunManager {
                 }
             };
             let result = executor.execute(&spec, &mut report, &worker_live.cancel);
-            // Serialise off the async threads, too.
+            // Serialise off the async threads, too; a summaries-only run's trace and FCD
+            // are dropped here, never serialised.
             result.map(|out| {
                 let summary = serde_json::to_string(&out.result.summary);
-                let trace = serde_json::to_vec(&out.result.trace);
-                (summary, trace, out.fcd_xml)
+                let trace = keep_trace
+                    .then(|| serde_json::to_vec(&out.result.trace))
+                    .transpose();
+                (summary, trace, out.fcd_xml.filter(|_| keep_trace))
             })
         });
         let joined = match self.config.run_timeout {
@@ -409,7 +416,7 @@ impl RunManager {
 
         let outcome = match joined {
             Ok(Ok((Ok(summary), Ok(trace), fcd))) => {
-                (RunStatus::Succeeded, Some(summary), None, Some(trace), fcd)
+                (RunStatus::Succeeded, Some(summary), None, trace, fcd)
             }
             Ok(Ok((summary, trace, _))) => {
                 let err = summary.err().or(trace.err()).map(|e| e.to_string());

@@ -7,7 +7,7 @@ use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepReques
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
 use super::executor::ScenarioInfo;
 use super::manager::{Cancel, FinalEvent, ManagerStats};
-use super::store::{NewRun, RunRow, RunStatus};
+use super::store::{NewRun, RunRow, RunStatus, TRACE_CHUNK_BYTES};
 use super::AppState;
 use crate::run::RunRequest;
 use axum::extract::{Path, Request, State};
@@ -190,6 +190,7 @@ async fn create_run(
         request: request.stored(),
         params: serde_json::to_value(&run.spec.params)
             .map_err(|e| ApiError::internal("serialising params", e))?,
+        keep_trace: true,
     };
     state.manager().submit(vec![(row, run)], None).await?;
     let mut response = (
@@ -330,12 +331,72 @@ async fn cancel_run(
     }
 }
 
-/// A run's trace: one record per 0.05 s step (`lcsim::run::TraceStep`).
+/// Why a run has no trace or FCD export to give: 410 when it was never to be stored (a
+/// sweep's run that keeps its summary only), 404 otherwise (no such run, or not yet).
+async fn not_stored(state: &AppState, id: String, what: &str) -> ApiError {
+    match load_run(state, id).await {
+        Err(e) => e,
+        Ok(row) if !row.keep_trace => ApiError::new(
+            StatusCode::GONE,
+            "trace_not_kept",
+            format!(
+                "run `{}` keeps its summary only (its sweep has `keep_traces: false`): \
+                 its {what} is not stored",
+                row.id
+            ),
+        ),
+        Ok(row) => ApiError::not_found(format!(
+            "run `{}` has no {what} ({})",
+            row.id,
+            row.status.as_str()
+        )),
+    }
+}
+
+/// A stored body as a stream of chunks: a blocking thread decompresses it
+/// [`TRACE_CHUNK_BYTES`] at a time into a channel of two chunks, so the server never holds
+/// the whole decoded body, and no lock is held while it is sent (the store's reader lock
+/// was released once the compressed blob was read). A client that goes away ends it.
+fn chunked(
+    mut reader: Box<dyn std::io::Read + Send>,
+) -> impl Stream<Item = Result<axum::body::Bytes, std::io::Error>> {
+    let (tx, rx) = tokio::sync::mpsc::channel(2);
+    tokio::task::spawn_blocking(move || loop {
+        let mut chunk = vec![0; TRACE_CHUNK_BYTES];
+        let mut filled = 0;
+        while filled < chunk.len() {
+            match reader.read(&mut chunk[filled..]) {
+                Ok(0) => break,
+                Ok(n) => filled += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    tracing::error!(error = %e, "decompressing a stored body");
+                    let _ = tx.blocking_send(Err(e));
+                    return;
+                }
+            }
+        }
+        if filled == 0 {
+            return;
+        }
+        chunk.truncate(filled);
+        if tx
+            .blocking_send(Ok(axum::body::Bytes::from(chunk)))
+            .is_err()
+        {
+            return;
+        }
+    });
+    stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|c| (c, rx)) })
+}
+
+/// A run's trace: one record per 0.05 s step (`lcsim::run::TraceStep`), streamed.
 #[utoipa::path(get, path = "/api/runs/{id}/trace", tag = "runs",
     params(("id" = String, Path, description = "run id")),
     responses(
         (status = 200, description = "a JSON array of trace steps", content_type = "application/json", body = [Object]),
-        (status = 404, description = "no such run, or it has no trace (yet)", body = ErrorBody)))]
+        (status = 404, description = "no such run, or it has no trace (yet)", body = ErrorBody),
+        (status = 410, description = "the run keeps its summary only (a sweep with `keep_traces: false`): its trace is not stored (`trace_not_kept`)", body = ErrorBody)))]
 async fn get_trace(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -343,27 +404,23 @@ async fn get_trace(
     let lookup = id.clone();
     let body = state
         .store()
-        .call(move |s| s.trace(&lookup))
+        .call(move |s| s.trace_body(&lookup))
         .await
         .map_err(|e| ApiError::internal("reading a trace", e))?;
-    match body {
-        Some(bytes) => Ok((
-            [(
-                header::CONTENT_TYPE,
-                HeaderValue::from_static("application/json"),
-            )],
-            bytes,
-        )
-            .into_response()),
-        None => {
-            let row = load_run(&state, id).await?;
-            Err(ApiError::not_found(format!(
-                "run `{}` has no trace ({})",
-                row.id,
-                row.status.as_str()
-            )))
-        }
-    }
+    let Some(body) = body else {
+        return Err(not_stored(&state, id, "trace").await);
+    };
+    let reader = body
+        .reader()
+        .map_err(|e| ApiError::internal("reading a trace", e))?;
+    Ok((
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/json"),
+        )],
+        axum::body::Body::from_stream(chunked(reader)),
+    )
+        .into_response())
 }
 
 /// A run's SUMO floating-car data (FCD) export.
@@ -371,7 +428,8 @@ async fn get_trace(
     params(("id" = String, Path, description = "run id")),
     responses(
         (status = 200, description = "SUMO FCD XML", content_type = "application/xml", body = String),
-        (status = 404, description = "no such run, or it has no FCD", body = ErrorBody)))]
+        (status = 404, description = "no such run, or it has no FCD", body = ErrorBody),
+        (status = 410, description = "the run keeps its summary only (a sweep with `keep_traces: false`): its FCD export is not stored (`trace_not_kept`)", body = ErrorBody)))]
 async fn get_fcd(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -391,14 +449,7 @@ async fn get_fcd(
             xml,
         )
             .into_response()),
-        None => {
-            let row = load_run(&state, id).await?;
-            Err(ApiError::not_found(format!(
-                "run `{}` has no FCD export ({})",
-                row.id,
-                row.status.as_str()
-            )))
-        }
+        None => Err(not_stored(&state, id, "FCD export").await),
     }
 }
 
@@ -546,6 +597,7 @@ async fn create_sweep(
             request: run.stored(),
             params: serde_json::to_value(&valid.spec.params)
                 .map_err(|e| ApiError::internal("serialising params", e))?,
+            keep_trace: request.keep_traces,
         };
         runs.push((row, valid));
     }

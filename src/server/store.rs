@@ -7,6 +7,7 @@
 
 use rusqlite::{params, Connection, OptionalExtension};
 use serde_json::Value;
+use std::io::Read as _;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
@@ -90,6 +91,8 @@ pub struct RunRow {
     pub summary: Option<Value>,
     /// Why the run did not succeed, if it did not.
     pub error: Option<String>,
+    /// Whether the run's trace and FCD export are stored (false: summary only).
+    pub keep_trace: bool,
 }
 
 /// A run to insert.
@@ -101,6 +104,8 @@ pub struct NewRun {
     pub request: Value,
     /// The exact parameter set of the run, as JSON.
     pub params: Value,
+    /// Store its trace and FCD export (false: its summary and metadata only).
+    pub keep_trace: bool,
 }
 
 /// A stored sweep.
@@ -149,7 +154,11 @@ pub type StoreResult<T> = Result<T, StoreError>;
 
 /// Stored in `PRAGMA user_version`; a newer file is refused rather than misread.
 /// Version 2: traces and FCD exports are stored zstd-compressed (`encoding` says how).
-pub const SCHEMA_VERSION: i64 = 2;
+/// Version 3: `runs.keep_trace` (0 for a sweep's run that keeps its summary only).
+pub const SCHEMA_VERSION: i64 = 3;
+
+/// Bytes of a stored trace handed to the HTTP body at a time when it is streamed.
+pub const TRACE_CHUNK_BYTES: usize = 64 * 1024;
 
 /// zstd level of stored traces and FCD: level 3 is zstd's default, a few ms per run for
 /// about 6x on a trace and 15x on an FCD export; higher levels gain little on float-heavy JSON.
@@ -166,7 +175,8 @@ CREATE TABLE IF NOT EXISTS runs (
     started_ms  INTEGER,
     finished_ms INTEGER,
     summary     TEXT,
-    error       TEXT
+    error       TEXT,
+    keep_trace  INTEGER NOT NULL DEFAULT 1
 );
 CREATE INDEX IF NOT EXISTS runs_by_status ON runs(status);
 CREATE INDEX IF NOT EXISTS runs_by_sweep ON runs(sweep_id);
@@ -198,6 +208,27 @@ fn decode_body(body: Vec<u8>, encoding: &str) -> StoreResult<Vec<u8>> {
         "json+zstd" | "xml+zstd" => zstd::decode_all(&body[..])
             .map_err(|e| StoreError(format!("decompressing a stored {encoding} body: {e}"))),
         other => Err(StoreError(format!("unknown stored encoding `{other}`"))),
+    }
+}
+
+/// A body as the store holds it (compressed or, from a version 1 store, plain).
+pub struct StoredBody {
+    body: Vec<u8>,
+    encoding: String,
+}
+
+impl StoredBody {
+    /// A reader of the decoded body, decompressing as it is read.
+    pub fn reader(self) -> StoreResult<Box<dyn std::io::Read + Send>> {
+        let plain = std::io::Cursor::new(self.body);
+        match self.encoding.as_str() {
+            "json" | "xml" => Ok(Box::new(plain)),
+            "json+zstd" | "xml+zstd" => Ok(Box::new(
+                zstd::stream::read::Decoder::new(plain)
+                    .map_err(|e| StoreError(format!("decompressing a stored body: {e}")))?,
+            )),
+            other => Err(StoreError(format!("unknown stored encoding `{other}`"))),
+        }
     }
 }
 
@@ -248,6 +279,7 @@ fn run_from_row(
             finished_ms: r.get(7)?,
             summary: None,
             error: r.get(9)?,
+            keep_trace: r.get(10)?,
         },
         r.get(3)?,
         r.get(4)?,
@@ -263,8 +295,8 @@ fn decode(row: (RunRow, String, String, Option<String>)) -> StoreResult<RunRow> 
     Ok(run)
 }
 
-const RUN_COLUMNS: &str =
-    "id, sweep_id, status, request, params, created_ms, started_ms, finished_ms, summary, error";
+const RUN_COLUMNS: &str = "id, sweep_id, status, request, params, created_ms, started_ms, \
+     finished_ms, summary, error, keep_trace";
 
 impl Store {
     /// Open (or create) the store at `path` in WAL mode and apply the schema.
@@ -282,6 +314,12 @@ impl Store {
             // Version 1 stored FCD as plain text without an encoding column.
             writer
                 .execute_batch("ALTER TABLE fcd ADD COLUMN encoding TEXT NOT NULL DEFAULT 'xml'")?;
+        }
+        if (1..=2).contains(&version) {
+            // Versions 1 and 2 kept every run's trace.
+            writer.execute_batch(
+                "ALTER TABLE runs ADD COLUMN keep_trace INTEGER NOT NULL DEFAULT 1",
+            )?;
         }
         writer.execute_batch(&format!("PRAGMA user_version = {SCHEMA_VERSION}"))?;
         let reader = open_connection(path)?;
@@ -353,8 +391,8 @@ impl Store {
             }
             {
                 let mut stmt = tx.prepare(
-                    "INSERT INTO runs (id, sweep_id, status, request, params, created_ms)
-                     VALUES (?1, ?2, 'queued', ?3, ?4, ?5)",
+                    "INSERT INTO runs (id, sweep_id, status, request, params, created_ms, keep_trace)
+                     VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6)",
                 )?;
                 for run in runs {
                     stmt.execute(params![
@@ -362,7 +400,8 @@ impl Store {
                         sweep.map(|s| s.0),
                         serde_json::to_string(&run.request)?,
                         serde_json::to_string(&run.params)?,
-                        now
+                        now,
+                        run.keep_trace
                     ])?;
                 }
             }
@@ -383,7 +422,8 @@ impl Store {
         })
     }
 
-    /// Record a run's final state with what it left behind, in one transaction.
+    /// Record a run's final state with what it left behind, in one transaction. A run
+    /// inserted with `keep_trace: false` stores no trace or FCD, whatever `what` holds.
     pub fn finish(&self, id: &str, status: RunStatus, what: Finish<'_>) -> StoreResult<()> {
         let now = now_ms();
         // Compressed before the writer lock is taken, so other writes do not wait on it.
@@ -392,6 +432,19 @@ impl Store {
         let keep = self.keep_runs;
         self.write(|c| {
             let tx = c.transaction()?;
+            let keep_trace: bool = tx
+                .query_row(
+                    "SELECT keep_trace FROM runs WHERE id = ?1",
+                    params![id],
+                    |r| r.get(0),
+                )
+                .optional()?
+                .unwrap_or(true);
+            let (trace, fcd) = if keep_trace {
+                (trace, fcd)
+            } else {
+                (None, None)
+            };
             tx.execute(
                 "UPDATE runs SET status = ?2, finished_ms = ?3, summary = ?4, error = ?5
                  WHERE id = ?1",
@@ -473,20 +526,36 @@ impl Store {
         })
     }
 
-    /// The stored trace (JSON bytes), if any. Only the compressed blob is read under the
-    /// reader lock; it is decompressed after the lock is released.
+    /// The stored trace (JSON bytes), if any, decompressed whole (see [`Store::trace_body`]
+    /// for the streamed form the API uses).
     pub fn trace(&self, id: &str) -> StoreResult<Option<Vec<u8>>> {
-        let stored: Option<(Vec<u8>, String)> = self.read(|c| {
+        self.trace_body(id)?
+            .map(|body| {
+                let mut out = Vec::new();
+                body.reader()?
+                    .read_to_end(&mut out)
+                    .map_err(|e| StoreError(format!("decompressing a stored trace: {e}")))?;
+                Ok(out)
+            })
+            .transpose()
+    }
+
+    /// The stored trace as stored (compressed), if any. Only this blob is read under the
+    /// reader lock; the caller decompresses it after the lock is released, chunk by chunk.
+    pub fn trace_body(&self, id: &str) -> StoreResult<Option<StoredBody>> {
+        self.read(|c| {
             Ok(c.query_row(
                 "SELECT body, encoding FROM traces WHERE run_id = ?1",
                 params![id],
-                |r| Ok((r.get(0)?, r.get(1)?)),
+                |r| {
+                    Ok(StoredBody {
+                        body: r.get(0)?,
+                        encoding: r.get(1)?,
+                    })
+                },
             )
             .optional()?)
-        })?;
-        stored
-            .map(|(body, encoding)| decode_body(body, &encoding))
-            .transpose()
+        })
     }
 
     /// The stored FCD export (XML), if any.
@@ -507,12 +576,18 @@ impl Store {
             .transpose()
     }
 
-    /// Bytes the store holds for one run's trace and FCD as stored (for the README's figures
-    /// and the retention tests).
+    /// Bytes the store holds for one run, as stored: its row's request, parameters,
+    /// summary and error, and its trace and FCD export (for the README's figures and the
+    /// retention and summaries-only tests). SQLite's own page and index overhead is not
+    /// counted.
     pub fn stored_bytes(&self, id: &str) -> StoreResult<u64> {
         self.read(|c| {
             let n: i64 = c.query_row(
-                "SELECT COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
+                "SELECT COALESCE((SELECT length(CAST(request AS BLOB)) + length(CAST(params AS BLOB))
+                                         + COALESCE(length(CAST(summary AS BLOB)), 0)
+                                         + COALESCE(length(CAST(error AS BLOB)), 0)
+                                  FROM runs WHERE id = ?1), 0)
+                      + COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
                       + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)",
                 params![id],
                 |r| r.get(0),
@@ -571,6 +646,7 @@ mod tests {
             id: id.into(),
             request: serde_json::json!({"scenario": "paper-medium"}),
             params: serde_json::json!({}),
+            keep_trace: true,
         }
     }
 
@@ -670,6 +746,37 @@ mod tests {
     }
 
     #[test]
+    fn a_summary_only_run_stores_no_trace_nor_fcd() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("k.sqlite")).unwrap();
+        let mut lean = new_run("lean");
+        lean.keep_trace = false;
+        store.insert_runs(&[lean, new_run("full")], None).unwrap();
+        for id in ["lean", "full"] {
+            store
+                .finish(
+                    id,
+                    RunStatus::Succeeded,
+                    Finish {
+                        summary: Some("{\"steps\":3}"),
+                        error: None,
+                        trace: Some(&[b'1'; 4096]),
+                        fcd: Some("<fcd-export/>"),
+                    },
+                )
+                .unwrap();
+        }
+        let lean = store.get_run("lean").unwrap().unwrap();
+        assert!(!lean.keep_trace);
+        assert_eq!(lean.summary, Some(serde_json::json!({"steps": 3})));
+        assert!(store.trace("lean").unwrap().is_none());
+        assert!(store.fcd("lean").unwrap().is_none());
+        assert!(store.get_run("full").unwrap().unwrap().keep_trace);
+        assert_eq!(store.trace("full").unwrap().unwrap(), vec![b'1'; 4096]);
+        assert!(store.stored_bytes("lean").unwrap() < store.stored_bytes("full").unwrap());
+    }
+
+    #[test]
     fn a_version_1_store_is_migrated_and_its_plain_bodies_still_read() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("v1.sqlite");
@@ -689,6 +796,7 @@ mod tests {
             .unwrap();
         }
         let store = Store::open(&path).unwrap();
+        assert!(store.get_run("old").unwrap().unwrap().keep_trace);
         assert_eq!(store.trace("old").unwrap().unwrap(), b"[1,2]");
         assert_eq!(store.fcd("old").unwrap().unwrap(), "<fcd-export/>");
     }
