@@ -1,50 +1,42 @@
 //! Parameters of the simulation loop and the SUMO co-simulation (`src/world/`, `src/sumo/`).
 
-use super::{require, require_positive, ParamsError};
+use super::{require, ParamRange, ParamsError};
 use crate::param_section;
 
 param_section! {
     /// The simulation loop (src/world/) and the SUMO co-simulation (src/sumo/).
     pub struct CosimParams {
         /// Step length of every world (SUMO's step length), also the period at which the ego's driver is called
-        step_length: f64 = 0.05, unit = "s",
+        step_length: f64 = 0.05, unit = "s", range = ParamRange::closed(0.001, 1.0),
             source = "paper: Section V-A 4), sampling time 0.05 s";
         /// Largest accepted distance between the ego position SUMO reports and the one the controller commanded; steps above it are counted as sync violations
-        sync_tolerance: f64 = 0.01, unit = "m",
+        sync_tolerance: f64 = 0.01, unit = "m", range = ParamRange::above(0.0, 100.0),
             source = "chosen: 1 cm, well above moveToXY(keepRoute=2)'s measured 1e-4 m error and well below any gap that matters to the decision";
         /// How far ahead and behind the ego neighbours (preceding, leader, follower) are searched
-        neighbour_range: f64 = 250.0, unit = "m",
+        neighbour_range: f64 = 250.0, unit = "m", range = ParamRange::above(0.0, 2000.0),
             source = "chosen: more than 10 s of headway at motorway speeds, far beyond where the DPF (sigma_x = 25 m) or the gap acceptance model react";
         /// Hold every vehicle but the ego at its departure speed and lane (SUMO's car-following and lane changing off for them)
-        hold_traffic_speed: bool = false, unit = "1",
+        hold_traffic_speed: bool = false, unit = "1", range = ParamRange::FLAG,
             source = "chosen: off, so that SUMO's traffic reacts to the ego; on reproduces the paper's constant-speed assumption";
         /// Let SUMO change lanes for the vehicles other than the ego (its LC2013 model); off, they keep their lanes but still follow SUMO's car-following
-        traffic_lane_changes: bool = false, unit = "1",
+        traffic_lane_changes: bool = false, unit = "1", range = ParamRange::FLAG,
             source = "chosen: off, so that Table II's leader and follower stay in the target lane (with it on, SUMO's keep-right rule moves them to the right lane within 6-14 s of paper-medium)";
         /// Have SUMO write its FCD output (fcd.xml: every vehicle's position at every step) into the run directory
-        fcd_output: bool = true, unit = "1",
+        fcd_output: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: on, the record of a run in SUMO's own format; off saves about 50 us per step (measured: SUMO's bare step is 30 us without it, 80 us with it) for batch runs";
         /// Simulated time between two progress events a worker sends during a run
-        progress_interval: f64 = 1.0, unit = "s",
+        progress_interval: f64 = 1.0, unit = "s", range = ParamRange::closed(0.001, 60.0),
             source = "chosen: one message per simulated second costs nothing next to 20 steps and is enough for a live progress bar";
     }
 }
 
 impl CosimParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        // SUMO's own resolution is 1 ms; with the 600 s run limit that bounds a run at
-        // 600 000 steps, so a trace's size is bounded too.
+        // Ranges are checked with their declarations: step_length's [1 ms, 1 s] (SUMO's own
+        // resolution is 1 ms; with the 600 s run limit that bounds a run at 600 000 steps),
+        // progress_interval's 60 s (when a client sees a run move: at most a minute apart).
         require(
-            self.step_length.is_finite() && (0.001..=1.0).contains(&self.step_length),
-            "cosim.step_length",
-            "must lie in [0.001, 1] s",
-        )?;
-        require_positive(self.sync_tolerance, "cosim.sync_tolerance")?;
-        require_positive(self.neighbour_range, "cosim.neighbour_range")?;
-        // Progress is also when a client sees a run move: at most a minute apart.
-        require(
-            self.progress_interval.is_finite()
-                && (self.step_length..=60.0).contains(&self.progress_interval),
+            self.progress_interval >= self.step_length,
             "cosim.progress_interval",
             "must lie between cosim.step_length and 60 s",
         )

@@ -1,12 +1,16 @@
 /// Declares one parameter section: a plain struct whose fields each carry a default, a
-/// unit and a source. The doc comment of a field becomes its "meaning" in the docs.
+/// unit, a range and a source. The doc comment of a field becomes its "meaning" in the
+/// docs. The range is the one declaration of the values a field takes: `check_ranges`
+/// (called by `Params::validate`) refuses a value outside it, and `describe` hands it to
+/// the docs and the OpenAPI document. Checks across fields stay in the section's `check`.
 ///
 /// ```text
 /// param_section! {
 ///     /// Section doc.
 ///     pub struct ExampleParams {
 ///         /// What it is.
-///         width: f64 = 1.8, unit = "m", source = "why 1.8";
+///         width: f64 = 1.8, unit = "m", range = ParamRange::above(0.0, 5.0),
+///             source = "why 1.8";
 ///     }
 /// }
 /// ```
@@ -17,7 +21,7 @@ macro_rules! param_section {
         pub struct $name:ident {
             $(
                 $(#[doc = $doc:literal])+
-                $field:ident : $ty:ty = $default:expr, unit = $unit:literal, source = $source:literal;
+                $field:ident : $ty:ty = $default:expr, unit = $unit:literal, range = $range:expr, source = $source:literal;
             )*
         }
     ) => {
@@ -27,7 +31,7 @@ macro_rules! param_section {
         pub struct $name {
             $(
                 $(#[doc = $doc])+
-                #[doc = concat!("\n\nUnit: `", $unit, "`. Source: ", $source)]
+                #[doc = concat!("\n\nUnit: `", $unit, "`. Range: `", stringify!($range), "`. Source: ", $source)]
                 pub $field: $ty,
             )*
         }
@@ -53,8 +57,24 @@ macro_rules! param_section {
                             .collect::<Vec<_>>()
                             .join(" "),
                         source: $source,
+                        range: $range,
+                        kind: $crate::params::kind_of(&defaults.$field),
                     },
                 )*]
+            }
+
+            /// Every field against its declared range; the first outside it is named.
+            pub(crate) fn check_ranges(&self, section: &str) -> Result<(), $crate::params::ParamsError> {
+                $(
+                    let range: $crate::params::ParamRange = $range;
+                    if !$crate::params::RangedValue::in_range(&self.$field, &range) {
+                        return Err($crate::params::ParamsError::Invalid {
+                            key: format!("{}.{}", section, stringify!($field)),
+                            message: format!("must lie in {} {}", range, $unit),
+                        });
+                    }
+                )*
+                Ok(())
             }
         }
     };

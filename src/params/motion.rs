@@ -2,7 +2,7 @@
 //! Same conventions as `sections.rs`: "paper" is `spec/paper.md`, "chosen" gives the
 //! reason, "notes" is the project's measured notes (`shared/notes/mpc-and-cdt.md`).
 
-use super::{require, require_non_negative, require_positive, ParamsError};
+use super::{require, ParamRange, ParamsError};
 use crate::param_section;
 
 param_section! {
@@ -12,46 +12,32 @@ param_section! {
     /// per axle), so the axle stiffness is 2 c_f and 2 c_r.
     pub struct VehicleParams {
         /// m, mass of the ego
-        mass: f64 = 1500.0, unit = "kg",
+        mass: f64 = 1500.0, unit = "kg", range = ParamRange::above(0.0, 50_000.0),
             source = "chosen: mid-size passenger car, the set of the project's reference NMPC (notes); same order as Rajamani, Vehicle Dynamics and Control (2nd ed. 2012), sedan example m = 1573 kg";
         /// I_z, yaw moment of inertia
-        yaw_inertia: f64 = 2500.0, unit = "kg m^2",
+        yaw_inertia: f64 = 2500.0, unit = "kg m^2", range = ParamRange::above(0.0, 1e6),
             source = "chosen: with mass (notes' reference set; Rajamani's sedan has 2873 kg m^2)";
         /// l_f, distance from the centre of mass to the front axle
-        l_f: f64 = 1.2, unit = "m",
+        l_f: f64 = 1.2, unit = "m", range = ParamRange::above(0.0, 10.0),
             source = "chosen: with mass (notes' reference set; wheelbase 2.8 m)";
         /// l_r, distance from the centre of mass to the rear axle
-        l_r: f64 = 1.6, unit = "m",
+        l_r: f64 = 1.6, unit = "m", range = ParamRange::above(0.0, 10.0),
             source = "chosen: with mass (notes' reference set); l_r > l_f with equal stiffnesses gives a mildly understeering car";
         /// C_f, cornering stiffness of one front tyre (F_cf = C_f alpha_f)
-        c_f: f64 = 80000.0, unit = "N/rad",
+        c_f: f64 = 80000.0, unit = "N/rad", range = ParamRange::above(0.0, 1e7),
             source = "chosen: 80 kN/rad per tyre, the value of the notes' reference set and of Rajamani's sedan example (per tyre, as Eq. (11)'s factor 2 implies)";
         /// C_r, cornering stiffness of one rear tyre (F_cr = C_r alpha_r)
-        c_r: f64 = 80000.0, unit = "N/rad",
+        c_r: f64 = 80000.0, unit = "N/rad", range = ParamRange::above(0.0, 1e7),
             source = "chosen: as c_f";
         /// Length of the ego's body, for collision checks and the target region
-        length: f64 = 4.5, unit = "m",
+        length: f64 = 4.5, unit = "m", range = ParamRange::above(0.0, 20.0),
             source = "chosen: the project's Table II geometry (4.5 m x 1.8 m for every car)";
         /// w, width of the ego's body (also the w of Eq. (10))
-        width: f64 = 1.8, unit = "m",
+        width: f64 = 1.8, unit = "m", range = ParamRange::above(0.0, 3.5),
             source = "chosen: the project's Table II geometry; Eq. (10) uses the vehicle width w";
         /// Lowest longitudinal speed used in the tyre slip angles (they divide by v_x)
-        speed_floor: f64 = 1.0, unit = "m/s",
+        speed_floor: f64 = 1.0, unit = "m/s", range = ParamRange::above(0.0, 10.0),
             source = "chosen: keeps the slip angles finite at standstill; below about 1 m/s a dynamic bicycle is not meaningful anyway (Autoware floors at 0.01, Apollo at 0.1; we also sub-step RK4)";
-    }
-}
-
-impl VehicleParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_positive(self.mass, "vehicle.mass")?;
-        require_positive(self.yaw_inertia, "vehicle.yaw_inertia")?;
-        require_positive(self.l_f, "vehicle.l_f")?;
-        require_positive(self.l_r, "vehicle.l_r")?;
-        require_positive(self.c_f, "vehicle.c_f")?;
-        require_positive(self.c_r, "vehicle.c_r")?;
-        require_positive(self.length, "vehicle.length")?;
-        require_positive(self.width, "vehicle.width")?;
-        require_positive(self.speed_floor, "vehicle.speed_floor")
     }
 }
 
@@ -59,101 +45,65 @@ param_section! {
     /// The MPC of Eq. (12)-(13): horizons, bounds, weights and the solver settings.
     pub struct MpcParams {
         /// T_s, sampling time of the controller and of the prediction
-        ts: f64 = 0.05, unit = "s",
+        ts: f64 = 0.05, unit = "s", range = ParamRange::closed(0.001, 1.0),
             source = "paper: Section V-A";
         /// H_p, prediction horizon in steps
-        hp: usize = 10, unit = "1",
+        hp: usize = 10, unit = "1", range = ParamRange::closed(1.0, 200.0),
             source = "paper: Section V-A";
         /// H_c, control horizon in steps (inputs held after it)
-        hc: usize = 5, unit = "1",
+        hc: usize = 5, unit = "1", range = ParamRange::closed(1.0, 200.0),
             source = "paper: Section V-A";
         /// Bound on |delta_f|, the front steering angle
-        steer_max_deg: f64 = 30.0, unit = "deg",
+        steer_max_deg: f64 = 30.0, unit = "deg", range = ParamRange::open(0.0, 90.0),
             source = "paper: Section V-A (-30 deg <= delta_f <= 30 deg)";
         /// Lower bound of a_x
-        accel_min: f64 = -5.0, unit = "m/s^2",
+        accel_min: f64 = -5.0, unit = "m/s^2", range = ParamRange::below(-20.0, 0.0),
             source = "paper: Section V-A";
         /// Upper bound of a_x
-        accel_max: f64 = 5.0, unit = "m/s^2",
+        accel_max: f64 = 5.0, unit = "m/s^2", range = ParamRange::above(0.0, 20.0),
             source = "paper: Section V-A";
         /// R, weight of the squared potential field ||P^r||^2 (first term of Eq. (12))
-        weight_field: f64 = 1.0, unit = "1",
+        weight_field: f64 = 1.0, unit = "1", range = ParamRange::closed(0.0, 1e6),
             source = "chosen: notes' reference NMPC (R = 1); the field is dimensionless";
         /// W, weight of the squared lateral error to the target lane centre
-        weight_lateral: f64 = 10.0, unit = "1/m^2",
+        weight_lateral: f64 = 10.0, unit = "1/m^2", range = ParamRange::closed(0.0, 1e6),
             source = "notes: W = 10 let the reference NMPC settle on the lane centre (W = 1 left it 0.13 m short)";
         /// H, weight of the squared speed error to v_target
-        weight_speed: f64 = 1.0, unit = "s^2/m^2",
+        weight_speed: f64 = 1.0, unit = "s^2/m^2", range = ParamRange::closed(0.0, 1e6),
             source = "chosen: 1 m/s of speed error costs a tenth of 1 m of lateral error, so the lateral manoeuvre leads";
         /// N, weight of the squared yaw acceleration dr/dt
-        weight_yaw_accel: f64 = 10.0, unit = "s^4",
+        weight_yaw_accel: f64 = 10.0, unit = "s^4", range = ParamRange::closed(0.0, 1e6),
             source = "notes: N = 10 in the reference NMPC's clean manoeuvre";
         /// Q for delta_f, weight of the squared steering angle (last term of Eq. (12))
-        weight_steer: f64 = 1.0, unit = "1/rad^2",
+        weight_steer: f64 = 1.0, unit = "1/rad^2", range = ParamRange::above(0.0, 1e6),
             source = "chosen: small against W (3 deg of steer costs about 0.003), it only regularises the QP";
         /// Q for a_x, weight of the squared longitudinal acceleration
-        weight_accel: f64 = 0.1, unit = "s^4/m^2",
+        weight_accel: f64 = 0.1, unit = "s^4/m^2", range = ParamRange::above(0.0, 1e6),
             source = "chosen: 1 m/s^2 costs as much as 0.3 m/s of speed error, a gentle speed response";
         /// Added (not in Eq. (12)): weight of the squared heading psi (road along +x)
-        weight_heading: f64 = 500.0, unit = "1/rad^2",
+        weight_heading: f64 = 500.0, unit = "1/rad^2", range = ParamRange::closed(0.0, 1e6),
             source = "notes: without a heading term the 0.5 s horizon oscillates and overshoots; 500 gave the reference NMPC a clean manoeuvre";
         /// SQP (Gauss-Newton) iterations per control step; 1 is the real-time iteration
-        sqp_iterations: usize = 1, unit = "1",
+        sqp_iterations: usize = 1, unit = "1", range = ParamRange::closed(1.0, 20.0),
             source = "chosen: real-time iteration as acados/openpilot; the plan is refined across steps";
         /// Clarabel's gap and feasibility tolerance
-        qp_tolerance: f64 = 1e-6, unit = "1",
+        qp_tolerance: f64 = 1e-6, unit = "1", range = ParamRange::above(0.0, 1.0),
             source = "notes: 1e-6 with the deviation form converged in 5-7 iterations";
         /// Clarabel's iteration limit
-        qp_max_iter: usize = 30, unit = "1",
+        qp_max_iter: usize = 30, unit = "1", range = ParamRange::closed(1.0, 1000.0),
             source = "notes: 5-7 iterations are typical, 30 leaves a wide margin";
         /// Deceleration of the safe braking fallback (used when no previous plan exists)
-        fallback_decel: f64 = 2.0, unit = "m/s^2",
+        fallback_decel: f64 = 2.0, unit = "m/s^2", range = ParamRange::above(0.0, 20.0),
             source = "chosen: a firm but comfortable brake, well inside the 5 m/s^2 bound";
     }
 }
 
 impl MpcParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        // Below a millisecond the 0.5 s horizon would need thousands of stages; above a
-        // second the bicycle model's RK4 step is no longer accurate at motorway speeds.
-        require(
-            self.ts.is_finite() && (0.001..=1.0).contains(&self.ts),
-            "mpc.ts",
-            "must lie in [0.001, 1] s",
-        )?;
-        require(self.hc >= 1, "mpc.hc", "must be at least 1")?;
-        require(self.hp >= self.hc, "mpc.hp", "must be >= mpc.hc")?;
-        require(self.hp <= 200, "mpc.hp", "must be at most 200")?;
-        require(
-            self.steer_max_deg.is_finite() && self.steer_max_deg > 0.0 && self.steer_max_deg < 90.0,
-            "mpc.steer_max_deg",
-            "must lie in (0, 90)",
-        )?;
-        require(
-            self.accel_min.is_finite() && self.accel_min < 0.0,
-            "mpc.accel_min",
-            "must be a finite number < 0",
-        )?;
-        require_positive(self.accel_max, "mpc.accel_max")?;
-        require_non_negative(self.weight_field, "mpc.weight_field")?;
-        require_non_negative(self.weight_lateral, "mpc.weight_lateral")?;
-        require_non_negative(self.weight_speed, "mpc.weight_speed")?;
-        require_non_negative(self.weight_yaw_accel, "mpc.weight_yaw_accel")?;
-        require_positive(self.weight_steer, "mpc.weight_steer")?;
-        require_positive(self.weight_accel, "mpc.weight_accel")?;
-        require_non_negative(self.weight_heading, "mpc.weight_heading")?;
-        require(
-            (1..=20).contains(&self.sqp_iterations),
-            "mpc.sqp_iterations",
-            "must be between 1 and 20",
-        )?;
-        require_positive(self.qp_tolerance, "mpc.qp_tolerance")?;
-        require(
-            self.qp_max_iter >= 1,
-            "mpc.qp_max_iter",
-            "must be at least 1",
-        )?;
-        require_positive(self.fallback_decel, "mpc.fallback_decel")
+        // Each value's range is checked with its declaration (ts: below a millisecond the
+        // 0.5 s horizon would need thousands of stages, above a second the bicycle model's
+        // RK4 step is no longer accurate at motorway speeds); here, across fields.
+        require(self.hp >= self.hc, "mpc.hp", "must be >= mpc.hc")
     }
 }
 
@@ -161,37 +111,28 @@ param_section! {
     /// The CDT safe corridor of Section IV-A.
     pub struct CorridorParams {
         /// Longitudinal margin added in front of and behind every other vehicle's box
-        margin_long: f64 = 1.0, unit = "m",
+        margin_long: f64 = 1.0, unit = "m", range = ParamRange::closed(0.0, 50.0),
             source = "chosen: about 0.1 s at motorway closing speeds; keeps the corridor's end off the bumpers";
         /// Lateral margin added on both sides of every other vehicle's box
-        margin_lat: f64 = 0.2, unit = "m",
+        margin_lat: f64 = 0.2, unit = "m", range = ParamRange::closed(0.0, 1.75),
             source = "chosen: covers a vehicle drifting 0.2 m inside its lane; the field adds d_c on top";
         /// Spacing of the vertical rays that sample the corridor bounds
-        sample_spacing: f64 = 0.5, unit = "m",
+        sample_spacing: f64 = 0.5, unit = "m", range = ParamRange::closed(0.05, 10.0),
             source = "chosen: about one prediction step at 10 m/s (0.05 s), finer than any box";
         /// Longest corridor: the target point is at most this far ahead of the ego
-        max_length: f64 = 60.0, unit = "m",
+        max_length: f64 = 60.0, unit = "m", range = ParamRange::above(0.0, 500.0),
             source = "chosen: about 4 s at motorway speed, well past the 0.5 s horizon";
         /// Read the corridor along the horizon in time: its target region moves on with the target (leader/preceding) vehicle and the other vehicles' boxes move at their speeds; false reads the snapshot as fixed in the road
-        moving_target: bool = true, unit = "1",
+        moving_target: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: the target region is defined relative to a moving vehicle; read as a fixed snapshot, a short gap (Table II: F_p 3 m ahead) puts most of the 0.5 s horizon past F_p and the field then demands an impossible lateral jump";
         /// Target point distance ahead of the ego when there is no leader/preceding vehicle
-        free_lookahead: f64 = 30.0, unit = "m",
+        free_lookahead: f64 = 30.0, unit = "m", range = ParamRange::above(0.0, 500.0),
             source = "chosen: about 2 s at 15 m/s, past the horizon so the corridor covers the whole prediction";
     }
 }
 
 impl CorridorParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_non_negative(self.margin_long, "corridor.margin_long")?;
-        require_non_negative(self.margin_lat, "corridor.margin_lat")?;
-        require(
-            self.sample_spacing.is_finite() && self.sample_spacing >= 0.05,
-            "corridor.sample_spacing",
-            "must be a finite number >= 0.05",
-        )?;
-        require_positive(self.max_length, "corridor.max_length")?;
-        require_positive(self.free_lookahead, "corridor.free_lookahead")?;
         require(
             self.free_lookahead <= self.max_length,
             "corridor.free_lookahead",
@@ -204,30 +145,17 @@ param_section! {
     /// The repulsive field of Eq. (10) and the baseline's attractive field (Section V-B).
     pub struct FieldParams {
         /// d_c, safety margin of Eq. (10)
-        d_c: f64 = 0.3, unit = "m",
+        d_c: f64 = 0.3, unit = "m", range = ParamRange::closed(0.0, 10.0),
             source = "chosen: notes' reference NMPC (d_c = 0.3)";
         /// h, steepness of Eq. (10)
-        h: f64 = 2.0, unit = "1/m",
+        h: f64 = 2.0, unit = "1/m", range = ParamRange::above(0.0, 100.0),
             source = "chosen: notes' reference NMPC (h = 2): the field doubles every 0.35 m closer";
         /// Cap on the exponent of Eq. (10) (keeps the QP data finite far outside a bound)
-        exponent_cap: f64 = 8.0, unit = "1",
+        exponent_cap: f64 = 8.0, unit = "1", range = ParamRange::above(0.0, 30.0),
             source = "chosen: e^8 = 3000 dwarfs every other cost term, and its square stays well inside double precision for the solver";
         /// APF-MPC baseline: weight of the attractive field (v_x - v_target)^2 towards the target vehicle's speed
-        apf_attractive_weight: f64 = 1.0, unit = "s^2/m^2",
+        apf_attractive_weight: f64 = 1.0, unit = "s^2/m^2", range = ParamRange::closed(0.0, 1e6),
             source = "chosen: equal to mpc.weight_speed, so the two controllers differ only in their repulsive field";
-    }
-}
-
-impl FieldParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_non_negative(self.d_c, "field.d_c")?;
-        require_positive(self.h, "field.h")?;
-        require(
-            self.exponent_cap.is_finite() && self.exponent_cap > 0.0 && self.exponent_cap <= 30.0,
-            "field.exponent_cap",
-            "must lie in (0, 30]",
-        )?;
-        require_non_negative(self.apf_attractive_weight, "field.apf_attractive_weight")
     }
 }
 

@@ -2,7 +2,7 @@
 //! used by the decision core's calibration, the SUMO route files and the constant-speed
 //! scene alike.
 
-use super::{require, require_positive, ParamsError};
+use super::ParamRange;
 use crate::param_section;
 use serde::{Deserialize, Serialize};
 
@@ -10,80 +10,32 @@ param_section! {
     /// The paper's test scenarios in SUMO (Section V-A, Table II). Gaps are bumper to bumper.
     pub struct ScenarioParams {
         /// Initial ego speed of the paper-medium case
-        ego_speed_medium: f64 = 13.0, unit = "m/s", source = "paper: Table II (rho_e = 0.5139)";
+        ego_speed_medium: f64 = 13.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II (rho_e = 0.5139)";
         /// Initial ego speed of the paper-high case
-        ego_speed_high: f64 = 15.0, unit = "m/s", source = "paper: Table II (rho_e = 0.7163)";
+        ego_speed_high: f64 = 15.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II (rho_e = 0.7163)";
         /// Initial ego speed of the paper-low case
-        ego_speed_low: f64 = 9.0, unit = "m/s", source = "paper: Table II (rho_e = 0.2969)";
+        ego_speed_low: f64 = 9.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II (rho_e = 0.2969)";
         /// Initial speed of the preceding vehicle (ego's lane, ahead)
-        preceding_speed: f64 = 10.0, unit = "m/s", source = "paper: Table II";
+        preceding_speed: f64 = 10.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II";
         /// Initial gap from the ego's front bumper to the preceding vehicle's rear bumper
-        preceding_gap: f64 = 35.0, unit = "m", source = "paper: Table II";
+        preceding_gap: f64 = 35.0, unit = "m", range = ParamRange::closed(0.0, 150.0), source = "paper: Table II";
         /// Initial speed of the leader (target lane, ahead)
-        leader_speed: f64 = 14.0, unit = "m/s", source = "paper: Table II";
+        leader_speed: f64 = 14.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II";
         /// Initial gap from the ego's front bumper to the leader's rear bumper
-        leader_gap: f64 = 5.0, unit = "m", source = "paper: Table II";
+        leader_gap: f64 = 5.0, unit = "m", range = ParamRange::closed(0.0, 150.0), source = "paper: Table II";
         /// Initial speed of the follower (target lane, behind)
-        follower_speed: f64 = 12.0, unit = "m/s", source = "paper: Table II";
+        follower_speed: f64 = 12.0, unit = "m/s", range = ParamRange::closed(0.0, 50.0), source = "paper: Table II";
         /// Initial gap from the follower's front bumper to the ego's rear bumper
-        follower_gap: f64 = 20.0, unit = "m", source = "paper: Table II";
+        follower_gap: f64 = 20.0, unit = "m", range = ParamRange::closed(0.0, 150.0), source = "paper: Table II";
         /// Krauss driver imperfection (SUMO's vType sigma) of every vehicle SUMO drives in the scenarios
-        driver_sigma: f64 = 0.0, unit = "1",
+        driver_sigma: f64 = 0.0, unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "chosen: 0, so SUMO's vehicles hold their Table II speeds unless they must react (the paper assumes constant speeds); SUMO's default 0.5 makes them dawdle at random";
         /// Length of every vehicle in the scenarios
-        vehicle_length: f64 = 4.5, unit = "m",
+        vehicle_length: f64 = 4.5, unit = "m", range = ParamRange::above(0.0, 20.0),
             source = "chosen: a typical passenger car, close to SUMO's default 5 m; the paper gives none";
         /// Width of every vehicle in the scenarios
-        vehicle_width: f64 = 1.8, unit = "m",
+        vehicle_width: f64 = 1.8, unit = "m", range = ParamRange::above(0.0, 3.5),
             source = "chosen: SUMO's default passenger car width; the paper gives none";
-    }
-}
-
-impl ScenarioParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        for (v, key) in [
-            (self.ego_speed_medium, "scenario.ego_speed_medium"),
-            (self.ego_speed_high, "scenario.ego_speed_high"),
-            (self.ego_speed_low, "scenario.ego_speed_low"),
-            (self.preceding_speed, "scenario.preceding_speed"),
-            (self.leader_speed, "scenario.leader_speed"),
-            (self.follower_speed, "scenario.follower_speed"),
-        ] {
-            require(
-                v.is_finite() && (0.0..=50.0).contains(&v),
-                key,
-                "must be a speed in [0, 50] m/s",
-            )?;
-        }
-        // The networks leave 200 m of run-in behind the ego and 1.8 km ahead of it.
-        for (v, key) in [
-            (self.preceding_gap, "scenario.preceding_gap"),
-            (self.leader_gap, "scenario.leader_gap"),
-            (self.follower_gap, "scenario.follower_gap"),
-        ] {
-            require(
-                v.is_finite() && (0.0..=150.0).contains(&v),
-                key,
-                "must be a gap in [0, 150] m (the networks have 200 m of road behind the ego)",
-            )?;
-        }
-        require(
-            self.driver_sigma.is_finite() && (0.0..=1.0).contains(&self.driver_sigma),
-            "scenario.driver_sigma",
-            "must be in [0, 1]",
-        )?;
-        require_positive(self.vehicle_length, "scenario.vehicle_length")?;
-        require(
-            self.vehicle_length <= 20.0,
-            "scenario.vehicle_length",
-            "must be at most 20 m",
-        )?;
-        require_positive(self.vehicle_width, "scenario.vehicle_width")?;
-        require(
-            self.vehicle_width <= 3.5,
-            "scenario.vehicle_width",
-            "must fit a 3.5 m lane",
-        )
     }
 }
 

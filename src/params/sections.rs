@@ -2,48 +2,33 @@
 //! "paper" means `spec/paper.md`; "chosen" means the paper leaves it open and the reason
 //! follows; "calibrated" means fitted so that the paper's reported results come out.
 
-use super::{
-    require, require_finite, require_increasing, require_non_negative, require_positive,
-    ParamsError,
-};
+use super::{require, require_increasing, ParamRange, ParamsError};
 use crate::param_section;
 
 param_section! {
     /// Dynamic potential field, Eq. (1) and its longitudinal form Eq. (3).
     pub struct DpfParams {
         /// alpha, peak of the velocity part U_delta
-        alpha: f64 = 1.0, unit = "1",
+        alpha: f64 = 1.0, unit = "1", range = ParamRange::above(0.0, 1000.0),
             source = "chosen: U is a dimensionless index; only its ratio to the fuzzy breakpoints and to kappa matters, and both are set against this scale";
         /// A_f, peak of the distance part U_rd
-        a_f: f64 = 1.0, unit = "1",
+        a_f: f64 = 1.0, unit = "1", range = ParamRange::above(0.0, 1000.0),
             source = "chosen: as alpha (so A = alpha * A_f = 1 in Eq. (3))";
         /// a in eta(dv) = a sign(dv)|dv|, the von Mises concentration per unit speed difference
-        a: f64 = 1.0, unit = "s/m",
+        a: f64 = 1.0, unit = "s/m", range = ParamRange::above(0.0, 10.0),
             source = "chosen: a 3 m/s closing speed (Table II, medium) gives eta = 3, a clearly skewed but not degenerate von Mises shape";
         /// sigma_x, longitudinal convergence coefficient
-        sigma_x: f64 = 25.0, unit = "m",
+        sigma_x: f64 = 25.0, unit = "m", range = ParamRange::above(0.0, 1000.0),
             source = "chosen: at Table II's 35 m the field keeps exp(-35^2/(2*25^2)) = 38% of its peak, so it is felt over the whole approach";
         /// sigma_y, lateral convergence coefficient (2-D form, Eq. (1))
-        sigma_y: f64 = 1.75, unit = "m",
+        sigma_y: f64 = 1.75, unit = "m", range = ParamRange::above(0.0, 100.0),
             source = "chosen: half the 3.5 m lane width of Section V-A, so the field of a vehicle fades across one lane";
         /// b, shape exponent of U_rd (1 = Gaussian)
-        b: f64 = 1.0, unit = "1",
+        b: f64 = 1.0, unit = "1", range = ParamRange::above(0.0, 10.0),
             source = "chosen: Gaussian decay; the paper gives no value";
         /// I, the constant subtracted in U_delta's numerator
-        i_const: f64 = 1.0, unit = "1",
+        i_const: f64 = 1.0, unit = "1", range = ParamRange::closed(0.0, 100.0),
             source = "chosen: with I = 1 the field vanishes at equal speeds and changes sign with the closing speed, matching Section III-A (a slower ego feels no push to change lanes)";
-    }
-}
-
-impl DpfParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_positive(self.alpha, "dpf.alpha")?;
-        require_positive(self.a_f, "dpf.a_f")?;
-        require_positive(self.a, "dpf.a")?;
-        require_positive(self.sigma_x, "dpf.sigma_x")?;
-        require_positive(self.sigma_y, "dpf.sigma_y")?;
-        require_positive(self.b, "dpf.b")?;
-        require_non_negative(self.i_const, "dpf.i_const")
     }
 }
 
@@ -56,31 +41,32 @@ param_section! {
     /// c4. The output terms are triangles on [0, 1].
     pub struct AggressivenessParams {
         /// Centres of the potential-field terms VS, S, M, L, VL (input: U0 = U(v_e0 - v_p0, d_pe0))
-        field_centres: [f64; 5] = [-0.031246, 0.098951, 0.229148, 0.359345, 0.489542], unit = "1",
+        field_centres: [f64; 5] = [-0.031246, 0.098951, 0.229148, 0.359345, 0.489542], unit = "1", range = ParamRange::closed(-1000.0, 1000.0),
             source = "calibrated: evenly spaced; offset and spacing fitted with the velocity spacing so that Table II gives the paper's rho_e (13 m/s: 0.5139, 15 m/s: 0.7163, 9 m/s: 0.2969) under the DPF defaults; `lcsim calibrate` redoes the fit";
         /// Centres of the velocity terms VL, L, M, H, VH (input: the ego's initial speed v_e0)
-        velocity_centres: [f64; 5] = [5.0, 7.993011, 10.986022, 13.979034, 16.972045], unit = "m/s",
+        velocity_centres: [f64; 5] = [5.0, 7.993011, 10.986022, 13.979034, 16.972045], unit = "m/s", range = ParamRange::closed(0.0, 50.0),
             source = "calibrated: evenly spaced from 5 m/s (chosen), spacing fitted with field_centres (see there)";
         /// Output term L (low aggressiveness) as a triangle [left, peak, right]
-        output_low: [f64; 3] = [0.0, 0.0, 0.5], unit = "1",
+        output_low: [f64; 3] = [0.0, 0.0, 0.5], unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "chosen: the three output triangles cross at 1/3 and 2/3, so the level read off rho_e is low below 1/3, high above 2/3";
         /// Output term M (medium) as a triangle [left, peak, right]
-        output_medium: [f64; 3] = [0.25, 0.5, 0.75], unit = "1",
+        output_medium: [f64; 3] = [0.25, 0.5, 0.75], unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "chosen: see output_low";
         /// Output term H (high) as a triangle [left, peak, right]
-        output_high: [f64; 3] = [0.5, 1.0, 1.0], unit = "1",
+        output_high: [f64; 3] = [0.5, 1.0, 1.0], unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "chosen: see output_low";
         /// Weights of the 20 rules of Table I, in the table's order
-        rule_weights: [f64; 20] = [1.0; 20], unit = "1",
+        rule_weights: [f64; 20] = [1.0; 20], unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "paper: Table I (all 1)";
         /// Samples of the output universe [0, 1] for the centroid (COG) integral
-        centroid_samples: usize = 2001, unit = "1",
+        centroid_samples: usize = 2001, unit = "1", range = ParamRange::closed(11.0, 1_000_001.0),
             source = "chosen: the midpoint rule's error is then below 1e-6, far under the 1e-4 digits the paper reports";
     }
 }
 
 impl AggressivenessParams {
     pub(crate) fn check(&self) -> Result<(), ParamsError> {
+        // Each value's range is checked with its declaration; here, the order within.
         require_increasing(&self.field_centres, "aggressiveness.field_centres")?;
         require_increasing(&self.velocity_centres, "aggressiveness.velocity_centres")?;
         for (key, tri) in [
@@ -88,25 +74,13 @@ impl AggressivenessParams {
             ("aggressiveness.output_medium", &self.output_medium),
             ("aggressiveness.output_high", &self.output_high),
         ] {
-            require_finite(tri, key)?;
             require(
                 tri[0] <= tri[1] && tri[1] <= tri[2] && tri[0] < tri[2],
                 key,
                 "a triangle needs left <= peak <= right and left < right",
             )?;
         }
-        require(
-            self.rule_weights
-                .iter()
-                .all(|w| w.is_finite() && (0.0..=1.0).contains(w)),
-            "aggressiveness.rule_weights",
-            "weights must lie in [0, 1]",
-        )?;
-        require(
-            (11..=1_000_001).contains(&self.centroid_samples),
-            "aggressiveness.centroid_samples",
-            "must be between 11 and 1000001",
-        )
+        Ok(())
     }
 }
 
@@ -115,30 +89,20 @@ param_section! {
     /// U_B, Eq. (4); lane-keeping threshold U_C, Eq. (5).
     pub struct ThresholdParams {
         /// t_r, reaction time of the automated ego
-        t_r: f64 = 0.1, unit = "s",
+        t_r: f64 = 0.1, unit = "s", range = ParamRange::closed(0.0, 10.0),
             source = "paper: Section III-C (0.1 s for an automated vehicle)";
         /// t_i, build-up time of the deceleration
-        t_i: f64 = 0.15, unit = "s",
+        t_i: f64 = 0.15, unit = "s", range = ParamRange::closed(0.0, 10.0),
             source = "paper gives 0.1-0.2 s; the midpoint is used";
         /// d_o, clearance left after the ego has slowed to the preceding car's speed
-        d_o: f64 = 2.0, unit = "m",
+        d_o: f64 = 2.0, unit = "m", range = ParamRange::closed(0.0, 100.0),
             source = "paper: Section III-C";
         /// a_max, maximum deceleration of the ego and the preceding car
-        a_max: f64 = 5.0, unit = "m/s^2",
+        a_max: f64 = 5.0, unit = "m/s^2", range = ParamRange::above(0.0, 20.0),
             source = "chosen: the ego's braking bound a_x >= -5 m/s^2 of Section V-A";
         /// beta_i, personalisation coefficient of the thresholds in Eq. (4)-(5)
-        beta_i: f64 = 1.25, unit = "1",
+        beta_i: f64 = 1.25, unit = "1", range = ParamRange::closed(0.0, 10.0),
             source = "calibrated: places point B for Table II medium (rho_e 0.5139) where the paper reports the intention, at x of about 35 m";
-    }
-}
-
-impl ThresholdParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_non_negative(self.t_r, "thresholds.t_r")?;
-        require_non_negative(self.t_i, "thresholds.t_i")?;
-        require_non_negative(self.d_o, "thresholds.d_o")?;
-        require_positive(self.a_max, "thresholds.a_max")?;
-        require_non_negative(self.beta_i, "thresholds.beta_i")
     }
 }
 
@@ -146,49 +110,29 @@ param_section! {
     /// Probabilistic lead/lag gap acceptance, Eq. (6)-(9): ln G = eta + kappa U + beta (1 - rho_e).
     pub struct GapAcceptanceParams {
         /// eta_l, constant of the lead critical gap (ln of metres)
-        eta_l: f64 = 1.127, unit = "ln(m)",
+        eta_l: f64 = 1.127, unit = "ln(m)", range = ParamRange::closed(-10.0, 10.0),
             source = "published analogue: MIT lead critical-gap constant (Toledo 2003, as in OpenTrafficSim's ToledoLaneChangeParameters)";
         /// kappa_l, weight of the leader's field in the lead critical gap
-        kappa_l: f64 = 0.3, unit = "1",
+        kappa_l: f64 = 0.3, unit = "1", range = ParamRange::closed(-10.0, 10.0),
             source = "chosen (no published analogue): a field of 0.2 (1 m/s closing at 4 m) widens the gap by 6%";
         /// beta_l, weight of cautiousness (1 - rho_e) in the lead critical gap
-        beta_l: f64 = 0.4, unit = "1",
+        beta_l: f64 = 0.4, unit = "1", range = ParamRange::closed(0.0, 10.0),
             source = "chosen (no published analogue): the most cautious driver needs a 1.5x larger lead gap than the most aggressive";
         /// sigma_l, standard deviation of ln G_l
-        sigma_l: f64 = 1.217, unit = "ln(m)",
+        sigma_l: f64 = 1.217, unit = "ln(m)", range = ParamRange::above(0.0, 10.0),
             source = "published analogue: MIT lead model (Toledo 2003)";
         /// eta_f, constant of the lag critical gap (ln of metres)
-        eta_f: f64 = 0.968, unit = "ln(m)",
+        eta_f: f64 = 0.968, unit = "ln(m)", range = ParamRange::closed(-10.0, 10.0),
             source = "published analogue: MIT lag critical-gap constant (Toledo 2003)";
         /// kappa_f, weight of the follower's field in the lag critical gap
-        kappa_f: f64 = 0.3, unit = "1",
+        kappa_f: f64 = 0.3, unit = "1", range = ParamRange::closed(-10.0, 10.0),
             source = "chosen (no published analogue): as kappa_l";
         /// beta_f, weight of cautiousness (1 - rho_e) in the lag critical gap
-        beta_f: f64 = 0.4, unit = "1",
+        beta_f: f64 = 0.4, unit = "1", range = ParamRange::closed(0.0, 10.0),
             source = "chosen (no published analogue): as beta_l";
         /// sigma_f, standard deviation of ln G_f
-        sigma_f: f64 = 0.622, unit = "ln(m)",
+        sigma_f: f64 = 0.622, unit = "ln(m)", range = ParamRange::above(0.0, 10.0),
             source = "published analogue: MIT lag model (Toledo 2003)";
-    }
-}
-
-impl GapAcceptanceParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_finite(
-            &[
-                self.eta_l,
-                self.kappa_l,
-                self.beta_l,
-                self.eta_f,
-                self.kappa_f,
-                self.beta_f,
-            ],
-            "gap_acceptance",
-        )?;
-        require_non_negative(self.beta_l, "gap_acceptance.beta_l")?;
-        require_non_negative(self.beta_f, "gap_acceptance.beta_f")?;
-        require_positive(self.sigma_l, "gap_acceptance.sigma_l")?;
-        require_positive(self.sigma_f, "gap_acceptance.sigma_f")
     }
 }
 
@@ -196,20 +140,13 @@ param_section! {
     /// The decision maker's own settings (how the equations are stepped in time).
     pub struct DecisionParams {
         /// Lateral distance from the target lane's centre within which a lane change counts as completed
-        settle_tolerance: f64 = 0.2, unit = "m",
+        settle_tolerance: f64 = 0.2, unit = "m", range = ParamRange::above(0.0, 1.75),
             source = "chosen: about 6% of the 3.5 m lane width; below SUMO's own lateral resolution that users notice";
         /// Vehicles farther ahead or behind the ego than this are not perceived
-        perception_range: f64 = 150.0, unit = "m",
+        perception_range: f64 = 150.0, unit = "m", range = ParamRange::above(0.0, 2000.0),
             source = "chosen: well beyond Table II's 35 m; farther vehicles neither feel the field (sigma_x = 25 m gives exp(-18) at 150 m) nor matter to a 0.5 s horizon";
         /// Keep point C at or above point S (d_C >= d_s) even for a very aggressive ego
-        clamp_c_to_s: bool = true, unit = "1",
+        clamp_c_to_s: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: Section III-C requires C above S, but Eq. (5) puts C below S once exp(beta_i rho_e)/e > 1; the clamp keeps the paper's intent";
-    }
-}
-
-impl DecisionParams {
-    pub(crate) fn check(&self) -> Result<(), ParamsError> {
-        require_positive(self.settle_tolerance, "decision.settle_tolerance")?;
-        require_positive(self.perception_range, "decision.perception_range")
     }
 }

@@ -213,52 +213,96 @@ pub fn seed_schema() -> utoipa::openapi::schema::Object {
         .build()
 }
 
-/// The parameter overrides' schema, derived from the parameter set itself: an object of
-/// the known sections, each an object of its known keys with the type of its default, and
-/// nothing else (every section is `deny_unknown_fields`). The ranges `Params::validate`
-/// checks are not part of it (they live in hand-written checks; see `lcsim params`).
+/// The parameter overrides' schema, derived from the parameters' declarations
+/// ([`Params::describe`]): an object of the known sections, each an object of its known
+/// keys with its type and its range (`minimum`/`maximum`, exclusive where the range is
+/// open), and nothing else (every section is `deny_unknown_fields`). The same ranges are
+/// what `Params::validate` checks; its checks across fields (see [`params_cross_field_note`])
+/// cannot be stated in a schema.
 pub fn params_schema() -> utoipa::openapi::schema::Schema {
+    use crate::params::{ParamInfo, ParamKind, ParamRange};
     use utoipa::openapi::schema::{
         AdditionalProperties, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, Type,
     };
-    fn of(value: &Value) -> Schema {
-        match value {
-            Value::Bool(_) => ObjectBuilder::new().schema_type(Type::Boolean).into(),
-            Value::Number(n) if n.is_u64() => ObjectBuilder::new()
-                .schema_type(Type::Integer)
-                .minimum(Some(0))
-                .into(),
-            Value::Number(_) => ObjectBuilder::new().schema_type(Type::Number).into(),
-            Value::String(_) => ObjectBuilder::new().schema_type(Type::String).into(),
-            Value::Array(items) => {
-                let item = items
-                    .first()
-                    .map_or_else(|| ObjectBuilder::new().into(), of);
-                ArrayBuilder::new()
-                    .items(utoipa::openapi::RefOr::T(item))
-                    .into()
-            }
-            Value::Object(map) => {
-                let mut o = ObjectBuilder::new()
-                    .schema_type(Type::Object)
-                    .additional_properties(Some(AdditionalProperties::FreeForm(false)));
-                for (k, v) in map {
-                    o = o.property(k, of(v));
-                }
-                o.into()
-            }
-            Value::Null => ObjectBuilder::new().schema_type(Type::Null).into(),
+    fn number(ty: Type, r: &ParamRange, description: String) -> ObjectBuilder {
+        let o = ObjectBuilder::new()
+            .schema_type(ty)
+            .description(Some(description));
+        let o = if r.min_open {
+            o.exclusive_minimum(Some(r.min))
+        } else {
+            o.minimum(Some(r.min))
+        };
+        if r.max_open {
+            o.exclusive_maximum(Some(r.max))
+        } else {
+            o.maximum(Some(r.max))
         }
     }
-    let defaults = serde_json::to_value(Params::default()).unwrap_or(Value::Null);
+    fn of(info: &ParamInfo) -> Schema {
+        let about = format!("{} [{}]", info.meaning, info.unit);
+        match info.kind {
+            ParamKind::Boolean => ObjectBuilder::new()
+                .schema_type(Type::Boolean)
+                .description(Some(about))
+                .into(),
+            ParamKind::Number => number(Type::Number, &info.range, about).into(),
+            ParamKind::Integer => number(Type::Integer, &info.range, about).into(),
+            ParamKind::Numbers(n) => ArrayBuilder::new()
+                .items(utoipa::openapi::RefOr::T(
+                    number(Type::Number, &info.range, String::new())
+                        .description(None::<String>)
+                        .into(),
+                ))
+                .min_items(Some(n))
+                .max_items(Some(n))
+                .description(Some(about))
+                .into(),
+        }
+    }
+    let closed = || {
+        ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+    };
+    // Sections in declaration order, each with its keys.
+    let mut sections: Vec<(String, Vec<(String, Schema)>)> = Vec::new();
+    for info in Params::describe() {
+        let (section, key) = info.key.split_once('.').unwrap_or(("", &info.key));
+        if sections.last().is_none_or(|(s, _)| s != section) {
+            sections.push((section.to_string(), Vec::new()));
+        }
+        if let Some((_, keys)) = sections.last_mut() {
+            keys.push((key.to_string(), of(&info)));
+        }
+    }
+    let mut all = closed();
+    for (section, keys) in sections {
+        let mut o = closed();
+        for (key, schema) in keys {
+            o = o.property(key, schema);
+        }
+        all = all.property(section, o);
+    }
     OneOfBuilder::new()
-        .item(of(&defaults))
+        .item(all)
         .item(ObjectBuilder::new().schema_type(Type::Null))
-        .description(Some(
-            "partial parameter overrides: known sections and keys only; ranges as `lcsim params` lists them",
-        ))
+        .description(Some(format!(
+            "partial parameter overrides: known sections and keys only, each value in its \
+             range (as `lcsim params` lists them). {}",
+            params_cross_field_note()
+        )))
         .build()
         .into()
+}
+
+/// The checks of `Params::validate` across parameters, which a schema cannot state.
+pub fn params_cross_field_note() -> &'static str {
+    "Also checked across parameters: aggressiveness.field_centres and velocity_centres \
+     strictly increasing; each aggressiveness.output_* triangle left <= peak <= right; \
+     mpc.hp >= mpc.hc; mpc.ts >= cosim.step_length; mpc.hp * mpc.ts <= 10 s; \
+     corridor.free_lookahead <= corridor.max_length; cosim.progress_interval >= \
+     cosim.step_length."
 }
 
 /// What a [`RunRequest`] must hold beyond its fields' own schemas, as the request schema's
@@ -645,6 +689,74 @@ mod tests {
         );
         let err = serde_json::from_value::<RunRequest>(json!({"aggressiveness": "wild"}));
         assert!(err.unwrap_err().to_string().contains("auto"));
+    }
+
+    /// The overrides' schema states every parameter's declared range, and a value just
+    /// outside it (either end) is refused naming that parameter: one declaration, two uses.
+    #[test]
+    fn the_params_schema_states_the_ranges_the_validator_checks() {
+        use crate::params::{ParamKind, Params};
+        let schema = serde_json::to_value(params_schema()).unwrap();
+        let sections = &schema["oneOf"][0]["properties"];
+        for info in Params::describe() {
+            let (section, key) = info.key.split_once('.').unwrap();
+            let prop = &sections[section]["properties"][key];
+            let r = info.range;
+            let (number, value_of): (&Value, fn(f64) -> Value) = match info.kind {
+                ParamKind::Boolean => {
+                    assert_eq!(prop["type"], "boolean", "{}", info.key);
+                    continue;
+                }
+                ParamKind::Number => (prop, |v| json!(v)),
+                ParamKind::Integer => (prop, |v| json!(v as i64)),
+                ParamKind::Numbers(n) => {
+                    assert_eq!(
+                        (prop["minItems"].as_u64(), prop["maxItems"].as_u64()),
+                        (Some(n as u64), Some(n as u64))
+                    );
+                    (&prop["items"], |v| json!([v]))
+                }
+            };
+            let (lo, hi) = if r.min_open {
+                ("exclusiveMinimum", "minimum")
+            } else {
+                ("minimum", "exclusiveMinimum")
+            };
+            assert_eq!(number[lo].as_f64(), Some(r.min), "{}: {prop}", info.key);
+            assert!(number[hi].is_null(), "{}", info.key);
+            let (lo, hi) = if r.max_open {
+                ("exclusiveMaximum", "maximum")
+            } else {
+                ("maximum", "exclusiveMaximum")
+            };
+            assert_eq!(number[lo].as_f64(), Some(r.max), "{}: {prop}", info.key);
+            assert!(number[hi].is_null(), "{}", info.key);
+            let integer = info.kind == ParamKind::Integer;
+            let step = |v: f64| {
+                if integer {
+                    1.0
+                } else {
+                    (v.abs() * 1e-3).max(1e-3)
+                }
+            };
+            for outside in [r.min - step(r.min), r.max + step(r.max)] {
+                let mut value = value_of(outside);
+                if let ParamKind::Numbers(n) = info.kind {
+                    // The first element outside, the others at the defaults.
+                    let mut d =
+                        serde_json::to_value(Params::default()).unwrap()[section][key].clone();
+                    d[0] = value[0].take();
+                    assert_eq!(d.as_array().unwrap().len(), n);
+                    value = d;
+                }
+                let run =
+                    req(json!({"scenario": "paper-medium", "params": {section: {key: value}}}));
+                let err = run
+                    .validate()
+                    .expect_err(&format!("{} = {outside}", info.key));
+                assert_eq!(err.field, format!("params.{}", info.key), "{}", err.message);
+            }
+        }
     }
 
     #[test]
