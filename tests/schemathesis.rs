@@ -26,11 +26,25 @@ const MAX_EXAMPLES: &str = "40";
 /// the document and the server disagree (most generated bodies refused, data refused
 /// that the schema allows) fail the run.
 ///
-/// `positive_data_acceptance` (what the schema allows is accepted) is off for the two
-/// operations that take a run's description: what the server checks there beyond the
-/// document is stated in the schemas' descriptions, not their keywords (a parameter's
-/// range from `Params::validate`, a user's SUMO files' contents and their ego, a sweep's
-/// product of at most 1000 runs). Everywhere else it is on.
+/// `positive_data_acceptance` (what the schema allows is accepted) is on everywhere but
+/// the two operations that take a run's description. Every parameter's own range is in
+/// the document now (declared once in `param_section!`, checked by `Params::validate`),
+/// and so are the request's enums, the seed's and duration's bounds and the cross-field
+/// rules between `scenario`, `net`/`routes`/`ego`, `world` and `controller`. What is left
+/// cannot be written as JSON Schema, and schemathesis's coverage phase finds it at once
+/// (it tries every bound and repeated values):
+/// - both: the parameters' checks across values (`run::params_cross_field_note`): the
+///   fuzzy breakpoints `aggressiveness.field_centres` and `velocity_centres` strictly
+///   increasing (a schema cannot order an array's items; `[0, 0, 0, 0, 0]` is in range and
+///   refused), each `aggressiveness.output_*` triangle ordered, `mpc.hp >= mpc.hc`,
+///   `mpc.ts >= cosim.step_length`, `mpc.hp * mpc.ts <= 10 s`, `corridor.free_lookahead
+///   <= corridor.max_length`, `cosim.progress_interval >= cosim.step_length` (a schema
+///   cannot compare two values);
+/// - `POST /api/runs`: a user's `net` and `routes` must be SUMO XML that the allowlist of
+///   `src/confine` accepts, with a vehicle whose id is `ego` (a string schema cannot
+///   parse XML; `""` is a string and refused);
+/// - `POST /api/sweeps`: the product of its lists is at most 1000 runs.
+
 ///
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
 /// (status `cancelled`). `ensure_resource_availability` is off for a run's trace and FCD
@@ -56,6 +70,7 @@ checks.positive_data_acceptance.enabled = false
 [[operations]]
 include-operation-id = "create_sweep"
 checks.positive_data_acceptance.enabled = false
+
 "#;
 
 /// The server's bearer token: with one, every operation but `/api/health` answers 401

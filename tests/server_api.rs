@@ -840,7 +840,7 @@ async fn sumo_sweep(router: &axum::Router, keep_traces: Option<bool>) -> Vec<Str
 
 /// A sweep keeps its runs' summaries only unless asked for their traces: the same runs
 /// in real SUMO then take less than a tenth of the bytes in the SQLite file, their summary
-/// is there, and their trace and FCD answer 410 `trace_not_kept` (a run with its traces
+/// is there, and their trace and FCD answer 404 `trace_not_kept` (a run with its traces
 /// answers 200).
 #[tokio::test]
 async fn a_summaries_only_sweep_stores_a_tenth_of_the_bytes() {
@@ -884,7 +884,7 @@ async fn a_summaries_only_sweep_stores_a_tenth_of_the_bytes() {
             if kept {
                 assert_eq!(status, StatusCode::OK, "{what}: {body}");
             } else {
-                assert_eq!(status, StatusCode::GONE, "{what}: {body}");
+                assert_eq!(status, StatusCode::NOT_FOUND, "{what}: {body}");
                 assert_eq!(body["error"]["code"], "trace_not_kept");
                 assert!(body["error"]["message"]
                     .as_str()

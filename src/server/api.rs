@@ -58,7 +58,9 @@ pub struct SweepRequest {
     /// Store every run's trace and FCD export (`GET /api/runs/{id}/trace`, `/fcd`).
     /// Default false: a sweep's runs keep their summary, parameters and request (what the
     /// sweep's table and aggregates use), about 80x less than with their traces; their
-    /// trace and FCD answer 410 `trace_not_kept`.
+    /// trace and FCD answer 404 with code `trace_not_kept`. False by default because a
+    /// sweep is where stored bytes add up (up to 1000 runs a request) and its own view
+    /// needs only summaries; ask for the traces when they are wanted.
     #[serde(default)]
     #[schema(default = false)]
     pub keep_traces: bool,

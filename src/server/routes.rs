@@ -331,13 +331,15 @@ async fn cancel_run(
     }
 }
 
-/// Why a run has no trace or FCD export to give: 410 when it was never to be stored (a
-/// sweep's run that keeps its summary only), 404 otherwise (no such run, or not yet).
+/// Why a run has no trace or FCD export to give, as a 404: `trace_not_kept` when it is
+/// never to be stored (a sweep's run that keeps its summary only), `not_found` otherwise
+/// (no such run, or not yet). A 404 rather than a 410: there is no such resource, and
+/// never was; the code tells the two apart.
 async fn not_stored(state: &AppState, id: String, what: &str) -> ApiError {
     match load_run(state, id).await {
         Err(e) => e,
         Ok(row) if !row.keep_trace => ApiError::new(
-            StatusCode::GONE,
+            StatusCode::NOT_FOUND,
             "trace_not_kept",
             format!(
                 "run `{}` keeps its summary only (its sweep has `keep_traces: false`): \
@@ -395,8 +397,7 @@ fn chunked(
     params(("id" = String, Path, description = "run id")),
     responses(
         (status = 200, description = "a JSON array of trace steps", content_type = "application/json", body = [Object]),
-        (status = 404, description = "no such run, or it has no trace (yet)", body = ErrorBody),
-        (status = 410, description = "the run keeps its summary only (a sweep with `keep_traces: false`): its trace is not stored (`trace_not_kept`)", body = ErrorBody)))]
+        (status = 404, description = "no such run, or it has no trace (yet): `not_found`; or the run keeps its summary only (a sweep without `keep_traces`) and its trace is not stored: `trace_not_kept`", body = ErrorBody)))]
 async fn get_trace(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -428,8 +429,7 @@ async fn get_trace(
     params(("id" = String, Path, description = "run id")),
     responses(
         (status = 200, description = "SUMO FCD XML", content_type = "application/xml", body = String),
-        (status = 404, description = "no such run, or it has no FCD", body = ErrorBody),
-        (status = 410, description = "the run keeps its summary only (a sweep with `keep_traces: false`): its FCD export is not stored (`trace_not_kept`)", body = ErrorBody)))]
+        (status = 404, description = "no such run, or it has no FCD: `not_found`; or the run keeps its summary only (a sweep without `keep_traces`) and its FCD is not stored: `trace_not_kept`", body = ErrorBody)))]
 async fn get_fcd(
     State(state): State<AppState>,
     Path(id): Path<String>,
