@@ -263,6 +263,36 @@ async fn load(
     (n as f64 / elapsed * 60.0, health, ids)
 }
 
+/// POST one run, wait for it, then the next, `n` times: runs per minute of a client that
+/// waits for each run (one slot busy at a time).
+async fn one_at_a_time(http: &reqwest::Client, base: &str, body: &Value, n: usize) -> f64 {
+    let started = Instant::now();
+    for seed in 0..n {
+        let mut body = body.clone();
+        body["seed"] = json!(seed);
+        let res = http
+            .post(format!("{base}/api/runs"))
+            .json(&body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(res.status().as_u16(), 202);
+        let id = res.json::<Value>().await.unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        loop {
+            let run = get_json(http, format!("{base}/api/runs/{id}")).await;
+            match run["status"].as_str().unwrap() {
+                "queued" | "running" => tokio::time::sleep(Duration::from_millis(5)).await,
+                "succeeded" => break,
+                other => panic!("{other}: {run}"),
+            }
+        }
+    }
+    n as f64 / started.elapsed().as_secs_f64() * 60.0
+}
+
 /// A straight two-lane motorway of 12 km (x from -200 m), long enough for 600 s at up to
 /// 19 m/s, in the built-in networks' frame; built with the venv's netconvert.
 fn long_net(dir: &Path) -> String {
@@ -338,6 +368,14 @@ fn crowded_routes() -> String {
     r
 }
 
+/// The 1-minute load average, to judge the figures by (other work on the machine).
+fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(String::from))
+        .unwrap_or_default()
+}
+
 #[tokio::main]
 async fn main() {
     let full = flag("--bench");
@@ -373,19 +411,35 @@ async fn main() {
                 json!({"scenario": "paper-medium", "world": "kinematic"}),
             ),
         ] {
+            let load_before = loadavg();
             let (per_min, health, _) = load(&http, &server.base, &body, n).await;
             println!(
-                "  {world}: {n} paper-medium runs (20 s, 400 steps) in {:.1} runs/min; GET /api/health \
-                 during the load p50 {:.2} ms, p99 {:.2} ms ({} samples)",
+                "  {world}: {n} paper-medium runs (20 s, 400 steps) at {:.1} runs/min; GET /api/health \
+                 during the load p50 {:.2} ms, p99 {:.2} ms ({} samples); load average {load_before} \
+                 before, {} after",
                 per_min,
                 percentile(&health, 0.5),
                 percentile(&health, 0.99),
-                health.len()
+                health.len(),
+                loadavg()
             );
         }
         server
             .memory()
             .report(&format!("{} runs (SUMO then constant-speed)", 2 * n));
+        let m = (n / 6).max(1);
+        for (world, body) in [
+            ("SUMO", json!({"scenario": "paper-medium", "world": "sumo"})),
+            (
+                "constant-speed",
+                json!({"scenario": "paper-medium", "world": "kinematic"}),
+            ),
+        ] {
+            println!(
+                "  {world}, one at a time (POST, wait for its end, next; polled every 5 ms): {m} runs at {:.1} runs/min",
+                one_at_a_time(&http, &server.base, &body, m).await
+            );
+        }
     }
 
     if flag("--no-large") {

@@ -50,15 +50,17 @@ pub fn write_message<W: Write, T: Serialize>(w: &mut W, msg: &T) -> std::io::Res
     w.flush()
 }
 
-/// Largest message (one line, newline included) either side accepts, bytes: 256 MiB.
+/// Largest message (one line, newline included) either side accepts, bytes: 128 MiB.
 ///
 /// The largest message is a worker's `Done` reply, which carries the run's whole trace
-/// (every vehicle at every step). The largest run the server accepts (600 s, the
-/// `world::MAX_DURATION_S` limit) with 50 vehicles replies with about 150 MB of JSON
-/// (measured, see the README); the limit leaves room above that and bounds what one slot
-/// can make the server hold (the line, then the trace parsed from it). A longer reply is
-/// refused as a worker failure: its run fails, its worker is ended and replaced.
-pub const MAX_MESSAGE_BYTES: usize = 256 * 1024 * 1024;
+/// (every vehicle at every step). A run of the longest duration the server accepts (600 s,
+/// `world::MAX_DURATION_S`) with 50 vehicles replies with about 80 MB of JSON (measured by
+/// `benches/serve_throughput.rs`, see the README); the limit leaves 60 % room above that
+/// and bounds what one slot can make the server hold (the line, the trace parsed from it
+/// and its stored form: about 2.7 times the reply, 220 MB for that run). A longer reply
+/// is refused as a worker failure: its run fails with this limit in its error, its worker
+/// is ended and replaced, the server goes on.
+pub const MAX_MESSAGE_BYTES: usize = 128 * 1024 * 1024;
 
 /// A read buffer larger than this is given back after its message is parsed, so one large
 /// reply does not pin its memory for the worker's lifetime.
