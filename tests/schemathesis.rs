@@ -44,7 +44,6 @@ const MAX_EXAMPLES: &str = "40";
 ///   `src/confine` accepts, with a vehicle whose id is `ego` (a string schema cannot
 ///   parse XML; `""` is a string and refused);
 /// - `POST /api/sweeps`: the product of its lists is at most 1000 runs.
-
 ///
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
 /// (status `cancelled`). `ensure_resource_availability` is off for a run's trace and FCD
