@@ -32,7 +32,7 @@ pub enum PlotError {
 
 /// One lane of the road as drawn: SUMO's lane shape in the run's frame, or a straight lane.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LaneShape {
+pub struct DrawnLane {
     /// The lane's id.
     pub id: String,
     /// 0 = rightmost.
@@ -50,7 +50,7 @@ pub struct PlotRun {
     /// The result.
     pub result: RunResult,
     /// The road's lanes, if the file has them.
-    pub road: Option<Vec<LaneShape>>,
+    pub road: Option<Vec<DrawnLane>>,
     /// Per step, its triangles (empty when the trace has none).
     pub triangles: Vec<Vec<[(f64, f64); 3]>>,
 }
@@ -85,12 +85,12 @@ fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
         .collect()
 }
 
-fn road_of(v: &Value) -> Option<Vec<LaneShape>> {
+fn road_of(v: &Value) -> Option<Vec<DrawnLane>> {
     let lanes = v.get("road")?.get("lanes")?.as_array()?;
-    let out: Vec<LaneShape> = lanes
+    let out: Vec<DrawnLane> = lanes
         .iter()
         .filter_map(|l| {
-            Some(LaneShape {
+            Some(DrawnLane {
                 id: l.get("id")?.as_str()?.to_string(),
                 index: l.get("index")?.as_u64()? as usize,
                 width: l.get("width")?.as_f64()?,
@@ -140,7 +140,7 @@ impl PlotRun {
 
     /// The road's lanes: `road.lanes` when the file has them, otherwise the straight
     /// lanes of the scenario's network (lane 0 centred on y = 0), spanning `x`.
-    pub fn lanes(&self, x: (f64, f64)) -> Vec<LaneShape> {
+    pub fn lanes(&self, x: (f64, f64)) -> Vec<DrawnLane> {
         if let Some(road) = &self.road {
             return road.clone();
         }
@@ -158,7 +158,7 @@ impl PlotRun {
             .unwrap_or(0);
         let w = network.lane_width();
         (0..network.lane_count().max(seen + 1))
-            .map(|i| LaneShape {
+            .map(|i| DrawnLane {
                 id: format!("lane_{i}"),
                 index: i,
                 width: w,
@@ -296,7 +296,7 @@ fn corners(x: f64, y: f64, psi: f64, length: f64, width: f64) -> Vec<(f64, f64)>
         .collect()
 }
 
-fn lane_y_range(lanes: &[LaneShape]) -> (f64, f64) {
+fn lane_y_range(lanes: &[DrawnLane]) -> (f64, f64) {
     let lo = lanes
         .iter()
         .flat_map(|l| l.shape.iter().map(move |p| p.1 - l.width / 2.0))
@@ -311,7 +311,7 @@ fn lane_y_range(lanes: &[LaneShape]) -> (f64, f64) {
 /// The road, the corridor and triangles of `step`, and every vehicle at `step`.
 fn scene(
     c: &mut Chart<'_, '_>,
-    lanes: &[LaneShape],
+    lanes: &[DrawnLane],
     step: &TraceStep,
     triangles: &[[(f64, f64); 3]],
     px_per_m_y: f64,
