@@ -49,7 +49,7 @@ type LaneRow = (String, i32, f64, f64, f64, f64, f64);
 #[test]
 fn networks_load_in_sumo_with_the_assumed_geometry() {
     // sumolib reads the net as SUMO does; lanes must be 3.5 m wide, straight along +x, with
-    // lane centres at y = 0, 3.5 (, 7.0) and the road from x = -200 to 1800.
+    // lanes to the right of the edge line and the road from x = 0 to 2000 (netconvert defaults).
     let script = r#"
 import sys, json, sumolib
 out = {}
@@ -83,7 +83,9 @@ print(json.dumps(out))
         let (mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY);
         for (edge, index, width, x0, y0, x1, y1) in lanes {
             assert_eq!(*width, 3.5, "{edge}_{index}");
-            let y = 3.5 * *index as f64;
+            // netconvert's defaults: the lanes lie to the right of the edge line (y = 0),
+            // lane i of n centred (n - i - 0.5) * 3.5 m below it.
+            let y = -3.5 * (lanes_per_edge as f64 - *index as f64 - 0.5);
             assert!(
                 (y0 - y).abs() < 1e-6 && (y1 - y).abs() < 1e-6,
                 "{edge}_{index}"
@@ -92,6 +94,7 @@ print(json.dumps(out))
             xmin = xmin.min(*x0);
             xmax = xmax.max(*x1);
         }
-        assert_eq!((xmin, xmax), (-200.0, 1800.0));
+        // normalised by netconvert: the network starts at x = 0 (the run-in's start)
+        assert_eq!((xmin, xmax), (0.0, 2000.0));
     }
 }
