@@ -38,7 +38,7 @@ fn table_ii() -> MotionScene {
         })
         .collect();
     MotionScene {
-        road: scene.road,
+        road: scene.road(),
         ego: EgoState::straight(scene.ego.x, scene.ego.y, scene.ego.speed),
         leader: scene.others.iter().position(|v| v.id == "leader").unwrap(),
         others,

@@ -40,7 +40,7 @@ pub struct Road {
 
 impl Road {
     /// `lane_count` lanes of `lane_width`, lane 0 centred on y = 0, no curvature: the frame of
-    /// the constant-speed world and of the cores' own tests.
+    /// the cores' own tests.
     pub fn straight(lane_width: f64, lane_count: usize) -> Self {
         let y_min = -0.5 * lane_width;
         Self {
@@ -483,32 +483,33 @@ pub struct RoadPose {
 }
 
 impl RoadLayout {
-    /// A straight road in the constant-speed world's frame: along +x, lane 0 centred on y = 0,
-    /// `lane_count` lanes of `lane_width`, from x = `x_start` for `length` m.
-    pub fn straight(lane_width: f64, lane_count: usize, x_start: f64, length: f64) -> Self {
-        let road = Road::straight(lane_width, lane_count);
-        let lanes = (0..lane_count)
+    /// A straight road along +x that is its own frame (s = x, d = y): the left road edge on
+    /// y = 0 and `lane_count` lanes of `lane_width` below it, as netconvert draws an edge
+    /// along +x. The lanes' shapes (for drawing) span x in [`x_from`, `x_to`]; the frame
+    /// itself extends exactly beyond both ends (a straight line).
+    pub fn straight(lane_width: f64, lane_count: usize, x_from: f64, x_to: f64) -> Self {
+        let sections = vec![LaneSection {
+            edge: "road".into(),
+            s_start: 0.0,
+            lane_count,
+            lane_width,
+        }];
+        let mut layout = RoadLayout {
+            reference: ReferenceLine::straight([0.0, 0.0], 0.0, x_to.max(1.0)),
+            sections,
+            curvature_half_window: CURVATURE_HALF_WINDOW_M,
+            lanes: Vec::new(),
+        };
+        let road = layout.road_at(0.0);
+        layout.lanes = (0..lane_count)
             .map(|i| LaneShape {
                 id: format!("road_{i}"),
                 index: i,
                 width: lane_width,
-                shape: vec![
-                    [x_start, road.lane_centre(i)],
-                    [x_start + length, road.lane_centre(i)],
-                ],
+                shape: vec![[x_from, road.lane_centre(i)], [x_to, road.lane_centre(i)]],
             })
             .collect();
-        RoadLayout {
-            reference: ReferenceLine::straight([x_start, road.y_max], 0.0, length),
-            sections: vec![LaneSection {
-                edge: "road".into(),
-                s_start: 0.0,
-                lane_count,
-                lane_width,
-            }],
-            curvature_half_window: CURVATURE_HALF_WINDOW_M,
-            lanes,
-        }
+        layout
     }
 
     /// The section at `s`.
@@ -519,14 +520,9 @@ impl RoadLayout {
 
     /// The straight road the cores see at `s`: its lanes and the curvature there.
     pub fn road_at(&self, s: f64) -> Road {
-        let sec = self.section_at(s);
-        let y_max = 0.0;
         Road {
-            y_min: y_max - sec.lane_width * sec.lane_count as f64,
-            y_max,
-            lane_width: sec.lane_width,
-            lane_count: sec.lane_count,
             curvature: self.reference.curvature_at(s, self.curvature_half_window),
+            ..self.lanes_at(s)
         }
     }
 
@@ -581,11 +577,11 @@ impl RoadLayout {
 
     /// The lane under road-frame point (s, d), numbered as at s (0 = rightmost).
     pub fn lane_of(&self, s: f64, d: f64) -> usize {
-        self.road_at_lanes(s).lane_of(d)
+        self.lanes_at(s).lane_of(d)
     }
 
     /// [`Self::road_at`] without the curvature (cheaper, for lane look-ups).
-    fn road_at_lanes(&self, s: f64) -> Road {
+    fn lanes_at(&self, s: f64) -> Road {
         let sec = self.section_at(s);
         Road {
             y_min: -sec.lane_width * sec.lane_count as f64,

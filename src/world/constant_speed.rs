@@ -11,9 +11,8 @@ use std::sync::Arc;
 /// A constant-speed scene: the road, the ego and the other vehicles at t = 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
-    /// The road (lane 0 centred on y = 0).
-    pub road: Road,
-    /// The same road as a layout along +x (the frame every driver converts into).
+    /// The road along +x, its own frame (s = x, d = y: lanes below y = 0, as the built-in
+    /// SUMO networks have them), which every driver converts into.
     pub layout: Arc<RoadLayout>,
     /// The ego's initial pose and speed.
     pub ego: Vehicle,
@@ -22,11 +21,20 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The straight road the cores see at the start.
+    pub fn road(&self) -> Road {
+        self.layout.road_at(0.0)
+    }
+
     /// A Table II case on a built-in network, from `params.scenario` (the same geometry
-    /// as the SUMO route files): the ego at the origin in lane 0.
+    /// as the SUMO route files): the ego at x = 0 on the centre of lane 0.
     pub fn paper(case: PaperCase, network: Network, params: &Params) -> Self {
         let s = &params.scenario;
-        let road = Road::straight(network.lane_width(), network.lane_count());
+        // Lanes drawn from the built-in networks' run-in to well past the farthest a
+        // 600 s run can go; the frame itself has no end.
+        let layout =
+            RoadLayout::straight(network.lane_width(), network.lane_count(), -200.0, 25_000.0);
+        let road = layout.road_at(0.0);
         let ego_length = params.vehicle.length;
         let others = s
             .table_ii()
@@ -43,13 +51,7 @@ impl Scene {
             })
             .collect();
         Scene {
-            road,
-            layout: Arc::new(RoadLayout::straight(
-                road.lane_width,
-                road.lane_count,
-                -1000.0,
-                100_000.0,
-            )),
+            layout: Arc::new(layout),
             ego: Vehicle {
                 id: "ego".into(),
                 x: 0.0,
@@ -129,13 +131,13 @@ impl World for ConstantSpeedWorld {
         let EgoCommand::Pose { x, y, psi, speed } = *command else {
             return Err(CannotDrive);
         };
-        let road = self.scene.road;
         let ego = Vehicle {
             x,
             y,
             psi,
             speed,
-            lane: road.lane_of(y),
+            // The scene's road is its own frame: (x, y) is (s, d).
+            lane: self.scene.layout.lane_of(x, y),
             ..state.ego
         };
         let others = state
@@ -149,7 +151,7 @@ impl World for ConstantSpeedWorld {
                 Vehicle {
                     x,
                     y,
-                    lane: road.lane_of(y),
+                    lane: self.scene.layout.lane_of(x, y),
                     ..o
                 }
             })
