@@ -9,6 +9,7 @@
 use crate::params::Network;
 use crate::record::series::field_value;
 use crate::record::{CorridorSample, RunResult, TraceStep};
+use crate::road::RoadLayout;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use serde_json::Value;
@@ -85,22 +86,16 @@ fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
         .collect()
 }
 
-fn road_of(v: &Value) -> Option<Vec<DrawnLane>> {
-    let lanes = v.get("road")?.get("lanes")?.as_array()?;
+/// The lanes of a result's recorded road (`RunResult::road`), as drawn.
+fn road_of(road: Option<&RoadLayout>) -> Option<Vec<DrawnLane>> {
+    let lanes = &road?.lanes;
     let out: Vec<DrawnLane> = lanes
         .iter()
-        .filter_map(|l| {
-            Some(DrawnLane {
-                id: l.get("id")?.as_str()?.to_string(),
-                index: l.get("index")?.as_u64()? as usize,
-                width: l.get("width")?.as_f64()?,
-                shape: l
-                    .get("shape")?
-                    .as_array()?
-                    .iter()
-                    .filter_map(point)
-                    .collect(),
-            })
+        .map(|l| DrawnLane {
+            id: l.id.clone(),
+            index: l.index,
+            width: l.width,
+            shape: l.shape.iter().map(|p| (p[0], p[1])).collect(),
         })
         .collect();
     (!out.is_empty()).then_some(out)
@@ -110,13 +105,13 @@ impl PlotRun {
     /// Parse a `result.json`.
     pub fn from_json(text: &str) -> Result<PlotRun, String> {
         let value: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-        let road = road_of(&value);
         let triangles = value
             .get("trace")
             .and_then(Value::as_array)
             .map(|steps| steps.iter().map(triangles_of).collect())
             .unwrap_or_default();
         let result: RunResult = serde_json::from_value(value).map_err(|e| e.to_string())?;
+        let road = road_of(result.road.as_ref());
         Ok(PlotRun {
             result,
             road,
@@ -602,17 +597,22 @@ mod tests {
 
     #[test]
     fn road_lanes_and_triangles_are_read_when_the_file_has_them() {
-        let v = serde_json::json!({
-            "road": {"lanes": [
-                {"id": "e_0", "index": 0, "width": 3.2, "shape": [[0.0, 0.0], [50.0, 1.0], [100.0, 4.0]]},
-                {"id": "e_1", "index": 1, "width": 3.2, "shape": [[0.0, 3.2], [100.0, 7.2]]}
-            ]}
-        });
-        let road = road_of(&v).unwrap();
+        let mut layout = RoadLayout::straight(3.2, 2, 0.0, 100.0);
+        let lane = |id: &str, index, shape: Vec<[f64; 2]>| crate::road::LaneShape {
+            id: id.into(),
+            index,
+            width: 3.2,
+            shape,
+        };
+        layout.lanes = vec![
+            lane("e_0", 0, vec![[0.0, 0.0], [50.0, 1.0], [100.0, 4.0]]),
+            lane("e_1", 1, vec![[0.0, 3.2], [100.0, 7.2]]),
+        ];
+        let road = road_of(Some(&layout)).unwrap();
         assert_eq!(road.len(), 2);
         assert_eq!(road[0].shape, vec![(0.0, 0.0), (50.0, 1.0), (100.0, 4.0)]);
         assert_eq!(road[1].width, 3.2);
-        assert_eq!(road_of(&serde_json::json!({})), None);
+        assert_eq!(road_of(None), None);
 
         let step = serde_json::json!({"triangles": [
             [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
