@@ -24,9 +24,9 @@ _POS, _ANGLE, _SPEED, _LANE = (
     _tc.VAR_SPEED,
     _tc.VAR_LANE_INDEX,
 )
-_LANE_ID, _ROAD_ID, _LAT = _tc.VAR_LANE_ID, _tc.VAR_ROAD_ID, _tc.VAR_LANEPOSITION_LAT
+_LANE_ID, _LAT = _tc.VAR_LANE_ID, _tc.VAR_LANEPOSITION_LAT
 _VARS = [_POS, _ANGLE, _SPEED, _LANE]
-_EGO_VARS = _VARS + [_LANE_ID, _ROAD_ID, _LAT]
+_EGO_VARS = _VARS + [_LANE_ID, _LAT]
 
 
 # Speed factor given to an externally driven ego (see start()).
@@ -44,8 +44,7 @@ class _State:
         self.hold_traffic_speed = hold_traffic_speed
         self.traffic_lane_changes = traffic_lane_changes and not hold_traffic_speed
         self.dims = {}  # vehicle id -> (length, width), read once at departure
-        self.lane_geometry = {}  # lane id -> (heading of its shape (rad, lcsim frame), width)
-        self.lane_count = {}  # edge id -> number of lanes
+        self.lane_width = {}  # lane id -> width (m)
         self.ego_gone = False
         self.step_length = _simulation.getDeltaT()
 
@@ -184,16 +183,12 @@ def _route_geometry(ego):
     return edges
 
 
-def _lane_geometry(lane_id):
-    geometry = _state.lane_geometry.get(lane_id)
-    if geometry is None:
-        import math
-
-        shape = libsumo.lane.getShape(lane_id)
-        (x0, y0), (x1, y1) = shape[0], shape[-1]
-        geometry = (math.atan2(y1 - y0, x1 - x0), libsumo.lane.getWidth(lane_id))
-        _state.lane_geometry[lane_id] = geometry
-    return geometry
+def _lane_width(lane_id):
+    width = _state.lane_width.get(lane_id)
+    if width is None:
+        width = libsumo.lane.getWidth(lane_id)
+        _state.lane_width[lane_id] = width
+    return width
 
 
 def _snapshot():
@@ -213,7 +208,6 @@ def _snapshot():
             lane = _vehicle.getLaneIndex(vid)
             if vid == ego_id:
                 lane_id = _vehicle.getLaneID(vid)
-                edge_id = _vehicle.getRoadID(vid)
                 lateral = _vehicle.getLateralLanePosition(vid)
         else:
             length, width = st.dims[vid]
@@ -223,7 +217,6 @@ def _snapshot():
             lane = r[_LANE]
             if vid == ego_id:
                 lane_id = r[_LANE_ID]
-                edge_id = r[_ROAD_ID]
                 lateral = r[_LAT]
         vehicles.append((vid, x, y, angle, speed, lane, length, width))
         if vid == ego_id:
@@ -233,12 +226,7 @@ def _snapshot():
                     "the ego is not on any lane: it was placed off the road, with its front "
                     "bumper at (%.2f, %.2f)" % (x, y)
                 )
-            count = st.lane_count.get(edge_id)
-            if count is None:
-                count = libsumo.edge.getLaneNumber(edge_id)
-                st.lane_count[edge_id] = count
-            heading, lane_width = _lane_geometry(lane_id)
-            ego = (lane_id, count, heading, lane_width, lateral)
+            ego = (lane_id, _lane_width(lane_id), lateral)
     if ego is None:
         st.ego_gone = True
     collisions = [

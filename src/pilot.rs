@@ -58,15 +58,6 @@ pub struct LaneAvailability {
 }
 
 impl LaneAvailability {
-    /// Every adjacent lane of `road` exists, none ends (a uniform straight road).
-    pub fn everywhere(road: &Road, lane: usize) -> Self {
-        LaneAvailability {
-            left: lane + 1 < road.lane_count,
-            right: lane > 0,
-            own_lane_ends_in: None,
-        }
-    }
-
     /// What `layout` offers an ego at `s` in `lane` driving at `speed`.
     pub fn at(layout: &RoadLayout, params: &Params, s: f64, lane: usize, speed: f64) -> Self {
         let length = speed.max(1.0) * params.decision.lane_check_time;

@@ -97,7 +97,7 @@ impl Bridge {
 fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
     let t: f64 = obj.get_item("time")?.extract()?;
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
-    let ego: Option<(String, i32, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
+    let ego: Option<(String, f64, f64)> = obj.get_item("ego")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
     // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
     let lane = |index: i32| usize::try_from(index).unwrap_or(0);
@@ -116,15 +116,11 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
                 },
             )
             .collect(),
-        ego: ego.map(
-            |(lane_id, lane_count, road_heading, lane_width, lateral_offset)| SumoEgoLane {
-                lane_id,
-                lane_count: lane(lane_count),
-                road_heading,
-                lane_width,
-                lateral_offset,
-            },
-        ),
+        ego: ego.map(|(lane_id, lane_width, lateral_offset)| SumoEgoLane {
+            lane_id,
+            lane_width,
+            lateral_offset,
+        }),
         collisions: collisions
             .into_iter()
             .map(

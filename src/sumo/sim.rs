@@ -53,10 +53,6 @@ pub struct SumoVehicle {
 pub struct SumoEgoLane {
     /// SUMO's id of the ego's lane (e.g. `e1_0`).
     pub lane_id: String,
-    /// Lanes on the ego's edge.
-    pub lane_count: usize,
-    /// Heading of the ego's lane (rad, lcsim frame: counter-clockwise from +x).
-    pub road_heading: f64,
     /// Width of the ego's lane (m).
     pub lane_width: f64,
     /// Offset of the ego's front bumper from its lane's centre line (m, positive = left),

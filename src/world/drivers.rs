@@ -201,11 +201,12 @@ impl EgoDriver for PilotDriver {
         self.others.clear();
         self.others.extend(snapshot.others.iter().map(|o| {
             let p = layout.to_road(o.x, o.y, o.psi);
+            // The pilot reads each one's lane off d itself (numbered as at the ego); `lane`
+            // stays SUMO's.
             Vehicle {
                 x: p.s,
                 y: p.d,
                 psi: p.psi,
-                lane: layout.lane_of(p.s, p.d),
                 ..o.clone()
             }
         }));
