@@ -3,13 +3,12 @@
 
 mod common;
 
-use common::{gap_to, pool, spec, venv_python};
+use common::{gap_to, pool, python_json, spec};
 use lcsim::params::{Network, PaperCase};
 use lcsim::record::EndReason;
 use lcsim::sumo::frames::{centre_to_sumo, CentrePose};
 use lcsim::sumo::{Pool, SumoOutcome};
 use lcsim::world::{DriverSpec, RunSpec, Scenario};
-use std::process::Command;
 
 fn lane_keeping() -> DriverSpec {
     DriverSpec::LaneKeeping { speed: None }
@@ -182,18 +181,7 @@ for ts in sumolib.xml.parse(sys.argv[1], "timestep"):
             out.append([float(ts.time), float(v.x), float(v.y), float(v.angle), float(v.speed), v.lane])
 print(json.dumps(out))
 "#;
-    let output = Command::new(venv_python())
-        .args(["-c", script])
-        .arg(&fcd)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let rows: Vec<(f64, f64, f64, f64, f64, String)> =
-        serde_json::from_slice(&output.stdout).unwrap();
+    let rows: Vec<(f64, f64, f64, f64, f64, String)> = python_json(script, [&fcd]);
     // FCD has a row for the insertion state and for each step after it; the trace records
     // every state a command was computed from (all but the last).
     assert_eq!(rows.len(), trace.len() + 1, "one FCD row per state");

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{pool, spec, venv_python};
+use common::{pool, python_json, spec, venv_python};
 use lcsim::decision::{Decision, TargetReason};
 use lcsim::motion::ControllerKind;
 use lcsim::params::{PaperCase, Params};
@@ -112,19 +112,9 @@ for ts in sumolib.xml.parse(sys.argv[1], "timestep"):
         out.append([float(ts.time), [[v.id, float(v.x), float(v.y), float(v.angle)] for v in ts.vehicle]])
 print(json.dumps(out))
 "#;
-    let output = Command::new(venv_python())
-        .args(["-c", script])
-        .arg(&fcd)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
     /// (time, [(id, x, y, angle)]) per FCD timestep.
     type FcdStep = (f64, Vec<(String, f64, f64, f64)>);
-    let steps: Vec<FcdStep> = serde_json::from_slice(&output.stdout).unwrap();
+    let steps: Vec<FcdStep> = python_json(script, [&fcd]);
     assert!(!steps.is_empty());
     let corners = |x: f64, y: f64, angle: f64| -> [[f64; 2]; 4] {
         let yaw = (90.0 - angle).to_radians();

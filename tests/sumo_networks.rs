@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{manifest_dir, venv_python};
+use common::{manifest_dir, python_json};
 use std::process::Command;
 
 /// The network without netconvert's leading comment (date, configuration echo).
@@ -65,18 +65,7 @@ print(json.dumps(out))
 "#;
     let dir = manifest_dir().join("sumo_networks");
     let nets = ["two_lane.net.xml", "three_lane.net.xml"].map(|n| dir.join(n));
-    let output = Command::new(venv_python())
-        .args(["-c", script])
-        .args(&nets)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let all: std::collections::BTreeMap<String, Vec<LaneRow>> =
-        serde_json::from_slice(&output.stdout).unwrap();
+    let all: std::collections::BTreeMap<String, Vec<LaneRow>> = python_json(script, &nets);
     for (net, lanes_per_edge) in nets.iter().zip([2, 3]) {
         let lanes = &all[&net.display().to_string()];
         assert_eq!(lanes.len(), 3 * lanes_per_edge, "{net:?}");

@@ -17,6 +17,25 @@ pub fn venv_python() -> PathBuf {
     manifest_dir().join(".venv/bin/python")
 }
 
+/// Runs `script` with the venv's Python (sumolib is there) on `args` and parses what it
+/// prints as JSON; the test fails with Python's stderr if the script does.
+pub fn python_json<T: serde::de::DeserializeOwned>(
+    script: &str,
+    args: impl IntoIterator<Item = impl AsRef<std::ffi::OsStr>>,
+) -> T {
+    let output = std::process::Command::new(venv_python())
+        .args(["-c", script])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
 pub fn pool(size: usize) -> Pool {
     let mut cfg = PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), size);
     cfg.python = Some(venv_python());
