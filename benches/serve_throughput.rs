@@ -16,6 +16,7 @@
 //! of each world and a 5 s run of the large scenario. Prints figures; asserts only that
 //! every run succeeded, never a timing.
 
+mod support;
 use futures_util::future::join_all;
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader};
@@ -24,6 +25,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use support::{arg, flag, percentile};
 
 /// Period of the GET /api/health sampler during a load.
 const HEALTH_PERIOD: Duration = Duration::from_millis(20);
@@ -33,27 +35,6 @@ const RSS_PERIOD: Duration = Duration::from_millis(50);
 const LARGE_VEHICLES: usize = 50;
 /// Simulated seconds of the large run: the server's limit.
 const LARGE_DURATION_S: f64 = 600.0;
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-fn flag(name: &str) -> bool {
-    std::env::args().any(|a| a == name)
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
 
 /// A `/proc/PID/status` field in kB (VmHWM: peak resident set; VmRSS: now).
 fn status_kb(pid: u32, field: &str) -> Option<u64> {

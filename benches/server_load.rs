@@ -5,28 +5,13 @@
 //! `cargo bench --bench server_load` (add `-- --runs N --workers N` to change the load).
 //! Under `cargo test --all-targets` (no `--bench` argument) it does a quick smoke run.
 
+mod support;
 use lcsim::server::{AppState, ServerConfig};
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
+use support::{arg, percentile};
 
 /// The server's executor with SUMO workers of this crate's `lcsim` binary.
 fn executor(workers: usize) -> std::sync::Arc<dyn lcsim::server::RunExecutor> {
