@@ -274,16 +274,17 @@ async fn one_at_a_time(http: &reqwest::Client, base: &str, body: &Value, n: usiz
     n as f64 / started.elapsed().as_secs_f64() * 60.0
 }
 
-/// A straight two-lane motorway of 12 km (x from -200 m), long enough for 600 s at up to
-/// 19 m/s, in the built-in networks' frame; built with the venv's netconvert.
+/// A straight two-lane motorway of 12 km, long enough for 600 s at up to 19 m/s, drawn as
+/// the built-in networks are (nodes on y = 0, netconvert's defaults); built with the venv's
+/// netconvert.
 fn long_net(dir: &Path) -> String {
     let netconvert = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/netconvert");
     std::fs::write(
         dir.join("long.nod.xml"),
         r#"<nodes>
-    <node id="n0" x="-200.0" y="5.25" type="priority"/>
-    <node id="n1" x="5800.0" y="5.25" type="priority"/>
-    <node id="n2" x="11800.0" y="5.25" type="priority"/>
+    <node id="n0" x="-200.0" y="0.0" type="priority"/>
+    <node id="n1" x="5800.0" y="0.0" type="priority"/>
+    <node id="n2" x="11800.0" y="0.0" type="priority"/>
 </nodes>
 "#,
     )
@@ -305,12 +306,7 @@ fn long_net(dir: &Path) -> String {
         .arg(dir.join("long.edg.xml"))
         .arg("--output-file")
         .arg(&out)
-        .args([
-            "--offset.disable-normalization",
-            "true",
-            "--no-turnarounds",
-            "true",
-        ])
+        .args(["--no-turnarounds", "true"])
         .stdout(Stdio::null())
         .status()
         .unwrap_or_else(|e| panic!("{}: {e} (run `make setup`)", netconvert.display()));
