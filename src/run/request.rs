@@ -491,25 +491,41 @@ fn check_xml(field: &str, text: &str, root: &str) -> Result<(), InvalidRun> {
     Ok(())
 }
 
-/// A parameter error as an [`InvalidRun`] naming `params.<section>.<key>`. serde names only
-/// the last key of an unknown or mistyped one, so the section is found in the given object.
+/// A parameter error as an [`InvalidRun`] naming `params.<section>.<key>`. A range check
+/// names its key; serde's messages name at most the last key (an unknown one) and never
+/// the key of a mistyped value, so on a parse error each given value is parsed alone and
+/// the first one that fails is the one named.
 pub fn params_error(e: ParamsError, given: &Value) -> InvalidRun {
     let text = e.to_string();
     let field = match &e {
         ParamsError::Invalid { key, .. } => format!("params.{key}"),
-        _ => match text.split('`').nth(1) {
-            Some(key) if given.get(key).is_some() => format!("params.{key}"),
-            Some(key) => given
-                .as_object()
-                .and_then(|m| m.iter().find(|(_, v)| v.get(key).is_some()))
-                .map_or_else(
-                    || format!("params.{key}"),
-                    |(section, _)| format!("params.{section}.{key}"),
-                ),
-            None => "params".into(),
-        },
+        _ => first_unparsable(given).unwrap_or_else(|| "params".into()),
     };
     InvalidRun::new(field, text)
+}
+
+/// The dotted name (`params.section.key`, or `params.section` when the section itself
+/// is unknown or not an object) of the first given override that does not parse alone.
+fn first_unparsable(given: &Value) -> Option<String> {
+    let parses = |v: Value| serde_json::from_value::<Params>(v).is_ok();
+    for (section, body) in given.as_object()? {
+        let Some(entries) = body.as_object() else {
+            return Some(format!("params.{section}"));
+        };
+        if entries.is_empty() && !parses(serde_json::json!({ section: {} })) {
+            return Some(format!("params.{section}"));
+        }
+        for (key, value) in entries {
+            if !parses(serde_json::json!({ section: { key: value } })) {
+                return Some(if parses(serde_json::json!({ section: {} })) {
+                    format!("params.{section}.{key}")
+                } else {
+                    format!("params.{section}")
+                });
+            }
+        }
+    }
+    None
 }
 
 impl RunRequest {
