@@ -326,3 +326,68 @@ fn control_output_round_trips_through_json() {
     assert_eq!(m2, m);
     assert_eq!(sc2.others.len(), sc.others.len());
 }
+
+/// A lane change on an empty two-lane road at `v0`, holding the speed: the metrics, the
+/// peak lateral jerk (m/s^3), the largest overshoot past the target centre (m) and the
+/// largest tyre slip angle (rad) along the way.
+fn free_lane_change(kind: ControllerKind, cfg: MotionConfig, v0: f64) -> (RunMetrics, f64, f64, f64) {
+    let sc = Scenario {
+        road: super::Road::straight(3.5, 2),
+        ego: EgoState::straight(0.0, 0.0, v0),
+        others: Vec::new(),
+    };
+    let vp = cfg.vehicle.clone();
+    let ts = cfg.mpc.ts;
+    let mut c = Controller::new(kind, cfg);
+    let m = Manoeuvre::LaneChange {
+        from_lane: 0,
+        to_lane: 1,
+        leader: None,
+    };
+    let trace = world::run(&mut c, &sc, &m, v0, STEPS);
+    let jerk = trace
+        .windows(2)
+        .map(|w| ((w[1].lateral_accel - w[0].lateral_accel) / ts).abs())
+        .fold(0.0, f64::max);
+    let overshoot = trace.iter().map(|s| s.ego.y - 3.5).fold(0.0, f64::max);
+    let slip = trace
+        .iter()
+        .map(|s| {
+            let st = s.ego.to_array();
+            let (f, r) = super::model::tyre_forces(&vp, &st, s.input.delta_f);
+            (f / vp.c_f).abs().max((r / vp.c_r).abs())
+        })
+        .fold(0.0, f64::max);
+    (world::metrics(&trace, 1.75, 3.5, 0.2), jerk, overshoot, slip)
+}
+
+#[test]
+fn lane_change_keeps_the_comfort_limits_at_every_speed() {
+    let mut lengths = Vec::new();
+    for v0 in [10.0, 15.0, 20.0, 25.0, 30.0, 33.0] {
+        let cfg = MotionConfig::default();
+        let limit = cfg.comfort.lateral_accel_max;
+        let (m, jerk, overshoot, slip) = free_lane_change(ControllerKind::CdtApfMpc, cfg, v0);
+        println!("v0 {v0}: {m:?}, jerk {jerk:.2}, overshoot {overshoot:.2}, slip {slip:.4}");
+        assert!(
+            m.peak_lateral_accel <= limit + 0.2,
+            "v0 {v0}: peak a_y {} over the {limit} limit",
+            m.peak_lateral_accel
+        );
+        assert!(m.peak_yaw_rate <= 0.95, "v0 {v0}: {}", m.peak_yaw_rate);
+        let settle = m.settle_time.expect("settles in the target lane");
+        assert!(settle < 6.0 && overshoot < 0.2, "v0 {v0}: {settle} s, {overshoot} m");
+        assert_eq!(m.fallbacks, 0, "v0 {v0}");
+        // The plan stays where the linear tyre model holds (slip angles of a few degrees).
+        assert!(slip < 3f64.to_radians(), "v0 {v0}: slip {slip} rad");
+        lengths.push(v0 * m.lane_line_time.unwrap());
+    }
+    // Longer at speed, not steeper: the distance to the lane line grows with the speed.
+    assert!(lengths.windows(2).all(|w| w[1] > w[0]), "{lengths:?}");
+
+    // Without the limits (the paper's MPC) the same manoeuvre at 30 m/s is far harsher.
+    let mut paper = MotionConfig::default();
+    paper.comfort.enabled = false;
+    let (m, ..) = free_lane_change(ControllerKind::CdtApfMpc, paper, 30.0);
+    assert!(m.peak_lateral_accel > 6.0, "{}", m.peak_lateral_accel);
+}

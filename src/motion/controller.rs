@@ -221,6 +221,11 @@ impl Controller {
             v_target: v_goal,
             weight_speed,
             road_curvature: road.curvature,
+            lateral_accel_prev: Some(super::model::lateral_acceleration(
+                &self.cfg.vehicle,
+                &ego.to_array(),
+                &u_prev.to_array(),
+            )),
         };
 
         // Guess: the previous plan shifted by one step, or u_prev held.

@@ -139,6 +139,8 @@ pub struct MotionConfig {
     pub corridor: crate::params::CorridorParams,
     /// Repulsive field of Eq. (10) and the baseline's attractive field.
     pub field: crate::params::FieldParams,
+    /// Comfort limits on the plan (lcsim's addition).
+    pub comfort: crate::params::ComfortParams,
     /// d_o, clearance of the target region (shared with the decision's Eq. (2)).
     pub d_o: f64,
 }
@@ -151,6 +153,7 @@ impl MotionConfig {
             mpc: p.mpc.clone(),
             corridor: p.corridor.clone(),
             field: p.field.clone(),
+            comfort: p.comfort.clone(),
             d_o: p.thresholds.d_o,
         }
     }

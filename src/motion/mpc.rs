@@ -27,6 +27,16 @@
 //! and for k = 0..H_c-1: 6. sqrt(Q_delta) delta_k, sqrt(Q_a) a_x,k (the input size).
 //! Constraints: Eq. (13d), u_min <= u_k <= u_max for k < H_c (the held inputs equal
 //! u_{H_c-1}, so they satisfy them too).
+//!
+//! Comfort limits (lcsim's addition, `comfort.*`; off, the QP is exactly the above): the
+//! lateral acceleration a_y,k = a_y(x_k, u_k) (k = 0..H_p-1), the yaw rate r_k (k =
+//! 1..H_p) and the lateral jerk (a_y,k - a_y,k-1) / T_s (k = 1..H_p-1), each linearised
+//! like the residuals (a_y's gradient by central differences), are kept within
+//! +-limit (1 + s) with one slack s >= 0 per quantity (a relative violation), appended to z
+//! and penalised by w_1 s + 1/2 w_2 s^2. The linear term is an exact penalty: s stays 0 whenever the
+//! limits can be kept. Without the limits the paper's cost steers at about the same peak
+//! yaw rate at every speed, so the lateral acceleration grows with speed (9.4 m/s^2 at
+//! 30 m/s); with them a lane change lengthens with speed instead.
 
 use super::field::{repulsive_at, Bounds};
 use super::model::{self, EgoState, Input, NU, NX};
@@ -50,6 +60,9 @@ pub struct CostSpec<'a> {
     /// Curvature of the road the prediction runs on (1/m), held over the horizon (see
     /// [`model::derivative`]).
     pub road_curvature: f64,
+    /// a_y under the input applied over the last period (m/s^2): the start of the lateral
+    /// jerk limit's differences. `None` leaves the first stage's jerk free.
+    pub lateral_accel_prev: Option<f64>,
 }
 
 impl CostSpec<'_> {
@@ -67,10 +80,14 @@ pub struct QpData {
     pub p: DMatrix<f64>,
     /// Gradient q = J'rho of that cost at z = 0.
     pub q: DVector<f64>,
-    /// Constraint matrix A of the input bounds over the control horizon.
+    /// Constraint matrix A: the input bounds over the control horizon, then the comfort
+    /// rows (if on) and the slacks' signs.
     pub a: DMatrix<f64>,
-    /// Right-hand side b of the input bounds.
+    /// Right-hand side b.
     pub b: DVector<f64>,
+    /// Rows of A from this one on are comfort rows or slack signs: their sparsity pattern
+    /// is kept whole (zeros included), so Clarabel can update A in place.
+    pub dense_from_row: usize,
     /// Sum of squared residuals at z = 0.
     pub cost0: f64,
 }
@@ -211,6 +228,79 @@ pub fn residuals(
     out
 }
 
+/// a_y(x_k, u_k) and its gradient in z: d a_y / d x S_k + d a_y / d u T_k (central
+/// differences of [`model::lateral_acceleration`]; `sens` is S_k row-major, stage k's
+/// input moves with increments 0..=`last_inc`).
+fn lateral_accel_row(
+    cfg: &MotionConfig,
+    s: &[f64; NX],
+    u: &[f64; NU],
+    sens: &[f64],
+    last_inc: usize,
+) -> (f64, Vec<f64>) {
+    let nz = sens.len() / NX;
+    let vp = &cfg.vehicle;
+    let value = model::lateral_acceleration(vp, s, u);
+    let mut grad = vec![0.0; nz];
+    // Only v_x, v_y, r and the steering move a_y (Eq. (11)'s tyre forces).
+    for i in 3..NX {
+        let h = 1e-6 * s[i].abs().max(1.0);
+        let (mut up, mut down) = (*s, *s);
+        up[i] += h;
+        down[i] -= h;
+        let d = (model::lateral_acceleration(vp, &up, u)
+            - model::lateral_acceleration(vp, &down, u))
+            / (2.0 * h);
+        for (g, v) in grad.iter_mut().zip(&sens[i * nz..(i + 1) * nz]) {
+            *g += d * v;
+        }
+    }
+    for j in 0..NU {
+        let h = 1e-6;
+        let (mut up, mut down) = (*u, *u);
+        up[j] += h;
+        down[j] -= h;
+        let d = (model::lateral_acceleration(vp, s, &up)
+            - model::lateral_acceleration(vp, s, &down))
+            / (2.0 * h);
+        for inc in 0..=last_inc {
+            grad[NU * inc + j] += d;
+        }
+    }
+    (value, grad)
+}
+
+/// The lateral approach envelope at a predicted state: h = sigma v_d - sqrt(2 a_env |e|
+/// + v_0^2) <= 0, with e = y_target - d the distance still to go, sigma its sign and v_d =
+/// v_x sin psi + v_y cos psi the lateral speed over the road. It keeps the speed toward the
+/// target lane's centre low enough to stop there at `comfort.approach_decel`: the 0.5 s
+/// horizon cannot see that far, and under the lateral acceleration limit the ego would
+/// otherwise overshoot the centre by up to 1 m at 30 m/s (measured). v_0 =
+/// `comfort.approach_speed_floor` keeps h smooth at e = 0. Returns (h, dh/dz).
+fn approach_row(cfg: &MotionConfig, y_target: f64, s: &[f64; NX], sens: &[f64]) -> (f64, Vec<f64>) {
+    let nz = sens.len() / NX;
+    let c = &cfg.comfort;
+    let (psi, vx, vy) = (s[2], s[3], s[4]);
+    let (sp, cp) = psi.sin_cos();
+    let e = y_target - s[1];
+    let sigma = if e >= 0.0 { 1.0 } else { -1.0 };
+    let v_d = vx * sp + vy * cp;
+    let root = (2.0 * c.approach_decel * e.abs() + c.approach_speed_floor.powi(2)).sqrt();
+    let h = sigma * v_d - root;
+    // d root / d d = -sigma a_env / root (|e| shrinks as d moves toward the target).
+    let d_d = c.approach_decel * sigma / root;
+    let d_psi = sigma * (vx * cp - vy * sp);
+    let d_vx = sigma * sp;
+    let d_vy = sigma * cp;
+    let grad = (0..nz)
+        .map(|col| {
+            let sv = |i: usize| sens[i * nz + col];
+            d_d * sv(1) + d_psi * sv(2) + d_vx * sv(3) + d_vy * sv(4)
+        })
+        .collect();
+    (h, grad)
+}
+
 /// Linearise around the guess (H_c inputs, within bounds) and build the condensed QP.
 /// Also returns the Gauss-Newton Jacobian of the residuals (rows as in [`residuals`]).
 pub fn assemble(
@@ -238,8 +328,16 @@ pub fn assemble(
     let mut s = x0.to_array();
     let mut r_prev = x0.r;
     let mut r_prev_row = vec![0.0; nz];
+    let comfort = cfg.comfort.enabled;
+    // Linearised comfort quantities per stage: (value at z = 0, gradient in z).
+    let mut lat_accel: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut yaw_rate: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut approach: Vec<(f64, Vec<f64>)> = Vec::new();
     for k in 0..hp {
         let uk = stage_input(&u, k);
+        if comfort {
+            lat_accel.push(lateral_accel_row(cfg, &s, &uk, &sens, last_inc(k)));
+        }
         let (next, a, b) = model::linearise(&cfg.vehicle, &s, &uk, cfg.mpc.ts, cost.road_curvature);
         // S_{k+1} = A S_k + B T_k.
         for i in 0..NX {
@@ -280,6 +378,10 @@ pub fn assemble(
         }
         r_prev = s[5];
         r_prev_row.copy_from_slice(&sens[5 * nz..6 * nz]);
+        if comfort {
+            yaw_rate.push((s[5], r_prev_row.clone()));
+            approach.push(approach_row(cfg, cost.y_target, &s, &sens));
+        }
     }
     let base = 5 * hp;
     for k in 0..hc {
@@ -291,13 +393,48 @@ pub fn assemble(
         }
     }
 
-    let p = jac.transpose() * &jac;
-    let q = jac.transpose() * &rho;
+    let mut jerk: Vec<(f64, Vec<f64>)> = Vec::new();
+    if let (Some(prev), Some((a0, g0))) = (cost.lateral_accel_prev, lat_accel.first()) {
+        if prev.is_finite() {
+            let grad = g0.iter().map(|g| g / cfg.mpc.ts).collect();
+            jerk.push(((a0 - prev) / cfg.mpc.ts, grad));
+        }
+    }
+    jerk.extend(lat_accel.windows(2).map(|w| {
+        let grad = w[1].1.iter().zip(&w[0].1).map(|(a, b)| (a - b) / cfg.mpc.ts);
+        ((w[1].0 - w[0].0) / cfg.mpc.ts, grad.collect())
+    }));
+    let c = &cfg.comfort;
+    // (limit, scale, rows, both signs). Each row is divided by its scale, so the slacks
+    // are relative violations and the QP stays well conditioned without Clarabel's
+    // equilibration. The approach rows are one-sided (h <= 0, see `approach_row`).
+    let limits = [
+        (c.lateral_accel_max, c.lateral_accel_max, &lat_accel, true),
+        (c.yaw_rate_max, c.yaw_rate_max, &yaw_rate, true),
+        (c.lateral_jerk_max, c.lateral_jerk_max, &jerk, true),
+        (0.0, 1.0, &approach, false),
+    ];
+    let n_slack = if comfort { limits.len() } else { 0 };
+    let n_comfort_rows: usize = limits
+        .iter()
+        .map(|(_, _, q, both)| q.len() * if *both { 2 } else { 1 })
+        .sum::<usize>()
+        + n_slack;
+    let nvar = nz + n_slack;
+
+    let mut p = DMatrix::<f64>::zeros(nvar, nvar);
+    p.view_mut((0, 0), (nz, nz)).copy_from(&(jac.transpose() * &jac));
+    let mut q = DVector::<f64>::zeros(nvar);
+    q.rows_mut(0, nz).copy_from(&(jac.transpose() * &rho));
+    for i in 0..n_slack {
+        p[(nz + i, nz + i)] = c.slack_weight_quadratic;
+        q[nz + i] = c.slack_weight_linear;
+    }
 
     // Bounds: T_k z <= u_max - ubar_k and -T_k z <= ubar_k - u_min, k < H_c.
     let (lo, hi) = input_bounds(cfg);
-    let mut a = DMatrix::<f64>::zeros(2 * nz, nz);
-    let mut bvec = DVector::<f64>::zeros(2 * nz);
+    let mut a = DMatrix::<f64>::zeros(2 * nz + n_comfort_rows, nvar);
+    let mut bvec = DVector::<f64>::zeros(2 * nz + n_comfort_rows);
     for (k, uk) in u.iter().enumerate() {
         for j in 0..NU {
             let row = NU * k + j;
@@ -309,6 +446,28 @@ pub fn assemble(
             bvec[nz + row] = uk[j] - lo[j];
         }
     }
+    // Comfort: +-(value + grad z) - s <= limit, then -s <= 0.
+    let mut row = 2 * nz;
+    if comfort {
+        for (i, (limit, scale, quantity, both)) in limits.iter().enumerate() {
+            let signs: &[f64] = if *both { &[1.0, -1.0] } else { &[1.0] };
+            for (value, grad) in quantity.iter() {
+                for sign in signs {
+                    for (col, g) in grad.iter().enumerate() {
+                        a[(row, col)] = sign * g / scale;
+                    }
+                    a[(row, nz + i)] = -1.0;
+                    bvec[row] = (limit - sign * value) / scale;
+                    row += 1;
+                }
+            }
+        }
+        for i in 0..n_slack {
+            a[(row, nz + i)] = -1.0;
+            row += 1;
+        }
+    }
+    debug_assert_eq!(row, a.nrows());
     let cost0 = rho.norm_squared();
     (
         QpData {
@@ -316,6 +475,7 @@ pub fn assemble(
             q,
             a,
             b: bvec,
+            dense_from_row: 2 * nz,
             cost0,
         },
         jac,
@@ -323,7 +483,9 @@ pub fn assemble(
     )
 }
 
-fn dense_to_csc(m: &DMatrix<f64>, upper_only: bool) -> CscMatrix<f64> {
+/// `m` in Clarabel's format. `upper_only`: P's whole upper triangle; otherwise A without
+/// its zeros above row `dense_from`, all entries from it on.
+fn dense_to_csc(m: &DMatrix<f64>, upper_only: bool, dense_from: usize) -> CscMatrix<f64> {
     let (nr, nc) = m.shape();
     let mut colptr = Vec::with_capacity(nc + 1);
     let mut rowval = Vec::new();
@@ -335,7 +497,7 @@ fn dense_to_csc(m: &DMatrix<f64>, upper_only: bool) -> CscMatrix<f64> {
             let v = m[(r, c)];
             // P keeps its whole upper triangle (a fixed pattern for the updates); A
             // drops zeros, its pattern depends only on H_c.
-            if upper_only || v != 0.0 {
+            if upper_only || v != 0.0 || r >= dense_from {
                 rowval.push(r);
                 nzval.push(v);
             }
@@ -400,6 +562,7 @@ impl QpWorkspace {
         let finite =
             qp.p.iter()
                 .chain(qp.q.iter())
+                .chain(qp.a.iter())
                 .chain(qp.b.iter())
                 .all(|v| v.is_finite());
         if !finite {
@@ -410,20 +573,21 @@ impl QpWorkspace {
                 "non-finite QP data".into(),
             );
         }
-        let p = dense_to_csc(&qp.p, true);
+        let p = dense_to_csc(&qp.p, true, 0);
         let q: Vec<f64> = qp.q.iter().copied().collect();
         let b: Vec<f64> = qp.b.iter().copied().collect();
         let key = (nz, qp.b.len(), cfg.mpc.qp_tolerance, cfg.mpc.qp_max_iter);
+        let a = dense_to_csc(&qp.a, false, qp.dense_from_row);
         let refreshed = match (&mut self.solver, self.key == Some(key)) {
             (Some(solver), true) => solver
                 .update_P(&p.nzval)
+                .and_then(|_| solver.update_A(&a.nzval))
                 .and_then(|_| solver.update_q(&q))
                 .and_then(|_| solver.update_b(&b))
                 .is_ok(),
             _ => false,
         };
         if !refreshed {
-            let a = dense_to_csc(&qp.a, false);
             let cones = [SupportedConeT::NonnegativeConeT(qp.b.len())];
             match DefaultSolver::new(&p, &q, &a, &b, &cones, settings(cfg)) {
                 Ok(s) => {
@@ -496,7 +660,8 @@ pub fn solve(
             // The QP enforces the bounds to its tolerance; clip the last bit.
             *u = clip_input(cfg, &Input::new(u.delta_f + acc[0], u.a_x + acc[1]));
         }
-        if z.amax() < 1e-9 {
+        // The slacks (after the increments) are not part of the plan.
+        if z.rows(0, NU * plan.len()).amax() < 1e-9 {
             break;
         }
     }
@@ -516,8 +681,94 @@ pub fn solve(
 mod tests {
     use super::*;
 
+    /// The paper's QP (no comfort rows): these tests check its algebra.
     fn cfg() -> MotionConfig {
-        MotionConfig::default()
+        let mut c = MotionConfig::default();
+        c.comfort.enabled = false;
+        c
+    }
+
+    /// a_y_k, r_k and the approach function h_k of a plan, stage by stage, straight from the
+    /// nonlinear model (independent of the linearisation in `assemble`).
+    fn comfort_quantities(c: &MotionConfig, y_target: f64, x0: &EgoState, plan: &[Input]) -> Vec<f64> {
+        let traj = simulate(c, x0, plan, 0.0);
+        let mut out = Vec::new();
+        for k in 0..c.mpc.hp {
+            let u = plan[k.min(plan.len() - 1)].to_array();
+            out.push(model::lateral_acceleration(&c.vehicle, &traj[k].to_array(), &u));
+        }
+        for s in &traj[1..] {
+            out.push(s.r);
+        }
+        for s in &traj[1..] {
+            let e = y_target - s.y;
+            let v_d = s.vx * s.psi.sin() + s.vy * s.psi.cos();
+            let root = (2.0 * c.comfort.approach_decel * e.abs()
+                + c.comfort.approach_speed_floor.powi(2))
+            .sqrt();
+            out.push(e.signum() * v_d - root);
+        }
+        out
+    }
+
+    #[test]
+    fn comfort_rows_are_the_linearised_limits() {
+        let c = MotionConfig::default();
+        assert!(c.comfort.enabled);
+        let cost = road_cost(3.5);
+        let x0 = EgoState {
+            x: 0.0,
+            y: 1.0,
+            psi: 0.05,
+            vx: 25.0,
+            vy: 0.2,
+            r: 0.04,
+        };
+        let guess = vec![Input::new(0.01, 0.3); c.mpc.hc];
+        let (qp, _, _) = assemble(&c, &cost, &x0, &guess);
+        let nz = NU * c.mpc.hc;
+        let hp = c.mpc.hp;
+        // Rows after the 2 nz input bounds: a_y (+-, hp stages), r (+-, hp), jerk (+-, hp - 1,
+        // no previous a_y given), approach (hp, one-sided), then the 4 slack signs.
+        let row_of = |quantity: usize, k: usize| -> usize {
+            let starts = [0, 2 * hp, 4 * hp, 4 * hp + 2 * (hp - 1)];
+            let width = if quantity == 3 { 1 } else { 2 };
+            2 * nz + starts[quantity] + width * k
+        };
+        assert_eq!(qp.a.nrows(), row_of(3, hp) + 4);
+        let base = comfort_quantities(&c, 3.5, &x0, &guess);
+        let scales = [c.comfort.lateral_accel_max, c.comfort.yaw_rate_max, 1.0];
+        for col in 0..nz {
+            let e = 1e-6;
+            let mut zp = DVector::zeros(nz);
+            zp[col] = e;
+            let up = comfort_quantities(&c, 3.5, &x0, &apply(&guess, &zp));
+            zp[col] = -e;
+            let down = comfort_quantities(&c, 3.5, &x0, &apply(&guess, &zp));
+            for (i, quantity) in [(0usize, 0usize), (hp, 1), (2 * hp, 3)] {
+                for k in 0..hp {
+                    let fd = (up[i + k] - down[i + k]) / (2.0 * e);
+                    let scale = scales[quantity.min(2)];
+                    let row = row_of(quantity, k);
+                    let lin = qp.a[(row, col)] * scale;
+                    assert!(
+                        (fd - lin).abs() < 1e-4 * (1.0 + fd.abs()),
+                        "quantity {quantity} stage {k} column {col}: {fd} vs {lin}"
+                    );
+                }
+            }
+        }
+        // The right-hand sides are the limits minus the values at the guess.
+        for k in 0..hp {
+            let a_y = base[k];
+            let b = qp.b[row_of(0, k)] * c.comfort.lateral_accel_max;
+            assert!((b - (c.comfort.lateral_accel_max - a_y)).abs() < 1e-9);
+            assert!((qp.b[row_of(3, k)] + base[2 * hp + k]).abs() < 1e-9);
+        }
+        // Each slack column has a -1 in each of its rows and in its sign row.
+        assert_eq!(qp.a[(row_of(0, 0), nz)], -1.0);
+        assert_eq!(qp.a[(qp.a.nrows() - 1, nz + 3)], -1.0);
+        assert_eq!(qp.q[nz], c.comfort.slack_weight_linear);
     }
 
     fn road_cost(y_target: f64) -> CostSpec<'static> {
@@ -530,6 +781,7 @@ mod tests {
             v_target: 14.0,
             weight_speed: 1.0,
             road_curvature: 0.0,
+            lateral_accel_prev: None,
         }
     }
 

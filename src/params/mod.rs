@@ -16,6 +16,7 @@
 //! A run overrides any subset of the parameters with a partial TOML document (or JSON
 //! object); unknown keys and wrongly typed values are rejected with the offending key.
 
+mod additions;
 mod cosim;
 mod macros;
 mod motion;
@@ -23,6 +24,7 @@ mod range;
 mod scenario;
 mod sections;
 
+pub use additions::*;
 pub use cosim::*;
 pub use motion::*;
 pub use range::{kind_of, ParamKind, ParamRange, RangedValue};
@@ -91,6 +93,8 @@ pub struct Params {
     pub corridor: CorridorParams,
     /// Repulsive field, Eq. (10), and the baseline's attractive field.
     pub field: FieldParams,
+    /// Comfort limits on the MPC's plan (lcsim's addition).
+    pub comfort: ComfortParams,
     /// Simulation loop and SUMO co-simulation settings.
     pub cosim: CosimParams,
     /// The test scenarios of Section V-A and Table II.
@@ -169,6 +173,7 @@ impl Params {
         all.extend(MpcParams::describe("mpc"));
         all.extend(CorridorParams::describe("corridor"));
         all.extend(FieldParams::describe("field"));
+        all.extend(ComfortParams::describe("comfort"));
         all.extend(CosimParams::describe("cosim"));
         all.extend(ScenarioParams::describe("scenario"));
         all
@@ -185,6 +190,7 @@ impl Params {
         self.mpc.check_ranges("mpc")?;
         self.corridor.check_ranges("corridor")?;
         self.field.check_ranges("field")?;
+        self.comfort.check_ranges("comfort")?;
         self.cosim.check_ranges("cosim")?;
         self.scenario.check_ranges("scenario")?;
         self.aggressiveness.check()?;
