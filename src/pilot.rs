@@ -236,6 +236,7 @@ impl Pilot {
             ego_lateral_offset: ego.y - road.lane_centre(lane),
             target_lane,
             target_reason,
+            desired_speed: desired,
             preceding: neighbour(preceding),
             leader: neighbour(leader),
             follower: neighbour(follower),

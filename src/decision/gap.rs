@@ -6,7 +6,7 @@
 //! unbounded (probability 1).
 
 use super::dpf::longitudinal_potential;
-use crate::params::{DpfParams, GapAcceptanceParams};
+use crate::params::{DpfParams, GapAcceptanceParams, LaneChangeParams};
 use serde::{Deserialize, Serialize};
 
 /// A vehicle next to the ego: its gap to the ego (m, bumper to bumper) and its speed (m/s).
@@ -94,6 +94,36 @@ pub fn assess(
     }
 }
 
+/// Which check turned a gap down.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GapRejection {
+    /// Eq. (7) failed, the lead gap being the less acceptable side (p_lead <= p_lag).
+    LeadGap,
+    /// Eq. (7) failed, the lag gap being the less acceptable side.
+    LagGap,
+    /// Eq. (7) held, but the follower would have to brake harder than
+    /// `lane_change.follower_decel_safe` (lcsim's politeness check).
+    FollowerBraking,
+}
+
+/// The braking the target lane's follower would need once the ego is in front of it
+/// (m/s^2, positive = braking): the interaction term of the IDM (Treiber, Hennecke and
+/// Helbing 2000), a (s* / s)^2 with s* = s_0 + max(0, v_f T + v_f (v_f - v_e) / (2 sqrt(a b))),
+/// the follower's desired gap, and s the lag gap. This is MOBIL's estimate of the new
+/// follower's deceleration (Kesting, Treiber and Helbing 2007), with SUMO's defaults for
+/// the follower's parameters. Without a gap (s <= 0) the braking is unbounded.
+pub fn follower_braking(p: &LaneChangeParams, follower_speed: f64, ego_speed: f64, gap: f64) -> f64 {
+    if gap <= 0.0 {
+        return f64::INFINITY;
+    }
+    let v = follower_speed.max(0.0);
+    let dynamic = v * p.follower_time_headway
+        + v * (v - ego_speed) / (2.0 * (p.follower_accel * p.follower_decel).sqrt());
+    let desired_gap = p.follower_min_gap + dynamic.max(0.0);
+    p.follower_accel * (desired_gap / gap).powi(2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,6 +131,20 @@ mod tests {
 
     /// Phi against the standard table (Abramowitz & Stegun 26.2): Phi(0) = 0.5,
     /// Phi(1) = 0.841344746, Phi(-1.96) = 0.024997895.
+    #[test]
+    fn follower_braking_is_idm_interaction() {
+        let p = LaneChangeParams::default();
+        // v_f = 25, v_e = 25, T = 1, s_0 = 2.5: s* = 27.5; at s = 27.5 the follower
+        // brakes with a (2.6 m/s^2), at half the gap with 4a.
+        assert!((follower_braking(&p, 25.0, 25.0, 27.5) - 2.6).abs() < 1e-12);
+        assert!((follower_braking(&p, 25.0, 25.0, 13.75) - 10.4).abs() < 1e-12);
+        // Faster follower: more braking; slower: less, never a negative desired gap.
+        assert!(follower_braking(&p, 28.0, 25.0, 20.0) > follower_braking(&p, 25.0, 25.0, 20.0));
+        let slow = follower_braking(&p, 5.0, 30.0, 20.0);
+        assert!((slow - 2.6 * (2.5f64 / 20.0).powi(2)).abs() < 1e-12);
+        assert_eq!(follower_braking(&p, 20.0, 20.0, 0.0), f64::INFINITY);
+    }
+
     #[test]
     fn normal_cdf_table_values() {
         assert_eq!(std_normal_cdf(0.0), 0.5);

@@ -11,6 +11,16 @@
 //! - a lane change is decided when both hold, and then carried through until the ego is
 //!   settled in the target lane (the paper has no abort; the motion layer's corridor
 //!   check is the safety net);
+//! - lcsim's additions (`lane_change.*`, each switchable off; `params/paper-literal.toml`
+//!   switches them all off): an overtaking intention also needs the target lane to be
+//!   faster than the own lane by `speed_gain_margin` (the *incentive*); a gap is accepted
+//!   only if the follower would not have to brake harder than `follower_decel_safe`
+//!   (*politeness*, [`follower_braking`]); and a lane change whose gap closes
+//!   (P(LC) < `abort_p_lc`, or the follower would brake harder than
+//!   `abort_follower_decel`) before the ego's centre has crossed the lane line is
+//!   *aborted* back to its lane, with no new lane change for `abort_hold`. A return to
+//!   the preferred lane and a lane that ends need no incentive (they are made for the
+//!   road's rule, not for speed);
 //! - lane keeping is decided once U >= U_C (gap <= d_C) without an accepted gap, and held
 //!   for the rest of the encounter;
 //! - `LK_safety` is 1 when lane keeping is the decision and it is safe: the ego is not
@@ -19,7 +29,7 @@
 
 use super::dpf::longitudinal_potential;
 use super::fuzzy::{self, Aggressiveness, Level};
-use super::gap::{assess, GapAssessment, GapSide};
+use super::gap::{assess, follower_braking, GapAssessment, GapRejection, GapSide};
 use super::thresholds::ThresholdGaps;
 use crate::params::Params;
 use serde::{Deserialize, Serialize};
@@ -55,6 +65,9 @@ pub struct DecisionInput {
     /// intention (Eq. 1-4) decides, or a lane the road's rules call for (lcsim's addition).
     #[serde(default)]
     pub target_reason: TargetReason,
+    /// The speed the ego would drive on a free road (m/s): the speed of a lane without
+    /// a vehicle ahead, for the incentive.
+    pub desired_speed: f64,
     /// The vehicle ahead in the ego's lane.
     pub preceding: Option<Neighbour>,
     /// The nearest vehicle ahead in the target lane.
@@ -145,6 +158,26 @@ pub struct DecisionOutput {
     pub gap_acceptance: Option<GapAssessment>,
     /// True on the step at which a lane change completed (settled in the target lane).
     pub lane_change_completed: bool,
+    /// The incentive holds: the target lane is worth an overtaking (always true for a
+    /// return, a lane that ends, or with `lane_change.incentive` off).
+    #[serde(default = "yes")]
+    pub lc_incentive: bool,
+    /// The target lane's speed minus the own lane's (m/s), the incentive's measure.
+    #[serde(default)]
+    pub speed_gain: Option<f64>,
+    /// The braking the target lane's follower would need (m/s^2, [`follower_braking`]).
+    #[serde(default)]
+    pub follower_braking: Option<f64>,
+    /// Which check turned the target gap down, if one did.
+    #[serde(default)]
+    pub gap_rejected_by: Option<GapRejection>,
+    /// True on the step a lane change was aborted (its gap closed before the lane line).
+    #[serde(default)]
+    pub lane_change_aborted: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl DecisionOutput {
@@ -180,6 +213,8 @@ pub struct DecisionMaker {
     aggressiveness: Option<Aggressiveness>,
     encounter: Option<Encounter>,
     phase: Phase,
+    /// When the last lane change was aborted (s).
+    aborted_at: Option<f64>,
 }
 
 impl DecisionMaker {
@@ -197,6 +232,7 @@ impl DecisionMaker {
             fixed_rho,
             encounter: None,
             phase: Phase::Cruising,
+            aborted_at: None,
         }
     }
 
@@ -337,7 +373,43 @@ impl DecisionMaker {
                 side(&input.follower),
             )
         });
-        let lc_safety = gap_acceptance.is_some_and(|g| g.accept);
+        // Politeness (lcsim's addition): the new follower's braking.
+        let lc = &p.lane_change;
+        let braking = input
+            .follower
+            .as_ref()
+            .filter(|_| input.target_lane.is_some())
+            .map(|f| follower_braking(lc, f.speed, input.ego_speed, f.gap));
+        let impolite = lc.politeness && braking.is_some_and(|b| b > lc.follower_decel_safe);
+        let gap_rejected_by = gap_acceptance.and_then(|g| {
+            if !g.accept {
+                Some(if g.p_lead <= g.p_lag {
+                    GapRejection::LeadGap
+                } else {
+                    GapRejection::LagGap
+                })
+            } else if impolite {
+                Some(GapRejection::FollowerBraking)
+            } else {
+                None
+            }
+        });
+        let lc_safety = gap_acceptance.is_some() && gap_rejected_by.is_none();
+
+        // The incentive (lcsim's addition): each lane's speed is its vehicle ahead's (the
+        // desired speed on a free lane, or past the lookahead), at most the desired speed.
+        let lane_speed = |n: &Option<Neighbour>| {
+            let far = lc.incentive_lookahead_time * input.ego_speed;
+            n.as_ref()
+                .filter(|n| n.gap <= far)
+                .map_or(input.desired_speed, |n| n.speed.min(input.desired_speed))
+        };
+        let speed_gain = input
+            .target_lane
+            .map(|_| lane_speed(&input.leader) - lane_speed(&input.preceding));
+        let lc_incentive = !lc.incentive
+            || input.target_reason != TargetReason::Overtake
+            || speed_gain.is_some_and(|g| g >= lc.speed_gain_margin);
 
         // A target the road's rules call for (a return to the preferred lane, a lane that
         // ends) needs no intention: only the gap acceptance decides (lcsim's addition; the
@@ -346,13 +418,29 @@ impl DecisionMaker {
         let lc_intention = match self.phase {
             // The intention lasts until the ego's centre has crossed the lane line.
             Phase::ChangingLanes { from, .. } => input.ego_lane == from,
-            _ => past_b || forced,
+            _ => (past_b && lc_incentive) || forced,
         };
+
+        // Abort (lcsim's addition): the gap closed before the ego crossed the lane line.
+        let mut aborted = false;
+        if let Phase::ChangingLanes { from, .. } = self.phase {
+            let closed = gap_acceptance.is_some_and(|g| g.p_lc < lc.abort_p_lc)
+                || braking.is_some_and(|b| b > lc.abort_follower_decel);
+            if lc.abort && input.ego_lane == from && closed {
+                self.phase = Phase::Cruising;
+                self.aborted_at = Some(input.t);
+                aborted = true;
+            }
+        }
+        let holding = self
+            .aborted_at
+            .is_some_and(|t| input.t - t < lc.abort_hold);
 
         match (self.phase, input.target_lane) {
             (Phase::Cruising | Phase::KeepingLane, Some(to))
                 if lc_intention
                     && lc_safety
+                    && !holding
                     && to != input.ego_lane
                     && (self.phase == Phase::Cruising || forced) =>
             {
@@ -391,6 +479,11 @@ impl DecisionMaker {
             thresholds: self.encounter.as_ref().map(|e| e.gaps),
             gap_acceptance,
             lane_change_completed: completed,
+            lc_incentive,
+            speed_gain,
+            follower_braking: braking,
+            gap_rejected_by,
+            lane_change_aborted: aborted,
         })
     }
 }
@@ -416,6 +509,7 @@ fn validate(input: &DecisionInput) -> Result<(), InputError> {
     check("t", input.t, false)?;
     check("ego_speed", input.ego_speed, true)?;
     check("ego_lateral_offset", input.ego_lateral_offset, false)?;
+    check("desired_speed", input.desired_speed, true)?;
     for (name, n) in [
         ("preceding", &input.preceding),
         ("leader", &input.leader),

@@ -17,6 +17,7 @@ pub mod maker;
 pub mod thresholds;
 
 pub use fuzzy::Level;
+pub use gap::GapRejection;
 pub use maker::{
     Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError, Neighbour, Phase,
     TargetReason,

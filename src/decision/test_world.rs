@@ -97,6 +97,7 @@ impl DecisionWorld {
             ego_lateral_offset: self.ego_y - lane as f64 * LANE_WIDTH,
             target_lane: target,
             target_reason: Default::default(),
+            desired_speed: self.ego_speed,
             preceding: self.nearest(lane, true),
             leader: target.and_then(|t| self.nearest(t, true)),
             follower: target.and_then(|t| self.nearest(t, false)),

@@ -265,3 +265,141 @@ fn decisions_are_reproducible() {
     let b = format!("{:?}", run(13.0, None));
     assert_eq!(a, b);
 }
+
+/// lcsim's additions, stepped by hand: a motorway ego at 30 m/s closing in on a car at
+/// 24 m/s 30 m ahead, with the left lane's leader and follower as each test sets them.
+mod additions {
+    use super::super::gap::GapRejection;
+    use super::*;
+
+    fn neighbour(id: &str, gap: f64, speed: f64) -> Neighbour {
+        Neighbour {
+            id: id.into(),
+            gap,
+            speed,
+        }
+    }
+
+    fn input(t: f64, leader: Option<Neighbour>, follower: Option<Neighbour>) -> DecisionInput {
+        DecisionInput {
+            t,
+            ego_speed: 30.0,
+            ego_lane: 0,
+            ego_lateral_offset: 0.0,
+            target_lane: Some(1),
+            target_reason: TargetReason::Overtake,
+            desired_speed: 33.0,
+            // Closing in from 30 m at 6 m/s: well past point B for any aggressiveness.
+            preceding: Some(neighbour("slow", 30.0 - 6.0 * t, 24.0)),
+            leader,
+            follower,
+        }
+    }
+
+    fn paper_literal() -> Params {
+        let mut p = Params::default();
+        p.lane_change.incentive = false;
+        p.lane_change.politeness = false;
+        p.lane_change.abort = false;
+        p
+    }
+
+    /// Steps until a lane change starts (or 2 s pass): the step's output.
+    fn first_change(p: Params, leader: Option<Neighbour>, follower: Option<Neighbour>) -> Vec<DecisionOutput> {
+        let mut dm = DecisionMaker::new(p, Some(0.9));
+        let mut outs = Vec::new();
+        for k in 0..40 {
+            let out = dm.step(&input(k as f64 * 0.05, leader.clone(), follower.clone())).unwrap();
+            let started = out.lane_change_started();
+            outs.push(out);
+            if started {
+                break;
+            }
+        }
+        outs
+    }
+
+    #[test]
+    fn a_slower_target_lane_is_not_worth_a_lane_change() {
+        // The left lane's leader drives 22 m/s, slower than the 24 m/s car ahead.
+        let slow_lane = Some(neighbour("left", 60.0, 22.0));
+        let outs = first_change(Params::default(), slow_lane.clone(), None);
+        assert!(outs.iter().all(|o| o.decision == Decision::LaneKeep));
+        let last = outs.last().unwrap();
+        assert!(!last.lc_incentive && !last.lc_intention);
+        assert!((last.speed_gain.unwrap() - (22.0 - 24.0)).abs() < 1e-12);
+        // The paper alone changes lanes (its intention only asks about the car ahead) ...
+        let paper = first_change(paper_literal(), slow_lane, None);
+        assert!(paper.last().unwrap().lane_change_started());
+        // ... and so does lcsim into a free, faster lane.
+        let free = first_change(Params::default(), None, None);
+        assert!(free.last().unwrap().lane_change_started());
+        assert!((free.last().unwrap().speed_gain.unwrap() - (33.0 - 24.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_gap_whose_follower_would_brake_hard_is_rejected_and_says_why() {
+        // 12 m ahead of a follower at 31 m/s: IDM wants 2.5 + 31 + 31/6.84 = 38 m, so the
+        // follower would brake at 2.6 (38/12)^2 = 26 m/s^2.
+        let follower = Some(neighbour("behind", 12.0, 31.0));
+        let outs = first_change(Params::default(), None, follower.clone());
+        let last = outs.last().unwrap();
+        assert_eq!(last.decision, Decision::LaneKeep);
+        assert!(last.gap_acceptance.unwrap().accept, "Eq. (7) alone accepts it");
+        assert_eq!(last.gap_rejected_by, Some(GapRejection::FollowerBraking));
+        assert!(last.follower_braking.unwrap() > 20.0 && !last.lc_safety);
+        // The paper's gap acceptance alone takes the gap.
+        let paper = first_change(paper_literal(), None, follower);
+        assert!(paper.last().unwrap().lane_change_started());
+        // A gap the paper rejects names the weaker side.
+        let tight = first_change(Params::default(), Some(neighbour("ahead", 0.5, 30.0)), None);
+        assert_eq!(tight.last().unwrap().gap_rejected_by, Some(GapRejection::LeadGap));
+    }
+
+    #[test]
+    fn a_lane_change_whose_gap_closes_before_the_lane_line_is_aborted() {
+        let mut dm = DecisionMaker::new(Params::default(), Some(0.9));
+        let follower = |gap: f64| Some(neighbour("behind", gap, 31.0));
+        // A wide gap: the change starts.
+        let mut t = 0.0;
+        let mut out = dm.step(&input(t, None, follower(60.0))).unwrap();
+        while !out.lane_change_started() {
+            t += 0.05;
+            out = dm.step(&input(t, None, follower(60.0))).unwrap();
+            assert!(t < 2.0, "never started");
+        }
+        // The follower closes the gap to 10 m while the ego is still in its lane.
+        t += 0.05;
+        let out = dm.step(&input(t, None, follower(10.0))).unwrap();
+        assert!(out.lane_change_aborted, "{out:?}");
+        assert_eq!((out.decision, out.drive_lane), (Decision::LaneKeep, 0));
+        // No new lane change during the hold, even when the gap opens again.
+        for k in 1..=40 {
+            let o = dm.step(&input(t + 0.05 * k as f64, None, follower(60.0))).unwrap();
+            assert_eq!(o.decision, Decision::LaneKeep, "at +{} s", 0.05 * k as f64);
+        }
+        // Once past the lane line a lane change is carried through (no abort).
+        let mut dm = DecisionMaker::new(Params::default(), Some(0.9));
+        let mut t = 0.0;
+        while !dm.step(&input(t, None, follower(60.0))).unwrap().lane_change_started() {
+            t += 0.05;
+        }
+        let crossed = DecisionInput {
+            ego_lane: 1,
+            ego_lateral_offset: -1.0,
+            ..input(t + 0.05, None, follower(10.0))
+        };
+        let out = dm.step(&crossed).unwrap();
+        assert!(!out.lane_change_aborted && out.decision == Decision::LaneChange);
+        // With the abort off, the paper's lane change goes on regardless.
+        let mut p = Params::default();
+        p.lane_change.abort = false;
+        let mut dm = DecisionMaker::new(p, Some(0.9));
+        let mut t = 0.0;
+        while !dm.step(&input(t, None, follower(60.0))).unwrap().lane_change_started() {
+            t += 0.05;
+        }
+        let out = dm.step(&input(t + 0.05, None, follower(10.0))).unwrap();
+        assert_eq!(out.decision, Decision::LaneChange);
+    }
+}

@@ -41,3 +41,50 @@ param_section! {
             source = "chosen: the same order as the linear weight";
     }
 }
+
+param_section! {
+    /// The lane-change decision's additions (lcsim's): an incentive (the target lane must
+    /// be faster), politeness to the target lane's follower, and the abort of a lane change
+    /// whose gap closes before the ego has crossed the lane line.
+    pub struct LaneChangeParams {
+        /// Overtake only into a lane that is faster than the own lane by speed_gain_margin (MOBIL's advantage term, on speeds); false: the paper's intention alone decides
+        incentive: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "chosen: on; without it the ego changed back behind the slower car it had left (issue 11's seeded runs)";
+        /// How much faster the target lane must be: its leader's speed (or the desired speed on a free lane) against the preceding car's
+        speed_gain_margin: f64 = 1.0, unit = "m/s", range = ParamRange::closed(0.0, 20.0),
+            source = "chosen: MOBIL's switching threshold (0.1-0.2 m/s^2 of acceleration advantage, Kesting, Treiber and Helbing 2007) held for about 5-10 s of the manoeuvre";
+        /// A leader farther ahead than this time at the ego's speed does not slow the lane (it counts as free road)
+        incentive_lookahead_time: f64 = 6.0, unit = "s", range = ParamRange::above(0.0, 60.0),
+            source = "chosen: as decision.keep_right_headway";
+        /// Reject a gap whose follower would have to brake harder than follower_decel_safe (MOBIL's safety criterion); false: the paper's gap acceptance alone decides
+        politeness: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "chosen: on; without it aggressive egos cut in 5-6 m ahead of followers, which SUMO braked at up to 6 m/s^2 (issue 11)";
+        /// b_safe, the hardest braking the ego may cause the target lane's follower
+        follower_decel_safe: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: under MOBIL's b_safe = 4 m/s^2 (Kesting et al. 2007), so that SUMO's followers stay below 4 m/s^2";
+        /// The follower's time headway T in the IDM estimate of its braking
+        follower_time_headway: f64 = 1.0, unit = "s", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: SUMO's default tau (1 s) for its car-following models";
+        /// The follower's standstill gap s_0 in the IDM estimate
+        follower_min_gap: f64 = 2.5, unit = "m", range = ParamRange::closed(0.0, 20.0),
+            source = "chosen: SUMO's default minGap (2.5 m)";
+        /// The follower's maximum acceleration a in the IDM estimate
+        follower_accel: f64 = 2.6, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: SUMO's default accel for passenger cars (2.6 m/s^2)";
+        /// The follower's comfortable deceleration b in the IDM estimate
+        follower_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: SUMO's default decel for passenger cars (4.5 m/s^2)";
+        /// Abort a lane change whose gap closes before the ego's centre has crossed the lane line; false: the paper (no abort)
+        abort: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "chosen: on; the paper has no abort";
+        /// The gap has closed when P(LC) of Eq. (9) falls below this (the acceptance needs 0.5: the gap must have become clearly worse, not flicker at the threshold)
+        abort_p_lc: f64 = 0.25, unit = "1", range = ParamRange::closed(0.0, 0.5),
+            source = "chosen: half the acceptance threshold";
+        /// ... or when the follower would have to brake harder than this
+        abort_follower_decel: f64 = 4.0, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: 1 m/s^2 over follower_decel_safe, as abort_p_lc is under the acceptance";
+        /// After an abort, no new lane change starts for this long
+        abort_hold: f64 = 3.0, unit = "s", range = ParamRange::closed(0.0, 60.0),
+            source = "chosen: about the time the ego needs to settle back in its lane";
+    }
+}

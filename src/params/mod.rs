@@ -85,6 +85,8 @@ pub struct Params {
     pub gap_acceptance: GapAcceptanceParams,
     /// How the decision maker is stepped in time.
     pub decision: DecisionParams,
+    /// Incentive, politeness and abort of a lane change (lcsim's additions).
+    pub lane_change: LaneChangeParams,
     /// The ego vehicle and its bicycle model, Eq. (11).
     pub vehicle: VehicleParams,
     /// The MPC of Eq. (12)-(13).
@@ -169,6 +171,7 @@ impl Params {
         all.extend(ThresholdParams::describe("thresholds"));
         all.extend(GapAcceptanceParams::describe("gap_acceptance"));
         all.extend(DecisionParams::describe("decision"));
+        all.extend(LaneChangeParams::describe("lane_change"));
         all.extend(VehicleParams::describe("vehicle"));
         all.extend(MpcParams::describe("mpc"));
         all.extend(CorridorParams::describe("corridor"));
@@ -186,6 +189,7 @@ impl Params {
         self.thresholds.check_ranges("thresholds")?;
         self.gap_acceptance.check_ranges("gap_acceptance")?;
         self.decision.check_ranges("decision")?;
+        self.lane_change.check_ranges("lane_change")?;
         self.vehicle.check_ranges("vehicle")?;
         self.mpc.check_ranges("mpc")?;
         self.corridor.check_ranges("corridor")?;

@@ -3,12 +3,14 @@
 //! computed from the trace alone, the CLI and the server store it.
 
 mod fcd;
+pub mod manoeuvres;
 mod result;
 pub mod series;
 pub mod summary;
 pub mod trace;
 
 pub use fcd::fcd_export;
+pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use result::RunResult;
 pub use series::{downsample_indices, field_value, SERIES_FIELDS};
 pub use summary::{summarise, StepTimes, Summary};

@@ -1,6 +1,7 @@
 //! The summary of a run, computed from its trace alone (so any world gives the same
 //! definitions).
 
+use super::manoeuvres::{lane_changes, LaneChangeRecord};
 use super::trace::TraceStep;
 use crate::decision::{Decision, Level, Phase};
 use serde::{Deserialize, Serialize};
@@ -61,6 +62,10 @@ pub struct Summary {
     pub controller_fallbacks: usize,
     /// Percentiles of the per-step compute time.
     pub step_time_us: StepTimes,
+    /// Every lane change, with its comfort and surrogate safety measures (see
+    /// [`super::manoeuvres`]).
+    #[serde(default)]
+    pub lane_changes: Vec<LaneChangeRecord>,
 }
 
 /// Nearest-rank percentile of an ascending-sorted, non-empty slice.
@@ -183,6 +188,7 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
             .filter(|s| s.controller_fallback.is_some())
             .count(),
         step_time_us,
+        lane_changes: lane_changes(trace),
     }
 }
 
@@ -206,6 +212,7 @@ mod tests {
                 target_lane: None,
                 preceding: None,
                 target_reason: Default::default(),
+                desired_speed: 13.0,
                 leader: None,
                 follower: None,
             })

@@ -1,0 +1,239 @@
+//! One record per lane change of a run, from its trace alone: what the regression gate
+//! and the comparison report measure a lane change by.
+//!
+//! A lane change starts at the step the decision starts it and ends when it completes
+//! (settled in the target lane), is aborted, is cancelled (no corridor), or the run ends.
+//! The surrogate safety measures follow the definitions of SUMO's SSM device
+//! (sumo.dlr.de/docs/Simulation/Output/SSM_Device.html), between the ego and every vehicle
+//! in the lane it leaves or the lane it enters, in both roles (the ego following, or
+//! being followed), with the space gap s measured bumper to bumper along the road:
+//! - TTC = s / (v_follower - v_leader), only while the follower is faster;
+//! - time headway (the device's TGap) = s / v_follower;
+//! - DRAC = (v_follower - v_leader)^2 / (2 s), only while the follower is faster.
+//!
+//! Induced braking: the hardest deceleration (from consecutive speeds) of any vehicle that
+//! was behind the ego in the target lane when the ego's centre entered it, within
+//! [`INDUCED_BRAKING_WINDOW_S`] after that.
+
+use super::trace::TraceStep;
+use crate::decision::{Phase, TargetReason};
+use serde::{Deserialize, Serialize};
+
+/// How long after the ego enters a lane a braking of that lane's followers is counted as
+/// caused by it (s).
+pub const INDUCED_BRAKING_WINDOW_S: f64 = 5.0;
+
+/// How a lane change ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LaneChangeOutcome {
+    /// Settled in the target lane.
+    Completed,
+    /// Its gap closed before the lane line; the ego went back (lcsim's abort).
+    Aborted,
+    /// The motion layer found no corridor; the decision fell back to lane keeping.
+    Cancelled,
+    /// Still under way when the run ended.
+    Unfinished,
+}
+
+/// One lane change and how it went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaneChangeRecord {
+    /// Lane left (0 = rightmost).
+    pub from_lane: usize,
+    /// Lane entered.
+    pub to_lane: usize,
+    /// Why the target lane was chosen.
+    pub reason: TargetReason,
+    /// How it ended.
+    pub outcome: LaneChangeOutcome,
+    /// Decided at (s).
+    pub t_start: f64,
+    /// The ego's centre entered the target lane at (s); `None` if it never did.
+    pub t_lane_line: Option<f64>,
+    /// Ended at (s).
+    pub t_end: f64,
+    /// t_end - t_start (s).
+    pub duration_s: f64,
+    /// Largest |lateral acceleration| of the ego during it (m/s^2).
+    pub peak_lateral_accel: f64,
+    /// Largest |yaw rate| (rad/s).
+    pub peak_yaw_rate: f64,
+    /// Largest |lateral jerk| (m/s^3), from consecutive lateral accelerations.
+    pub peak_lateral_jerk: f64,
+    /// Smallest TTC to a vehicle in either lane (s); `None` if no one was closing in.
+    pub min_ttc_s: Option<f64>,
+    /// Smallest time headway (s); `None` without vehicles in either lane.
+    pub min_time_headway_s: Option<f64>,
+    /// Largest DRAC (m/s^2); `None` if no one was closing in.
+    pub max_drac: Option<f64>,
+    /// Hardest braking of a vehicle the ego moved in front of, within 5 s (m/s^2);
+    /// `None` if there was none (or the ego never entered the lane).
+    pub induced_braking: Option<f64>,
+    /// The vehicle that braked hardest.
+    pub induced_braking_by: Option<String>,
+}
+
+/// Lateral acceleration of the ego at step i (m/s^2): dv_y/dt + v_x r, as the summary.
+fn lateral_accel(trace: &[TraceStep], i: usize) -> Option<f64> {
+    let (a, b) = (trace.get(i)?, trace.get(i + 1)?);
+    let dt = b.t - a.t;
+    (dt > 0.0).then(|| (b.ego.state.vy - a.ego.state.vy) / dt + a.ego.state.vx * a.ego.state.r)
+}
+
+/// Bumper-to-bumper gap along the road between the ego and `other` at a step, and whether
+/// the other is ahead: their separation projected on the road's direction at the ego.
+fn gap_along_road(step: &TraceStep, other: &crate::geometry::Vehicle) -> (f64, bool) {
+    let e = &step.ego;
+    let theta = e.state.psi - e.road.psi;
+    let along = (other.x - e.state.x) * theta.cos() + (other.y - e.state.y) * theta.sin();
+    (along.abs() - 0.5 * (e.length + other.length), along > 0.0)
+}
+
+/// The lane changes of `trace`, in time order.
+pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < trace.len() {
+        let started = trace[i]
+            .decision
+            .as_ref()
+            .filter(|d| d.lane_change_started());
+        let Some(start) = started else {
+            i += 1;
+            continue;
+        };
+        let Phase::ChangingLanes { from, to, .. } = start.phase else {
+            i += 1;
+            continue;
+        };
+        let reason = start.target_reason.unwrap_or_default();
+        // The last step of the manoeuvre and how it ended.
+        let mut end = trace.len() - 1;
+        let mut outcome = LaneChangeOutcome::Unfinished;
+        for (j, s) in trace.iter().enumerate().skip(i + 1) {
+            let Some(d) = &s.decision else { continue };
+            if d.lane_change_completed {
+                (end, outcome) = (j, LaneChangeOutcome::Completed);
+                break;
+            }
+            if d.lane_change_aborted {
+                (end, outcome) = (j, LaneChangeOutcome::Aborted);
+                break;
+            }
+            if !matches!(d.phase, Phase::ChangingLanes { .. }) {
+                (end, outcome) = (j, LaneChangeOutcome::Cancelled);
+                break;
+            }
+        }
+        out.push(record(trace, i, end, from, to, reason, outcome));
+        i = end + 1;
+    }
+    out
+}
+
+fn record(
+    trace: &[TraceStep],
+    start: usize,
+    end: usize,
+    from: usize,
+    to: usize,
+    reason: TargetReason,
+    outcome: LaneChangeOutcome,
+) -> LaneChangeRecord {
+    let steps = &trace[start..=end];
+    let accels: Vec<(f64, f64)> = (start..=end)
+        .filter_map(|i| Some((trace[i].t, lateral_accel(trace, i)?)))
+        .collect();
+    let peak_lateral_accel = accels.iter().map(|a| a.1.abs()).fold(0.0, f64::max);
+    let peak_lateral_jerk = accels
+        .windows(2)
+        .filter(|w| w[1].0 > w[0].0)
+        .map(|w| ((w[1].1 - w[0].1) / (w[1].0 - w[0].0)).abs())
+        .fold(0.0, f64::max);
+    let peak_yaw_rate = steps
+        .iter()
+        .map(|s| s.ego.state.r.abs())
+        .fold(0.0, f64::max);
+
+    let (mut min_ttc, mut min_thw, mut max_drac) = (None::<f64>, None::<f64>, None::<f64>);
+    let keep_min = |m: &mut Option<f64>, v: f64| *m = Some(m.map_or(v, |m| m.min(v)));
+    for s in steps {
+        for o in s.others.iter().filter(|o| o.lane == from || o.lane == to) {
+            let (gap, ahead) = gap_along_road(s, o);
+            if gap <= 0.0 {
+                continue;
+            }
+            let (v_follower, v_leader) = if ahead {
+                (s.ego.state.vx, o.speed)
+            } else {
+                (o.speed, s.ego.state.vx)
+            };
+            if v_follower > 0.0 {
+                keep_min(&mut min_thw, gap / v_follower);
+            }
+            let closing = v_follower - v_leader;
+            if closing > 0.0 {
+                keep_min(&mut min_ttc, gap / closing);
+                let drac = closing * closing / (2.0 * gap);
+                max_drac = Some(max_drac.map_or(drac, |m: f64| m.max(drac)));
+            }
+        }
+    }
+
+    // Who the ego moved in front of, and how hard they braked afterwards.
+    let entered = (start..=end).find(|&i| trace[i].ego.lane == to);
+    let (mut induced, mut induced_by) = (None::<f64>, None::<String>);
+    if let Some(e) = entered {
+        let at = &trace[e];
+        let behind: Vec<&str> = at
+            .others
+            .iter()
+            .filter(|o| o.lane == to && !gap_along_road(at, o).1)
+            .map(|o| o.id.as_str())
+            .collect();
+        let window = trace[e..]
+            .iter()
+            .take_while(|s| s.t <= at.t + INDUCED_BRAKING_WINDOW_S + 1e-9)
+            .collect::<Vec<_>>();
+        for w in window.windows(2) {
+            let dt = w[1].t - w[0].t;
+            if dt <= 0.0 {
+                continue;
+            }
+            for id in &behind {
+                let speed = |s: &TraceStep| s.others.iter().find(|o| o.id == *id).map(|o| o.speed);
+                if let (Some(v0), Some(v1)) = (speed(w[0]), speed(w[1])) {
+                    let decel = (v0 - v1) / dt;
+                    if decel > induced.unwrap_or(0.0) {
+                        induced = Some(decel);
+                        induced_by = Some(id.to_string());
+                    }
+                }
+            }
+        }
+        if induced.is_none() && !behind.is_empty() {
+            induced = Some(0.0);
+        }
+    }
+
+    LaneChangeRecord {
+        from_lane: from,
+        to_lane: to,
+        reason,
+        outcome,
+        t_start: trace[start].t,
+        t_lane_line: entered.map(|i| trace[i].t),
+        t_end: trace[end].t,
+        duration_s: trace[end].t - trace[start].t,
+        peak_lateral_accel,
+        peak_yaw_rate,
+        peak_lateral_jerk,
+        min_ttc_s: min_ttc,
+        min_time_headway_s: min_thw,
+        max_drac,
+        induced_braking: induced,
+        induced_braking_by: induced_by,
+    }
+}
