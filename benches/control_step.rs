@@ -146,6 +146,7 @@ fn bench_parts(c: &mut Criterion) {
         v_target: 14.0,
         weight_speed: cfg.mpc.weight_speed,
         road_curvature: 0.0,
+        lateral_accel_prev: Some(0.0),
     };
     let guess = vec![Input::default(); cfg.mpc.hc];
     c.bench_function("parts/assemble", |b| {

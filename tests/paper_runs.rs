@@ -12,12 +12,30 @@ use lcsim::world::Scenario;
 use std::sync::atomic::AtomicBool;
 
 fn run(case: PaperCase, network: Network, world: World, controller: ControllerChoice) -> RunResult {
+    run_with(case, network, world, controller, None)
+}
+
+/// The parameter overrides of `params/paper-literal.toml` (lcsim's additions off).
+fn paper_literal() -> serde_json::Value {
+    let path = common::manifest_dir().join("params/paper-literal.toml");
+    let table: toml::Table = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    serde_json::to_value(table).unwrap()
+}
+
+fn run_with(
+    case: PaperCase,
+    network: Network,
+    world: World,
+    controller: ControllerChoice,
+    params: Option<serde_json::Value>,
+) -> RunResult {
     let dir = tempfile::tempdir().unwrap();
     let pool = common::pool(1);
     let req = RunRequest {
         scenario: Some(Scenario::Paper { case, network }.name()),
         world,
         controller,
+        params,
         ..RunRequest::default()
     };
     let run = req.validate().unwrap();
@@ -142,10 +160,34 @@ fn check_table_ii(world: World) {
         .iter()
         .all(|s| s.decision.as_ref().unwrap().lk_safety));
     // The README's table is SUMO's; the constant-speed world gives the same figures.
-    check_readme(&[&medium, &high, &low]);
+    check_readme(&[("", &medium), ("", &high), ("", &low)]);
+
+    // The paper's method alone (lcsim's additions off) reproduces Table II as well, with
+    // the same decisions; the README's paper-literal rows are these runs.
+    let literal = |case| {
+        run_with(
+            case,
+            Network::TwoLane,
+            world,
+            ControllerChoice::CdtApfMpc,
+            Some(paper_literal()),
+        )
+    };
+    let (medium_literal, high_literal) = (literal(PaperCase::Medium), literal(PaperCase::High));
+    for (with, without) in [(&medium, &medium_literal), (&high, &high_literal)] {
+        assert_safe(without);
+        assert_eq!(with.summary.decision, without.summary.decision);
+        assert_eq!(with.summary.t_intention, without.summary.t_intention);
+        // The comfort limits are what keeps the default's lateral acceleration lower.
+        assert!(with.summary.max_abs_lat_accel < without.summary.max_abs_lat_accel);
+    }
+    check_readme(&[
+        (" (paper-literal)", &medium_literal),
+        (" (paper-literal)", &high_literal),
+    ]);
 }
 
-/// The README's Table II row of `case`, as cells.
+/// The README's Table II row of `case` (with its label, e.g. " (paper-literal)"), as cells.
 fn readme_row(case: &str) -> Vec<String> {
     let readme = std::fs::read_to_string(common::manifest_dir().join("README.md")).unwrap();
     let line = readme
@@ -166,9 +208,9 @@ fn number(cell: &str) -> Option<f64> {
 }
 
 /// The README's Table II figures are what the runs give (times within one step).
-fn check_readme(runs: &[&RunResult]) {
-    for r in runs {
-        let row = readme_row(&r.scenario);
+fn check_readme(runs: &[(&str, &RunResult)]) {
+    for (label, r) in runs {
+        let row = readme_row(&format!("{}{label}", r.scenario));
         let s = &r.summary;
         let close = |cell: &str, got: Option<f64>, tol: f64, what: &str| match (number(cell), got) {
             (None, None) => {}

@@ -113,7 +113,12 @@ pub enum GapRejection {
 /// the follower's desired gap, and s the lag gap. This is MOBIL's estimate of the new
 /// follower's deceleration (Kesting, Treiber and Helbing 2007), with SUMO's defaults for
 /// the follower's parameters. Without a gap (s <= 0) the braking is unbounded.
-pub fn follower_braking(p: &LaneChangeParams, follower_speed: f64, ego_speed: f64, gap: f64) -> f64 {
+pub fn follower_braking(
+    p: &LaneChangeParams,
+    follower_speed: f64,
+    ego_speed: f64,
+    gap: f64,
+) -> f64 {
     if gap <= 0.0 {
         return f64::INFINITY;
     }

@@ -432,9 +432,7 @@ impl DecisionMaker {
                 aborted = true;
             }
         }
-        let holding = self
-            .aborted_at
-            .is_some_and(|t| input.t - t < lc.abort_hold);
+        let holding = self.aborted_at.is_some_and(|t| input.t - t < lc.abort_hold);
 
         match (self.phase, input.target_lane) {
             (Phase::Cruising | Phase::KeepingLane, Some(to))

@@ -305,11 +305,17 @@ mod additions {
     }
 
     /// Steps until a lane change starts (or 2 s pass): the step's output.
-    fn first_change(p: Params, leader: Option<Neighbour>, follower: Option<Neighbour>) -> Vec<DecisionOutput> {
+    fn first_change(
+        p: Params,
+        leader: Option<Neighbour>,
+        follower: Option<Neighbour>,
+    ) -> Vec<DecisionOutput> {
         let mut dm = DecisionMaker::new(p, Some(0.9));
         let mut outs = Vec::new();
         for k in 0..40 {
-            let out = dm.step(&input(k as f64 * 0.05, leader.clone(), follower.clone())).unwrap();
+            let out = dm
+                .step(&input(k as f64 * 0.05, leader.clone(), follower.clone()))
+                .unwrap();
             let started = out.lane_change_started();
             outs.push(out);
             if started {
@@ -345,7 +351,10 @@ mod additions {
         let outs = first_change(Params::default(), None, follower.clone());
         let last = outs.last().unwrap();
         assert_eq!(last.decision, Decision::LaneKeep);
-        assert!(last.gap_acceptance.unwrap().accept, "Eq. (7) alone accepts it");
+        assert!(
+            last.gap_acceptance.unwrap().accept,
+            "Eq. (7) alone accepts it"
+        );
         assert_eq!(last.gap_rejected_by, Some(GapRejection::FollowerBraking));
         assert!(last.follower_braking.unwrap() > 20.0 && !last.lc_safety);
         // The paper's gap acceptance alone takes the gap.
@@ -353,7 +362,10 @@ mod additions {
         assert!(paper.last().unwrap().lane_change_started());
         // A gap the paper rejects names the weaker side.
         let tight = first_change(Params::default(), Some(neighbour("ahead", 0.5, 30.0)), None);
-        assert_eq!(tight.last().unwrap().gap_rejected_by, Some(GapRejection::LeadGap));
+        assert_eq!(
+            tight.last().unwrap().gap_rejected_by,
+            Some(GapRejection::LeadGap)
+        );
     }
 
     #[test]
@@ -375,13 +387,19 @@ mod additions {
         assert_eq!((out.decision, out.drive_lane), (Decision::LaneKeep, 0));
         // No new lane change during the hold, even when the gap opens again.
         for k in 1..=40 {
-            let o = dm.step(&input(t + 0.05 * k as f64, None, follower(60.0))).unwrap();
+            let o = dm
+                .step(&input(t + 0.05 * k as f64, None, follower(60.0)))
+                .unwrap();
             assert_eq!(o.decision, Decision::LaneKeep, "at +{} s", 0.05 * k as f64);
         }
         // Once past the lane line a lane change is carried through (no abort).
         let mut dm = DecisionMaker::new(Params::default(), Some(0.9));
         let mut t = 0.0;
-        while !dm.step(&input(t, None, follower(60.0))).unwrap().lane_change_started() {
+        while !dm
+            .step(&input(t, None, follower(60.0)))
+            .unwrap()
+            .lane_change_started()
+        {
             t += 0.05;
         }
         let crossed = DecisionInput {
@@ -396,7 +414,11 @@ mod additions {
         p.lane_change.abort = false;
         let mut dm = DecisionMaker::new(p, Some(0.9));
         let mut t = 0.0;
-        while !dm.step(&input(t, None, follower(60.0))).unwrap().lane_change_started() {
+        while !dm
+            .step(&input(t, None, follower(60.0)))
+            .unwrap()
+            .lane_change_started()
+        {
             t += 0.05;
         }
         let out = dm.step(&input(t + 0.05, None, follower(10.0))).unwrap();

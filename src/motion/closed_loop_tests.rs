@@ -330,7 +330,11 @@ fn control_output_round_trips_through_json() {
 /// A lane change on an empty two-lane road at `v0`, holding the speed: the metrics, the
 /// peak lateral jerk (m/s^3), the largest overshoot past the target centre (m) and the
 /// largest tyre slip angle (rad) along the way.
-fn free_lane_change(kind: ControllerKind, cfg: MotionConfig, v0: f64) -> (RunMetrics, f64, f64, f64) {
+fn free_lane_change(
+    kind: ControllerKind,
+    cfg: MotionConfig,
+    v0: f64,
+) -> (RunMetrics, f64, f64, f64) {
     let sc = Scenario {
         road: super::Road::straight(3.5, 2),
         ego: EgoState::straight(0.0, 0.0, v0),
@@ -358,7 +362,12 @@ fn free_lane_change(kind: ControllerKind, cfg: MotionConfig, v0: f64) -> (RunMet
             (f / vp.c_f).abs().max((r / vp.c_r).abs())
         })
         .fold(0.0, f64::max);
-    (world::metrics(&trace, 1.75, 3.5, 0.2), jerk, overshoot, slip)
+    (
+        world::metrics(&trace, 1.75, 3.5, 0.2),
+        jerk,
+        overshoot,
+        slip,
+    )
 }
 
 #[test]
@@ -376,8 +385,13 @@ fn lane_change_keeps_the_comfort_limits_at_every_speed() {
         );
         assert!(m.peak_yaw_rate <= 0.95, "v0 {v0}: {}", m.peak_yaw_rate);
         let settle = m.settle_time.expect("settles in the target lane");
-        assert!(settle < 6.0 && overshoot < 0.2, "v0 {v0}: {settle} s, {overshoot} m");
+        assert!(
+            settle < 6.0 && overshoot < 0.2,
+            "v0 {v0}: {settle} s, {overshoot} m"
+        );
         assert_eq!(m.fallbacks, 0, "v0 {v0}");
+        assert!(jerk < 15.0, "v0 {v0}: lateral jerk {jerk}");
+        assert!((1.2..=1.8).contains(&m.lane_line_time.unwrap()), "v0 {v0}");
         // The plan stays where the linear tyre model holds (slip angles of a few degrees).
         assert!(slip < 3f64.to_radians(), "v0 {v0}: slip {slip} rad");
         lengths.push(v0 * m.lane_line_time.unwrap());

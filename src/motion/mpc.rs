@@ -270,8 +270,8 @@ fn lateral_accel_row(
     (value, grad)
 }
 
-/// The lateral approach envelope at a predicted state: h = sigma v_d - sqrt(2 a_env |e|
-/// + v_0^2) <= 0, with e = y_target - d the distance still to go, sigma its sign and v_d =
+/// The lateral approach envelope at a predicted state:
+/// h = sigma v_d - sqrt(2 a_env |e| + v_0^2) <= 0, with e = y_target - d the distance still to go, sigma its sign and v_d =
 /// v_x sin psi + v_y cos psi the lateral speed over the road. It keeps the speed toward the
 /// target lane's centre low enough to stop there at `comfort.approach_decel`: the 0.5 s
 /// horizon cannot see that far, and under the lateral acceleration limit the ego would
@@ -401,7 +401,11 @@ pub fn assemble(
         }
     }
     jerk.extend(lat_accel.windows(2).map(|w| {
-        let grad = w[1].1.iter().zip(&w[0].1).map(|(a, b)| (a - b) / cfg.mpc.ts);
+        let grad = w[1]
+            .1
+            .iter()
+            .zip(&w[0].1)
+            .map(|(a, b)| (a - b) / cfg.mpc.ts);
         ((w[1].0 - w[0].0) / cfg.mpc.ts, grad.collect())
     }));
     let c = &cfg.comfort;
@@ -423,7 +427,8 @@ pub fn assemble(
     let nvar = nz + n_slack;
 
     let mut p = DMatrix::<f64>::zeros(nvar, nvar);
-    p.view_mut((0, 0), (nz, nz)).copy_from(&(jac.transpose() * &jac));
+    p.view_mut((0, 0), (nz, nz))
+        .copy_from(&(jac.transpose() * &jac));
     let mut q = DVector::<f64>::zeros(nvar);
     q.rows_mut(0, nz).copy_from(&(jac.transpose() * &rho));
     for i in 0..n_slack {
@@ -690,12 +695,21 @@ mod tests {
 
     /// a_y_k, r_k and the approach function h_k of a plan, stage by stage, straight from the
     /// nonlinear model (independent of the linearisation in `assemble`).
-    fn comfort_quantities(c: &MotionConfig, y_target: f64, x0: &EgoState, plan: &[Input]) -> Vec<f64> {
+    fn comfort_quantities(
+        c: &MotionConfig,
+        y_target: f64,
+        x0: &EgoState,
+        plan: &[Input],
+    ) -> Vec<f64> {
         let traj = simulate(c, x0, plan, 0.0);
         let mut out = Vec::new();
         for k in 0..c.mpc.hp {
             let u = plan[k.min(plan.len() - 1)].to_array();
-            out.push(model::lateral_acceleration(&c.vehicle, &traj[k].to_array(), &u));
+            out.push(model::lateral_acceleration(
+                &c.vehicle,
+                &traj[k].to_array(),
+                &u,
+            ));
         }
         for s in &traj[1..] {
             out.push(s.r);
