@@ -6,6 +6,8 @@ mod common;
 mod estimate;
 mod params_cmd;
 mod plot;
+#[cfg(feature = "sumo")]
+mod report;
 mod run;
 mod serve;
 
@@ -42,6 +44,10 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Write the paper's figures of a run (result.json) as SVG files.
     Plot(plot::PlotArgs),
+    /// Run traffic seeds (seed:N) under one or more controllers in SUMO and report
+    /// collisions, lane changes and their comfort and safety measures per controller.
+    #[cfg(feature = "sumo")]
+    Report(report::ReportArgs),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -56,6 +62,8 @@ pub fn main() -> ExitCode {
         Command::Worker => return lcsim::sumo::worker::worker_main(),
         Command::Serve(args) => serve::run(args),
         Command::Plot(args) => plot::run(args),
+        #[cfg(feature = "sumo")]
+        Command::Report(args) => report::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -48,6 +48,9 @@ pub struct LaneChangeRecord {
     pub reason: TargetReason,
     /// How it ended.
     pub outcome: LaneChangeOutcome,
+    /// The target lane's speed minus the own lane's when it was decided (m/s; the
+    /// incentive's measure, see `lane_change.incentive`): negative is a slower lane.
+    pub speed_gain: Option<f64>,
     /// Decided at (s).
     pub t_start: f64,
     /// The ego's centre entered the target lane at (s); `None` if it never did.
@@ -127,7 +130,9 @@ pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
                 break;
             }
         }
-        out.push(record(trace, i, end, from, to, reason, outcome));
+        let mut r = record(trace, i, end, from, to, reason, outcome);
+        r.speed_gain = start.speed_gain;
+        out.push(r);
         i = end + 1;
     }
     out
@@ -223,6 +228,7 @@ fn record(
         to_lane: to,
         reason,
         outcome,
+        speed_gain: None,
         t_start: trace[start].t,
         t_lane_line: entered.map(|i| trace[i].t),
         t_end: trace[end].t,

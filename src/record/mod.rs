@@ -4,6 +4,7 @@
 
 mod fcd;
 pub mod manoeuvres;
+pub mod report;
 mod result;
 pub mod series;
 pub mod summary;
@@ -11,6 +12,7 @@ pub mod trace;
 
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
+pub use report::{ControllerReport, SeedReport, SeedRun, Spread};
 pub use result::RunResult;
 pub use series::{downsample_indices, field_value, SERIES_FIELDS};
 pub use summary::{summarise, StepTimes, Summary};

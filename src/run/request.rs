@@ -5,7 +5,10 @@
 use crate::motion::ControllerKind;
 use crate::params::{Params, ParamsError};
 use crate::pilot::LaneRule;
-use crate::world::{check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED};
+use crate::world::seeded::SeededTraffic;
+use crate::world::{
+    check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
+};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -185,13 +188,29 @@ pub fn scenario_names() -> Vec<String> {
     names
 }
 
-/// The schema of a built-in scenario name (see [`scenario_names`]).
-pub fn scenario_name_schema() -> utoipa::openapi::schema::Object {
-    utoipa::openapi::schema::ObjectBuilder::new()
-        .schema_type(utoipa::openapi::schema::Type::String)
-        .enum_values(Some(scenario_names()))
+/// The schema of a scenario name: a built-in one (see [`scenario_names`]) or a traffic
+/// seed `seed:N`.
+pub fn scenario_name_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    OneOfBuilder::new()
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some(scenario_names())),
+        )
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .pattern(Some(SEED_NAME_PATTERN))
+                .description(Some("A traffic seed, seed:N with N of at most 10 digits")),
+        )
         .build()
+        .into()
 }
+
+/// A traffic seed's name as a regular expression: N of at most 10 digits, exactly what
+/// [`Scenario::from_name`] accepts.
+pub const SEED_NAME_PATTERN: &str = "^seed:[0-9]{1,10}$";
 
 /// `scenario` in a [`RunRequest`]: a built-in name, or null when the request gives its own
 /// SUMO files (which of the two is required is stated by [`run_request_rules`]).
@@ -539,6 +558,13 @@ impl RunRequest {
                     "the sumo controller needs the sumo world",
                 ))
             }
+            (WorldKind::Kinematic, _, Scenario::Seeded { .. }) => {
+                return Err(InvalidRun::new(
+                    "world",
+                    "a traffic seed has SUMO traffic (flows, driver imperfection): it needs \
+                     world = \"sumo\"",
+                ))
+            }
             (WorldKind::Kinematic, _, Scenario::Custom { .. }) => {
                 return Err(InvalidRun::new(
                     "net",
@@ -576,6 +602,11 @@ impl RunRequest {
                     ),
                 )
             })?;
+        // A traffic seed also seeds SUMO, unless the request names SUMO's seed itself.
+        let seed = match scenario {
+            Scenario::Seeded { seed: n } if seed == 0 => SeededTraffic::sumo_seed_of(n),
+            _ => seed,
+        };
         let spec = RunSpec {
             scenario,
             driver: self.controller.driver(fixed_rho, self.lane_rule),
@@ -593,6 +624,9 @@ impl RunRequest {
 
     fn scenario(&self) -> Result<Scenario, InvalidRun> {
         match (&self.scenario, &self.net, &self.routes, &self.ego) {
+            (Some(name), None, None, None) if name.starts_with(SEED_PREFIX) => {
+                Scenario::from_name(name)
+            }
             (Some(name), None, None, None) => {
                 check_id("scenario", name.split('@').next().unwrap_or(""))?;
                 Scenario::from_name(name)

@@ -66,11 +66,11 @@ pub struct SweepRequest {
     pub keep_traces: bool,
 }
 
-/// `scenarios`: built-in names only, at least one (what [`SweepRequest::expand`] and
-/// each run's validation accept).
+/// `scenarios`: built-in names or traffic seeds, at least one (what
+/// [`SweepRequest::expand`] and each run's validation accept).
 fn scenarios_schema() -> utoipa::openapi::schema::Array {
     utoipa::openapi::schema::ArrayBuilder::new()
-        .items(scenario_name_schema())
+        .items(utoipa::openapi::RefOr::T(scenario_name_schema()))
         .min_items(Some(1))
         .build()
 }

@@ -14,11 +14,14 @@ pub mod constant_speed;
 pub mod drivers;
 mod simulate;
 
+pub mod seeded;
 mod spec;
 
 pub use drivers::{DriverSpec, EgoDriver};
 pub use simulate::{simulate, LoopError, Outcome};
-pub use spec::{check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED};
+pub use spec::{
+    check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
+};
 
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;

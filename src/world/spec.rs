@@ -28,6 +28,12 @@ pub enum Scenario {
         /// Which network.
         network: Network,
     },
+    /// A traffic seed (`seed:N`): the situation [`super::seeded::SeededTraffic`] draws from
+    /// N, on the built-in two-lane network.
+    Seeded {
+        /// N, of at most 10 digits.
+        seed: u64,
+    },
     /// A user's own SUMO files: their contents, never paths (lcsim names the files it
     /// writes for SUMO itself).
     Custom {
@@ -57,12 +63,27 @@ impl Scenario {
                 network: Network::TwoLane,
             } => case.name().to_string(),
             Scenario::Paper { case, network } => format!("{}@{}", case.name(), network.name()),
+            Scenario::Seeded { seed } => format!("{SEED_PREFIX}{seed}"),
             Scenario::Custom { .. } => "custom".to_string(),
         }
     }
 
     /// The scenario a name denotes: `paper-medium`, or `paper-medium@three-lane`.
     pub fn from_name(name: &str) -> Result<Self, InvalidRun> {
+        if let Some(n) = name.strip_prefix(SEED_PREFIX) {
+            let digits = !n.is_empty() && n.len() <= 10 && n.bytes().all(|b| b.is_ascii_digit());
+            return n
+                .parse::<u64>()
+                .ok()
+                .filter(|_| digits)
+                .map(|seed| Scenario::Seeded { seed })
+                .ok_or_else(|| {
+                    InvalidRun::new(
+                        "scenario",
+                        format!("`{name}`: a traffic seed is seed:N, N of 1 to 10 digits"),
+                    )
+                });
+        }
         let (case, network) = match name.split_once('@') {
             None => (name, Network::TwoLane),
             Some((case, net)) => match Network::ALL.into_iter().find(|n| n.name() == net) {
@@ -87,6 +108,9 @@ impl Scenario {
         Ok(Scenario::Paper { case, network })
     }
 }
+
+/// The prefix of a traffic seed's scenario name (`seed:42`).
+pub const SEED_PREFIX: &str = "seed:";
 
 /// One run, complete: same spec, same trace.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,0 +1,176 @@
+//! `lcsim report --seeds A..B`: every traffic seed under every controller, in SUMO, on the
+//! worker pool; the figures per controller as `report.json` and `report.md`.
+
+use super::common::CliError;
+use lcsim::params::Params;
+use lcsim::record::{SeedReport, SeedRun};
+use lcsim::run::{execute, ControllerChoice, RunRequest, WorldKind};
+use lcsim::sumo::{Pool, PoolConfig};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// `lcsim report`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// The traffic seeds: `A..B` (B excluded) or `A..=B`.
+    #[arg(long, value_parser = parse_seed_range)]
+    pub seeds: SeedRange,
+    /// The controllers to compare, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cdt-apf-mpc")]
+    pub controllers: Vec<ControllerChoice>,
+    /// Simulated seconds per run.
+    #[arg(long = "duration", default_value_t = 30.0)]
+    pub duration_s: f64,
+    /// Worker processes (SUMO simulations at once).
+    #[arg(long, default_value_t = 2)]
+    pub workers: usize,
+    /// A (partial) TOML parameter file over the defaults, for every run.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Write report.json and report.md into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// A range of seeds.
+#[derive(Debug, Clone, Copy)]
+pub struct SeedRange {
+    start: u64,
+    end_exclusive: u64,
+}
+
+/// The most seeds one report runs.
+const MAX_SEEDS: u64 = 100_000;
+
+fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
+    let bad = || format!("`{text}`: give A..B (B excluded) or A..=B, with A < B");
+    let (a, b, inclusive) = if let Some((a, b)) = text.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = text.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let (a, b): (u64, u64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
+    let end = if inclusive { b.checked_add(1).ok_or_else(bad)? } else { b };
+    if end <= a {
+        return Err(bad());
+    }
+    if end - a > MAX_SEEDS {
+        return Err(format!("`{text}`: at most {MAX_SEEDS} seeds per report"));
+    }
+    Ok(SeedRange {
+        start: a,
+        end_exclusive: end,
+    })
+}
+
+pub fn run(args: ReportArgs) -> Result<(), CliError> {
+    if args.workers == 0 || args.workers > 64 {
+        return Err(CliError::Usage("--workers must be in 1..=64".into()));
+    }
+    let params = match &args.params {
+        Some(path) => {
+            let p = Params::from_toml_file(path)?;
+            Some(serde_json::to_value(p).map_err(|e| CliError::Internal(e.to_string()))?)
+        }
+        None => None,
+    };
+    let seeds: Vec<u64> = (args.seeds.start..args.seeds.end_exclusive).collect();
+    // Check every request before the first run, so a mistake costs nothing.
+    let mut jobs = Vec::new();
+    for &seed in &seeds {
+        for &controller in &args.controllers {
+            let request = RunRequest {
+                scenario: Some(format!("seed:{seed}")),
+                world: WorldKind::Sumo,
+                controller,
+                duration_s: args.duration_s,
+                params: params.clone(),
+                ..RunRequest::default()
+            };
+            let run = request
+                .validate()
+                .map_err(|e| CliError::Usage(format!("{}: {}", e.field, e.message)))?;
+            jobs.push((seed, controller, run));
+        }
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let mut config = PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
+    config.size = args.workers;
+    config.write_dir = Some(scratch.path().to_path_buf());
+    let pool = Pool::new(config);
+
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::with_capacity(jobs.len()));
+    let started = Instant::now();
+    let show = std::io::stderr().is_terminal();
+    let never = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        for _ in 0..args.workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((seed, controller, run)) = jobs.get(i) else {
+                    break;
+                };
+                let dir = scratch.path().join(format!("{i}"));
+                let t0 = Instant::now();
+                let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
+                let _ = std::fs::remove_dir_all(&dir);
+                let (summary, error) = match outcome {
+                    Ok(o) => (Some(o.result.summary), None),
+                    Err(e) => (None, Some(e.to_string())),
+                };
+                results.lock().expect("no panics hold it").push(SeedRun {
+                    seed: *seed,
+                    controller: controller.name().to_string(),
+                    summary,
+                    error,
+                    wall_s: t0.elapsed().as_secs_f64(),
+                });
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                let elapsed = started.elapsed().as_secs_f64();
+                let eta = elapsed / n as f64 * (jobs.len() - n) as f64;
+                if show {
+                    eprint!("\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ", jobs.len());
+                    let _ = std::io::stderr().flush();
+                } else if n % 50 == 0 || n == jobs.len() {
+                    eprintln!("  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left", jobs.len());
+                }
+            });
+        }
+    });
+    if show {
+        eprintln!();
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let mut runs = results.into_inner().expect("no panics hold it");
+    runs.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
+    let names: Vec<String> = args.controllers.iter().map(|c| c.name().to_string()).collect();
+    let report = SeedReport::new(seeds, args.duration_s, &names, runs);
+
+    let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let path = args.out.join(name);
+        std::fs::write(&path, bytes)
+            .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
+    };
+    write("report.json", &json)?;
+    let md = report.markdown();
+    write("report.md", md.as_bytes())?;
+    print!("{md}");
+    println!(
+        "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
+        report.runs.len(),
+        report.runs.len() as f64 / wall * 60.0,
+        args.workers,
+        args.out.join("report.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,274 @@
+//! The figures of a set of runs over traffic seeds, per controller: collisions, lane
+//! changes and the distributions of their comfort and safety measures. Pure arithmetic on
+//! summaries (`lcsim report` runs the seeds and writes this as JSON and Markdown).
+
+use super::manoeuvres::{LaneChangeOutcome, LaneChangeRecord};
+use super::summary::Summary;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// One seed's run under one controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedRun {
+    /// The traffic seed.
+    pub seed: u64,
+    /// The controller's name (`cdt-apf-mpc`, `apf-mpc`, `sumo`).
+    pub controller: String,
+    /// Its summary, or why the run failed.
+    pub summary: Option<Summary>,
+    /// The failure, if the run did not finish.
+    pub error: Option<String>,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+}
+
+/// Nearest-rank percentile, `None` for no values.
+fn percentile(values: &[f64], q: f64) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}
+
+/// A distribution's key points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Spread {
+    /// How many values.
+    pub n: usize,
+    /// Smallest.
+    pub min: Option<f64>,
+    /// 5th percentile.
+    pub p5: Option<f64>,
+    /// Median.
+    pub p50: Option<f64>,
+    /// 95th percentile.
+    pub p95: Option<f64>,
+    /// Largest.
+    pub max: Option<f64>,
+}
+
+impl Spread {
+    /// The spread of `values` (non-finite ones ignored).
+    pub fn of(values: &[f64]) -> Self {
+        Spread {
+            n: values.iter().filter(|v| v.is_finite()).count(),
+            min: percentile(values, 0.0),
+            p5: percentile(values, 0.05),
+            p50: percentile(values, 0.5),
+            p95: percentile(values, 0.95),
+            max: percentile(values, 1.0),
+        }
+    }
+}
+
+/// One controller's figures over the seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerReport {
+    /// The controller's name.
+    pub controller: String,
+    /// Runs made.
+    pub runs: usize,
+    /// Runs that failed (no summary).
+    pub failed: usize,
+    /// Runs in which SUMO reported a collision with the ego.
+    pub runs_with_collision: usize,
+    /// The seeds of those runs.
+    pub collision_seeds: Vec<u64>,
+    /// Lane changes started.
+    pub lane_changes: usize,
+    /// ... completed, aborted, cancelled, unfinished at the end of the run.
+    pub completed: usize,
+    /// Aborted (lcsim's abort).
+    pub aborted: usize,
+    /// Cancelled (no corridor).
+    pub cancelled: usize,
+    /// Still under way at the end.
+    pub unfinished: usize,
+    /// Overtakings into a lane slower than the own one (speed gain < 0 at the decision).
+    pub into_slower_lane: usize,
+    /// Peak lateral acceleration of the whole run (m/s^2), one value per run.
+    pub run_peak_lateral_accel: Spread,
+    /// Per lane change: peak lateral acceleration (m/s^2).
+    pub peak_lateral_accel: Spread,
+    /// Per lane change: peak lateral jerk (m/s^3).
+    pub peak_lateral_jerk: Spread,
+    /// Per lane change: peak yaw rate (rad/s).
+    pub peak_yaw_rate: Spread,
+    /// Per completed lane change: duration (s).
+    pub duration_s: Spread,
+    /// Per lane change: minimum TTC (s), where someone was closing in.
+    pub min_ttc_s: Spread,
+    /// Per lane change: minimum time headway (s).
+    pub min_time_headway_s: Spread,
+    /// Per lane change: the hardest braking it induced (m/s^2).
+    pub induced_braking: Spread,
+    /// Lane changes with a minimum TTC under 1.5 s.
+    pub ttc_under_1_5_s: usize,
+    /// Lane changes that made a vehicle brake harder than 4 m/s^2.
+    pub induced_braking_over_4: usize,
+    /// Median and 99th percentile of the per-step compute time over the runs' medians and
+    /// 99th percentiles (us).
+    pub step_time_p50_us: Option<f64>,
+    /// See `step_time_p50_us`.
+    pub step_time_p99_us: Option<f64>,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedReport {
+    /// The seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Simulated seconds per run.
+    pub duration_s: f64,
+    /// Per controller, in the order asked for.
+    pub controllers: Vec<ControllerReport>,
+    /// Every run.
+    pub runs: Vec<SeedRun>,
+}
+
+impl SeedReport {
+    /// Aggregate `runs` (of `controllers`, in that order).
+    pub fn new(seeds: Vec<u64>, duration_s: f64, controllers: &[String], runs: Vec<SeedRun>) -> Self {
+        let controllers = controllers
+            .iter()
+            .map(|c| ControllerReport::of(c, runs.iter().filter(|r| &r.controller == c)))
+            .collect();
+        SeedReport {
+            seeds,
+            duration_s,
+            controllers,
+            runs,
+        }
+    }
+
+    /// The report as Markdown: one column per controller.
+    pub fn markdown(&self) -> String {
+        let mut out = String::new();
+        let first = self.seeds.first().copied().unwrap_or(0);
+        let last = self.seeds.last().copied().unwrap_or(0);
+        let _ = writeln!(
+            out,
+            "Traffic seeds {first}..={last} ({} seeds), {} s each, SUMO world.\n",
+            self.seeds.len(),
+            self.duration_s
+        );
+        let names: Vec<&str> = self.controllers.iter().map(|c| c.controller.as_str()).collect();
+        let _ = writeln!(out, "| measure | {} |", names.join(" | "));
+        let _ = writeln!(out, "| --- |{}", " --- |".repeat(names.len()));
+        let row = |out: &mut String, label: &str, f: &dyn Fn(&ControllerReport) -> String| {
+            let cells: Vec<String> = self.controllers.iter().map(f).collect();
+            let _ = writeln!(out, "| {label} | {} |", cells.join(" | "));
+        };
+        let num = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+        row(&mut out, "runs (failed)", &|c| format!("{} ({})", c.runs, c.failed));
+        row(&mut out, "runs with a collision", &|c| c.runs_with_collision.to_string());
+        row(&mut out, "lane changes (completed / aborted / cancelled / unfinished)", &|c| {
+            format!("{} ({} / {} / {} / {})", c.lane_changes, c.completed, c.aborted, c.cancelled, c.unfinished)
+        });
+        row(&mut out, "into a slower lane", &|c| c.into_slower_lane.to_string());
+        row(&mut out, "peak lateral acceleration per run, p50 / p95 / max (m/s^2)", &|c| {
+            let s = &c.run_peak_lateral_accel;
+            format!("{} / {} / {}", num(s.p50, 2), num(s.p95, 2), num(s.max, 2))
+        });
+        let spread = |label: &str, f: fn(&ControllerReport) -> &Spread, digits: usize, low: bool| {
+            (label.to_string(), f, digits, low)
+        };
+        for (label, f, digits, low) in [
+            spread("per lane change: peak lateral acceleration, p50 / p95 / max (m/s^2)", |c| &c.peak_lateral_accel, 2, false),
+            spread("per lane change: peak lateral jerk, p50 / p95 / max (m/s^3)", |c| &c.peak_lateral_jerk, 1, false),
+            spread("per lane change: peak yaw rate, p50 / p95 / max (rad/s)", |c| &c.peak_yaw_rate, 3, false),
+            spread("per lane change: duration, p50 / p95 / max (s)", |c| &c.duration_s, 2, false),
+            spread("per lane change: induced braking, p50 / p95 / max (m/s^2)", |c| &c.induced_braking, 2, false),
+            spread("per lane change: min TTC, min / p5 / p50 (s)", |c| &c.min_ttc_s, 2, true),
+            spread("per lane change: min time headway, min / p5 / p50 (s)", |c| &c.min_time_headway_s, 2, true),
+        ] {
+            row(&mut out, &label, &|c| {
+                let s = f(c);
+                if low {
+                    format!("{} / {} / {}", num(s.min, digits), num(s.p5, digits), num(s.p50, digits))
+                } else {
+                    format!("{} / {} / {}", num(s.p50, digits), num(s.p95, digits), num(s.max, digits))
+                }
+            });
+        }
+        row(&mut out, "lane changes with min TTC < 1.5 s", &|c| c.ttc_under_1_5_s.to_string());
+        row(&mut out, "lane changes inducing braking > 4 m/s^2", &|c| c.induced_braking_over_4.to_string());
+        row(&mut out, "compute per step, p50 / p99 (us)", &|c| {
+            format!("{} / {}", num(c.step_time_p50_us, 0), num(c.step_time_p99_us, 0))
+        });
+        out
+    }
+}
+
+impl ControllerReport {
+    fn of<'a>(controller: &str, runs: impl Iterator<Item = &'a SeedRun>) -> Self {
+        let runs: Vec<&SeedRun> = runs.collect();
+        let summaries: Vec<&Summary> = runs.iter().filter_map(|r| r.summary.as_ref()).collect();
+        let lcs: Vec<&LaneChangeRecord> = summaries.iter().flat_map(|s| &s.lane_changes).collect();
+        let count = |o: LaneChangeOutcome| lcs.iter().filter(|l| l.outcome == o).count();
+        let values = |f: &dyn Fn(&LaneChangeRecord) -> Option<f64>| -> Vec<f64> {
+            lcs.iter().filter_map(|l| f(l)).collect()
+        };
+        let collision_seeds: Vec<u64> = runs
+            .iter()
+            .filter(|r| r.summary.as_ref().is_some_and(|s| s.collisions > 0))
+            .map(|r| r.seed)
+            .collect();
+        let p50s: Vec<f64> = summaries.iter().map(|s| s.step_time_us.p50).collect();
+        let p99s: Vec<f64> = summaries.iter().map(|s| s.step_time_us.p99).collect();
+        ControllerReport {
+            controller: controller.to_string(),
+            runs: runs.len(),
+            failed: runs.len() - summaries.len(),
+            runs_with_collision: collision_seeds.len(),
+            collision_seeds,
+            lane_changes: lcs.len(),
+            completed: count(LaneChangeOutcome::Completed),
+            aborted: count(LaneChangeOutcome::Aborted),
+            cancelled: count(LaneChangeOutcome::Cancelled),
+            unfinished: count(LaneChangeOutcome::Unfinished),
+            into_slower_lane: lcs
+                .iter()
+                .filter(|l| {
+                    l.reason == crate::decision::TargetReason::Overtake
+                        && l.speed_gain.is_some_and(|g| g < 0.0)
+                })
+                .count(),
+            run_peak_lateral_accel: Spread::of(
+                &summaries.iter().map(|s| s.max_abs_lat_accel).collect::<Vec<_>>(),
+            ),
+            peak_lateral_accel: Spread::of(&values(&|l| Some(l.peak_lateral_accel))),
+            peak_lateral_jerk: Spread::of(&values(&|l| Some(l.peak_lateral_jerk))),
+            peak_yaw_rate: Spread::of(&values(&|l| Some(l.peak_yaw_rate))),
+            duration_s: Spread::of(&values(&|l| {
+                (l.outcome == LaneChangeOutcome::Completed).then_some(l.duration_s)
+            })),
+            min_ttc_s: Spread::of(&values(&|l| l.min_ttc_s)),
+            min_time_headway_s: Spread::of(&values(&|l| l.min_time_headway_s)),
+            induced_braking: Spread::of(&values(&|l| l.induced_braking)),
+            ttc_under_1_5_s: lcs.iter().filter(|l| l.min_ttc_s.is_some_and(|t| t < 1.5)).count(),
+            induced_braking_over_4: lcs
+                .iter()
+                .filter(|l| l.induced_braking.is_some_and(|b| b > 4.0))
+                .count(),
+            step_time_p50_us: percentile(&p50s, 0.5),
+            step_time_p99_us: percentile(&p99s, 0.5),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_is_nearest_rank() {
+        let s = Spread::of(&[5.0, 1.0, 3.0, f64::NAN, 2.0, 4.0]);
+        assert_eq!((s.n, s.min, s.p50, s.max), (5, Some(1.0), Some(3.0), Some(5.0)));
+        assert_eq!(s.p5, Some(1.0));
+        assert_eq!(Spread::of(&[]).max, None);
+    }
+}
