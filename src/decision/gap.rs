@@ -105,6 +105,19 @@ pub enum GapRejection {
     /// Eq. (7) held, but the follower would have to brake harder than
     /// `lane_change.follower_decel_safe` (lcsim's politeness check).
     FollowerBraking,
+    /// Eq. (7) held, but the ego would follow the new leader closer than
+    /// `lane_change.lead_headway_min` (lcsim's check, see [`lead_headway`]).
+    LeadHeadway,
+}
+
+/// The ego's time headway to the new leader `horizon` s after the decision, at constant
+/// speeds (s): (gap + (v_l - v_e) horizon) / v_e; infinite for an ego at rest, 0 once the
+/// gap would have closed.
+pub fn lead_headway(gap: f64, leader_speed: f64, ego_speed: f64, horizon: f64) -> f64 {
+    if ego_speed <= 0.0 {
+        return f64::INFINITY;
+    }
+    ((gap + (leader_speed - ego_speed) * horizon) / ego_speed).max(0.0)
 }
 
 /// The braking the target lane's follower would need once the ego is in front of it

@@ -29,7 +29,7 @@
 
 use super::dpf::longitudinal_potential;
 use super::fuzzy::{self, Aggressiveness, Level};
-use super::gap::{assess, follower_braking, GapAssessment, GapRejection, GapSide};
+use super::gap::{assess, follower_braking, lead_headway, GapAssessment, GapRejection, GapSide};
 use super::thresholds::ThresholdGaps;
 use crate::params::Params;
 use serde::{Deserialize, Serialize};
@@ -168,6 +168,10 @@ pub struct DecisionOutput {
     /// The braking the target lane's follower would need (m/s^2, [`follower_braking`]).
     #[serde(default)]
     pub follower_braking: Option<f64>,
+    /// The ego's time headway to the target lane's leader shortly after the decision (s,
+    /// [`lead_headway`]).
+    #[serde(default)]
+    pub lead_headway: Option<f64>,
     /// Which check turned the target gap down, if one did.
     #[serde(default)]
     pub gap_rejected_by: Option<GapRejection>,
@@ -381,6 +385,12 @@ impl DecisionMaker {
             .filter(|_| input.target_lane.is_some())
             .map(|f| follower_braking(lc, f.speed, input.ego_speed, f.gap));
         let impolite = lc.politeness && braking.is_some_and(|b| b > lc.follower_decel_safe);
+        let headway = input
+            .leader
+            .as_ref()
+            .filter(|_| input.target_lane.is_some())
+            .map(|l| lead_headway(l.gap, l.speed, input.ego_speed, lc.lead_headway_horizon));
+        let tailgating = lc.politeness && headway.is_some_and(|h| h < lc.lead_headway_min);
         let gap_rejected_by = gap_acceptance.and_then(|g| {
             if !g.accept {
                 Some(if g.p_lead <= g.p_lag {
@@ -390,6 +400,8 @@ impl DecisionMaker {
                 })
             } else if impolite {
                 Some(GapRejection::FollowerBraking)
+            } else if tailgating {
+                Some(GapRejection::LeadHeadway)
             } else {
                 None
             }
@@ -480,6 +492,7 @@ impl DecisionMaker {
             lc_incentive,
             speed_gain,
             follower_braking: braking,
+            lead_headway: headway,
             gap_rejected_by,
             lane_change_aborted: aborted,
         })

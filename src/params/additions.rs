@@ -33,12 +33,12 @@ param_section! {
         /// Lateral speed the approach envelope allows at the lane centre itself (keeps it smooth there)
         approach_speed_floor: f64 = 0.3, unit = "m/s", range = ParamRange::above(0.0, 10.0),
             source = "chosen: well below a lane change's lateral speeds (2-3 m/s), above the lane-keeping corrections";
-        /// Linear (exact-penalty) weight on each limit's slack
-        slack_weight_linear: f64 = 1000.0, unit = "1/unit of the limit", range = ParamRange::above(0.0, 1e9),
-            source = "chosen: larger than any gradient of the other cost terms at a limit (a few hundred), so the slack is zero whenever the limits can be kept";
-        /// Quadratic weight on each limit's slack (keeps the QP strictly convex in it)
-        slack_weight_quadratic: f64 = 1000.0, unit = "1/unit^2", range = ParamRange::above(0.0, 1e9),
-            source = "chosen: the same order as the linear weight";
+        /// Linear (exact-penalty) weight on each limit's relative violation (the slack)
+        slack_weight_linear: f64 = 10000.0, unit = "1", range = ParamRange::above(0.0, 1e9),
+            source = "chosen: an exact penalty must outweigh the other terms' pull at a limit; 1000 let a keep-right return at 30 m/s plan through the lateral limit (5.05 m/s^2 executed, seed 73), 1e4 and 1e5 kept it (3.5)";
+        /// Quadratic weight on each limit's relative violation (keeps the QP strictly convex in it)
+        slack_weight_quadratic: f64 = 10000.0, unit = "1", range = ParamRange::above(0.0, 1e9),
+            source = "chosen: the same as the linear weight";
     }
 }
 
@@ -74,6 +74,12 @@ param_section! {
         /// The follower's comfortable deceleration b in the IDM estimate
         follower_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
             source = "chosen: SUMO's default decel for passenger cars (4.5 m/s^2)";
+        /// Reject a gap whose leader the ego would follow too closely: at constant speeds, the time headway to the new leader lead_headway_horizon after the decision must be at least lead_headway_min (lcsim's; part of politeness)
+        lead_headway_min: f64 = 0.5, unit = "s", range = ParamRange::closed(0.0, 10.0),
+            source = "chosen: a moment's headway, about half of the usual minimum settings of ACC systems (ISO 15622: 0.8 s) and of the 0.9 s below which German courts fine tailgating; Eq. (6)-(9) alone accepted 4.5 m lead gaps at 27 m/s (0.12 s headway) in seeded runs. Table II's medium gap (5 m at 13 m/s behind a leader 1 m/s faster) passes";
+        /// See lead_headway_min
+        lead_headway_horizon: f64 = 2.0, unit = "s", range = ParamRange::closed(0.0, 10.0),
+            source = "chosen: about the lateral part of a lane change, in which a faster leader opens the gap";
         /// Abort a lane change whose gap closes before the ego's centre has crossed the lane line; false: the paper (no abort)
         abort: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: on; the paper has no abort";

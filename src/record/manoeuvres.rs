@@ -5,15 +5,17 @@
 //! (settled in the target lane), is aborted, is cancelled (no corridor), or the run ends.
 //! The surrogate safety measures follow the definitions of SUMO's SSM device
 //! (sumo.dlr.de/docs/Simulation/Output/SSM_Device.html), between the ego and every vehicle
-//! in the lane it leaves or the lane it enters, in both roles (the ego following, or
-//! being followed), with the space gap s measured bumper to bumper along the road:
+//! in its way at each step (sharing its lane, or both lanes while it crosses the line), in
+//! both roles (the ego following, or being followed), with the space gap s measured bumper
+//! to bumper along the road:
 //! - TTC = s / (v_follower - v_leader), only while the follower is faster;
 //! - time headway (the device's TGap) = s / v_follower;
 //! - DRAC = (v_follower - v_leader)^2 / (2 s), only while the follower is faster.
 //!
-//! Induced braking: the hardest deceleration (from consecutive speeds) of any vehicle that
-//! was behind the ego in the target lane when the ego's centre entered it, within
-//! [`INDUCED_BRAKING_WINDOW_S`] after that.
+//! Induced braking: the hardest deceleration (speed drops over [`BRAKING_AVERAGE_S`]) of the new follower
+//! (the nearest vehicle behind the ego in the target lane when the ego's centre entered
+//! it) within [`INDUCED_BRAKING_WINDOW_S`] after that. Vehicles farther back brake for
+//! the new follower, not for the ego, and are not counted.
 
 use super::trace::TraceStep;
 use crate::decision::{Phase, TargetReason};
@@ -22,6 +24,11 @@ use serde::{Deserialize, Serialize};
 /// How long after the ego enters a lane a braking of that lane's followers is counted as
 /// caused by it (s).
 pub const INDUCED_BRAKING_WINDOW_S: f64 = 5.0;
+
+/// The induced braking is the speed drop over this long, divided by it (s): SUMO's driver
+/// imperfection (sigma > 0) makes single 0.05 s steps jump by up to a few m/s^2 without a
+/// reason, which a braking measure should not count.
+pub const BRAKING_AVERAGE_S: f64 = 0.5;
 
 /// How a lane change ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,8 +51,9 @@ pub struct LaneChangeRecord {
     pub from_lane: usize,
     /// Lane entered.
     pub to_lane: usize,
-    /// Why the target lane was chosen.
-    pub reason: TargetReason,
+    /// Why the target lane was chosen; `None` when SUMO drove the ego (its reasons are
+    /// its own).
+    pub reason: Option<TargetReason>,
     /// How it ended.
     pub outcome: LaneChangeOutcome,
     /// The target lane's speed minus the own lane's when it was decided (m/s; the
@@ -65,9 +73,9 @@ pub struct LaneChangeRecord {
     pub peak_yaw_rate: f64,
     /// Largest |lateral jerk| (m/s^3), from consecutive lateral accelerations.
     pub peak_lateral_jerk: f64,
-    /// Smallest TTC to a vehicle in either lane (s); `None` if no one was closing in.
+    /// Smallest TTC to a vehicle in the ego's way (s); `None` if no one was closing in.
     pub min_ttc_s: Option<f64>,
-    /// Smallest time headway (s); `None` without vehicles in either lane.
+    /// Smallest time headway (s); `None` without vehicles in the ego's way.
     pub min_time_headway_s: Option<f64>,
     /// Largest DRAC (m/s^2); `None` if no one was closing in.
     pub max_drac: Option<f64>,
@@ -94,8 +102,43 @@ fn gap_along_road(step: &TraceStep, other: &crate::geometry::Vehicle) -> (f64, b
     (along.abs() - 0.5 * (e.length + other.length), along > 0.0)
 }
 
-/// The lane changes of `trace`, in time order.
+/// Lateral clearance below which another vehicle counts as in the ego's way (m): the SSM
+/// device pairs vehicles of one lane; during a lane change the ego is in the way of both.
+const IN_THE_WAY_MARGIN_M: f64 = 0.5;
+
+/// Whether `other` is in the ego's way along the road: their lateral separation across the
+/// road is less than half their widths plus [`IN_THE_WAY_MARGIN_M`]. A car the ego passes
+/// in the next lane is not (its "TTC" would measure nothing).
+fn in_the_way(step: &TraceStep, other: &crate::geometry::Vehicle) -> bool {
+    let e = &step.ego;
+    let theta = e.state.psi - e.road.psi;
+    let across = -(other.x - e.state.x) * theta.sin() + (other.y - e.state.y) * theta.cos();
+    across.abs() < 0.5 * (e.width + other.width) + IN_THE_WAY_MARGIN_M
+}
+
+/// The lane changes of `trace`, in time order. Without a decision core (SUMO drove the
+/// ego) each change of the ego's lane is one, from the step before to the step after it
+/// (SUMO's default lane change is a jump between two steps).
 pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
+    if trace.iter().all(|s| s.decision.is_none()) {
+        return trace
+            .windows(2)
+            .enumerate()
+            .filter(|(_, w)| w[0].ego.lane != w[1].ego.lane)
+            .map(|(i, w)| {
+                let end = (i + 1).min(trace.len() - 1);
+                record(
+                    trace,
+                    i,
+                    end,
+                    w[0].ego.lane,
+                    w[1].ego.lane,
+                    None,
+                    LaneChangeOutcome::Completed,
+                )
+            })
+            .collect();
+    }
     let mut out = Vec::new();
     let mut i = 0;
     while i < trace.len() {
@@ -111,7 +154,7 @@ pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
             i += 1;
             continue;
         };
-        let reason = start.target_reason.unwrap_or_default();
+        let reason = Some(start.target_reason.unwrap_or_default());
         // The last step of the manoeuvre and how it ended.
         let mut end = trace.len() - 1;
         let mut outcome = LaneChangeOutcome::Unfinished;
@@ -144,7 +187,7 @@ fn record(
     end: usize,
     from: usize,
     to: usize,
-    reason: TargetReason,
+    reason: Option<TargetReason>,
     outcome: LaneChangeOutcome,
 ) -> LaneChangeRecord {
     let steps = &trace[start..=end];
@@ -165,7 +208,7 @@ fn record(
     let (mut min_ttc, mut min_thw, mut max_drac) = (None::<f64>, None::<f64>, None::<f64>);
     let keep_min = |m: &mut Option<f64>, v: f64| *m = Some(m.map_or(v, |m| m.min(v)));
     for s in steps {
-        for o in s.others.iter().filter(|o| o.lane == from || o.lane == to) {
+        for o in s.others.iter().filter(|o| in_the_way(s, o)) {
             let (gap, ahead) = gap_along_road(s, o);
             if gap <= 0.0 {
                 continue;
@@ -192,24 +235,30 @@ fn record(
     let (mut induced, mut induced_by) = (None::<f64>, None::<String>);
     if let Some(e) = entered {
         let at = &trace[e];
+        // The new follower: the nearest vehicle behind the ego in the lane it entered.
         let behind: Vec<&str> = at
             .others
             .iter()
             .filter(|o| o.lane == to && !gap_along_road(at, o).1)
+            .min_by(|a, b| gap_along_road(at, a).0.total_cmp(&gap_along_road(at, b).0))
             .map(|o| o.id.as_str())
+            .into_iter()
             .collect();
         let window = trace[e..]
             .iter()
             .take_while(|s| s.t <= at.t + INDUCED_BRAKING_WINDOW_S + 1e-9)
             .collect::<Vec<_>>();
-        for w in window.windows(2) {
-            let dt = w[1].t - w[0].t;
-            if dt <= 0.0 {
-                continue;
-            }
+        for (k, s0) in window.iter().enumerate() {
+            let Some(s1) = window[k..]
+                .iter()
+                .find(|s| s.t >= s0.t + BRAKING_AVERAGE_S - 1e-9)
+            else {
+                break;
+            };
+            let dt = s1.t - s0.t;
             for id in &behind {
                 let speed = |s: &TraceStep| s.others.iter().find(|o| o.id == *id).map(|o| o.speed);
-                if let (Some(v0), Some(v1)) = (speed(w[0]), speed(w[1])) {
+                if let (Some(v0), Some(v1)) = (speed(s0), speed(s1)) {
                     let decel = (v0 - v1) / dt;
                     if decel > induced.unwrap_or(0.0) {
                         induced = Some(decel);

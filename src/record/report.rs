@@ -233,7 +233,7 @@ impl ControllerReport {
             into_slower_lane: lcs
                 .iter()
                 .filter(|l| {
-                    l.reason == crate::decision::TargetReason::Overtake
+                    l.reason == Some(crate::decision::TargetReason::Overtake)
                         && l.speed_gain.is_some_and(|g| g < 0.0)
                 })
                 .count(),

@@ -23,6 +23,10 @@
 //! collision), and so is one more than [`MAX_AHEAD_M`] ahead (past the network's first
 //! edge, where SUMO inserts the cars). No two cars of a lane overlap (a test checks it).
 
+/// The fastest any car starts or wants to drive (m/s): under the network's limit (33.33
+/// m/s), which SUMO refuses to insert a car above.
+pub const MAX_SPEED: f64 = 33.0;
+
 /// The farthest a car starts ahead of the ego (m): the first edge of the two-lane network
 /// ends 400 m ahead, less netconvert's junction shortening and half a car.
 pub const MAX_AHEAD_M: f64 = 380.0;
@@ -137,7 +141,7 @@ impl SeededTraffic {
         let speed = if rng.chance(0.8) {
             (v_e - rng.range(2.0, 10.0)).max(5.0)
         } else {
-            v_e + rng.range(0.0, 4.0)
+            (v_e + rng.range(0.0, 4.0)).min(MAX_SPEED)
         };
         others.push(SeededVehicle {
             id: "preceding".into(),
@@ -188,7 +192,7 @@ impl SeededTraffic {
             if x.abs() < length + 1.0 || x > MAX_AHEAD_M {
                 continue;
             }
-            let speed = speed.max(3.0);
+            let speed = speed.clamp(3.0, MAX_SPEED);
             others.push(SeededVehicle {
                 id: format!("left{k}"),
                 lane: 1,
@@ -203,7 +207,7 @@ impl SeededTraffic {
                 .map(|lane| SeededFlow {
                     lane,
                     vehicles_per_hour: rng.range(300.0, 1200.0),
-                    desired_speed: rng.range(22.0, 33.0),
+                    desired_speed: rng.range(22.0, MAX_SPEED),
                 })
                 .collect()
         } else {
@@ -260,6 +264,7 @@ mod tests {
         assert!(all.iter().any(|t| t.sigma > 0.0) && all.iter().any(|t| t.sigma == 0.0));
         for t in &all {
             assert!((10.0..33.0).contains(&t.ego.speed));
+            assert!(t.others.iter().all(|o| (3.0..=MAX_SPEED).contains(&o.speed)));
             // No two cars of a lane overlap, and none overlaps the ego.
             for lane in 0..2 {
                 let mut xs: Vec<f64> = t.others.iter().filter(|o| o.lane == lane).map(|o| o.x).collect();
