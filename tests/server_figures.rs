@@ -166,12 +166,43 @@ async fn frames_are_the_steps_of_a_time_window() {
     assert!(expected.len() >= 20);
     let frames = f["frames"].as_array().unwrap();
     assert_eq!(frames.len(), expected.len());
+    // The run's road: in its view (not in the list), with its lanes.
+    let (_, _, view) = call(&router, Method::GET, &format!("/api/runs/{id}"), None, None).await;
+    let road: lcsim::road::RoadLayout = serde_json::from_value(view["road"].clone()).unwrap();
+    assert_eq!(road.lanes.len(), 2, "paper-medium's two lanes");
+    let (_, _, list) = call(&router, Method::GET, "/api/runs", None, None).await;
+    assert!(list["runs"][0].get("road").is_none(), "{list}");
+    let mut corridors = 0;
     for (a, b) in frames.iter().zip(expected) {
-        assert_eq!(a, b, "a frame is the trace's step");
+        // A frame is the trace's step, plus its corridor in network coordinates.
+        let mut step = a.clone();
+        let drawn = step.as_object_mut().unwrap().remove("corridor_network");
+        assert_eq!(&step, b, "a frame is the trace's step");
+        let Some(drawn) = drawn else {
+            assert!(b["corridor"].is_null(), "{a}");
+            continue;
+        };
+        corridors += 1;
+        let c = &b["corridor"];
+        for bound in ["lower", "upper"] {
+            let points = drawn[bound].as_array().unwrap();
+            assert_eq!(points.len(), c["x"].as_array().unwrap().len());
+            for (k, p) in points.iter().enumerate() {
+                let (s, d) = (c["x"][k].as_f64().unwrap(), c[bound][k].as_f64().unwrap());
+                let (q, _) = road.reference.to_network(s, d);
+                assert_eq!(p, &json!(q), "{bound} {k}");
+                // paper-medium's straight road along +x is its own frame.
+                assert!((q[0] - s).abs() < 1e-9 && (q[1] - d).abs() < 1e-9);
+            }
+        }
     }
+    assert!(
+        corridors > 0,
+        "the lane change between 1 s and 2 s has corridors"
+    );
     assert_eq!(f["more"], false);
     let first = f["first_index"].as_u64().unwrap() as usize;
-    assert_eq!(&trace[first], &frames[0]);
+    assert_eq!(trace[first]["t"], frames[0]["t"]);
 
     // `limit` caps the window from its start; `more` says there is more.
     let (_, _, f) = get("from=1.0&to=2.0&limit=5".into()).await;

@@ -10,6 +10,8 @@ pub mod trace;
 
 pub use fcd::fcd_export;
 pub use result::RunResult;
-pub use series::{downsample_indices, field_value, SERIES_FIELDS};
+pub use series::{
+    corridor_in_network, downsample_indices, field_value, NetworkCorridor, SERIES_FIELDS,
+};
 pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};

@@ -1,7 +1,9 @@
 //! Named per-step quantities of a trace as plain time series, and the downsampling the web
 //! page and `lcsim plot` share: what a figure draws, without the whole trace.
 
-use super::trace::TraceStep;
+use super::trace::{CorridorSample, TraceStep};
+use crate::road::RoadLayout;
+use serde::{Deserialize, Serialize};
 
 /// The quantities a series can hold, by name: the ego's state and inputs, the decision
 /// flags (1 or 0) and the quantities behind them, the neighbours' gaps and speeds.
@@ -100,9 +102,78 @@ pub fn series(trace: &[TraceStep], indices: &[usize], name: &str) -> Vec<Option<
         .collect()
 }
 
+/// A recorded corridor (road frame: s along the road, bounds in d) in network coordinates,
+/// where the road, the vehicles and the trajectory are drawn: each boundary sample
+/// `(x[i], lower[i])`, `(x[i], upper[i])` through [`RoadLayout::to_network`]. On a bend the
+/// boundary bends with the road; on a straight road along +x that is its own frame it is
+/// the recorded corridor itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkCorridor {
+    /// The lower boundary's points, `[x, y]` (m).
+    pub lower: Vec<[f64; 2]>,
+    /// The upper boundary's points, `[x, y]` (m).
+    pub upper: Vec<[f64; 2]>,
+}
+
+/// [`NetworkCorridor`] of `corridor` on `road`.
+pub fn corridor_in_network(corridor: &CorridorSample, road: &RoadLayout) -> NetworkCorridor {
+    let convert = |bound: &[f64]| {
+        corridor
+            .x
+            .iter()
+            .zip(bound)
+            .map(|(&s, &d)| road.reference.to_network(s, d).0)
+            .collect()
+    };
+    NetworkCorridor {
+        lower: convert(&corridor.lower),
+        upper: convert(&corridor.upper),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_corridor_on_a_bend_is_drawn_on_the_bend() {
+        // A left quarter circle of radius 200 m from the origin along +x: the reference
+        // line (the left road edge), so d = -1.75 is 201.75 m from the circle's centre.
+        let r = 200.0;
+        let arc: Vec<[f64; 2]> = (0..=90)
+            .map(|k| {
+                let a = std::f64::consts::FRAC_PI_2 * k as f64 / 90.0;
+                [r * a.sin(), r - r * a.cos()]
+            })
+            .collect();
+        let road = RoadLayout {
+            reference: crate::road::ReferenceLine::new(&arc).unwrap(),
+            ..RoadLayout::straight(3.5, 2, 0.0, 100.0)
+        };
+        let c = CorridorSample {
+            x: vec![50.0, 150.0, 250.0],
+            lower: vec![-5.25, -5.25, -5.25],
+            upper: vec![-1.75, -0.5, -1.75],
+        };
+        let n = corridor_in_network(&c, &road);
+        assert_eq!((n.lower.len(), n.upper.len()), (3, 3));
+        for (i, p) in n.upper.iter().enumerate() {
+            let (q, _) = road.reference.to_network(c.x[i], c.upper[i]);
+            assert_eq!(*p, q);
+            // Where the (s, d) point is: s along the arc, r - d from its centre (0, r).
+            let radius = p[0].hypot(p[1] - r);
+            assert!((radius - (r - c.upper[i])).abs() < 0.05, "{p:?}: {radius}");
+            let angle = p[0].atan2(r - p[1]);
+            assert!((angle * r - c.x[i]).abs() < 0.2, "{p:?}: s {}", angle * r);
+        }
+        // Far along the bend the drawn point is nowhere near (s, d) taken as (x, y).
+        assert!((n.upper[2][0] - 250.0).abs() > 50.0, "{:?}", n.upper[2]);
+        // A straight road along +x is its own frame: the corridor as recorded.
+        let straight = corridor_in_network(&c, &RoadLayout::straight(3.5, 2, 0.0, 300.0));
+        for (p, (&s, &d)) in straight.lower.iter().zip(c.x.iter().zip(&c.lower)) {
+            assert!((p[0] - s).abs() < 1e-9 && (p[1] - d).abs() < 1e-9, "{p:?}");
+        }
+    }
 
     #[test]
     fn downsampling_keeps_the_ends_and_the_bound() {

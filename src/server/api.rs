@@ -224,6 +224,14 @@ pub struct RunView {
     /// The latest progress while running.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub progress: Option<Progress>,
+    /// The road the run drove on (`lcsim::road::RoadLayout`, as in `result.json`): its
+    /// reference line, lane sections and every lane's centre line (`lanes[].shape`,
+    /// network coordinates), what the page draws the road with. Only in the view of one
+    /// run, and only once a run that keeps its trace has succeeded (omitted otherwise, and
+    /// for runs stored by an lcsim before it kept the road).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub road: Option<Value>,
 }
 
 impl RunView {
@@ -243,6 +251,7 @@ impl RunView {
             finished_at_ms: row.finished_ms,
             keep_trace: row.keep_trace,
             progress,
+            road: None,
         }
     }
 }

@@ -4,8 +4,9 @@
 
 use super::error::ApiError;
 use super::store::SweepCounts;
-use crate::record::series::{downsample_indices, series, SERIES_FIELDS};
+use crate::record::series::{corridor_in_network, downsample_indices, series, SERIES_FIELDS};
 use crate::record::TraceStep;
+use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -137,7 +138,11 @@ pub struct FramesView {
     /// Index into the trace of the first step returned (the window's first step; equal
     /// to `steps` when the window holds none).
     pub first_index: usize,
-    /// The steps, each a `lcsim::record::TraceStep` as in `GET /api/runs/{id}/trace`.
+    /// The steps, each a `lcsim::record::TraceStep` as in `GET /api/runs/{id}/trace`;
+    /// a step with a corridor also has `corridor_network`: that corridor (recorded in the
+    /// road frame, s along the road and the bounds in d) in network coordinates, where the
+    /// road and the vehicles are, `{lower: [[x, y], ...], upper: [[x, y], ...]}` (one point
+    /// per corridor sample), when the run has its road stored.
     #[schema(value_type = Vec<Object>)]
     pub frames: Vec<Value>,
     /// True when the window holds more steps than were returned.
@@ -145,8 +150,13 @@ pub struct FramesView {
 }
 
 impl FramesQuery {
-    /// The view of `trace` this query asks for.
-    pub fn view(&self, id: String, trace: &[TraceStep]) -> Result<FramesView, ApiError> {
+    /// The view of `trace` (on `road`, if the run has it stored) this query asks for.
+    pub fn view(
+        &self,
+        id: String,
+        trace: &[TraceStep],
+        road: Option<&RoadLayout>,
+    ) -> Result<FramesView, ApiError> {
         for (name, v) in [("from", self.from), ("to", self.to)] {
             if v.is_some_and(|v| !v.is_finite()) {
                 return Err(ApiError::invalid(
@@ -168,9 +178,17 @@ impl FramesQuery {
         let first = trace.partition_point(|s| s.t < from);
         let end = trace.partition_point(|s| s.t <= to).max(first);
         let take = (end - first).min(limit as usize);
+        let frame = |step: &TraceStep| -> Result<Value, serde_json::Error> {
+            let mut value = serde_json::to_value(step)?;
+            if let (Some(c), Some(road), Value::Object(o)) = (&step.corridor, road, &mut value) {
+                let drawn = serde_json::to_value(corridor_in_network(c, road))?;
+                o.insert("corridor_network".into(), drawn);
+            }
+            Ok(value)
+        };
         let frames = trace[first..first + take]
             .iter()
-            .map(serde_json::to_value)
+            .map(frame)
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| ApiError::internal("serialising trace steps", e))?;
         Ok(FramesView {

@@ -396,8 +396,13 @@ impl RunManager {
             // are dropped here, never serialised.
             result.map(|out| {
                 let summary = serde_json::to_string(&out.result.summary);
+                // The road (what the page draws the lanes and the corridor with) goes
+                // with the trace.
                 let trace = keep_trace
-                    .then(|| serde_json::to_vec(&out.result.trace))
+                    .then(|| {
+                        let road = out.result.road.as_ref().map(serde_json::to_string);
+                        Ok((serde_json::to_vec(&out.result.trace)?, road.transpose()?))
+                    })
                     .transpose();
                 (summary, trace, out.fcd_xml.filter(|_| keep_trace))
             })
@@ -419,7 +424,10 @@ impl RunManager {
                 (RunStatus::Succeeded, Some(summary), None, trace, fcd)
             }
             Ok(Ok((summary, trace, _))) => {
-                let err = summary.err().or(trace.err()).map(|e| e.to_string());
+                let err = summary
+                    .err()
+                    .or(trace.err())
+                    .map(|e: serde_json::Error| e.to_string());
                 tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
                 (
                     RunStatus::Failed,
@@ -485,7 +493,7 @@ impl RunManager {
         status: RunStatus,
         summary: Option<String>,
         error: Option<String>,
-        trace: Option<Vec<u8>>,
+        trace: Option<(Vec<u8>, Option<String>)>,
         fcd: Option<String>,
     ) -> Result<(), ApiError> {
         let run_id = id.to_string();
@@ -499,8 +507,9 @@ impl RunManager {
                     Finish {
                         summary: s.as_deref(),
                         error: e.as_deref(),
-                        trace: trace.as_deref(),
+                        trace: trace.as_ref().map(|t| &t.0[..]),
                         fcd: fcd.as_deref(),
+                        road: trace.as_ref().and_then(|t| t.1.as_deref()),
                     },
                 )
             })

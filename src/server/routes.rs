@@ -13,6 +13,7 @@ use super::manager::{Cancel, FinalEvent, ManagerStats};
 use super::store::{NewRun, RunRow, RunStatus, TRACE_CHUNK_BYTES};
 use super::AppState;
 use crate::record::TraceStep;
+use crate::road::RoadLayout;
 use crate::run::RunRequest;
 use axum::extract::{Path, Request, State};
 use axum::http::{header, HeaderValue, Method, StatusCode};
@@ -267,6 +268,16 @@ async fn list_runs(
     }))
 }
 
+/// The run's stored road (JSON), if it has one.
+async fn load_road(state: &AppState, id: &str) -> Result<Option<serde_json::Value>, ApiError> {
+    let lookup = id.to_string();
+    state
+        .store()
+        .call(move |s| s.road(&lookup))
+        .await
+        .map_err(|e| ApiError::internal("reading a run's road", e))
+}
+
 async fn load_run(state: &AppState, id: String) -> Result<RunRow, ApiError> {
     let lookup = id.clone();
     state
@@ -289,7 +300,9 @@ async fn get_run(
 ) -> Result<Json<RunView>, ApiError> {
     let row = load_run(&state, id).await?;
     let progress = state.manager().progress(&row.id);
-    Ok(Json(RunView::from_row(row, true, progress)))
+    let mut view = RunView::from_row(row, true, progress);
+    view.road = load_road(&state, &view.id).await?;
+    Ok(Json(view))
 }
 
 /// `DELETE /api/runs/{id}`.
@@ -493,9 +506,14 @@ async fn get_frames(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<FramesQuery>,
 ) -> Result<Json<FramesView>, ApiError> {
-    q.view(id.clone(), &[])?;
+    q.view(id.clone(), &[], None)?;
     let trace = load_trace(&state, &id).await?;
-    Ok(Json(q.view(id, &trace)?))
+    let road = load_road(&state, &id)
+        .await?
+        .map(serde_json::from_value::<RoadLayout>)
+        .transpose()
+        .map_err(|e| ApiError::internal("reading a run's road", e))?;
+    Ok(Json(q.view(id, &trace, road.as_ref())?))
 }
 
 /// A run's SUMO floating-car data (FCD) export.

@@ -133,6 +133,8 @@ pub struct Finish<'a> {
     pub trace: Option<&'a [u8]>,
     /// SUMO's FCD export (XML), if the run made one.
     pub fcd: Option<&'a str>,
+    /// The road the run drove on (`lcsim::road::RoadLayout` as JSON), kept with the trace.
+    pub road: Option<&'a str>,
 }
 
 /// A failure of the store (SQLite or JSON), with its message.
@@ -158,7 +160,8 @@ pub type StoreResult<T> = Result<T, StoreError>;
 /// Stored in `PRAGMA user_version`; a newer file is refused rather than misread.
 /// Version 2: traces and FCD exports are stored zstd-compressed (`encoding` says how).
 /// Version 3: `runs.keep_trace` (0 for a sweep's run that keeps its summary only).
-pub const SCHEMA_VERSION: i64 = 3;
+/// Version 4: `runs.road` (the run's road layout as JSON, kept with its trace).
+pub const SCHEMA_VERSION: i64 = 4;
 
 /// Bytes of a stored trace handed to the HTTP body at a time when it is streamed.
 pub const TRACE_CHUNK_BYTES: usize = 64 * 1024;
@@ -179,7 +182,8 @@ CREATE TABLE IF NOT EXISTS runs (
     finished_ms INTEGER,
     summary     TEXT,
     error       TEXT,
-    keep_trace  INTEGER NOT NULL DEFAULT 1
+    keep_trace  INTEGER NOT NULL DEFAULT 1,
+    road        TEXT
 );
 CREATE INDEX IF NOT EXISTS runs_by_status ON runs(status);
 CREATE INDEX IF NOT EXISTS runs_by_sweep ON runs(sweep_id);
@@ -324,6 +328,10 @@ impl Store {
                 "ALTER TABLE runs ADD COLUMN keep_trace INTEGER NOT NULL DEFAULT 1",
             )?;
         }
+        if (1..=3).contains(&version) {
+            // Versions 1 to 3 did not keep the road: those runs have none.
+            writer.execute_batch("ALTER TABLE runs ADD COLUMN road TEXT")?;
+        }
         writer.execute_batch(&format!("PRAGMA user_version = {SCHEMA_VERSION}"))?;
         let reader = open_connection(path)?;
         Ok(Store {
@@ -443,15 +451,15 @@ impl Store {
                 )
                 .optional()?
                 .unwrap_or(true);
-            let (trace, fcd) = if keep_trace {
-                (trace, fcd)
+            let (trace, fcd, road) = if keep_trace {
+                (trace, fcd, what.road)
             } else {
-                (None, None)
+                (None, None, None)
             };
             tx.execute(
-                "UPDATE runs SET status = ?2, finished_ms = ?3, summary = ?4, error = ?5
-                 WHERE id = ?1",
-                params![id, status.as_str(), now, what.summary, what.error],
+                "UPDATE runs SET status = ?2, finished_ms = ?3, summary = ?4, error = ?5,
+                 road = ?6 WHERE id = ?1",
+                params![id, status.as_str(), now, what.summary, what.error, road],
             )?;
             if let Some(body) = &trace {
                 tx.execute(
@@ -561,6 +569,21 @@ impl Store {
         })
     }
 
+    /// The stored road of a run (`lcsim::road::RoadLayout` as JSON), if it has one: runs
+    /// that kept their trace, stored by an lcsim with schema version 4 or later.
+    pub fn road(&self, id: &str) -> StoreResult<Option<Value>> {
+        let text: Option<String> = self.read(|c| {
+            Ok(
+                c.query_row("SELECT road FROM runs WHERE id = ?1", params![id], |r| {
+                    r.get(0)
+                })
+                .optional()?
+                .flatten(),
+            )
+        })?;
+        Ok(text.map(|t| serde_json::from_str(&t)).transpose()?)
+    }
+
     /// The stored FCD export (XML), if any.
     pub fn fcd(&self, id: &str) -> StoreResult<Option<String>> {
         let stored: Option<(Vec<u8>, String)> = self.read(|c| {
@@ -589,6 +612,7 @@ impl Store {
                 "SELECT COALESCE((SELECT length(CAST(request AS BLOB)) + length(CAST(params AS BLOB))
                                          + COALESCE(length(CAST(summary AS BLOB)), 0)
                                          + COALESCE(length(CAST(error AS BLOB)), 0)
+                                         + COALESCE(length(CAST(road AS BLOB)), 0)
                                   FROM runs WHERE id = ?1), 0)
                       + COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
                       + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)",
@@ -775,11 +799,16 @@ mod tests {
                     error: None,
                     trace: Some(&trace),
                     fcd: Some(&fcd),
+                    road: Some("{\"lanes\":[]}"),
                 },
             )
             .unwrap();
         assert_eq!(store.trace("c").unwrap().unwrap(), trace);
         assert_eq!(store.fcd("c").unwrap().unwrap(), fcd);
+        assert_eq!(
+            store.road("c").unwrap(),
+            Some(serde_json::json!({"lanes": []}))
+        );
         let stored = store.stored_bytes("c").unwrap();
         assert!(
             stored * 10 < (trace.len() + fcd.len()) as u64,
@@ -806,6 +835,7 @@ mod tests {
                         error: None,
                         trace: Some(&[b'1'; 4096]),
                         fcd: Some("<fcd-export/>"),
+                        road: Some("{}"),
                     },
                 )
                 .unwrap();
@@ -815,6 +845,11 @@ mod tests {
         assert_eq!(lean.summary, Some(serde_json::json!({"steps": 3})));
         assert!(store.trace("lean").unwrap().is_none());
         assert!(store.fcd("lean").unwrap().is_none());
+        assert!(
+            store.road("lean").unwrap().is_none(),
+            "kept with the trace only"
+        );
+        assert_eq!(store.road("full").unwrap(), Some(serde_json::json!({})));
         assert!(store.get_run("full").unwrap().unwrap().keep_trace);
         assert_eq!(store.trace("full").unwrap().unwrap(), vec![b'1'; 4096]);
         assert!(store.stored_bytes("lean").unwrap() < store.stored_bytes("full").unwrap());
@@ -843,6 +878,11 @@ mod tests {
         assert!(store.get_run("old").unwrap().unwrap().keep_trace);
         assert_eq!(store.trace("old").unwrap().unwrap(), b"[1,2]");
         assert_eq!(store.fcd("old").unwrap().unwrap(), "<fcd-export/>");
+        assert!(
+            store.road("old").unwrap().is_none(),
+            "old runs have no road"
+        );
+        assert!(store.road("nonexistent").unwrap().is_none());
     }
 
     #[test]
@@ -863,6 +903,7 @@ mod tests {
                         error: None,
                         trace: Some(b"[]"),
                         fcd: None,
+                        road: None,
                     },
                 )
                 .unwrap();
