@@ -2,7 +2,7 @@
 system's, through pinned Playwright) and prints what the page drew as one JSON line; the
 Rust half compares it with the run's trace from the API.
 
-Usage: web_page.py BASE_URL SCREENSHOT_DIR SWEEP_ID
+Usage: web_page.py BASE_URL SCREENSHOT_DIR SWEEP_ID LEVELS_SWEEP_ID BEND_RUN_ID BEND_STEP BEND_T
 """
 
 import json
@@ -11,7 +11,7 @@ import sys
 
 from playwright.sync_api import sync_playwright
 
-BASE, SHOTS, SWEEP = sys.argv[1], sys.argv[2], sys.argv[3]
+BASE, SHOTS, SWEEP, LEVELS, BEND, BEND_STEP, BEND_T = sys.argv[1:8]
 CHROMIUM = os.environ.get("LCSIM_CHROMIUM", "/usr/bin/chromium")
 # Bounds, not timing assertions: a SUMO run of 20 s takes well under a second.
 WAIT_MS = 180_000
@@ -38,6 +38,12 @@ SERIES_JS = """(svgId) => {
     lanes: plot.querySelectorAll("g.road polyline[data-lane]").length,
   };
 }"""
+
+# The columns of Fig. 9 side by side: each one's run, rho_e and plots.
+LEVELS_JS = """() => [...document.querySelectorAll("#levels-figures .level")].map((c) => ({
+  run: c.dataset.run, rho: c.dataset.rho,
+  ids: [...c.querySelectorAll("svg")].map((s) => s.id),
+}))"""
 
 NO_OVERFLOW_JS = """() => {
   const doc = document.documentElement;
@@ -137,6 +143,47 @@ def main():
         out["sweep_seeds"] = page.eval_on_selector_all(
             "#sweep-table tbody tr", "rs => rs.map(r => r.cells[5].textContent)")
         out["fig-sweep"] = page.evaluate(SERIES_JS, "fig-sweep")
+
+        # Fig. 9 side by side: an error without a pick, then the aggressiveness sweep's
+        # runs drawn from its view.
+        page.evaluate("() => { for (const o of document.getElementById('levels-runs').options) o.selected = false; }")
+        page.click("#levels-form button")
+        page.wait_for_selector("#levels-error:not([hidden])", timeout=WAIT_MS)
+        out["levels_error"] = page.text_content("#levels-error")
+        page.click("#sweeps-refresh")
+        page.click(f"#sweep-list li[data-id='{LEVELS}']")
+        page.wait_for_function(
+            f"document.getElementById('sweep-id').textContent === {json.dumps(LEVELS)}", timeout=WAIT_MS)
+        page.click("#sweep-levels")
+        page.wait_for_function(
+            "document.querySelectorAll('#levels-figures .level').length === 3", timeout=WAIT_MS)
+        out["levels_error_after"] = page.is_visible("#levels-error")
+        levels = page.evaluate(LEVELS_JS)
+        for column in levels:
+            for svg_id in column.pop("ids"):
+                column[svg_id.rsplit("-", 1)[1]] = page.evaluate(SERIES_JS, svg_id)
+        out["levels"] = levels
+        shot = os.path.join(SHOTS, "fig9-levels.png")
+        page.locator("#levels").screenshot(path=shot)
+        out["screenshots"].append(shot)
+
+        # The run on a bend: its road and corridor where the recorded road puts them.
+        page.click("#runs-refresh")
+        page.click(f"#run-list li[data-id='{BEND}']")
+        page.wait_for_function(
+            f"document.getElementById('run-id').textContent === {json.dumps(BEND)}"
+            " && document.querySelector('#fig-8 g[data-kind=trajectory]') !== null",
+            timeout=WAIT_MS)
+        page.eval_on_selector(
+            "#slider", f"e => {{ e.value = {int(BEND_STEP)}; e.dispatchEvent(new Event('input')); }}")
+        page.wait_for_function(
+            f"document.getElementById('slider-time').textContent === {json.dumps(BEND_T)}"
+            " && document.querySelector('#fig-8 g.corridor') !== null", timeout=WAIT_MS)
+        out["bend-fig-8"] = page.evaluate(SERIES_JS, "fig-8")
+        out["bend-replay"] = page.evaluate(SERIES_JS, "fig-replay")
+        shot = os.path.join(SHOTS, "bend-fig8.png")
+        page.locator("#fig-8").screenshot(path=shot)
+        out["screenshots"].append(shot)
 
         # An API error reaches the user: a seed the API refuses.
         page.fill("#f-seed", "-1")

@@ -6,8 +6,12 @@
 //! test then checks each figure against the run's trace from the API (the trajectory's
 //! drawn points map back onto the trace's x and y, each series has one point per step),
 //! that an API error is shown to the user, that the form fits a 400 px window, and saves
-//! screenshots under the target directory.
+//! screenshots under the target directory. A sweep over aggressiveness is drawn as Fig. 9
+//! side by side (each column on its run's trace), and a SUMO run on a road that bends
+//! (netconvert) is drawn with its lanes and its corridor on the bend, where the recorded
+//! road puts the corridor's (s, d).
 
+mod common;
 mod server_support;
 
 use serde_json::{json, Value};
@@ -87,6 +91,72 @@ fn the_page_launches_runs_and_draws_their_figures() {
         accepted
     });
     let sweep_id = sweep["id"].as_str().unwrap();
+    // Fig. 9 side by side: a sweep over aggressiveness that keeps its traces.
+    let levels: Value = rt.block_on(async {
+        let accepted: Value = http
+            .post(format!("{}/api/sweeps", server.base))
+            .json(
+                &json!({"scenarios": ["paper-medium"], "aggressiveness": [0.9, 0.1, 0.5],
+                          "world": "kinematic", "keep_traces": true}),
+            )
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        for id in accepted["runs"].as_array().unwrap() {
+            http_wait_final(&http, &server.base, id.as_str().unwrap()).await;
+        }
+        accepted
+    });
+    let levels_id = levels["id"].as_str().unwrap();
+    // A SUMO run on a road that bends (the API takes the files' contents).
+    let (net, routes) = common::bend_road(dir.path());
+    let (bend_id, bend_view, bend_trace) = rt.block_on(async {
+        let accepted: Value = http
+            .post(format!("{}/api/runs", server.base))
+            .json(
+                &json!({"net": net, "routes": routes, "ego": "ego", "world": "sumo",
+                          "duration_s": 16}),
+            )
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let id = accepted["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{accepted}"))
+            .to_string();
+        let view = http_wait_final(&http, &server.base, &id).await;
+        assert_eq!(view["status"], "succeeded", "{view}");
+        let view: Value = http
+            .get(format!("{}/api/runs/{id}", server.base))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let trace: Vec<Value> = http
+            .get(format!("{}/api/runs/{id}/trace", server.base))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        (id, view, trace)
+    });
+    // The step the page shows: the middle one of those with a corridor (the lane change,
+    // on the bend).
+    let with_corridor: Vec<usize> = (0..bend_trace.len())
+        .filter(|&i| bend_trace[i]["corridor"].is_object())
+        .collect();
+    assert!(!with_corridor.is_empty(), "a lane change on the bend");
+    let bend_step = with_corridor[with_corridor.len() / 2];
 
     let started = Instant::now();
     let output = Command::new(&python)
@@ -94,6 +164,13 @@ fn the_page_launches_runs_and_draws_their_figures() {
         .arg(&server.base)
         .arg(&shots)
         .arg(sweep_id)
+        .arg(levels_id)
+        .arg(&bend_id)
+        .arg(bend_step.to_string())
+        .arg(format!(
+            "{:.2} s",
+            bend_trace[bend_step]["t"].as_f64().unwrap()
+        ))
         .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
         .env("NO_PROXY", "127.0.0.1")
         .output()
@@ -269,6 +346,107 @@ fn the_page_launches_runs_and_draws_their_figures() {
         other => panic!("aria-sort {other:?}"),
     }
     assert_eq!(n_of(&page["fig-sweep"], "min_gap_m"), 2);
+
+    // Fig. 9 side by side: one column per run of the aggressiveness sweep, ordered by
+    // rho_e, each drawing its own run's flags and speed.
+    let columns = page["levels"].as_array().unwrap();
+    assert_eq!(columns.len(), 3, "{columns:?}");
+    let rhos: Vec<f64> = columns
+        .iter()
+        .map(|c| c["rho"].as_str().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rhos, [0.1, 0.5, 0.9]);
+    let mut intentions = Vec::new();
+    for column in columns {
+        let id = column["run"].as_str().unwrap();
+        assert!(levels["runs"].as_array().unwrap().contains(&json!(id)));
+        let trace: Vec<Value> = rt.block_on(async {
+            http.get(format!("{}/api/runs/{id}/trace", server.base))
+                .send()
+                .await
+                .unwrap()
+                .json()
+                .await
+                .unwrap()
+        });
+        let (time, x, speed) = (&column["time"], &column["x"], &column["speed"]);
+        for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"]
+            .iter()
+            .enumerate()
+        {
+            assert_eq!(n_of(time, flag), trace.len(), "{id} {flag}");
+            let ty = tolerance(time, "y");
+            let tx = tolerance(x, "x");
+            for ((p, q), step) in data_points(time, flag)
+                .iter()
+                .zip(data_points(x, flag))
+                .zip(&trace)
+            {
+                let on = step["decision"][flag].as_bool().unwrap();
+                let expected = row as f64 + if on { 0.8 } else { 0.0 };
+                assert!((p.1 - expected).abs() <= ty, "{id} {flag} at {}", step["t"]);
+                assert!((q.0 - step["ego"]["x"].as_f64().unwrap()).abs() <= tx);
+            }
+        }
+        let tv = tolerance(speed, "y");
+        for (p, step) in data_points(speed, "vx").iter().zip(&trace) {
+            assert!((p.1 - step["ego"]["vx"].as_f64().unwrap()).abs() <= tv);
+        }
+        // The columns share their axes.
+        assert_eq!(speed["box"], columns[0]["speed"]["box"]);
+        intentions.push(
+            trace
+                .iter()
+                .position(|s| s["decision"]["lc_intention"] == true)
+                .map(|i| trace[i]["t"].as_f64().unwrap()),
+        );
+    }
+    eprintln!("first LC_intention by rho_e 0.1, 0.5, 0.9: {intentions:?}");
+    let error = page["levels_error"].as_str().unwrap();
+    assert!(error.contains("pick"), "{error}");
+    assert_eq!(page["levels_error_after"], false, "the error is cleared");
+
+    // The bend: the lanes from SUMO's shapes, the trajectory on the trace, and the
+    // corridor (recorded in the road frame) drawn where the recorded road puts it.
+    let road: lcsim::road::RoadLayout = serde_json::from_value(bend_view["road"].clone())
+        .unwrap_or_else(|e| panic!("{e}: {bend_view}"));
+    let at = &bend_trace[bend_step];
+    for name in ["bend-fig-8", "bend-replay"] {
+        let fig = &page[name];
+        assert_eq!(fig["lanes"], json!(road.lanes.len()), "{name}");
+        let (tx, ty) = (tolerance(fig, "x"), tolerance(fig, "y"));
+        let mut off_the_straight = 0;
+        for bound in ["upper", "lower"] {
+            let drawn = data_points(fig, &format!("corridor-{bound}"));
+            let c = &at["corridor"];
+            assert_eq!(drawn.len(), c["x"].as_array().unwrap().len(), "{name}");
+            for (k, p) in drawn.iter().enumerate() {
+                let (s, d) = (c["x"][k].as_f64().unwrap(), c[bound][k].as_f64().unwrap());
+                let (q, _) = road.reference.to_network(s, d);
+                assert!(
+                    (p.0 - q[0]).abs() <= tx && (p.1 - q[1]).abs() <= ty,
+                    "{name} {bound} {k}: drawn {p:?}, (s, d) = ({s}, {d}) is {q:?}"
+                );
+                if (p.1 - d).abs() > 5.0 {
+                    off_the_straight += 1;
+                }
+            }
+        }
+        assert!(
+            off_the_straight > 0,
+            "{name}: drawn as if the road were straight"
+        );
+    }
+    let bend8 = &page["bend-fig-8"];
+    assert_eq!(n_of(bend8, "trajectory"), bend_trace.len());
+    let (tx, ty) = (tolerance(bend8, "x"), tolerance(bend8, "y"));
+    for (p, step) in data_points(bend8, "trajectory").iter().zip(&bend_trace) {
+        let (x, y) = (
+            step["ego"]["x"].as_f64().unwrap(),
+            step["ego"]["y"].as_f64().unwrap(),
+        );
+        assert!((p.0 - x).abs() <= tx && (p.1 - y).abs() <= ty);
+    }
 
     // The API's refusal is shown to the user, naming the field.
     let error = page["launch_error"].as_str().unwrap();

@@ -261,15 +261,32 @@ function drawVehicles(f, step) {
   return g;
 }
 
-function drawCorridor(f, step) {
+/** The step's corridor boundaries as network points: the trace records the corridor in
+ * the road frame (s, d); the frames route adds it converted with the run's road
+ * (`corridor_network`). Without it (a run stored before the road was kept) the road is
+ * taken as its own frame, as the built-in straight roads are (s = x, d = y). */
+function corridorPoints(step) {
   const c = step.corridor;
   if (!c || !c.x || !c.x.length) return null;
+  const n = step.corridor_network;
+  if (n && n.upper && n.lower) return { upper: n.upper.map(pt), lower: n.lower.map(pt) };
+  return {
+    upper: c.x.map((x, i) => ({ x, y: c.upper[i] })),
+    lower: c.x.map((x, i) => ({ x, y: c.lower[i] })),
+  };
+}
+
+function drawCorridor(f, step) {
+  const c = corridorPoints(step);
+  if (!c) return null;
   const g = el("g", { class: "corridor" }, f.plot);
-  const up = c.x.map((x, i) => `${f.sx(x).toFixed(2)},${f.sy(c.upper[i]).toFixed(2)}`);
-  const lo = c.x.map((x, i) => `${f.sx(x).toFixed(2)},${f.sy(c.lower[i]).toFixed(2)}`);
-  el("polygon", { points: up.concat(lo.reverse()).join(" "), fill: "rgba(46,139,87,0.18)", stroke: "none" }, g);
-  polyline(f, "corridor-upper", c.x, c.upper, "#2e8b57", { "stroke-width": 1.4 }).setAttribute("data-kind", "corridor");
-  polyline(f, "corridor-lower", c.x, c.lower, "#2e8b57", { "stroke-width": 1.4 }).setAttribute("data-kind", "corridor");
+  const px = (p) => `${f.sx(p.x).toFixed(2)},${f.sy(p.y).toFixed(2)}`;
+  el("polygon", { points: c.upper.map(px).concat(c.lower.map(px).reverse()).join(" "),
+    fill: "rgba(46,139,87,0.18)", stroke: "none" }, g);
+  for (const side of ["upper", "lower"]) {
+    polyline(f, "corridor-" + side, c[side].map((p) => p.x), c[side].map((p) => p.y), "#2e8b57",
+      { "stroke-width": 1.4 }).setAttribute("data-kind", "corridor");
+  }
   return g;
 }
 
@@ -344,6 +361,7 @@ async function refreshRuns() {
     ul.appendChild(li);
   }
   fillCompareSelects();
+  fillLevelsSelect();
 }
 
 function formRequest() {
@@ -549,11 +567,25 @@ function cursor(svgId, v) {
   line.setAttribute("y1", plot.dataset.top); line.setAttribute("y2", +plot.dataset.top + +plot.dataset.height);
 }
 
-function laneYRange(lanes) {
+/** The y range the lanes cover; with `xr`, only where they are within x in xr (a road
+ * that bends away is not squeezed into the window). */
+function laneYRange(lanes, xr) {
   let lo = Infinity, hi = -Infinity;
-  for (const l of lanes) for (const p of l.shape.map(pt)) {
-    lo = Math.min(lo, p.y - l.width / 2); hi = Math.max(hi, p.y + l.width / 2);
+  const add = (y, w) => { lo = Math.min(lo, y - w / 2); hi = Math.max(hi, y + w / 2); };
+  for (const l of lanes) {
+    const ps = l.shape.map(pt);
+    for (let i = 0; i < ps.length; i++) {
+      const p = ps[i];
+      if (!xr || (p.x >= xr[0] && p.x <= xr[1])) add(p.y, l.width);
+      const q = ps[i + 1];
+      if (!xr || !q) continue;
+      // Where the segment p-q crosses the window's edges.
+      for (const x of xr) {
+        if ((p.x - x) * (q.x - x) < 0) add(p.y + ((x - p.x) / (q.x - p.x)) * (q.y - p.y), l.width);
+      }
+    }
   }
+  if (!Number.isFinite(lo)) return xr ? laneYRange(lanes) : [-1, 1];
   return [lo - 0.5, hi + 0.5];
 }
 
@@ -562,7 +594,7 @@ function drawReplay(step) {
   const { W, H } = viewSize(svg);
   const r = state.run;
   const lanesAll = roadLanes(r.view, [step.ego.x - 200, step.ego.x + 400]);
-  const [y0, y1] = laneYRange(lanesAll);
+  const [y0, y1] = laneYRange(lanesAll, [step.ego.x - 60, step.ego.x + 120]);
   // Equal scales on x and y: the window follows the ego.
   const plotW = W - 72, plotH = H - 56;
   const span = (plotW / plotH) * (y1 - y0);
@@ -580,7 +612,7 @@ function drawFig8(step) {
   const xs = r.series.fields.x, ys = r.series.fields.y;
   const xr = extent(xs.concat((step.others || []).map((o) => o.x)), 0.03);
   const lanes = roadLanes(r.view, xr);
-  const f = frame($("fig-8"), { xDomain: xr, yDomain: laneYRange(lanes),
+  const f = frame($("fig-8"), { xDomain: xr, yDomain: laneYRange(lanes, xr),
     title: `Fig. 8: the ego's trajectory, the vehicles and the corridor at t = ${fmt(step.t)} s`,
     xLabel: "x (m)", yLabel: "y (m)", yTicks: 4 });
   drawRoad(f, lanes);
@@ -592,34 +624,46 @@ function drawFig8(step) {
   legend(f, [{ name: "ego trajectory", color: "#1f5fbf" }, { name: "corridor", color: "#2e8b57" }]);
 }
 
+/** Fig. 9's flags over `xs` (each flag offset by its row: LK_safety 0, LC_safety 1,
+ * LC_intention 2; on = row + 0.8). */
+function flagChart(svg, F, xs, o) {
+  const flag = (v, off) => v.map((a) => (a === null ? null : a * 0.8 + off));
+  const f = lineChart(svg, Object.assign({
+    yLabel: "flag", yDomain: [-0.2, 3.4], yTicks: 3,
+    yTickFormat: () => "",
+    series: [
+      { name: "lk_safety", label: "LK_safety", x: xs, y: flag(F.lk_safety, 0), color: COLORS[2] },
+      { name: "lc_safety", label: "LC_safety", x: xs, y: flag(F.lc_safety, 1), color: COLORS[1] },
+      { name: "lc_intention", label: "LC_intention", x: xs, y: flag(F.lc_intention, 2), color: COLORS[0] },
+    ],
+  }, o));
+  for (const [off, name] of [[0, "LK_safety"], [1, "LC_safety"], [2, "LC_intention"]]) {
+    text(f.svg, f.m.l + 4, f.sy(off + 0.4) + 4, name, { style: "font-size:10px" });
+  }
+  return f;
+}
+
+/** Fig. 9's speed: the ego's v_x against the target speed (the preceding car's). */
+function speedChart(svg, F, o) {
+  return lineChart(svg, Object.assign({
+    xLabel: "t (s)", yLabel: "m/s",
+    series: [
+      { name: "vx", label: "ego v_x", x: F.t, y: F.vx },
+      { name: "v_preceding", label: "target (preceding car)", x: F.t, y: F.v_preceding, dash: "5 3" },
+    ],
+  }, o));
+}
+
 function drawSeriesFigures() {
   const r = state.run;
   const F = r.series.fields;
   const t = F.t, x = F.x;
-  const flag = (v, off) => v.map((a) => (a === null ? null : a * 0.8 + off));
-  const flags = (xs, svgId, xLabel, title) => {
-    const f = lineChart($(svgId), {
-      title, xLabel, yLabel: "flag", yDomain: [-0.2, 3.4], yTicks: 3,
-      yTickFormat: () => "",
-      series: [
-        { name: "lk_safety", label: "LK_safety", x: xs, y: flag(F.lk_safety, 0), color: COLORS[2] },
-        { name: "lc_safety", label: "LC_safety", x: xs, y: flag(F.lc_safety, 1), color: COLORS[1] },
-        { name: "lc_intention", label: "LC_intention", x: xs, y: flag(F.lc_intention, 2), color: COLORS[0] },
-      ],
-    });
-    for (const [off, name] of [[0, "LK_safety"], [1, "LC_safety"], [2, "LC_intention"]]) {
-      text(f.svg, f.m.l + 4, f.sy(off + 0.4) + 4, name, { style: "font-size:10px" });
-    }
-  };
-  flags(t, "fig-9-time", "t (s)", "Fig. 9: LC_intention, LC_safety, LK_safety over time");
-  flags(x, "fig-9-x", "x (m)", "Fig. 9: the same flags over the ego's longitudinal position");
-  lineChart($("fig-9-speed"), {
+  flagChart($("fig-9-time"), F, t, { xLabel: "t (s)",
+    title: "Fig. 9: LC_intention, LC_safety, LK_safety over time" });
+  flagChart($("fig-9-x"), F, x, { xLabel: "x (m)",
+    title: "Fig. 9: the same flags over the ego's longitudinal position" });
+  speedChart($("fig-9-speed"), F, {
     title: "Fig. 9: the ego's speed against the target speed (the preceding car's; the trace has no v_target)",
-    xLabel: "t (s)", yLabel: "m/s",
-    series: [
-      { name: "vx", label: "ego v_x", x: t, y: F.vx },
-      { name: "v_preceding", label: "target (preceding car)", x: t, y: F.v_preceding, dash: "5 3" },
-    ],
   });
   lineChart($("fig-u"), {
     title: "U (Eq. 3) against the thresholds U_B (Eq. 4) and U_C (Eq. 5)", xLabel: "t (s)", yLabel: "U",
@@ -671,6 +715,96 @@ function togglePlay() {
     busy = false;
     if (next >= +slider.max) stopPlay();
   }, Math.max(20, (state.run.dt || 0.05) * 1000));
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 9 for several runs (aggressiveness levels) side by side
+
+const LEVEL_FIELDS = ["t", "x", "vx", "v_preceding", "lc_intention", "lc_safety", "lk_safety"];
+
+function fillLevelsSelect() {
+  const sel = $("levels-runs");
+  const keep = new Set([...sel.selectedOptions].map((o) => o.value));
+  sel.innerHTML = "";
+  for (const r of state.runs.filter((r) => r.status === "succeeded" && r.keep_trace)) {
+    const o = document.createElement("option");
+    o.value = r.id; o.textContent = `${runLabel(r)} (${r.id.slice(0, 7)})`;
+    o.selected = keep.has(r.id);
+    sel.appendChild(o);
+  }
+}
+
+/** A run's rho_e: the fixed value it ran with, else the one it estimated. */
+function runRho(view) {
+  const a = view.request && view.request.aggressiveness;
+  if (typeof a === "number") return a;
+  const s = view.summary;
+  return s && typeof s.rho_e === "number" ? s.rho_e : null;
+}
+
+/** Fig. 9 of each run in `ids`, one column per run ordered by rho_e, on shared axes. */
+async function drawLevels(ids) {
+  const err = $("levels-error");
+  showError(err, null);
+  if (!ids.length) { showError(err, new Error("pick finished runs (several, to compare their levels)")); return; }
+  let runs;
+  try {
+    runs = await Promise.all(ids.map(async (id) => {
+      const [view, series] = await Promise.all([api(`/api/runs/${id}`),
+        api(`/api/runs/${id}/series?fields=${LEVEL_FIELDS.join(",")}&max_points=${MAX_POINTS}`)]);
+      return { id, view, series };
+    }));
+  } catch (e) { showError(err, e); return; }
+  runs.sort((a, b) => (runRho(a.view) ?? Infinity) - (runRho(b.view) ?? Infinity));
+  const all = (k) => [].concat(...runs.map((r) => r.series.fields[k]));
+  const tDomain = extent(all("t"), 0), xDomain = extent(all("x"), 0);
+  const vDomain = extent(all("vx").concat(all("v_preceding")));
+  const box = $("levels-figures");
+  box.innerHTML = "";
+  runs.forEach((r, k) => {
+    const col = document.createElement("div");
+    col.className = "level";
+    col.dataset.run = r.id;
+    const rho = runRho(r.view);
+    col.dataset.rho = rho === null ? "" : String(rho);
+    const h = document.createElement("h4");
+    const q = r.view.request || {};
+    const how = typeof q.aggressiveness === "number" ? "fixed" : `estimated, ${(r.view.summary || {}).level || "-"}`;
+    h.textContent = `rho_e ${fmt(rho, 2)} (${how}) · ${q.controller || ""} · ${q.scenario || "custom"} · seed ${q.seed} (${r.id.slice(0, 7)})`;
+    col.appendChild(h);
+    const svg = (kind, label, height) => {
+      const e = document.createElementNS(SVG_NS, "svg");
+      e.id = `fig-9-level-${k}-${kind}`;
+      e.setAttribute("viewBox", `0 0 440 ${height}`);
+      e.setAttribute("role", "img");
+      e.setAttribute("aria-label", `${label}, rho_e ${fmt(rho, 2)}`);
+      col.appendChild(e);
+      return e;
+    };
+    const F = r.series.fields;
+    flagChart(svg("time", "flags over time", 200), F, F.t, { xLabel: "t (s)", xDomain: tDomain, title: "Flags over t" });
+    flagChart(svg("x", "flags over x", 200), F, F.x, { xLabel: "x (m)", xDomain: xDomain, title: "Flags over x" });
+    speedChart(svg("speed", "speed against target speed", 200), F, { xDomain: tDomain, yDomain: vDomain,
+      title: "Speed against the target speed" });
+    box.appendChild(col);
+  });
+  box.dataset.runs = runs.map((r) => r.id).join(",");
+}
+
+async function drawLevelsOfSweep() {
+  const s = state.sweep;
+  if (!s) return;
+  if (!s.view.request.keep_traces) {
+    showError($("levels-error"), new Error(
+      `sweep ${s.view.id} kept its runs' summaries only (keep_traces: false): no trace to draw Fig. 9 from`));
+    $("levels").scrollIntoView();
+    return;
+  }
+  const ids = s.view.runs.filter((r) => r.status === "succeeded").map((r) => r.id);
+  const sel = $("levels-runs");
+  for (const o of sel.options) o.selected = ids.includes(o.value);
+  await drawLevels(ids);
+  $("levels").scrollIntoView();
 }
 
 // ---------------------------------------------------------------------------------------
@@ -824,6 +958,11 @@ function wire() {
   $("slider").addEventListener("input", (e) => showInstant(+e.target.value));
   $("play").addEventListener("click", togglePlay);
   $("compare-form").addEventListener("submit", compare);
+  $("levels-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    drawLevels([...$("levels-runs").selectedOptions].map((o) => o.value));
+  });
+  $("sweep-levels").addEventListener("click", drawLevelsOfSweep);
   $("sweep-metric").addEventListener("change", drawSweep);
   const saved = sessionStorage.getItem("lcsim-token");
   if (saved) $("token").value = saved;

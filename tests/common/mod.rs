@@ -126,3 +126,54 @@ impl WorkerProcess {
         self.child.wait().is_ok_and(|s| s.success())
     }
 }
+
+/// netconvert `nodes` + `edges` (plain XML bodies) in `dir` into a network; its contents.
+pub fn netconvert(dir: &Path, name: &str, nodes: &str, edges: &str) -> String {
+    let nod = dir.join(format!("{name}.nod.xml"));
+    let edg = dir.join(format!("{name}.edg.xml"));
+    let net = dir.join(format!("{name}.net.xml"));
+    std::fs::write(&nod, format!("<nodes>\n{nodes}</nodes>\n")).unwrap();
+    std::fs::write(&edg, format!("<edges>\n{edges}</edges>\n")).unwrap();
+    let out = std::process::Command::new(venv_python().parent().unwrap().join("netconvert"))
+        .arg("--node-files")
+        .arg(&nod)
+        .arg("--edge-files")
+        .arg(&edg)
+        .arg("-o")
+        .arg(&net)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "netconvert: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(net).unwrap()
+}
+
+/// A two-lane road that bends: 100 m along +x, a left quarter circle of radius 300 m, 300 m
+/// along +y (netconvert's defaults: 3.2 m lanes to the right of the edge line). The route
+/// starts on the bend with the ego (`ego`, 18 m/s) behind a slower car (11 m/s) in the
+/// right lane, so the pilot changes lanes on the bend. (net, routes) contents.
+pub fn bend_road(dir: &Path) -> (String, String) {
+    let r = 300.0_f64;
+    let arc: Vec<String> = (0..=45)
+        .map(|k| {
+            let a = std::f64::consts::FRAC_PI_2 * k as f64 / 45.0;
+            format!("{:.3},{:.3}", 100.0 + r * a.sin(), r - r * a.cos())
+        })
+        .collect();
+    let nodes = "    <node id=\"n0\" x=\"0\" y=\"0\"/>\n    <node id=\"n1\" x=\"100\" y=\"0\"/>\n    <node id=\"n2\" x=\"400\" y=\"300\"/>\n    <node id=\"n3\" x=\"400\" y=\"600\"/>\n";
+    let edges = format!(
+        "    <edge id=\"e0\" from=\"n0\" to=\"n1\" numLanes=\"2\" speed=\"33.33\"/>\n    <edge id=\"e1\" from=\"n1\" to=\"n2\" numLanes=\"2\" speed=\"33.33\" shape=\"{}\"/>\n    <edge id=\"e2\" from=\"n2\" to=\"n3\" numLanes=\"2\" speed=\"33.33\"/>\n",
+        arc.join(" ")
+    );
+    let net = netconvert(dir, "bend", nodes, &edges);
+    let mut routes = "<routes>\n    <route id=\"r\" edges=\"e1 e2\"/>\n".to_string();
+    for (id, pos, speed) in [("ego", 30.0, 18.0), ("slow", 75.0, 11.0)] {
+        routes += &format!(
+            "    <vType id=\"{id}_t\" length=\"4.5\" width=\"1.8\" desiredMaxSpeed=\"{speed}\" speedDev=\"0\" sigma=\"0\"/>\n    <vehicle id=\"{id}\" type=\"{id}_t\" route=\"r\" depart=\"0\" departLane=\"0\" departPos=\"{pos}\" departSpeed=\"{speed}\" insertionChecks=\"none\"/>\n"
+        );
+    }
+    (net, routes + "</routes>\n")
+}
