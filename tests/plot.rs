@@ -2,6 +2,11 @@
 //! made by the real `lcsim run`): every figure is written and holds the trace's data (the
 //! trajectory's polyline has one point per step, on the trace's x and y), bad input is a
 //! usage error, and the figure committed under docs/figures/ is what the command makes.
+//! Fig. 9 of several aggressiveness levels side by side; PNG output decoded and checked
+//! where the trajectory is drawn; and (SUMO) a run on a road that bends, whose corridor is
+//! drawn where the recorded road puts its (s, d).
+
+mod common;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -15,8 +20,12 @@ fn lcsim(args: &[&str]) -> std::process::Output {
 }
 
 fn run(dir: &Path, controller: &str) -> (PathBuf, Vec<Value>) {
-    let out = dir.join(controller);
-    let o = lcsim(&[
+    run_with(dir, controller, controller, &[])
+}
+
+fn run_with(dir: &Path, name: &str, controller: &str, extra: &[&str]) -> (PathBuf, Vec<Value>) {
+    let out = dir.join(name);
+    let mut args = vec![
         "run",
         "--scenario",
         "paper-medium",
@@ -30,7 +39,9 @@ fn run(dir: &Path, controller: &str) -> (PathBuf, Vec<Value>) {
         "free",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = lcsim(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let path = out.join("result.json");
     let result: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
@@ -225,4 +236,250 @@ fn plot_refuses_a_missing_or_malformed_result() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.json"));
     assert!(!out.join("fig8.svg").exists());
+}
+
+/// The linear map from data to pixels that draws `data` as `pixels` (x or y): (a, b) with
+/// pixel = a data + b, from the two extreme samples.
+fn linear_map(pixels: &[f64], data: &[f64]) -> (f64, f64) {
+    let lo = (0..data.len())
+        .min_by(|&i, &j| data[i].total_cmp(&data[j]))
+        .unwrap();
+    let hi = (0..data.len())
+        .max_by(|&i, &j| data[i].total_cmp(&data[j]))
+        .unwrap();
+    let a = (pixels[hi] - pixels[lo]) / (data[hi] - data[lo]);
+    (a, pixels[lo] - a * data[lo])
+}
+
+/// The trajectory's polyline in `svg` (one point per step on the trace's x, y) and the
+/// chart's maps (x, y) it gives.
+fn chart_maps(svg: &Path, xs: &[f64], ys: &[f64]) -> ((f64, f64), (f64, f64)) {
+    let traj = polylines(svg)
+        .into_iter()
+        .find(|p| {
+            p.len() == xs.len() && {
+                let px: Vec<f64> = p.iter().map(|q| q.0).collect();
+                let py: Vec<f64> = p.iter().map(|q| q.1).collect();
+                maps_linearly(&px, xs) && maps_linearly(&py, ys)
+            }
+        })
+        .expect("the trajectory");
+    let px: Vec<f64> = traj.iter().map(|q| q.0).collect();
+    let py: Vec<f64> = traj.iter().map(|q| q.1).collect();
+    (linear_map(&px, xs), linear_map(&py, ys))
+}
+
+#[test]
+fn fig9_draws_several_aggressiveness_levels_side_by_side_and_png_is_the_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let levels: Vec<(PathBuf, Vec<Value>)> = ["0.9", "0.1", "0.5"]
+        .iter()
+        .map(|rho| {
+            run_with(
+                dir.path(),
+                &format!("rho-{rho}"),
+                "cdt-apf-mpc",
+                &["--aggressiveness", rho],
+            )
+        })
+        .collect();
+    let out = dir.path().join("figures");
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        levels[0].0.to_str().unwrap(),
+        "--compare",
+        levels[1].0.to_str().unwrap(),
+        levels[2].0.to_str().unwrap(),
+        "--format",
+        "both",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Fig. 9 side by side: every run's flags over t and x and its speed, once each.
+    let fig = out.join("fig9-levels.svg");
+    let text = std::fs::read_to_string(&fig).unwrap();
+    let columns: Vec<usize> = [
+        "rho_e 0.10 (fixed)",
+        "rho_e 0.50 (fixed)",
+        "rho_e 0.90 (fixed)",
+    ]
+    .iter()
+    .map(|c| text.find(c).unwrap_or_else(|| panic!("{c}")))
+    .collect();
+    assert!(columns.windows(2).all(|w| w[0] < w[1]), "ordered by rho_e");
+    for (_, trace) in &levels {
+        let t = field(trace, |s| &s["t"]);
+        let x = field(trace, |s| &s["ego"]["x"]);
+        for (row, name) in ["lk_safety", "lc_safety", "lc_intention"]
+            .iter()
+            .enumerate()
+        {
+            let f: Vec<f64> = trace
+                .iter()
+                .map(|s| {
+                    row as f64
+                        + if s["decision"][name] == true {
+                            0.8
+                        } else {
+                            0.0
+                        }
+                })
+                .collect();
+            assert!(drawing(&fig, &t, &f) >= 1, "{name} over t");
+            assert!(drawing(&fig, &x, &f) >= 1, "{name} over x");
+        }
+        assert!(drawing(&fig, &t, &field(trace, |s| &s["ego"]["vx"])) >= 1);
+    }
+
+    // PNG: each figure's SVG rendered at twice its size, with its text and its data.
+    for name in ["replay", "fig8", "fig9", "decision", "fig10", "fig9-levels"] {
+        assert!(out.join(format!("{name}.svg")).exists(), "{name}.svg");
+        assert!(out.join(format!("{name}.png")).exists(), "{name}.png");
+    }
+    let png = std::fs::read(out.join("fig8.png")).unwrap();
+    let image = resvg::tiny_skia::Pixmap::decode_png(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (2000, 640));
+    let trace = &levels[0].1;
+    let (x, y) = (
+        field(trace, |s| &s["ego"]["x"]),
+        field(trace, |s| &s["ego"]["y"]),
+    );
+    let ((ax, bx), (ay, by)) = chart_maps(&out.join("fig8.svg"), &x, &y);
+    let pixel = |px: f64, py: f64| {
+        let p = image
+            .pixel((2.0 * px).round() as u32, (2.0 * py).round() as u32)
+            .unwrap()
+            .demultiply();
+        (p.red(), p.green(), p.blue())
+    };
+    // The trajectory's blue (31, 95, 191) under (nearly) every step's point.
+    let blue = |(r, g, b): (u8, u8, u8)| b > 150 && r < 110 && g < 150;
+    let on_line = x
+        .iter()
+        .zip(&y)
+        .filter(|(x, y)| {
+            let (px, py) = (ax * **x + bx, ay * **y + by);
+            (-2..=2).any(|dx| {
+                (-2..=2).any(|dy| blue(pixel(px + 0.5 * dx as f64, py + 0.5 * dy as f64)))
+            })
+        })
+        .count();
+    assert!(
+        on_line * 10 >= x.len() * 9,
+        "{on_line} of {} steps",
+        x.len()
+    );
+    // The background is white, and the title's text is drawn (dark pixels in its band).
+    assert_eq!(pixel(2.0, 2.0), (255, 255, 255));
+    let dark = (0..2000)
+        .flat_map(|px| (0..40).map(move |py| (px, py)))
+        .filter(|&(px, py)| {
+            let p = image.pixel(px, py).unwrap().demultiply();
+            p.red() < 100 && p.green() < 100 && p.blue() < 100
+        })
+        .count();
+    assert!(dark > 500, "the title's text: {dark} dark pixels");
+
+    // `--format png` writes no SVG.
+    let only = dir.path().join("png-only");
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        levels[0].0.to_str().unwrap(),
+        "--format",
+        "png",
+        "--out",
+        only.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(only.join("fig8.png").exists() && !only.join("fig8.svg").exists());
+}
+
+/// A SUMO run on a road that bends: Fig. 8 draws the corridor (recorded in the road frame)
+/// where the recorded road puts each (s, d), on the chart's own map (the trajectory's).
+#[cfg(feature = "sumo")]
+#[test]
+fn the_corridor_is_drawn_on_the_bend() {
+    let dir = tempfile::tempdir().unwrap();
+    let (net, routes) = common::bend_road(dir.path());
+    let (net_file, rou_file) = (dir.path().join("b.net.xml"), dir.path().join("b.rou.xml"));
+    std::fs::write(&net_file, net).unwrap();
+    std::fs::write(&rou_file, routes).unwrap();
+    let run_dir = dir.path().join("bend");
+    let o = lcsim(&[
+        "run",
+        "--net",
+        net_file.to_str().unwrap(),
+        "--routes",
+        rou_file.to_str().unwrap(),
+        "--ego",
+        "ego",
+        "--duration",
+        "16",
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let result_path = run_dir.join("result.json");
+    let text = std::fs::read_to_string(&result_path).unwrap();
+    let result: lcsim::record::RunResult = serde_json::from_str(&text).unwrap();
+    let road = result.road.as_ref().expect("the recorded road");
+    let out = dir.path().join("figures");
+    let o = lcsim(&[
+        "plot",
+        "--run",
+        result_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fig8 = out.join("fig8.svg");
+    let svg = std::fs::read_to_string(&fig8).unwrap();
+    // The step Fig. 8 shows, from its caption.
+    let t: f64 = svg
+        .split("corridor at t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("Fig. 8's instant");
+    let step = result
+        .trace
+        .iter()
+        .find(|s| (s.t - t).abs() < 0.006)
+        .unwrap();
+    let c = step
+        .corridor
+        .as_ref()
+        .expect("a corridor at Fig. 8's instant");
+    let x: Vec<f64> = result.trace.iter().map(|s| s.ego.state.x).collect();
+    let y: Vec<f64> = result.trace.iter().map(|s| s.ego.state.y).collect();
+    let ((ax, bx), (ay, by)) = chart_maps(&fig8, &x, &y);
+    let lines = polylines(&fig8);
+    for bound in [&c.upper, &c.lower] {
+        let expected: Vec<(f64, f64)> =
+            c.x.iter()
+                .zip(bound)
+                .map(|(&s, &d)| {
+                    let (q, _) = road.reference.to_network(s, d);
+                    (ax * q[0] + bx, ay * q[1] + by)
+                })
+                .collect();
+        let drawn = lines.iter().find(|p| {
+            p.len() == expected.len()
+                && p.iter()
+                    .zip(&expected)
+                    .all(|(a, b)| (a.0 - b.0).abs() <= 1.5 && (a.1 - b.1).abs() <= 1.5)
+        });
+        assert!(drawn.is_some(), "a corridor boundary at {expected:?}");
+        // Not where (s, d) taken as (x, y) would be.
+        let straight =
+            c.x.iter()
+                .zip(bound)
+                .map(|(&s, &d)| (ax * s + bx, ay * d + by));
+        assert!(straight
+            .zip(&expected)
+            .any(|(a, b)| (a.0 - b.0).abs() > 5.0 || (a.1 - b.1).abs() > 5.0));
+    }
 }

@@ -1,14 +1,15 @@
-//! `lcsim plot`: the paper's figures of a run (and of two runs compared) as SVG files,
-//! drawn with `plotters` from a `result.json` ([`crate::record::RunResult`]). The same
-//! figures as the web page: replay snapshots, Fig. 8 (trajectory, vehicles, corridor),
-//! Fig. 9 (flags over time and x, speed), the decision quantities, Fig. 10 (two runs).
+//! `lcsim plot`: the paper's figures of a run (and of runs compared) as SVG and PNG files,
+//! drawn with `plotters` from a `result.json` ([`crate::record::RunResult`]); a PNG is its
+//! SVG rendered by `resvg` with a system font. The same figures as the web page: replay
+//! snapshots, Fig. 8 (trajectory, vehicles, corridor), Fig. 9 (flags over time and x,
+//! speed; several runs side by side), the decision quantities, Fig. 10 (two runs).
 //!
 //! I/O (reads and writes files), so it sits above `record`; it uses only `record` and
 //! `params`.
 
 use crate::params::Network;
 use crate::record::series::field_value;
-use crate::record::{CorridorSample, RunResult, TraceStep};
+use crate::record::{corridor_in_network, NetworkCorridor, RunResult, TraceStep};
 use crate::road::RoadLayout;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -185,6 +186,14 @@ impl PlotRun {
 
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// The SVG drawing area of a figure of `size` pixels, drawn into `buf`.
+fn canvas(
+    buf: &mut String,
+    size: (u32, u32),
+) -> DrawingArea<SVGBackend<'_>, plotters::coord::Shift> {
+    SVGBackend::with_string(buf, size).into_drawing_area()
+}
+
 fn out_err(e: impl std::fmt::Display) -> PlotError {
     PlotError::Output(e.to_string())
 }
@@ -303,9 +312,27 @@ fn lane_y_range(lanes: &[DrawnLane]) -> (f64, f64) {
     (lo - 0.5, hi + 0.5)
 }
 
+/// The corridor of `step` where the road and the vehicles are drawn: converted with the
+/// run's recorded road, or (a result without one) the road frame taken as its own, as on
+/// the built-in straight roads (s = x, d = y).
+pub fn drawn_corridor(run: &PlotRun, step: &TraceStep) -> Option<NetworkCorridor> {
+    let c = step.corridor.as_ref()?;
+    Some(match &run.result.road {
+        Some(road) => corridor_in_network(c, road),
+        None => {
+            let side = |b: &[f64]| c.x.iter().zip(b).map(|(&s, &d)| [s, d]).collect();
+            NetworkCorridor {
+                lower: side(&c.lower),
+                upper: side(&c.upper),
+            }
+        }
+    })
+}
+
 /// The road, the corridor and triangles of `step`, and every vehicle at `step`.
 fn scene(
     c: &mut Chart<'_, '_>,
+    run: &PlotRun,
     lanes: &[DrawnLane],
     step: &TraceStep,
     triangles: &[[(f64, f64); 3]],
@@ -326,26 +353,20 @@ fn scene(
         )))
         .map_err(out_err)?;
     }
-    if let Some(CorridorSample { x, lower, upper }) = &step.corridor {
-        let mut area: Vec<(f64, f64)> = x.iter().copied().zip(upper.iter().copied()).collect();
-        area.extend(x.iter().copied().zip(lower.iter().copied()).rev());
+    if let Some(NetworkCorridor { lower, upper }) = drawn_corridor(run, step) {
+        let xy = |p: &[f64; 2]| (p[0], p[1]);
+        let mut area: Vec<(f64, f64)> = upper.iter().map(xy).collect();
+        area.extend(lower.iter().rev().map(xy));
         c.draw_series(std::iter::once(Polygon::new(area, GREEN.mix(0.18))))
             .map_err(out_err)?;
         line(
             c,
             "corridor boundary",
-            x.iter()
-                .copied()
-                .zip(upper.iter().copied())
-                .map(Some)
-                .collect(),
+            upper.iter().map(|p| Some(xy(p))).collect(),
             GREEN,
         )?;
-        c.draw_series(LineSeries::new(
-            x.iter().copied().zip(lower.iter().copied()),
-            GREEN.stroke_width(2),
-        ))
-        .map_err(out_err)?;
+        c.draw_series(LineSeries::new(lower.iter().map(xy), GREEN.stroke_width(2)))
+            .map_err(out_err)?;
     }
     for o in &step.others {
         c.draw_series(std::iter::once(Polygon::new(
@@ -366,11 +387,11 @@ fn scene(
 const WIDTH: u32 = 1000;
 
 /// Replay snapshots at [`PlotRun::instants`]: the road, the vehicles, the corridor.
-pub fn replay_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
+pub fn replay_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
     let trace = &run.result.trace;
     let instants = run.instants();
     let panel_h = 190;
-    let root = SVGBackend::new(path, (WIDTH, panel_h * instants.len() as u32)).into_drawing_area();
+    let root = canvas(buf, (WIDTH, panel_h * instants.len() as u32));
     root.fill(&WHITE).map_err(out_err)?;
     for (area, &i) in root.split_evenly((instants.len(), 1)).iter().zip(&instants) {
         let step = &trace[i];
@@ -389,7 +410,7 @@ pub fn replay_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
             "y (m)",
         )?;
         let tri = run.triangles.get(i).map(Vec::as_slice).unwrap_or(&[]);
-        scene(&mut c, &lanes, step, tri, plot_h / (y.1 - y.0))?;
+        scene(&mut c, run, &lanes, step, tri, plot_h / (y.1 - y.0))?;
     }
     root.present().map_err(out_err)
 }
@@ -397,7 +418,7 @@ pub fn replay_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
 /// Fig. 8: the road over the whole run, the ego's trajectory (one point per step), the
 /// vehicles, the corridor and its boundary (and the triangles when the trace has them) at
 /// step `at`.
-pub fn fig8_svg(run: &PlotRun, at: usize, path: &Path) -> Result<(), PlotError> {
+pub fn fig8_svg(run: &PlotRun, at: usize, buf: &mut String) -> Result<(), PlotError> {
     let trace = &run.result.trace;
     let step = &trace[at.min(trace.len() - 1)];
     let traj = pairs(trace, "x", "y");
@@ -411,7 +432,7 @@ pub fn fig8_svg(run: &PlotRun, at: usize, path: &Path) -> Result<(), PlotError> 
     let lanes = run.lanes(x);
     let y = lane_y_range(&lanes);
     let h = 320;
-    let root = SVGBackend::new(path, (WIDTH, h)).into_drawing_area();
+    let root = canvas(buf, (WIDTH, h));
     root.fill(&WHITE).map_err(out_err)?;
     let mut c = chart(
         &root,
@@ -425,7 +446,14 @@ pub fn fig8_svg(run: &PlotRun, at: usize, path: &Path) -> Result<(), PlotError> 
         "y (m)",
     )?;
     let tri = run.triangles.get(at).map(Vec::as_slice).unwrap_or(&[]);
-    scene(&mut c, &lanes, step, tri, (h - 80) as f64 / (y.1 - y.0))?;
+    scene(
+        &mut c,
+        run,
+        &lanes,
+        step,
+        tri,
+        (h - 80) as f64 / (y.1 - y.0),
+    )?;
     line(&mut c, "ego trajectory", traj, BLUE)?;
     legend(&mut c)?;
     root.present().map_err(out_err)
@@ -434,21 +462,79 @@ pub fn fig8_svg(run: &PlotRun, at: usize, path: &Path) -> Result<(), PlotError> 
 /// Fig. 9: LC_intention, LC_safety and LK_safety over time and over x (each flag offset
 /// by its row), and the ego's speed against the target speed (the preceding car's: the
 /// trace has no separate target).
-pub fn fig9_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
-    let trace = &run.result.trace;
-    let root = SVGBackend::new(path, (WIDTH, 3 * 260)).into_drawing_area();
+pub fn fig9_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
+    let root = canvas(buf, (WIDTH, 3 * 260));
     root.fill(&WHITE).map_err(out_err)?;
     let areas = root.split_evenly((3, 1));
+    fig9_panels(&[run], 0, &areas, "Fig. 9: ", true)?;
+    root.present().map_err(out_err)
+}
+
+/// Fig. 9 of several runs side by side, one column per run ordered by rho_e (the fixed
+/// value, else the estimated one), on shared axes: the flags over t, over x, the speed.
+pub fn fig9_levels_svg(runs: &[&PlotRun], buf: &mut String) -> Result<(), PlotError> {
+    let mut runs = runs.to_vec();
+    runs.sort_by(|a, b| {
+        rho_of(a)
+            .unwrap_or(f64::INFINITY)
+            .total_cmp(&rho_of(b).unwrap_or(f64::INFINITY))
+    });
+    let col_w = 520;
+    let root = canvas(buf, (col_w * runs.len() as u32, 3 * 240 + 30));
+    root.fill(&WHITE).map_err(out_err)?;
+    let (title, body) = root.split_vertically(30);
+    title
+        .titled(
+            "Fig. 9 side by side: LK_safety (0), LC_safety (1), LC_intention (2); speed",
+            ("sans-serif", 16),
+        )
+        .map_err(out_err)?;
+    let columns = body.split_evenly((1, runs.len()));
+    let cells: Vec<_> = columns.iter().map(|c| c.split_evenly((3, 1))).collect();
+    for (k, run) in runs.iter().enumerate() {
+        let rho = rho_of(run).map_or("-".to_string(), |r| format!("{r:.2}"));
+        let how = if run.result.fixed_rho_e.is_some() {
+            "fixed"
+        } else {
+            "estimated"
+        };
+        let label = format!("rho_e {rho} ({how}), {}: ", run.result.controller);
+        fig9_panels(&runs, k, &cells[k], &label, false)?;
+    }
+    root.present().map_err(out_err)
+}
+
+/// A run's rho_e: fixed, else estimated.
+fn rho_of(run: &PlotRun) -> Option<f64> {
+    run.result.fixed_rho_e.or(run.result.summary.rho_e)
+}
+
+/// Fig. 9's three panels (flags over t, over x, speed) of `runs[k]` in `areas`, on axes
+/// shared by all `runs`; `wide`: the single figure's long captions.
+fn fig9_panels(
+    runs: &[&PlotRun],
+    k: usize,
+    areas: &[DrawingArea<SVGBackend<'_>, plotters::coord::Shift>],
+    caption: &str,
+    wide: bool,
+) -> Result<(), PlotError> {
+    let trace = &runs[k].result.trace;
+    let all = |name: &'static str| {
+        runs.iter().flat_map(move |r| {
+            r.result
+                .trace
+                .iter()
+                .filter_map(move |s| field_value(s, name))
+        })
+    };
     for (area, (axis, desc)) in areas.iter().zip([("t", "t (s)"), ("x", "x (m)")]) {
-        let xr = extent(trace.iter().filter_map(|s| field_value(s, axis)), 0.0);
-        let mut c = chart(
-            area,
-            &format!("Fig. 9: LK_safety (0), LC_safety (1), LC_intention (2) over {axis}"),
-            xr,
-            (-0.2, 3.4),
-            desc,
-            "flag + row",
-        )?;
+        let xr = extent(all(axis), 0.0);
+        let title = if wide {
+            format!("{caption}LK_safety (0), LC_safety (1), LC_intention (2) over {axis}")
+        } else {
+            format!("{caption}flags over {axis}")
+        };
+        let mut c = chart(area, &title, xr, (-0.2, 3.4), desc, "flag + row")?;
         for (row, (name, color)) in [
             ("lk_safety", GREEN),
             ("lc_safety", ORANGE),
@@ -467,18 +553,23 @@ pub fn fig9_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
     }
     let speed = pairs(trace, "t", "vx");
     let target = pairs(trace, "t", "v_preceding");
+    let title = if wide {
+        format!("{caption}the ego's speed against the target speed (the preceding car's)")
+    } else {
+        format!("{caption}speed")
+    };
     let mut c = chart(
         &areas[2],
-        "Fig. 9: the ego's speed against the target speed (the preceding car's)",
-        extent(speed.iter().flatten().map(|p| p.0), 0.0),
-        extent(speed.iter().chain(&target).flatten().map(|p| p.1), 0.05),
+        &title,
+        extent(all("t"), 0.0),
+        extent(all("vx").chain(all("v_preceding")), 0.05),
         "t (s)",
         "m/s",
     )?;
     line(&mut c, "ego v_x", speed, BLUE)?;
     line(&mut c, "target (preceding car)", target, ORANGE)?;
     legend(&mut c)?;
-    root.present().map_err(out_err)
+    Ok(())
 }
 
 /// One panel of the decision figure: caption, unit, and the series (name, colour).
@@ -490,9 +581,9 @@ type Panel = (
 
 /// The decision quantities: U against U_B and U_C; G_l and G_f against the real gaps;
 /// P(LC).
-pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
+pub fn decision_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
     let trace = &run.result.trace;
-    let root = SVGBackend::new(path, (WIDTH, 3 * 250)).into_drawing_area();
+    let root = canvas(buf, (WIDTH, 3 * 250));
     root.fill(&WHITE).map_err(out_err)?;
     let areas = root.split_evenly((3, 1));
     let t = extent(trace.iter().map(|s| s.t), 0.0);
@@ -533,8 +624,8 @@ pub fn decision_svg(run: &PlotRun, path: &Path) -> Result<(), PlotError> {
 
 /// Fig. 10: two runs' trajectories y(x) and yaw rates r(t). The repulsive force along
 /// the path is not in the trace, so it is not drawn.
-pub fn fig10_svg(a: &PlotRun, b: &PlotRun, path: &Path) -> Result<(), PlotError> {
-    let root = SVGBackend::new(path, (WIDTH, 2 * 280)).into_drawing_area();
+pub fn fig10_svg(a: &PlotRun, b: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
+    let root = canvas(buf, (WIDTH, 2 * 280));
     root.fill(&WHITE).map_err(out_err)?;
     let areas = root.split_evenly((2, 1));
     let label =
@@ -560,33 +651,131 @@ pub fn fig10_svg(a: &PlotRun, b: &PlotRun, path: &Path) -> Result<(), PlotError>
     root.present().map_err(out_err)
 }
 
-/// Every figure of `run` (and Fig. 10 against `compare`) into `out`; returns the files.
+/// What `lcsim plot` writes of each figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ImageFormat {
+    /// SVG only.
+    #[default]
+    Svg,
+    /// PNG only (the SVG rendered at [`PNG_SCALE`] times its size).
+    Png,
+    /// Both.
+    Both,
+}
+
+/// PNG pixels per SVG pixel: 2000 px wide figures, sharp enough for a paper or a CI page.
+pub const PNG_SCALE: f32 = 2.0;
+
+/// The fonts a PNG's text is drawn with: the system's (fontconfig's directories), with
+/// DejaVu Sans (Debian: `fonts-dejavu-core`) first for plotters' `sans-serif`. An error
+/// when no sans-serif face is found, rather than a PNG without its text.
+pub fn png_fonts() -> Result<std::sync::Arc<resvg::usvg::fontdb::Database>, PlotError> {
+    use resvg::usvg::fontdb::{Database, Family, Query};
+    let mut db = Database::new();
+    db.load_system_fonts();
+    db.set_sans_serif_family("DejaVu Sans");
+    let query = Query {
+        families: &[Family::SansSerif],
+        ..Query::default()
+    };
+    if db.query(&query).is_none() {
+        // Not DejaVu: any face will do.
+        let any = db
+            .faces()
+            .next()
+            .map(|f| f.families.first().map(|n| n.0.clone()));
+        match any.flatten() {
+            Some(family) => db.set_sans_serif_family(family),
+            None => {
+                return Err(PlotError::Output(
+                    "PNG output needs a font and none was found (on Debian: apt-get install \
+                     fonts-dejavu-core); SVG output does not"
+                        .into(),
+                ))
+            }
+        }
+    }
+    Ok(std::sync::Arc::new(db))
+}
+
+/// `svg` rendered as PNG at [`PNG_SCALE`], on white, its text in `fonts`.
+pub fn svg_to_png(
+    svg: &str,
+    fonts: &std::sync::Arc<resvg::usvg::fontdb::Database>,
+) -> Result<Vec<u8>, PlotError> {
+    use resvg::{tiny_skia, usvg};
+    let options = usvg::Options {
+        fontdb: fonts.clone(),
+        font_family: "DejaVu Sans".into(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &options).map_err(out_err)?;
+    let size = tree.size();
+    let (w, h) = (
+        (size.width() * PNG_SCALE).ceil() as u32,
+        (size.height() * PNG_SCALE).ceil() as u32,
+    );
+    let mut pixmap = tiny_skia::Pixmap::new(w, h)
+        .ok_or_else(|| PlotError::Output(format!("cannot make a {w}x{h} image")))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(PNG_SCALE, PNG_SCALE),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.encode_png().map_err(out_err)
+}
+
+/// Every figure of `run` into `out`, in `format`; returns the files. With `compare`:
+/// Fig. 10 of `run` against the first of them, and `fig9-levels` (Fig. 9 of `run` and
+/// every one of them side by side, by rho_e).
 pub fn write_figures(
     run: &PlotRun,
-    compare: Option<&PlotRun>,
+    compare: &[PlotRun],
     out: &Path,
+    format: ImageFormat,
 ) -> Result<Vec<PathBuf>, PlotError> {
     std::fs::create_dir_all(out)
         .map_err(|e| PlotError::Output(format!("cannot create {}: {e}", out.display())))?;
-    let file = |name: &str| out.join(name);
+    let fonts = match format {
+        ImageFormat::Svg => None,
+        ImageFormat::Png | ImageFormat::Both => Some(png_fonts()?),
+    };
     let mut written = Vec::new();
-    replay_svg(run, &file("replay.svg"))?;
-    written.push(file("replay.svg"));
+    let mut save = |name: &str, svg: String| -> Result<(), PlotError> {
+        let mut write = |ext: &str, bytes: &[u8]| {
+            let path = out.join(format!("{name}.{ext}"));
+            std::fs::write(&path, bytes)
+                .map_err(|e| PlotError::Output(format!("cannot write {}: {e}", path.display())))?;
+            written.push(path);
+            Ok::<(), PlotError>(())
+        };
+        if format != ImageFormat::Png {
+            write("svg", svg.as_bytes())?;
+        }
+        if let Some(fonts) = &fonts {
+            write("png", &svg_to_png(&svg, fonts)?)?;
+        }
+        Ok(())
+    };
+    let draw = |f: &dyn Fn(&mut String) -> Result<(), PlotError>| {
+        let mut buf = String::new();
+        f(&mut buf).map(|()| buf)
+    };
+    save("replay", draw(&|b| replay_svg(run, b))?)?;
     // Fig. 8 at the intention (the paper's instant), else mid-run.
     let at = run
         .instants()
         .get(1)
         .copied()
         .unwrap_or(run.result.trace.len() / 2);
-    fig8_svg(run, at, &file("fig8.svg"))?;
-    written.push(file("fig8.svg"));
-    fig9_svg(run, &file("fig9.svg"))?;
-    written.push(file("fig9.svg"));
-    decision_svg(run, &file("decision.svg"))?;
-    written.push(file("decision.svg"));
-    if let Some(other) = compare {
-        fig10_svg(run, other, &file("fig10.svg"))?;
-        written.push(file("fig10.svg"));
+    save("fig8", draw(&|b| fig8_svg(run, at, b))?)?;
+    save("fig9", draw(&|b| fig9_svg(run, b))?)?;
+    save("decision", draw(&|b| decision_svg(run, b))?)?;
+    if let Some(other) = compare.first() {
+        save("fig10", draw(&|b| fig10_svg(run, other, b))?)?;
+        let all: Vec<&PlotRun> = std::iter::once(run).chain(compare).collect();
+        save("fig9-levels", draw(&|b| fig9_levels_svg(&all, b))?)?;
     }
     Ok(written)
 }
