@@ -2,13 +2,15 @@
 # depends on `web-test-deps`).
 #
 # - Debian's `chromium` (installed only when missing), the browser tests/web_page.rs drives;
+# - Debian's `fonts-dejavu-core`, the font `lcsim plot --format png` draws text with
+#   (tests/plot.rs checks a PNG's text);
 # - pinned Playwright for Python in the same venv as SUMO, driving that system browser
 #   (`executable_path`); Playwright's own browser downloads are never used.
 # Idempotent: a stamp file makes a second `make setup` take well under a second.
 
 PLAYWRIGHT_VERSION := 1.65.2
 PLAYWRIGHT_STAMP := $(VENV)/.lcsim-playwright-$(PLAYWRIGHT_VERSION).stamp
-WEB_DEBS := chromium
+WEB_DEBS := chromium fonts-dejavu-core
 
 .PHONY: web-test-deps web-debs
 
@@ -20,7 +22,7 @@ web-debs:
 		dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
-		echo "web.mk: installing$$missing (the browser of tests/web_page.rs)"; \
+		echo "web.mk: installing$$missing (the browser of tests/web_page.rs, the font of PNG figures)"; \
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 

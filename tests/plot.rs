@@ -332,6 +332,18 @@ fn fig9_draws_several_aggressiveness_levels_side_by_side_and_png_is_the_figure()
         }
         assert!(drawing(&fig, &t, &field(trace, |s| &s["ego"]["vx"])) >= 1);
     }
+    // The figure under docs/ is this one (LCSIM_BLESS=1 rewrites it).
+    let committed =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/fig9-levels-paper-medium.svg");
+    if std::env::var_os("LCSIM_BLESS").is_some() {
+        std::fs::write(&committed, &text).unwrap();
+    }
+    assert_eq!(
+        std::fs::read_to_string(&committed).unwrap_or_default(),
+        text,
+        "{} is not what `lcsim plot` makes of paper-medium at rho_e 0.1, 0.5, 0.9 (kinematic); rerun with LCSIM_BLESS=1",
+        committed.display()
+    );
 
     // PNG: each figure's SVG rendered at twice its size, with its text and its data.
     for name in ["replay", "fig8", "fig9", "decision", "fig10", "fig9-levels"] {
