@@ -72,10 +72,7 @@ def launch(page, controller):
     run_id = page.text_content("#live-id")
     # The run view opens by itself once the run has succeeded.
     page.wait_for_function(
-        f"document.getElementById('run-id').textContent === {json.dumps(run_id)}"
-        " && document.querySelector('#fig-8 g[data-kind=trajectory]') !== null",
-        timeout=WAIT_MS,
-    )
+        f"document.getElementById('run').dataset.loaded === {json.dumps(run_id)}", timeout=WAIT_MS)
     return run_id, status
 
 
@@ -171,9 +168,7 @@ def main():
         page.click("#runs-refresh")
         page.click(f"#run-list li[data-id='{BEND}']")
         page.wait_for_function(
-            f"document.getElementById('run-id').textContent === {json.dumps(BEND)}"
-            " && document.querySelector('#fig-8 g[data-kind=trajectory]') !== null",
-            timeout=WAIT_MS)
+            f"document.getElementById('run').dataset.loaded === {json.dumps(BEND)}", timeout=WAIT_MS)
         page.eval_on_selector(
             "#slider", f"e => {{ e.value = {int(BEND_STEP)}; e.dispatchEvent(new Event('input')); }}")
         page.wait_for_function(

@@ -486,6 +486,8 @@ async function openRun(id) {
   stopPlay();
   $("run").hidden = false;
   $("run-id").textContent = id;
+  // Which run the figures show, once they are drawn (until then, the previous run's).
+  $("run").dataset.loaded = "";
   if (view.status !== "succeeded") {
     state.run = null;
     for (const s of document.querySelectorAll("#run svg")) clear(s);
@@ -516,6 +518,7 @@ async function openRun(id) {
   slider.value = intention !== undefined ? intention : 0;
   drawSeriesFigures();
   await showInstant(+slider.value);
+  if (state.run && state.run.view.id === id) $("run").dataset.loaded = id;
 }
 
 function timeOf(index) {
