@@ -14,6 +14,8 @@ pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use report::{ControllerReport, SeedReport, SeedRun, Spread};
 pub use result::RunResult;
-pub use series::{downsample_indices, field_value, SERIES_FIELDS};
+pub use series::{
+    corridor_in_network, downsample_indices, field_value, NetworkCorridor, SERIES_FIELDS,
+};
 pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};
