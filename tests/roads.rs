@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{pool, python_json, spec, venv_python};
+use common::{fcd_ego_overlaps, pool, spec, venv_python};
 use lcsim::decision::{Decision, TargetReason};
 use lcsim::motion::ControllerKind;
 use lcsim::params::{PaperCase, Params};
@@ -98,62 +98,14 @@ fn routes(edges: &str, vehicles: &[(&str, usize, f64, f64)]) -> String {
     out + "</routes>\n"
 }
 
-/// Reads SUMO's FCD output with sumolib and checks, at every timestep, that the ego's
-/// rectangle (front bumper, navigational angle, 4.5 m x 1.8 m as every vType here) overlaps
-/// no other vehicle's: a separating-axis test written here, not lcsim's.
+/// SUMO's FCD output shows the ego overlapping no one, and SUMO reported no collision.
 fn assert_no_collision_in_fcd(r: &SumoOutcome) {
     let fcd = r.fcd_path.clone().expect("FCD output on");
-    let script = r#"
-import json, sys
-import sumolib
-out = []
-for ts in sumolib.xml.parse(sys.argv[1], "timestep"):
-    if ts.hasChild("vehicle"):
-        out.append([float(ts.time), [[v.id, float(v.x), float(v.y), float(v.angle)] for v in ts.vehicle]])
-print(json.dumps(out))
-"#;
-    /// (time, [(id, x, y, angle)]) per FCD timestep.
-    type FcdStep = (f64, Vec<(String, f64, f64, f64)>);
-    let steps: Vec<FcdStep> = python_json(script, [&fcd]);
-    assert!(!steps.is_empty());
-    let corners = |x: f64, y: f64, angle: f64| -> [[f64; 2]; 4] {
-        let yaw = (90.0 - angle).to_radians();
-        let (c, s) = (yaw.cos(), yaw.sin());
-        let (cx, cy) = (x - 2.25 * c, y - 2.25 * s);
-        [(2.25, 0.9), (-2.25, 0.9), (-2.25, -0.9), (2.25, -0.9)]
-            .map(|(a, b)| [cx + a * c - b * s, cy + a * s + b * c])
-    };
-    let separated = |p: &[[f64; 2]; 4], q: &[[f64; 2]; 4]| {
-        [p, q].iter().any(|poly| {
-            (0..4).any(|i| {
-                let (a, b) = (poly[i], poly[(i + 1) % 4]);
-                let axis = [b[1] - a[1], a[0] - b[0]];
-                let proj = |r: &[[f64; 2]; 4]| {
-                    r.iter()
-                        .map(|v| v[0] * axis[0] + v[1] * axis[1])
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
-                            (lo.min(d), hi.max(d))
-                        })
-                };
-                let (p0, p1) = proj(p);
-                let (q0, q1) = proj(q);
-                p1 <= q0 || q1 <= p0
-            })
-        })
-    };
-    for (t, vehicles) in &steps {
-        let Some(ego) = vehicles.iter().find(|v| v.0 == "ego") else {
-            continue;
-        };
-        let e = corners(ego.1, ego.2, ego.3);
-        for v in vehicles.iter().filter(|v| v.0 != "ego") {
-            assert!(
-                separated(&e, &corners(v.1, v.2, v.3)),
-                "t = {t}: the ego overlaps {} in SUMO's FCD",
-                v.0
-            );
-        }
-    }
+    let overlaps = fcd_ego_overlaps(&fcd, "ego", 4.5, 1.8);
+    assert!(
+        overlaps.is_empty(),
+        "the ego overlaps in SUMO's FCD: {overlaps:?}"
+    );
     assert_eq!(r.outcome.collisions.len(), 0, "SUMO reported collisions");
 }
 

@@ -33,6 +33,10 @@ pub struct ReportArgs {
     /// Write report.json and report.md into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Keep every run's directory (result.json, SUMO's files and fcd.xml) under
+    /// DIR/runs/CONTROLLER/seed-N, e.g. to check them with other tools.
+    #[arg(long)]
+    pub keep_runs: bool,
 }
 
 /// A range of seeds.
@@ -55,7 +59,11 @@ fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
         return Err(bad());
     };
     let (a, b): (u64, u64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
-    let end = if inclusive { b.checked_add(1).ok_or_else(bad)? } else { b };
+    let end = if inclusive {
+        b.checked_add(1).ok_or_else(bad)?
+    } else {
+        b
+    };
     if end <= a {
         return Err(bad());
     }
@@ -101,9 +109,19 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-    let mut config = PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
+    let kept = args.out.join("runs");
+    let run_root = if args.keep_runs {
+        std::fs::create_dir_all(&kept)
+            .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", kept.display())))?;
+        kept.canonicalize()
+            .map_err(|e| CliError::Internal(e.to_string()))?
+    } else {
+        scratch.path().to_path_buf()
+    };
+    let mut config =
+        PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
     config.size = args.workers;
-    config.write_dir = Some(scratch.path().to_path_buf());
+    config.write_dir = Some(run_root.clone());
     let pool = Pool::new(config);
 
     let next = AtomicUsize::new(0);
@@ -119,10 +137,24 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
                 let Some((seed, controller, run)) = jobs.get(i) else {
                     break;
                 };
-                let dir = scratch.path().join(format!("{i}"));
+                let dir = if args.keep_runs {
+                    run_root
+                        .join(controller.name())
+                        .join(format!("seed-{seed}"))
+                } else {
+                    run_root.join(format!("{i}"))
+                };
                 let t0 = Instant::now();
                 let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
-                let _ = std::fs::remove_dir_all(&dir);
+                if args.keep_runs {
+                    if let Ok(o) = &outcome {
+                        if let Ok(text) = serde_json::to_vec(&o.result) {
+                            let _ = std::fs::write(dir.join("result.json"), text);
+                        }
+                    }
+                } else {
+                    let _ = std::fs::remove_dir_all(&dir);
+                }
                 let (summary, error) = match outcome {
                     Ok(o) => (Some(o.result.summary), None),
                     Err(e) => (None, Some(e.to_string())),
@@ -138,10 +170,16 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
                 let elapsed = started.elapsed().as_secs_f64();
                 let eta = elapsed / n as f64 * (jobs.len() - n) as f64;
                 if show {
-                    eprint!("\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ", jobs.len());
+                    eprint!(
+                        "\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ",
+                        jobs.len()
+                    );
                     let _ = std::io::stderr().flush();
                 } else if n % 50 == 0 || n == jobs.len() {
-                    eprintln!("  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left", jobs.len());
+                    eprintln!(
+                        "  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left",
+                        jobs.len()
+                    );
                 }
             });
         }
@@ -152,7 +190,11 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     let wall = started.elapsed().as_secs_f64();
     let mut runs = results.into_inner().expect("no panics hold it");
     runs.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
-    let names: Vec<String> = args.controllers.iter().map(|c| c.name().to_string()).collect();
+    let names: Vec<String> = args
+        .controllers
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
     let report = SeedReport::new(seeds, args.duration_s, &names, runs);
 
     let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;

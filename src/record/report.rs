@@ -131,7 +131,12 @@ pub struct SeedReport {
 
 impl SeedReport {
     /// Aggregate `runs` (of `controllers`, in that order).
-    pub fn new(seeds: Vec<u64>, duration_s: f64, controllers: &[String], runs: Vec<SeedRun>) -> Self {
+    pub fn new(
+        seeds: Vec<u64>,
+        duration_s: f64,
+        controllers: &[String],
+        runs: Vec<SeedRun>,
+    ) -> Self {
         let controllers = controllers
             .iter()
             .map(|c| ControllerReport::of(c, runs.iter().filter(|r| &r.controller == c)))
@@ -155,49 +160,125 @@ impl SeedReport {
             self.seeds.len(),
             self.duration_s
         );
-        let names: Vec<&str> = self.controllers.iter().map(|c| c.controller.as_str()).collect();
+        let names: Vec<&str> = self
+            .controllers
+            .iter()
+            .map(|c| c.controller.as_str())
+            .collect();
         let _ = writeln!(out, "| measure | {} |", names.join(" | "));
         let _ = writeln!(out, "| --- |{}", " --- |".repeat(names.len()));
         let row = |out: &mut String, label: &str, f: &dyn Fn(&ControllerReport) -> String| {
             let cells: Vec<String> = self.controllers.iter().map(f).collect();
             let _ = writeln!(out, "| {label} | {} |", cells.join(" | "));
         };
-        let num = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
-        row(&mut out, "runs (failed)", &|c| format!("{} ({})", c.runs, c.failed));
-        row(&mut out, "runs with a collision", &|c| c.runs_with_collision.to_string());
-        row(&mut out, "lane changes (completed / aborted / cancelled / unfinished)", &|c| {
-            format!("{} ({} / {} / {} / {})", c.lane_changes, c.completed, c.aborted, c.cancelled, c.unfinished)
+        let num =
+            |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+        row(&mut out, "runs (failed)", &|c| {
+            format!("{} ({})", c.runs, c.failed)
         });
-        row(&mut out, "into a slower lane", &|c| c.into_slower_lane.to_string());
-        row(&mut out, "peak lateral acceleration per run, p50 / p95 / max (m/s^2)", &|c| {
-            let s = &c.run_peak_lateral_accel;
-            format!("{} / {} / {}", num(s.p50, 2), num(s.p95, 2), num(s.max, 2))
+        row(&mut out, "runs with a collision", &|c| {
+            c.runs_with_collision.to_string()
         });
-        let spread = |label: &str, f: fn(&ControllerReport) -> &Spread, digits: usize, low: bool| {
-            (label.to_string(), f, digits, low)
-        };
+        row(
+            &mut out,
+            "lane changes (completed / aborted / cancelled / unfinished)",
+            &|c| {
+                format!(
+                    "{} ({} / {} / {} / {})",
+                    c.lane_changes, c.completed, c.aborted, c.cancelled, c.unfinished
+                )
+            },
+        );
+        row(&mut out, "into a slower lane", &|c| {
+            c.into_slower_lane.to_string()
+        });
+        row(
+            &mut out,
+            "peak lateral acceleration per run, p50 / p95 / max (m/s^2)",
+            &|c| {
+                let s = &c.run_peak_lateral_accel;
+                format!("{} / {} / {}", num(s.p50, 2), num(s.p95, 2), num(s.max, 2))
+            },
+        );
+        let spread = |label: &str,
+                      f: fn(&ControllerReport) -> &Spread,
+                      digits: usize,
+                      low: bool| { (label.to_string(), f, digits, low) };
         for (label, f, digits, low) in [
-            spread("per lane change: peak lateral acceleration, p50 / p95 / max (m/s^2)", |c| &c.peak_lateral_accel, 2, false),
-            spread("per lane change: peak lateral jerk, p50 / p95 / max (m/s^3)", |c| &c.peak_lateral_jerk, 1, false),
-            spread("per lane change: peak yaw rate, p50 / p95 / max (rad/s)", |c| &c.peak_yaw_rate, 3, false),
-            spread("per lane change: duration, p50 / p95 / max (s)", |c| &c.duration_s, 2, false),
-            spread("per lane change: induced braking, p50 / p95 / max (m/s^2)", |c| &c.induced_braking, 2, false),
-            spread("per lane change: min TTC, min / p5 / p50 (s)", |c| &c.min_ttc_s, 2, true),
-            spread("per lane change: min time headway, min / p5 / p50 (s)", |c| &c.min_time_headway_s, 2, true),
+            spread(
+                "per lane change: peak lateral acceleration, p50 / p95 / max (m/s^2)",
+                |c| &c.peak_lateral_accel,
+                2,
+                false,
+            ),
+            spread(
+                "per lane change: peak lateral jerk, p50 / p95 / max (m/s^3)",
+                |c| &c.peak_lateral_jerk,
+                1,
+                false,
+            ),
+            spread(
+                "per lane change: peak yaw rate, p50 / p95 / max (rad/s)",
+                |c| &c.peak_yaw_rate,
+                3,
+                false,
+            ),
+            spread(
+                "per lane change: duration, p50 / p95 / max (s)",
+                |c| &c.duration_s,
+                2,
+                false,
+            ),
+            spread(
+                "per lane change: induced braking, p50 / p95 / max (m/s^2)",
+                |c| &c.induced_braking,
+                2,
+                false,
+            ),
+            spread(
+                "per lane change: min TTC, min / p5 / p50 (s)",
+                |c| &c.min_ttc_s,
+                2,
+                true,
+            ),
+            spread(
+                "per lane change: min time headway, min / p5 / p50 (s)",
+                |c| &c.min_time_headway_s,
+                2,
+                true,
+            ),
         ] {
             row(&mut out, &label, &|c| {
                 let s = f(c);
                 if low {
-                    format!("{} / {} / {}", num(s.min, digits), num(s.p5, digits), num(s.p50, digits))
+                    format!(
+                        "{} / {} / {}",
+                        num(s.min, digits),
+                        num(s.p5, digits),
+                        num(s.p50, digits)
+                    )
                 } else {
-                    format!("{} / {} / {}", num(s.p50, digits), num(s.p95, digits), num(s.max, digits))
+                    format!(
+                        "{} / {} / {}",
+                        num(s.p50, digits),
+                        num(s.p95, digits),
+                        num(s.max, digits)
+                    )
                 }
             });
         }
-        row(&mut out, "lane changes with min TTC < 1.5 s", &|c| c.ttc_under_1_5_s.to_string());
-        row(&mut out, "lane changes inducing braking > 4 m/s^2", &|c| c.induced_braking_over_4.to_string());
+        row(&mut out, "lane changes with min TTC < 1.5 s", &|c| {
+            c.ttc_under_1_5_s.to_string()
+        });
+        row(&mut out, "lane changes inducing braking > 4 m/s^2", &|c| {
+            c.induced_braking_over_4.to_string()
+        });
         row(&mut out, "compute per step, p50 / p99 (us)", &|c| {
-            format!("{} / {}", num(c.step_time_p50_us, 0), num(c.step_time_p99_us, 0))
+            format!(
+                "{} / {}",
+                num(c.step_time_p50_us, 0),
+                num(c.step_time_p99_us, 0)
+            )
         });
         out
     }
@@ -238,7 +319,10 @@ impl ControllerReport {
                 })
                 .count(),
             run_peak_lateral_accel: Spread::of(
-                &summaries.iter().map(|s| s.max_abs_lat_accel).collect::<Vec<_>>(),
+                &summaries
+                    .iter()
+                    .map(|s| s.max_abs_lat_accel)
+                    .collect::<Vec<_>>(),
             ),
             peak_lateral_accel: Spread::of(&values(&|l| Some(l.peak_lateral_accel))),
             peak_lateral_jerk: Spread::of(&values(&|l| Some(l.peak_lateral_jerk))),
@@ -249,7 +333,10 @@ impl ControllerReport {
             min_ttc_s: Spread::of(&values(&|l| l.min_ttc_s)),
             min_time_headway_s: Spread::of(&values(&|l| l.min_time_headway_s)),
             induced_braking: Spread::of(&values(&|l| l.induced_braking)),
-            ttc_under_1_5_s: lcs.iter().filter(|l| l.min_ttc_s.is_some_and(|t| t < 1.5)).count(),
+            ttc_under_1_5_s: lcs
+                .iter()
+                .filter(|l| l.min_ttc_s.is_some_and(|t| t < 1.5))
+                .count(),
             induced_braking_over_4: lcs
                 .iter()
                 .filter(|l| l.induced_braking.is_some_and(|b| b > 4.0))
@@ -267,7 +354,10 @@ mod tests {
     #[test]
     fn spread_is_nearest_rank() {
         let s = Spread::of(&[5.0, 1.0, 3.0, f64::NAN, 2.0, 4.0]);
-        assert_eq!((s.n, s.min, s.p50, s.max), (5, Some(1.0), Some(3.0), Some(5.0)));
+        assert_eq!(
+            (s.n, s.min, s.p50, s.max),
+            (5, Some(1.0), Some(3.0), Some(5.0))
+        );
         assert_eq!(s.p5, Some(1.0));
         assert_eq!(Spread::of(&[]).max, None);
     }

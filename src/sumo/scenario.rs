@@ -221,8 +221,9 @@ pub fn paper_routes(case: PaperCase, p: &ScenarioParams) -> String {
 /// speed, the seed's sigma), and its background flows from the start of e0.
 pub fn seeded_routes(traffic: &SeededTraffic, p: &ScenarioParams) -> String {
     let len = p.vehicle_length;
-    let mut vehicles: Vec<&crate::world::seeded::SeededVehicle> =
-        std::iter::once(&traffic.ego).chain(&traffic.others).collect();
+    let mut vehicles: Vec<&crate::world::seeded::SeededVehicle> = std::iter::once(&traffic.ego)
+        .chain(&traffic.others)
+        .collect();
     vehicles.sort_by(|a, b| a.x.total_cmp(&b.x));
     let mut out = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>

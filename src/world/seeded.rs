@@ -249,8 +249,14 @@ mod tests {
 
     #[test]
     fn a_seed_is_a_fixed_situation_and_seeds_cover_the_families() {
-        assert_eq!(SeededTraffic::generate(7, 4.5), SeededTraffic::generate(7, 4.5));
-        assert_ne!(SeededTraffic::generate(7, 4.5), SeededTraffic::generate(8, 4.5));
+        assert_eq!(
+            SeededTraffic::generate(7, 4.5),
+            SeededTraffic::generate(7, 4.5)
+        );
+        assert_ne!(
+            SeededTraffic::generate(7, 4.5),
+            SeededTraffic::generate(8, 4.5)
+        );
         let all: Vec<_> = (0..200).map(|s| SeededTraffic::generate(s, 4.5)).collect();
         for family in [
             TargetLaneFamily::Empty,
@@ -264,15 +270,27 @@ mod tests {
         assert!(all.iter().any(|t| t.sigma > 0.0) && all.iter().any(|t| t.sigma == 0.0));
         for t in &all {
             assert!((10.0..33.0).contains(&t.ego.speed));
-            assert!(t.others.iter().all(|o| (3.0..=MAX_SPEED).contains(&o.speed)));
+            assert!(t
+                .others
+                .iter()
+                .all(|o| (3.0..=MAX_SPEED).contains(&o.speed)));
             // No two cars of a lane overlap, and none overlaps the ego.
             for lane in 0..2 {
-                let mut xs: Vec<f64> = t.others.iter().filter(|o| o.lane == lane).map(|o| o.x).collect();
+                let mut xs: Vec<f64> = t
+                    .others
+                    .iter()
+                    .filter(|o| o.lane == lane)
+                    .map(|o| o.x)
+                    .collect();
                 if lane == 0 {
                     xs.push(0.0);
                 }
                 xs.sort_by(f64::total_cmp);
-                assert!(xs.windows(2).all(|w| w[1] - w[0] > 4.5), "seed {}: {xs:?}", t.seed);
+                assert!(
+                    xs.windows(2).all(|w| w[1] - w[0] > 4.5),
+                    "seed {}: {xs:?}",
+                    t.seed
+                );
             }
             assert!(t.others.iter().all(|o| o.lane != 1 || o.x.abs() >= 5.5));
         }

@@ -177,3 +177,62 @@ pub fn bend_road(dir: &Path) -> (String, String) {
     }
     (net, routes + "</routes>\n")
 }
+
+/// Reads SUMO's FCD output (`fcd`) with sumolib and lists, at every timestep, the vehicles
+/// whose rectangle overlaps the ego's (`ego`; every vehicle `length` x `width`, placed by
+/// its front bumper and navigational angle): a separating-axis test written here, not
+/// lcsim's geometry. Returns (time, id) of each overlap.
+pub fn fcd_ego_overlaps(fcd: &Path, ego: &str, length: f64, width: f64) -> Vec<(f64, String)> {
+    let script = r#"
+import json, sys
+import sumolib
+out = []
+for ts in sumolib.xml.parse(sys.argv[1], "timestep"):
+    if ts.hasChild("vehicle"):
+        out.append([float(ts.time), [[v.id, float(v.x), float(v.y), float(v.angle)] for v in ts.vehicle]])
+print(json.dumps(out))
+"#;
+    /// (time, [(id, x, y, angle)]) per FCD timestep.
+    type FcdStep = (f64, Vec<(String, f64, f64, f64)>);
+    let steps: Vec<FcdStep> = python_json(script, [fcd]);
+    assert!(!steps.is_empty(), "{} has no timestep", fcd.display());
+    let (hl, hw) = (0.5 * length, 0.5 * width);
+    let corners = |x: f64, y: f64, angle: f64| -> [[f64; 2]; 4] {
+        let yaw = (90.0 - angle).to_radians();
+        let (c, s) = (yaw.cos(), yaw.sin());
+        let (cx, cy) = (x - hl * c, y - hl * s);
+        [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
+            .map(|(a, b)| [cx + a * c - b * s, cy + a * s + b * c])
+    };
+    let separated = |p: &[[f64; 2]; 4], q: &[[f64; 2]; 4]| {
+        [p, q].iter().any(|poly| {
+            (0..4).any(|i| {
+                let (a, b) = (poly[i], poly[(i + 1) % 4]);
+                let axis = [b[1] - a[1], a[0] - b[0]];
+                let proj = |r: &[[f64; 2]; 4]| {
+                    r.iter()
+                        .map(|v| v[0] * axis[0] + v[1] * axis[1])
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
+                            (lo.min(d), hi.max(d))
+                        })
+                };
+                let (p0, p1) = proj(p);
+                let (q0, q1) = proj(q);
+                p1 <= q0 || q1 <= p0
+            })
+        })
+    };
+    let mut overlaps = Vec::new();
+    for (t, vehicles) in &steps {
+        let Some(e) = vehicles.iter().find(|v| v.0 == ego) else {
+            continue;
+        };
+        let e = corners(e.1, e.2, e.3);
+        for v in vehicles.iter().filter(|v| v.0 != ego) {
+            if !separated(&e, &corners(v.1, v.2, v.3)) {
+                overlaps.push((*t, v.0.clone()));
+            }
+        }
+    }
+    overlaps
+}

@@ -1,0 +1,162 @@
+#![cfg(feature = "sumo")]
+//! Traffic seeds through the real binary: `lcsim report` over 100 seeds in real SUMO, the
+//! README's table kept in step with it, the motorway targets of issue 11 checked on every
+//! lane change, collisions checked on SUMO's FCD output with a test of our own; and a seed
+//! giving the same trace twice and with one worker or two.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+/// `lcsim report` with these arguments; its report.json.
+fn report(out: &Path, args: &[&str]) -> Value {
+    let status = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .arg("report")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .env("LCSIM_PYTHON", common::venv_python())
+        .status()
+        .unwrap();
+    assert!(status.success(), "lcsim report {args:?}");
+    serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap()
+}
+
+/// The rows of a Markdown table whose first cell is not `compute per step` (timing is the
+/// machine's, everything else is the seeds').
+fn deterministic_rows(markdown: &str) -> Vec<String> {
+    markdown
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| compute per step"))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn one_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = report(
+        dir.path(),
+        &[
+            "--seeds",
+            "0..100",
+            "--controllers",
+            "cdt-apf-mpc,apf-mpc,sumo",
+            "--keep-runs",
+        ],
+    );
+
+    // The README's table is this report's (all but the compute times).
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    let readme = std::fs::read_to_string(common::manifest_dir().join("README.md")).unwrap();
+    let section = readme
+        .split("<!-- lcsim report --seeds 0..100 -->")
+        .nth(1)
+        .and_then(|s| s.split("<!-- end of report -->").next())
+        .expect("README has the seed report's table");
+    assert_eq!(
+        deterministic_rows(section),
+        deterministic_rows(&md),
+        "README's seed table is stale: paste the output of `lcsim report --seeds 0..100 \
+         --controllers cdt-apf-mpc,apf-mpc,sumo`"
+    );
+
+    // Issue 11's targets, on every CDT-APF-MPC run and lane change.
+    let mut lane_changes = 0;
+    for run in r["runs"].as_array().unwrap() {
+        if run["controller"] != "cdt-apf-mpc" {
+            continue;
+        }
+        let seed = run["seed"].as_u64().unwrap();
+        let s = &run["summary"];
+        assert!(s.is_object(), "seed {seed} failed: {}", run["error"]);
+        assert_eq!(s["collisions"], 0, "seed {seed}: SUMO reported a collision");
+        let peak = s["max_abs_lat_accel"].as_f64().unwrap();
+        assert!(peak <= 4.0, "seed {seed}: peak lateral acceleration {peak}");
+        for lc in s["lane_changes"].as_array().unwrap() {
+            lane_changes += 1;
+            if lc["reason"] == "overtake" {
+                let gain = lc["speed_gain"].as_f64().unwrap();
+                assert!(gain >= 0.0, "seed {seed}: into a slower lane ({gain} m/s)");
+            }
+            if let Some(ttc) = lc["min_ttc_s"].as_f64() {
+                assert!(ttc >= 1.5, "seed {seed}: min TTC {ttc} s");
+            }
+            if let Some(b) = lc["induced_braking"].as_f64() {
+                assert!(
+                    b <= 4.0,
+                    "seed {seed}: {} braked at {b} m/s^2",
+                    lc["induced_braking_by"]
+                );
+            }
+        }
+
+        // Independently of lcsim (and of SUMO's own collision check): the ego's rectangle
+        // in SUMO's FCD output overlaps no one at any step.
+        let fcd = dir
+            .path()
+            .join(format!("runs/cdt-apf-mpc/seed-{seed}/fcd.xml"));
+        let overlaps = common::fcd_ego_overlaps(&fcd, "ego", 4.5, 1.8);
+        assert!(overlaps.is_empty(), "seed {seed}: {overlaps:?}");
+    }
+    assert!(
+        lane_changes >= 50,
+        "the seeds make lane changes: {lane_changes}"
+    );
+}
+
+/// Every step of a kept run's trace without its compute time (the only field that is the
+/// machine's, not the run's).
+fn trace_without_timing(dir: &Path, seed: u64) -> Vec<Value> {
+    let path = dir.join(format!("runs/cdt-apf-mpc/seed-{seed}/result.json"));
+    let result: Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    result["trace"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            s.as_object_mut().unwrap().remove("step_time_us");
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn a_seed_gives_the_same_trace_twice_and_with_any_number_of_workers() {
+    let (one, two, again) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let args = |workers: &'static str| {
+        vec![
+            "--seeds",
+            "10..16",
+            "--duration",
+            "15",
+            "--workers",
+            workers,
+            "--keep-runs",
+        ]
+    };
+    report(one.path(), &args("1"));
+    report(two.path(), &args("2"));
+    report(again.path(), &args("2"));
+    for seed in 10..16 {
+        let a = trace_without_timing(one.path(), seed);
+        assert!(a.len() > 200, "seed {seed}: {} steps", a.len());
+        assert_eq!(
+            a,
+            trace_without_timing(two.path(), seed),
+            "seed {seed}: 1 vs 2 workers"
+        );
+        assert_eq!(
+            a,
+            trace_without_timing(again.path(), seed),
+            "seed {seed}: second run"
+        );
+    }
+}
