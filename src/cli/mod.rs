@@ -7,6 +7,8 @@ mod estimate;
 mod params_cmd;
 mod plot;
 #[cfg(feature = "sumo")]
+mod regress;
+#[cfg(feature = "sumo")]
 mod report;
 mod run;
 mod serve;
@@ -48,6 +50,10 @@ pub enum Command {
     /// collisions, lane changes and their comfort and safety measures per controller.
     #[cfg(feature = "sumo")]
     Report(report::ReportArgs),
+    /// The traffic-seed regression gate: run seeds and compare them with a committed
+    /// baseline, seed by seed and over the set; exit 3 on a regression.
+    #[cfg(feature = "sumo")]
+    Regress(regress::RegressArgs),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -64,6 +70,12 @@ pub fn main() -> ExitCode {
         Command::Plot(args) => plot::run(args),
         #[cfg(feature = "sumo")]
         Command::Report(args) => report::run(args),
+        #[cfg(feature = "sumo")]
+        Command::Regress(args) => match regress::run(args) {
+            Ok(Some(code)) => return ExitCode::from(code),
+            Ok(None) => Ok(()),
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

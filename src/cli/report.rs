@@ -49,7 +49,7 @@ pub struct SeedRange {
 /// The most seeds one report runs.
 const MAX_SEEDS: u64 = 100_000;
 
-fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
+pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
     let bad = || format!("`{text}`: give A..B (B excluded) or A..=B, with A < B");
     let (a, b, inclusive) = if let Some((a, b)) = text.split_once("..=") {
         (a, b, true)
@@ -77,17 +77,70 @@ fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
 }
 
 pub fn run(args: ReportArgs) -> Result<(), CliError> {
+    let matrix = SeedMatrix {
+        seeds: args.seeds,
+        controllers: args.controllers.clone(),
+        duration_s: args.duration_s,
+        workers: args.workers,
+        params: args.params.clone(),
+        out: args.out.clone(),
+        keep_runs: args.keep_runs,
+    };
+    let (report, _, wall) = run_matrix(&matrix)?;
+    let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_file(&args.out, "report.json", &json)?;
+    let md = report.markdown();
+    write_file(&args.out, "report.md", md.as_bytes())?;
+    print!("{md}");
+    println!(
+        "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
+        report.runs.len(),
+        report.runs.len() as f64 / wall * 60.0,
+        args.workers,
+        args.out.join("report.md").display()
+    );
+    Ok(())
+}
+
+/// Write `bytes` to DIR/name.
+pub(super) fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes)
+        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
+}
+
+/// A matrix of seeds x controllers to run (shared by `report` and `regress`).
+pub(super) struct SeedMatrix {
+    pub seeds: SeedRange,
+    pub controllers: Vec<ControllerChoice>,
+    pub duration_s: f64,
+    pub workers: usize,
+    pub params: Option<PathBuf>,
+    pub out: PathBuf,
+    pub keep_runs: bool,
+}
+
+impl SeedRange {
+    /// The seeds, in order.
+    pub fn seeds(&self) -> Vec<u64> {
+        (self.start..self.end_exclusive).collect()
+    }
+}
+
+/// Run every seed under every controller: the report, the parameters used, the wall time.
+pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64), CliError> {
     if args.workers == 0 || args.workers > 64 {
         return Err(CliError::Usage("--workers must be in 1..=64".into()));
     }
+    let loaded = match &args.params {
+        Some(path) => Params::from_toml_file(path)?,
+        None => Params::default(),
+    };
     let params = match &args.params {
-        Some(path) => {
-            let p = Params::from_toml_file(path)?;
-            Some(serde_json::to_value(p).map_err(|e| CliError::Internal(e.to_string()))?)
-        }
+        Some(_) => Some(serde_json::to_value(&loaded).map_err(|e| CliError::Internal(e.to_string()))?),
         None => None,
     };
-    let seeds: Vec<u64> = (args.seeds.start..args.seeds.end_exclusive).collect();
+    let seeds: Vec<u64> = args.seeds.seeds();
     // Check every request before the first run, so a mistake costs nothing.
     let mut jobs = Vec::new();
     for &seed in &seeds {
@@ -195,24 +248,9 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
         .iter()
         .map(|c| c.name().to_string())
         .collect();
-    let report = SeedReport::new(seeds, args.duration_s, &names, runs);
-
-    let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        let path = args.out.join(name);
-        std::fs::write(&path, bytes)
-            .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
-    };
-    write("report.json", &json)?;
-    let md = report.markdown();
-    write("report.md", md.as_bytes())?;
-    print!("{md}");
-    println!(
-        "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
-        report.runs.len(),
-        report.runs.len() as f64 / wall * 60.0,
-        args.workers,
-        args.out.join("report.md").display()
-    );
-    Ok(())
+    Ok((
+        SeedReport::new(seeds, args.duration_s, &names, runs),
+        loaded,
+        wall,
+    ))
 }

@@ -106,7 +106,7 @@ pub enum GapRejection {
     /// `lane_change.follower_decel_safe` (lcsim's politeness check).
     FollowerBraking,
     /// Eq. (7) held, but the ego would follow the new leader closer than
-    /// `lane_change.lead_headway_min` (lcsim's check, see [`lead_headway`]).
+    /// `lane_change.lead_headway_min` (1 - rho_e) (lcsim's check, see [`lead_headway`]).
     LeadHeadway,
 }
 

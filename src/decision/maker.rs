@@ -390,7 +390,8 @@ impl DecisionMaker {
             .as_ref()
             .filter(|_| input.target_lane.is_some())
             .map(|l| lead_headway(l.gap, l.speed, input.ego_speed, lc.lead_headway_horizon));
-        let tailgating = lc.politeness && headway.is_some_and(|h| h < lc.lead_headway_min);
+        let required_headway = lc.lead_headway_min * (1.0 - rho_e.unwrap_or(0.5));
+        let tailgating = lc.politeness && headway.is_some_and(|h| h < required_headway);
         let gap_rejected_by = gap_acceptance.and_then(|g| {
             if !g.accept {
                 Some(if g.p_lead <= g.p_lag {

@@ -74,12 +74,12 @@ param_section! {
         /// The follower's comfortable deceleration b in the IDM estimate
         follower_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
             source = "chosen: SUMO's default decel for passenger cars (4.5 m/s^2)";
-        /// Reject a gap whose leader the ego would follow too closely: at constant speeds, the time headway to the new leader lead_headway_horizon after the decision must be at least lead_headway_min (lcsim's; part of politeness)
-        lead_headway_min: f64 = 0.5, unit = "s", range = ParamRange::closed(0.0, 10.0),
-            source = "chosen: a moment's headway, about half of the usual minimum settings of ACC systems (ISO 15622: 0.8 s) and of the 0.9 s below which German courts fine tailgating; Eq. (6)-(9) alone accepted 4.5 m lead gaps at 27 m/s (0.12 s headway) in seeded runs. Table II's medium gap (5 m at 13 m/s behind a leader 1 m/s faster) passes";
+        /// Reject a gap whose leader the ego would follow too closely: the time headway to the new leader lead_headway_horizon after the decision (at constant speeds) must be at least lead_headway_min (1 - rho_e), personalised like the paper's critical gaps (Eq. (6): beta (1 - rho_e)); lcsim's, part of politeness
+        lead_headway_min: f64 = 0.6, unit = "s", range = ParamRange::closed(0.0, 10.0),
+            source = "chosen: a floor, not a comfort headway (ACC systems keep 0.8 s and more, ISO 15622). Eq. (6)-(9) alone accepted 4.5 m lead gaps at 27 m/s (0.17 s) in seeded runs; the paper's Table II gaps are the personalised small gaps it is about and pass (medium: 0.38 s against 0.29 s required at rho_e 0.51; high: 0.27 s against 0.17 s at 0.72)";
         /// See lead_headway_min
-        lead_headway_horizon: f64 = 2.0, unit = "s", range = ParamRange::closed(0.0, 10.0),
-            source = "chosen: about the lateral part of a lane change, in which a faster leader opens the gap";
+        lead_headway_horizon: f64 = 0.0, unit = "s", range = ParamRange::closed(0.0, 10.0),
+            source = "chosen: 0, the headway at the decision; with 2 s (the lateral part of a lane change) Table II's aggressive ego, 1 m/s faster than its leader, keeps its lane";
         /// Abort a lane change whose gap closes before the ego's centre has crossed the lane line; false: the paper (no abort)
         abort: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: on; the paper has no abort";

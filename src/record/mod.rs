@@ -4,6 +4,7 @@
 
 mod fcd;
 pub mod manoeuvres;
+pub mod regress;
 pub mod report;
 mod result;
 pub mod series;

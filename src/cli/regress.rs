@@ -1,0 +1,126 @@
+//! `lcsim regress --seeds A..B --baseline FILE [--update]`: the traffic-seed regression
+//! gate (see `lcsim::record::regress`). Exit 0 when nothing regressed, 3 when something
+//! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
+
+use super::common::CliError;
+use super::report::{parse_seed_range, run_matrix, write_file, SeedMatrix, SeedRange};
+use lcsim::record::regress::{compare, Baseline, Limits, Tolerances};
+use lcsim::run::ControllerChoice;
+use std::path::PathBuf;
+
+/// `lcsim regress`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct RegressArgs {
+    /// The traffic seeds: `A..B` (B excluded) or `A..=B`.
+    #[arg(long, value_parser = parse_seed_range)]
+    pub seeds: SeedRange,
+    /// The controllers, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cdt-apf-mpc")]
+    pub controllers: Vec<ControllerChoice>,
+    /// Simulated seconds per run.
+    #[arg(long = "duration", default_value_t = 30.0)]
+    pub duration_s: f64,
+    /// Worker processes.
+    #[arg(long, default_value_t = 2)]
+    pub workers: usize,
+    /// A (partial) TOML parameter file over the defaults, for every run: the change under
+    /// test.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// The committed baseline (JSON).
+    #[arg(long, value_name = "FILE")]
+    pub baseline: PathBuf,
+    /// Write the baseline from this run instead of comparing (the only way it changes).
+    #[arg(long)]
+    pub update: bool,
+    /// Write regress.json, regress.md and junit.xml (and the seed report) here.
+    #[arg(long, value_name = "DIR", default_value = "regress-out")]
+    pub out: PathBuf,
+}
+
+/// Exit code of a run whose gate found a regression.
+pub const REGRESSION_EXIT: u8 = 3;
+
+pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
+    let baseline = if args.update {
+        None
+    } else {
+        let text = std::fs::read(&args.baseline).map_err(|e| {
+            CliError::Usage(format!(
+                "cannot read --baseline {}: {e} (make one with --update)",
+                args.baseline.display()
+            ))
+        })?;
+        let b: Baseline = serde_json::from_slice(&text).map_err(|e| {
+            CliError::Usage(format!("--baseline {}: {e}", args.baseline.display()))
+        })?;
+        Some(b)
+    };
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        CliError::Usage(format!("cannot create --out {}: {e}", args.out.display()))
+    })?;
+    let matrix = SeedMatrix {
+        seeds: args.seeds,
+        controllers: args.controllers.clone(),
+        duration_s: args.duration_s,
+        workers: args.workers,
+        params: args.params.clone(),
+        out: args.out.clone(),
+        keep_runs: false,
+    };
+    if let Some(b) = &baseline {
+        if (b.duration_s - args.duration_s).abs() > 1e-9 {
+            return Err(CliError::Usage(format!(
+                "the baseline's runs are {} s long; run with --duration {}",
+                b.duration_s, b.duration_s
+            )));
+        }
+    }
+    let (report, params, wall) = run_matrix(&matrix)?;
+    write_file(&args.out, "report.json", &pretty(&report)?)?;
+    write_file(&args.out, "report.md", report.markdown().as_bytes())?;
+
+    let Some(baseline) = baseline else {
+        let b = Baseline::of(&report, params, Limits::default(), Tolerances::default());
+        if let Some(dir) = args.baseline.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::Usage(format!("cannot create {}: {e}", dir.display()))
+            })?;
+        }
+        std::fs::write(&args.baseline, pretty(&b)?).map_err(|e| {
+            CliError::Usage(format!("cannot write {}: {e}", args.baseline.display()))
+        })?;
+        println!(
+            "baseline written: {} ({} runs, {wall:.0} s)",
+            args.baseline.display(),
+            report.runs.len()
+        );
+        return Ok(None);
+    };
+    let result = compare(&baseline, &report, &params);
+    write_file(&args.out, "regress.json", &pretty(&result)?)?;
+    let md = result.markdown();
+    write_file(&args.out, "regress.md", md.as_bytes())?;
+    write_file(
+        &args.out,
+        "junit.xml",
+        result.junit(&baseline.controllers).as_bytes(),
+    )?;
+    print!("{md}");
+    println!(
+        "{} runs in {wall:.0} s; written {}",
+        report.runs.len(),
+        args.out.join("regress.md").display()
+    );
+    if result.compared.is_empty() {
+        return Err(CliError::Usage(
+            "no seed and controller of this run is in the baseline".into(),
+        ));
+    }
+    Ok(result.failed().then_some(REGRESSION_EXIT))
+}
+
+/// Pretty JSON of `value`.
+fn pretty<T: serde::Serialize>(value: &T) -> Result<Vec<u8>, CliError> {
+    serde_json::to_vec_pretty(value).map_err(|e| CliError::Internal(e.to_string()))
+}
