@@ -51,14 +51,12 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
                 args.baseline.display()
             ))
         })?;
-        let b: Baseline = serde_json::from_slice(&text).map_err(|e| {
-            CliError::Usage(format!("--baseline {}: {e}", args.baseline.display()))
-        })?;
+        let b: Baseline = serde_json::from_slice(&text)
+            .map_err(|e| CliError::Usage(format!("--baseline {}: {e}", args.baseline.display())))?;
         Some(b)
     };
-    std::fs::create_dir_all(&args.out).map_err(|e| {
-        CliError::Usage(format!("cannot create --out {}: {e}", args.out.display()))
-    })?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
     let matrix = SeedMatrix {
         seeds: args.seeds,
         controllers: args.controllers.clone(),
@@ -83,9 +81,8 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
     let Some(baseline) = baseline else {
         let b = Baseline::of(&report, params, Limits::default(), Tolerances::default());
         if let Some(dir) = args.baseline.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                CliError::Usage(format!("cannot create {}: {e}", dir.display()))
-            })?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", dir.display())))?;
         }
         std::fs::write(&args.baseline, pretty(&b)?).map_err(|e| {
             CliError::Usage(format!("cannot write {}: {e}", args.baseline.display()))

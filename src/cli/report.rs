@@ -137,7 +137,9 @@ pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64),
         None => Params::default(),
     };
     let params = match &args.params {
-        Some(_) => Some(serde_json::to_value(&loaded).map_err(|e| CliError::Internal(e.to_string()))?),
+        Some(_) => {
+            Some(serde_json::to_value(&loaded).map_err(|e| CliError::Internal(e.to_string()))?)
+        }
         None => None,
     };
     let seeds: Vec<u64> = args.seeds.seeds();

@@ -99,7 +99,8 @@ impl SeedOutcome {
             && self.peak_lateral_accel <= limits.lateral_accel
             && self.lane_changes.iter().all(|l| {
                 l.min_ttc_s.is_none_or(|t| t >= limits.min_ttc)
-                    && l.induced_braking.is_none_or(|b| b <= limits.induced_braking)
+                    && l.induced_braking
+                        .is_none_or(|b| b <= limits.induced_braking)
             })
     }
 }
@@ -176,8 +177,10 @@ pub fn aggregates(report: &SeedReport, limits: &Limits) -> Vec<Aggregate> {
         .controllers
         .iter()
         .map(|c| {
-            let mine: Vec<&SeedOutcome> =
-                all.iter().filter(|o| o.controller == c.controller).collect();
+            let mine: Vec<&SeedOutcome> = all
+                .iter()
+                .filter(|o| o.controller == c.controller)
+                .collect();
             let passed = mine.iter().filter(|o| o.passes(limits)).count();
             Aggregate {
                 controller: c.controller.clone(),
@@ -205,7 +208,11 @@ impl Baseline {
             params,
             duration_s: report.duration_s,
             seeds: report.seeds.clone(),
-            controllers: report.controllers.iter().map(|c| c.controller.clone()).collect(),
+            controllers: report
+                .controllers
+                .iter()
+                .map(|c| c.controller.clone())
+                .collect(),
             aggregate: aggregates(report, &limits),
             outcomes: outcomes(report),
             limits,
@@ -279,7 +286,12 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
             })
         };
         if new.finished != old.finished {
-            push("finished".into(), old.finished.to_string(), new.finished.to_string(), !new.finished);
+            push(
+                "finished".into(),
+                old.finished.to_string(),
+                new.finished.to_string(),
+                !new.finished,
+            );
         }
         if new.collisions > 0 || new.collisions != old.collisions {
             push(
@@ -289,7 +301,9 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
                 new.collisions > 0,
             );
         }
-        if new.peak_lateral_accel > limits.lateral_accel && old.peak_lateral_accel <= limits.lateral_accel {
+        if new.peak_lateral_accel > limits.lateral_accel
+            && old.peak_lateral_accel <= limits.lateral_accel
+        {
             push(
                 "peak lateral acceleration (limit newly broken)".into(),
                 format!("{:.3}", old.peak_lateral_accel),
@@ -308,9 +322,12 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
             (Some(a), Some(b)) if (a - b).abs() > tol.gap_m => {
                 push("min gap".into(), fmt(Some(a)), fmt(Some(b)), b < a)
             }
-            (Some(_), None) | (None, Some(_)) => {
-                push("min gap".into(), fmt(old.min_gap_m), fmt(new.min_gap_m), false)
-            }
+            (Some(_), None) | (None, Some(_)) => push(
+                "min gap".into(),
+                fmt(old.min_gap_m),
+                fmt(new.min_gap_m),
+                false,
+            ),
             _ => {}
         }
         let describe = |l: &[LaneChangeRecord]| {
@@ -324,7 +341,9 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
                 .lane_changes
                 .iter()
                 .zip(&new.lane_changes)
-                .all(|(a, b)| a.reason == b.reason && a.outcome == b.outcome && a.to_lane == b.to_lane);
+                .all(|(a, b)| {
+                    a.reason == b.reason && a.outcome == b.outcome && a.to_lane == b.to_lane
+                });
         if !same_decisions {
             push(
                 "lane changes (decisions)".into(),
@@ -335,17 +354,36 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
             continue;
         }
         for (k, (a, b)) in old.lane_changes.iter().zip(&new.lane_changes).enumerate() {
-            let mut each = |name: &str, x: Option<f64>, y: Option<f64>, t: f64, worse: bool| match (x, y) {
-                (Some(x), Some(y)) if (x - y).abs() > t => {
-                    push(format!("lane change {}: {name}", k + 1), fmt(Some(x)), fmt(Some(y)), worse)
-                }
-                (Some(_), None) | (None, Some(_)) => {
-                    push(format!("lane change {}: {name}", k + 1), fmt(x), fmt(y), worse)
-                }
-                _ => {}
-            };
-            each("decided at", Some(a.t_start), Some(b.t_start), tol.time_s, true);
-            each("lane line at", a.t_lane_line, b.t_lane_line, tol.time_s, true);
+            let mut each =
+                |name: &str, x: Option<f64>, y: Option<f64>, t: f64, worse: bool| match (x, y) {
+                    (Some(x), Some(y)) if (x - y).abs() > t => push(
+                        format!("lane change {}: {name}", k + 1),
+                        fmt(Some(x)),
+                        fmt(Some(y)),
+                        worse,
+                    ),
+                    (Some(_), None) | (None, Some(_)) => push(
+                        format!("lane change {}: {name}", k + 1),
+                        fmt(x),
+                        fmt(y),
+                        worse,
+                    ),
+                    _ => {}
+                };
+            each(
+                "decided at",
+                Some(a.t_start),
+                Some(b.t_start),
+                tol.time_s,
+                true,
+            );
+            each(
+                "lane line at",
+                a.t_lane_line,
+                b.t_lane_line,
+                tol.time_s,
+                true,
+            );
             each("ended at", Some(a.t_end), Some(b.t_end), tol.time_s, true);
             each(
                 "peak lateral acceleration",
@@ -354,7 +392,9 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
                 tol.lateral_accel,
                 b.peak_lateral_accel > a.peak_lateral_accel,
             );
-            let ttc_tol = a.min_ttc_s.map_or(tol.ttc_s, |t| (t * tol.ttc_fraction).max(tol.ttc_s));
+            let ttc_tol = a
+                .min_ttc_s
+                .map_or(tol.ttc_s, |t| (t * tol.ttc_fraction).max(tol.ttc_s));
             let ttc_worse = match (a.min_ttc_s, b.min_ttc_s) {
                 (Some(x), Some(y)) => y < x,
                 (None, Some(_)) => true,
@@ -362,17 +402,30 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
             };
             each("min TTC", a.min_ttc_s, b.min_ttc_s, ttc_tol, ttc_worse);
             let braking_worse = b.induced_braking.unwrap_or(0.0) > a.induced_braking.unwrap_or(0.0);
-            each("induced braking", a.induced_braking, b.induced_braking, tol.braking, braking_worse);
+            each(
+                "induced braking",
+                a.induced_braking,
+                b.induced_braking,
+                tol.braking,
+                braking_worse,
+            );
             let newly = |old_ok: bool, new_ok: bool| old_ok && !new_ok;
             if newly(
                 a.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
                 b.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
             ) {
-                push(format!("lane change {}: TTC limit newly broken", k + 1), fmt(a.min_ttc_s), fmt(b.min_ttc_s), true);
+                push(
+                    format!("lane change {}: TTC limit newly broken", k + 1),
+                    fmt(a.min_ttc_s),
+                    fmt(b.min_ttc_s),
+                    true,
+                );
             }
             if newly(
-                a.induced_braking.is_none_or(|x| x <= limits.induced_braking),
-                b.induced_braking.is_none_or(|x| x <= limits.induced_braking),
+                a.induced_braking
+                    .is_none_or(|x| x <= limits.induced_braking),
+                b.induced_braking
+                    .is_none_or(|x| x <= limits.induced_braking),
             ) {
                 push(
                     format!("lane change {}: braking limit newly broken", k + 1),
@@ -387,7 +440,10 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
     // Level 2: the whole set.
     let new_aggregates = aggregates(report, limits);
     for old in &baseline.aggregate {
-        let Some(new) = new_aggregates.iter().find(|a| a.controller == old.controller) else {
+        let Some(new) = new_aggregates
+            .iter()
+            .find(|a| a.controller == old.controller)
+        else {
             continue;
         };
         let mut push = |metric: String, expected: String, actual: String, regression: bool| {
@@ -410,21 +466,79 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         }
         // (name, old, new, own tolerance, higher is worse, use the low tail)
         let spreads: [(&str, &Spread, &Spread, f64, bool, bool); 6] = [
-            ("lane change duration", &old.duration_s, &new.duration_s, tol.time_s, true, false),
-            ("peak lateral acceleration", &old.peak_lateral_accel, &new.peak_lateral_accel, tol.lateral_accel, true, false),
-            ("peak lateral jerk", &old.peak_lateral_jerk, &new.peak_lateral_jerk, 1.0, true, false),
-            ("min TTC", &old.min_ttc_s, &new.min_ttc_s, tol.ttc_s, false, true),
-            ("min time headway", &old.min_time_headway_s, &new.min_time_headway_s, 0.1, false, true),
-            ("induced braking", &old.induced_braking, &new.induced_braking, tol.braking, true, false),
+            (
+                "lane change duration",
+                &old.duration_s,
+                &new.duration_s,
+                tol.time_s,
+                true,
+                false,
+            ),
+            (
+                "peak lateral acceleration",
+                &old.peak_lateral_accel,
+                &new.peak_lateral_accel,
+                tol.lateral_accel,
+                true,
+                false,
+            ),
+            (
+                "peak lateral jerk",
+                &old.peak_lateral_jerk,
+                &new.peak_lateral_jerk,
+                1.0,
+                true,
+                false,
+            ),
+            (
+                "min TTC",
+                &old.min_ttc_s,
+                &new.min_ttc_s,
+                tol.ttc_s,
+                false,
+                true,
+            ),
+            (
+                "min time headway",
+                &old.min_time_headway_s,
+                &new.min_time_headway_s,
+                0.1,
+                false,
+                true,
+            ),
+            (
+                "induced braking",
+                &old.induced_braking,
+                &new.induced_braking,
+                tol.braking,
+                true,
+                false,
+            ),
         ];
         for (name, a, b, own, higher_worse, low_tail) in spreads {
             let tail = |s: &Spread| if low_tail { s.p5 } else { s.p95 };
-            for (label, x, y) in [("median", a.p50, b.p50), (if low_tail { "5th percentile" } else { "95th percentile" }, tail(a), tail(b))] {
+            for (label, x, y) in [
+                ("median", a.p50, b.p50),
+                (
+                    if low_tail {
+                        "5th percentile"
+                    } else {
+                        "95th percentile"
+                    },
+                    tail(a),
+                    tail(b),
+                ),
+            ] {
                 if let (Some(x), Some(y)) = (x, y) {
                     let allowed = (x.abs() * tol.spread_fraction).max(own);
                     if (y - x).abs() > allowed {
                         let worse = if higher_worse { y > x } else { y < x };
-                        push(format!("{name}, {label}"), format!("{x:.3}"), format!("{y:.3}"), worse);
+                        push(
+                            format!("{name}, {label}"),
+                            format!("{x:.3}"),
+                            format!("{y:.3}"),
+                            worse,
+                        );
                     }
                 }
             }
@@ -475,10 +589,17 @@ impl GateResult {
             self.changes.len() - regressions
         );
         if !self.params_changed.is_empty() {
-            let _ = writeln!(out, "Parameters changed since the baseline: {}.\n", self.params_changed.join(", "));
+            let _ = writeln!(
+                out,
+                "Parameters changed since the baseline: {}.\n",
+                self.params_changed.join(", ")
+            );
         }
         if !self.changes.is_empty() {
-            let _ = writeln!(out, "| seed | controller | metric | expected | actual | regression |");
+            let _ = writeln!(
+                out,
+                "| seed | controller | metric | expected | actual | regression |"
+            );
             let _ = writeln!(out, "| --- | --- | --- | --- | --- | --- |");
             for c in &self.changes {
                 let _ = writeln!(
@@ -513,10 +634,18 @@ impl GateResult {
                 .collect()
         };
         for (seed, controller) in &self.compared {
-            cases.push((format!("seed {seed}"), controller.clone(), failures_of(Some(*seed), controller)));
+            cases.push((
+                format!("seed {seed}"),
+                controller.clone(),
+                failures_of(Some(*seed), controller),
+            ));
         }
         for controller in controllers {
-            cases.push(("all seeds".to_string(), controller.clone(), failures_of(None, controller)));
+            cases.push((
+                "all seeds".to_string(),
+                controller.clone(),
+                failures_of(None, controller),
+            ));
         }
         let failures = cases.iter().filter(|c| !c.2.is_empty()).count();
         let mut out = format!(

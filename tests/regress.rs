@@ -1,0 +1,119 @@
+#![cfg(feature = "sumo")]
+//! The traffic-seed gate through the real binary and real SUMO: the committed baseline
+//! passes unchanged, a perturbed parameter makes `lcsim regress` exit 3 and name the seeds
+//! and metrics that moved (in its Markdown, JSON and JUnit), and only `--update` writes a
+//! baseline.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+const BASELINE: &str = "tests/baselines/seeds-0-20.json";
+
+/// `lcsim regress --seeds 0..20 --baseline BASELINE --out OUT` plus `extra`: exit code.
+fn regress(out: &Path, baseline: &Path, extra: &[&str]) -> i32 {
+    Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .args(["regress", "--seeds", "0..20", "--baseline"])
+        .arg(baseline)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .status()
+        .unwrap()
+        .code()
+        .unwrap()
+}
+
+#[test]
+fn the_committed_baseline_passes_and_a_perturbed_controller_fails_by_name() {
+    let baseline = common::manifest_dir().join(BASELINE);
+    let committed = std::fs::read(&baseline).unwrap();
+    let b: Value = serde_json::from_slice(&committed).unwrap();
+    assert_eq!(b["lcsim_version"], env!("CARGO_PKG_VERSION"));
+    assert!(b["params"]["comfort"]["enabled"].as_bool().unwrap());
+
+    // Unperturbed: the same seeds give the same results.
+    let same = tempfile::tempdir().unwrap();
+    assert_eq!(
+        regress(same.path(), &baseline, &[]),
+        0,
+        "{}",
+        std::fs::read_to_string(same.path().join("regress.md")).unwrap_or_default()
+    );
+    let junit = std::fs::read_to_string(same.path().join("junit.xml")).unwrap();
+    assert!(junit.contains("tests=\"21\" failures=\"0\""), "{junit}");
+
+    // A tighter lateral limit moves the lane changes: exit 3, seeds and metrics named.
+    let dir = tempfile::tempdir().unwrap();
+    let params = dir.path().join("perturbed.toml");
+    std::fs::write(&params, "[comfort]\nlateral_accel_max = 2.0\n").unwrap();
+    let out = dir.path().join("out");
+    assert_eq!(
+        regress(&out, &baseline, &["--params", params.to_str().unwrap()]),
+        3
+    );
+    let result: Value =
+        serde_json::from_slice(&std::fs::read(out.join("regress.json")).unwrap()).unwrap();
+    assert_eq!(
+        result["params_changed"],
+        serde_json::json!(["comfort.lateral_accel_max"])
+    );
+    let regressions: Vec<&Value> = result["changes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["regression"] == true)
+        .collect();
+    assert!(regressions.len() >= 3, "{regressions:?}");
+    // Each names its seed and metric, and the baseline's lane changes it moved exist.
+    for c in &regressions {
+        assert!(c["metric"].as_str().unwrap().len() > 3, "{c}");
+        if let Some(seed) = c["seed"].as_u64() {
+            assert!(seed < 20);
+        }
+    }
+    assert!(regressions
+        .iter()
+        .any(|c| c["metric"].as_str().unwrap().contains("lane line at")));
+    let md = std::fs::read_to_string(out.join("regress.md")).unwrap();
+    assert!(md.starts_with("FAILED"), "{md}");
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("<failure message="), "{junit}");
+
+    // The baseline file was not touched by either run.
+    assert_eq!(std::fs::read(&baseline).unwrap(), committed);
+}
+
+#[test]
+fn update_writes_a_baseline_that_then_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let baseline = dir.path().join("new/baseline.json");
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_lcsim"))
+            .args([
+                "regress",
+                "--seeds",
+                "3..=5",
+                "--duration",
+                "10",
+                "--baseline",
+            ])
+            .arg(&baseline)
+            .arg("--out")
+            .arg(dir.path().join("out"))
+            .args(extra)
+            .status()
+            .unwrap()
+            .code()
+            .unwrap()
+    };
+    // No baseline yet: a usage error, not a pass.
+    assert_eq!(run(&[]), 2);
+    assert_eq!(run(&["--update"]), 0);
+    let b: Value = serde_json::from_slice(&std::fs::read(&baseline).unwrap()).unwrap();
+    assert_eq!(b["seeds"], serde_json::json!([3, 4, 5]));
+    assert_eq!(b["duration_s"], 10.0);
+    assert_eq!(run(&[]), 0);
+}
