@@ -105,6 +105,35 @@ pub struct Corridor {
     /// The grown boxes of the other vehicles (not clipped in x), with their speeds, for
     /// reading the corridor along the horizon ([`Corridor::bounds_at_time`]).
     pub moving: Vec<MovingBox>,
+    /// Which bound `samples` hold: the branch's outline, or the free space.
+    pub bound: BoundKind,
+    /// Every triangle of the triangulation that lies in free space (Fig. 8's dashed mesh).
+    pub mesh: Vec<[[f64; 2]; 3]>,
+    /// Why the channel was not used, when `corridor.channel` asked for it and the check of
+    /// [`check_channel`] refused it (the free-space bound is used instead).
+    pub channel_refused: Option<String>,
+}
+
+/// Which bound a corridor carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundKind {
+    /// The outline of the branch T_s .. T_f: piecewise linear, read off the triangles.
+    Channel,
+    /// The free interval between the constraint edges at each x (vertical rays): piecewise
+    /// constant, independent of the mesh.
+    FreeSpace,
+}
+
+/// A signed distance to one bound (positive inside the corridor) and its gradient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundDistance {
+    /// Signed distance r (m): positive on the corridor's side of the bound.
+    pub r: f64,
+    /// dr/dx.
+    pub dx: f64,
+    /// dr/dy.
+    pub dy: f64,
 }
 
 /// A grown obstacle box moving along x at `vx`.
@@ -178,7 +207,14 @@ impl Corridor {
         }
         let x_lo = ego.x.min(goal_x);
         let x_hi = ego.x.max(goal_x);
-        let dom = [x_lo - vp.length, x_hi + vp.length, y_lo, y_hi];
+        // From `region_behind` behind the ego (the follower) to `region_ahead` past the
+        // target point (the leader or preceding car), so all of them are obstacles in it.
+        let dom = [
+            x_lo - cp.region_behind.max(vp.length),
+            x_hi + cp.region_ahead.max(vp.length),
+            y_lo,
+            y_hi,
+        ];
 
         // Obstacle boxes, grown by the margins and clipped to the region.
         let mut boxes = Vec::new();
@@ -220,31 +256,76 @@ impl Corridor {
                 });
             }
         }
-
-        let mut cdt = Cdt::new();
-        insert_rectangle(&mut cdt, &dom)?;
-        for b in &boxes {
-            insert_rectangle(&mut cdt, b)?;
-        }
-        if let Some(area) = settings.refine_max_area {
-            cdt.refine(
-                RefinementParameters::<f64>::new()
-                    .with_max_allowed_area(area)
-                    .keep_constraint_edges()
-                    .with_max_additional_vertices(20_000),
-            );
-        }
+        // Boxes in a fixed order (by rear edge, then lower edge), so the triangulation does
+        // not depend on the order the world lists the vehicles in.
+        boxes.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[2].total_cmp(&b[2])));
 
         let free = |x: f64, y: f64| !boxes.iter().any(|b| inside(b, x, y));
-        let t_s = locate_free_face(&cdt, ego.x, ego.y, &free).ok_or(CorridorError::NoPath)?;
-        let t_f = locate_free_face(&cdt, goal_x, goal_y, &free).ok_or(CorridorError::NoPath)?;
-        let branch = tree_search(&cdt, t_s, t_f).ok_or(CorridorError::NoPath)?;
-        let triangles: Vec<[[f64; 2]; 3]> = branch
-            .iter()
-            .map(|&f| cdt.face(f).positions().map(|p| [p.x, p.y]))
-            .collect();
+        let start = [ego.x, ego.y];
+        let goal = [goal_x, goal_y];
+        let band = road.lane_band(target_lane);
+        let mut refused = None;
+        if cp.channel {
+            let hw = 0.5 * vp.width + cp.margin_lat;
+            let (polygon, x_end, target) = funnel(&dom, start, goal, hw, 0.5 * vp.length);
+            let built = triangulate(&polygon, &boxes, settings.refine_max_area)
+                .and_then(|cdt| branch_of(&cdt, start, goal, &free));
+            match built {
+                Ok((cdt, triangles, mesh)) => {
+                    let candidate = Corridor {
+                        start,
+                        goal,
+                        samples: outline(&triangles, start, goal, x_end),
+                        triangles,
+                        ahead: target,
+                        face_count: cdt.num_inner_faces(),
+                        band: [y_lo, y_hi],
+                        moving: moving.clone(),
+                        bound: BoundKind::Channel,
+                        mesh,
+                        channel_refused: None,
+                    };
+                    match check_channel(&candidate, &boxes, vp.width + cp.margin_lat) {
+                        Ok(()) => return Ok(candidate),
+                        Err(why) => refused = Some(why),
+                    }
+                }
+                Err(e) => refused = Some(e.to_string()),
+            }
+        }
 
-        // Vertical rays against the constraint edges.
+        // The free-space bound keeps its own region: from a car length behind the ego to
+        // one past the target point (its behaviour before the channel, for comparison).
+        let dom = [x_lo - vp.length, x_hi + vp.length, y_lo, y_hi];
+        let boxes: Vec<[f64; 4]> = boxes
+            .iter()
+            .map(|b| [b[0].max(dom[0]), b[1].min(dom[1]), b[2], b[3]])
+            .filter(|b| b[1] - b[0] > 1e-6)
+            .collect();
+        let free = |x: f64, y: f64| !boxes.iter().any(|b| inside(b, x, y));
+        let rect = [
+            [dom[0], dom[2]],
+            [dom[1], dom[2]],
+            [dom[1], dom[3]],
+            [dom[0], dom[3]],
+        ];
+        let cdt = triangulate(&rect, &boxes, settings.refine_max_area)?;
+        let (cdt, triangles, mesh) = branch_of(&cdt, start, goal, &free)?;
+        let mut corridor = Corridor {
+            start,
+            goal,
+            triangles,
+            samples: Vec::new(),
+            ahead: [band[0], band[1]],
+            face_count: cdt.num_inner_faces(),
+            band: [y_lo, y_hi],
+            moving,
+            bound: BoundKind::FreeSpace,
+            mesh,
+            channel_refused: refused,
+        };
+
+        // The free-space bound: vertical rays against the constraint edges.
         let segments: Vec<[f64; 4]> = cdt
             .undirected_edges()
             .filter(|e| e.is_constraint_edge())
@@ -257,13 +338,8 @@ impl Corridor {
         let mut samples = Vec::with_capacity(count + 1);
         for j in 0..=count {
             let x = x_lo + (x_hi - x_lo) * j as f64 / count as f64;
-            let t = if x_hi > x_lo {
-                (x - ego.x) / (goal_x - ego.x)
-            } else {
-                0.0
-            };
-            let y_ref = ego.y + t * (goal_y - ego.y);
-            let (y_low, y_up) = ray_interval(&segments, &triangles, x, y_ref, y_lo, y_hi);
+            let y_ref = reference_y(start, goal, x);
+            let (y_low, y_up) = ray_interval(&segments, &corridor.triangles, x, y_ref, y_lo, y_hi);
             if y_up - y_low < vp.width {
                 return Err(CorridorError::TooNarrow {
                     x,
@@ -278,19 +354,9 @@ impl Corridor {
         } else {
             samples[0]
         };
-        let band = road.lane_band(target_lane);
-        let ahead = [at_goal.y_low.max(band[0]), at_goal.y_up.min(band[1])];
-
-        Ok(Corridor {
-            start: [ego.x, ego.y],
-            goal: [goal_x, goal_y],
-            triangles,
-            samples,
-            ahead,
-            face_count: cdt.num_inner_faces(),
-            band: [y_lo, y_hi],
-            moving,
-        })
+        corridor.ahead = [at_goal.y_low.max(band[0]), at_goal.y_up.min(band[1])];
+        corridor.samples = samples;
+        Ok(corridor)
     }
 
     /// The bounds at `x`, `t` seconds into the horizon: the snapshot read in a frame moving
@@ -340,8 +406,11 @@ impl Corridor {
         }
     }
 
-    /// The bounds (y_low, y_up) at `x`: piecewise constant, the tighter of the two
-    /// neighbouring samples; past the last sample the target region's.
+    /// The bounds (y_low, y_up) at `x`; past the last sample the target region's.
+    ///
+    /// Channel: linear between the outline's samples (at a vertical step, two samples at
+    /// the same x, the tighter pair). Free space: piecewise constant, the tighter of the
+    /// two neighbouring samples.
     pub fn bounds_at(&self, x: f64) -> (f64, f64) {
         let s = &self.samples;
         let last = s[s.len() - 1];
@@ -351,31 +420,435 @@ impl Corridor {
         if x <= s[0].x || s.len() == 1 {
             return (s[0].y_low, s[0].y_up);
         }
+        if self.bound == BoundKind::Channel {
+            // First sample at or past x (x is inside (s[0].x, last.x]).
+            let j = s.partition_point(|p| p.x < x).max(1);
+            let (a, b) = (s[j - 1], s[j]);
+            if b.x - a.x < 1e-12 {
+                return (a.y_low.max(b.y_low), a.y_up.min(b.y_up));
+            }
+            let u = (x - a.x) / (b.x - a.x);
+            let mut lo = a.y_low + u * (b.y_low - a.y_low);
+            let mut up = a.y_up + u * (b.y_up - a.y_up);
+            // A vertical step exactly at x: the tighter side.
+            if let Some(c) = s
+                .get(j + 1)
+                .filter(|c| (c.x - b.x).abs() < 1e-12 && u >= 1.0)
+            {
+                lo = lo.max(c.y_low);
+                up = up.min(c.y_up);
+            }
+            return (lo, up);
+        }
         // Samples are evenly spaced: index directly.
         let step = (last.x - s[0].x) / (s.len() - 1) as f64;
         let j = (((x - s[0].x) / step).floor() as usize).min(s.len() - 2);
         let (a, b) = (s[j], s[j + 1]);
         (a.y_low.max(b.y_low), a.y_up.min(b.y_up))
     }
+
+    /// The bound as a polyline: (x, y) vertices of the lower (`upper = false`) or upper
+    /// bound, continued flat 1 km before the first sample and past the last (there at the
+    /// target region's value).
+    fn polyline(&self, upper: bool) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let s = &self.samples;
+        let pick = move |p: &BoundSample| if upper { p.y_up } else { p.y_low };
+        let first = s[0];
+        let last = s[s.len() - 1];
+        let ahead = if upper { self.ahead[1] } else { self.ahead[0] };
+        std::iter::once([first.x - 1e3, pick(&first)])
+            .chain(s.iter().map(move |p| [p.x, pick(p)]))
+            .chain([[last.x, ahead], [last.x + 1e3, ahead]])
+    }
+
+    /// Eq. (10)'s r_low and r_up at (x, y) with their gradients: the signed distances to
+    /// the lower and upper bound, positive inside.
+    ///
+    /// Channel: the minimum (Euclidean) distance to the bound's polyline, so a bound that
+    /// rises ahead of the ego pushes it before the ego reaches it, and r depends on x.
+    /// Free space: the lateral distance to the bound at x (the bound is piecewise
+    /// constant, so dr/dx = 0 between samples).
+    pub fn distances(&self, x: f64, y: f64) -> (BoundDistance, BoundDistance) {
+        let (lo, up) = self.bounds_at(x);
+        if self.bound == BoundKind::FreeSpace {
+            return (
+                BoundDistance {
+                    r: y - lo,
+                    dx: 0.0,
+                    dy: 1.0,
+                },
+                BoundDistance {
+                    r: up - y,
+                    dx: 0.0,
+                    dy: -1.0,
+                },
+            );
+        }
+        (
+            polyline_distance(self.polyline(false), x, y, y >= lo, 1.0),
+            polyline_distance(self.polyline(true), x, y, y <= up, -1.0),
+        )
+    }
+
+    /// [`Corridor::distances`] `t` seconds into the horizon, read as
+    /// [`Corridor::bounds_at_time`] reads the bounds: the snapshot in the frame moving at
+    /// `frame_speed`; where a moved vehicle's box narrows the bound, the lateral distance
+    /// to that box's edge.
+    pub fn distances_at_time(
+        &self,
+        x: f64,
+        y: f64,
+        t: f64,
+        frame_speed: f64,
+    ) -> (BoundDistance, BoundDistance) {
+        let xs = x - frame_speed * t;
+        let (mut low, mut up) = self.distances(xs, y);
+        if self.moving.is_empty() {
+            return (low, up);
+        }
+        let (slo, sup) = self.bounds_at(xs);
+        let (tlo, tup) = self.bounds_at_time(x, t, frame_speed);
+        if tlo > slo + 1e-9 && y - tlo < low.r {
+            low = BoundDistance {
+                r: y - tlo,
+                dx: 0.0,
+                dy: 1.0,
+            };
+        }
+        if tup < sup - 1e-9 && tup - y < up.r {
+            up = BoundDistance {
+                r: tup - y,
+                dx: 0.0,
+                dy: -1.0,
+            };
+        }
+        (low, up)
+    }
 }
 
-/// Insert an axis-aligned rectangle [x0, x1, y0, y1] as four constraint edges.
-fn insert_rectangle(cdt: &mut Cdt, r: &[f64; 4]) -> Result<(), CorridorError> {
-    let corners = [[r[0], r[2]], [r[1], r[2]], [r[1], r[3]], [r[0], r[3]]];
-    let mut handles = Vec::with_capacity(4);
+/// Signed distance from (x, y) to a polyline (vertices in increasing x) and its gradient:
+/// positive when `inside`; `side` (+1 lower bound, -1 upper bound) orients the gradient
+/// where the point lies on the polyline.
+fn polyline_distance(
+    vertices: impl Iterator<Item = [f64; 2]>,
+    x: f64,
+    y: f64,
+    inside: bool,
+    side: f64,
+) -> BoundDistance {
+    let mut best = (f64::INFINITY, [0.0, 0.0], [0.0, side]);
+    let mut prev: Option<[f64; 2]> = None;
+    for b in vertices {
+        if let Some(a) = prev {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let u = if len2 > 0.0 {
+                (((x - a[0]) * dx + (y - a[1]) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let q = [a[0] + u * dx, a[1] + u * dy];
+            let d2 = (x - q[0]).powi(2) + (y - q[1]).powi(2);
+            if d2 < best.0 {
+                // The segment's normal towards the corridor (for a point on it).
+                let len = len2.sqrt().max(1e-12);
+                let n = [-dy / len * side, dx / len * side];
+                best = (d2, q, n);
+            }
+        }
+        prev = Some(b);
+    }
+    let (d2, q, n) = best;
+    let d = d2.sqrt();
+    let sign = if inside { 1.0 } else { -1.0 };
+    let (gx, gy) = if d > 1e-9 {
+        (sign * (x - q[0]) / d, sign * (y - q[1]) / d)
+    } else {
+        (n[0], n[1])
+    };
+    BoundDistance {
+        r: sign * d,
+        dx: gx,
+        dy: gy,
+    }
+}
+
+/// The point of the segment S_p F_p at x (clamped to its ends).
+fn reference_y(start: [f64; 2], goal: [f64; 2], x: f64) -> f64 {
+    if (goal[0] - start[0]).abs() < 1e-12 {
+        return start[1];
+    }
+    let u = ((x - start[0]) / (goal[0] - start[0])).clamp(0.0, 1.0);
+    start[1] + u * (goal[1] - start[1])
+}
+
+/// The outline of the branch: at each x, the lower and upper edge of the union of the
+/// branch's triangles there (the connected part the segment S_p F_p passes through, else
+/// the nearest), from S_p to `x_end` (the target region's rear).
+///
+/// Between two consecutive vertex abscissae no triangle edge ends, so each triangle's
+/// slice, and the union's edges, are linear: the outline is exact with samples at the
+/// vertices' x (two samples at one x where the union steps vertically).
+fn outline(
+    branch: &[[[f64; 2]; 3]],
+    start: [f64; 2],
+    goal: [f64; 2],
+    x_end: f64,
+) -> Vec<BoundSample> {
+    let (x_from, x_to) = (start[0].min(x_end), start[0].max(x_end));
+    let mut xs: Vec<f64> = branch
+        .iter()
+        .flat_map(|t| t.iter().map(|p| p[0]))
+        .filter(|x| *x > x_from && *x < x_to)
+        .chain([x_from, x_to])
+        .collect();
+    xs.sort_by(|a, b| a.total_cmp(b));
+    xs.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let mut out: Vec<BoundSample> = Vec::with_capacity(2 * xs.len());
+    for w in xs.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let m = 0.5 * (a + b);
+        let mut slices: Vec<(f64, f64, usize)> = branch
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| triangle_slice(t, m).map(|(lo, hi)| (lo, hi, i)))
+            .filter(|s| s.1 - s.0 > 1e-9)
+            .collect();
+        if slices.is_empty() {
+            continue;
+        }
+        slices.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.2.cmp(&q.2)));
+        // Connected parts: (lowest slice, highest slice) of each run of touching slices.
+        let mut parts: Vec<(usize, usize, f64, f64)> = Vec::new();
+        for (k, s) in slices.iter().enumerate() {
+            match parts.last_mut() {
+                Some(p) if s.0 <= p.3 + 1e-7 => {
+                    if s.1 > p.3 {
+                        p.1 = k;
+                        p.3 = s.1;
+                    }
+                }
+                _ => parts.push((k, k, s.0, s.1)),
+            }
+        }
+        let y_ref = reference_y(start, goal, m);
+        let gap = |p: &(usize, usize, f64, f64)| (p.2 - y_ref).max(y_ref - p.3).max(0.0);
+        let part = parts
+            .iter()
+            .min_by(|p, q| gap(p).total_cmp(&gap(q)))
+            .expect("at least one slice");
+        let (t_lo, t_hi) = (&branch[slices[part.0].2], &branch[slices[part.1].2]);
+        for x in [a, b] {
+            let lo = triangle_slice(t_lo, x).map_or(part.2, |s| s.0);
+            let up = triangle_slice(t_hi, x).map_or(part.3, |s| s.1);
+            let sample = BoundSample {
+                x,
+                y_low: lo,
+                y_up: up,
+            };
+            let same = out.last().is_some_and(|p| {
+                (p.x - x).abs() < 1e-9 && (p.y_low - lo).abs() < 1e-9 && (p.y_up - up).abs() < 1e-9
+            });
+            if !same {
+                out.push(sample);
+            }
+        }
+    }
+    if out.is_empty() {
+        // S_p and F_p at one x: the slice of the first triangle there.
+        let (lo, up) = branch
+            .first()
+            .and_then(|t| triangle_slice(t, x_from))
+            .unwrap_or((start[1], start[1]));
+        out.push(BoundSample {
+            x: x_from,
+            y_low: lo,
+            y_up: up,
+        });
+    }
+    out
+}
+
+/// Check a channel: it contains S_p, is at least `need` wide from S_p to F_p, overlaps no
+/// (grown, clipped) vehicle box, and reaches the target region (`c.ahead`, which it holds
+/// past its last sample) with F_p in it; or why the channel is refused.
+pub fn check_channel(c: &Corridor, boxes: &[[f64; 4]], need: f64) -> Result<(), String> {
+    let (lo, up) = c.bounds_at(c.start[0]);
+    if !(lo < c.start[1] && c.start[1] < up) {
+        return Err(format!(
+            "the channel [{lo:.2}, {up:.2}] at the ego does not contain it (y = {:.2})",
+            c.start[1]
+        ));
+    }
+    // Every sample and every midpoint between samples (the outline is linear between).
+    let s = &c.samples;
+    let probes = s
+        .iter()
+        .map(|p| p.x)
+        .chain(s.windows(2).map(|w| 0.5 * (w[0].x + w[1].x)));
+    for x in probes {
+        let (lo, up) = c.bounds_at(x);
+        if up - lo < need - 1e-9 {
+            return Err(format!(
+                "the channel is {:.2} m wide at x = {x:.2}, less than {need:.2} m",
+                up - lo
+            ));
+        }
+        for b in boxes {
+            if x > b[0] + 1e-9 && x < b[1] - 1e-9 && lo < b[3] - 1e-9 && up > b[2] + 1e-9 {
+                return Err(format!(
+                    "the channel [{lo:.2}, {up:.2}] at x = {x:.2} overlaps a vehicle's box"
+                ));
+            }
+        }
+    }
+    let end = s[s.len() - 1];
+    let overlap = end.y_up.min(c.ahead[1]) - end.y_low.max(c.ahead[0]);
+    if overlap < need - 1e-9 || !(c.ahead[0] < c.goal[1] && c.goal[1] < c.ahead[1]) {
+        return Err(format!(
+            "the channel [{:.2}, {:.2}] at x = {:.2} does not reach the target region [{:.2}, {:.2}]",
+            end.y_low, end.y_up, end.x, c.ahead[0], c.ahead[1]
+        ));
+    }
+    Ok(())
+}
+
+/// The channel's driving region for a manoeuvre from `start` to `goal` (the lane-change
+/// funnel), as a counter-clockwise polygon inside the rectangle `dom`.
+///
+/// Behind and at the ego its lateral extent is [f0, c0]; from the ego it narrows linearly
+/// to the target region [goal_y - hw, goal_y + hw] at the target region's rear (half a car,
+/// `half_length`, before F_p) and keeps that width to the region's end. f0 is the ego's
+/// grown side away from the target, y_e -+ hw, but no farther across than the target
+/// region's side, so the funnel never follows the ego past the target lane's centre; c0
+/// mirrors f0 about goal_y. Both are clipped to `dom`. For a lane keep (goal_y = y_e)
+/// the funnel is the ego's grown footprint's band narrowing to the target region: the
+/// same construction.
+fn funnel(
+    dom: &[f64; 4],
+    start: [f64; 2],
+    goal: [f64; 2],
+    hw: f64,
+    half_length: f64,
+) -> (Vec<[f64; 2]>, f64, [f64; 2]) {
+    let (x_e, y_e) = (start[0], start[1]);
+    let (_, y_t) = (goal[0], goal[1]);
+    // The near side of the funnel (below the ego for a change to the left).
+    let (f0, c0) = if y_t >= y_e {
+        let f0 = (y_e - hw).min(y_t - hw);
+        (f0, 2.0 * y_t - f0)
+    } else {
+        let c0 = (y_e + hw).max(y_t + hw);
+        (2.0 * y_t - c0, c0)
+    };
+    let clip = |y: f64| y.clamp(dom[2], dom[3]);
+    let (f0, c0) = (clip(f0), clip(c0));
+    let (ft, ct) = (clip(y_t - hw), clip(y_t + hw));
+    let x_r = (goal[0] - half_length).max(x_e + 1.0).min(dom[1] - 1e-3);
+    let x_s = x_e.min(x_r - 1e-3).max(dom[0] + 1e-3);
+    let polygon = vec![
+        [dom[0], f0],
+        [x_s, f0],
+        [x_r, ft],
+        [dom[1], ft],
+        [dom[1], ct],
+        [x_r, ct],
+        [x_s, c0],
+        [dom[0], c0],
+    ];
+    (polygon, x_r, [ft, ct])
+}
+
+/// A CDT of `region` (a closed polygon of constraint edges) with the vehicles' boxes as
+/// constraint rectangles, optionally refined.
+fn triangulate(
+    region: &[[f64; 2]],
+    boxes: &[[f64; 4]],
+    refine_max_area: Option<f64>,
+) -> Result<Cdt, CorridorError> {
+    let mut cdt = Cdt::new();
+    insert_polygon(&mut cdt, region)?;
+    for b in boxes {
+        insert_rectangle(&mut cdt, b)?;
+    }
+    if let Some(area) = refine_max_area {
+        cdt.refine(
+            RefinementParameters::<f64>::new()
+                .with_max_allowed_area(area)
+                .keep_constraint_edges()
+                .with_max_additional_vertices(20_000),
+        );
+    }
+    Ok(cdt)
+}
+
+/// T_s, T_f and Algorithm 1's branch between them, with the free mesh (every face
+/// reachable from T_s without crossing a constraint edge).
+#[allow(clippy::type_complexity)]
+fn branch_of(
+    cdt: &Cdt,
+    start: [f64; 2],
+    goal: [f64; 2],
+    free: &dyn Fn(f64, f64) -> bool,
+) -> Result<(Cdt, Vec<[[f64; 2]; 3]>, Vec<[[f64; 2]; 3]>), CorridorError> {
+    let t_s = locate_free_face(cdt, start[0], start[1], free).ok_or(CorridorError::NoPath)?;
+    let t_f = locate_free_face(cdt, goal[0], goal[1], free).ok_or(CorridorError::NoPath)?;
+    let branch = tree_search(cdt, t_s, t_f).ok_or(CorridorError::NoPath)?;
+    let corners = |f: FixedFaceHandle<InnerTag>| cdt.face(f).positions().map(|p| [p.x, p.y]);
+    let triangles = branch.iter().map(|&f| corners(f)).collect();
+    let mesh = reachable(cdt, t_s).into_iter().map(corners).collect();
+    Ok((cdt.clone(), triangles, mesh))
+}
+
+/// Every inner face reachable from `t_s` across non-constraint edges, in visiting order.
+fn reachable(cdt: &Cdt, t_s: FixedFaceHandle<InnerTag>) -> Vec<FixedFaceHandle<InnerTag>> {
+    let mut seen = vec![false; cdt.num_all_faces()];
+    seen[t_s.index()] = true;
+    let mut out = vec![t_s];
+    let mut k = 0;
+    while k < out.len() {
+        let f = out[k];
+        k += 1;
+        for e in cdt.face(f).adjacent_edges() {
+            if e.is_constraint_edge() {
+                continue;
+            }
+            if let Some(c) = e.rev().face().as_inner() {
+                let c = c.fix();
+                if !seen[c.index()] {
+                    seen[c.index()] = true;
+                    out.push(c);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Insert a closed polygon as constraint edges.
+fn insert_polygon(cdt: &mut Cdt, corners: &[[f64; 2]]) -> Result<(), CorridorError> {
+    let mut handles = Vec::with_capacity(corners.len());
     for c in corners {
         let h = cdt
             .insert(Point2::new(c[0], c[1]))
             .map_err(|e| CorridorError::Triangulation(format!("{e:?}")))?;
         handles.push(h);
     }
-    for k in 0..4 {
-        let (a, b) = (handles[k], handles[(k + 1) % 4]);
+    for k in 0..handles.len() {
+        let (a, b) = (handles[k], handles[(k + 1) % handles.len()]);
         if a != b {
             cdt.add_constraint_and_split(a, b, |p| p);
         }
     }
     Ok(())
+}
+
+/// Insert an axis-aligned rectangle [x0, x1, y0, y1] as four constraint edges.
+fn insert_rectangle(cdt: &mut Cdt, r: &[f64; 4]) -> Result<(), CorridorError> {
+    insert_polygon(
+        cdt,
+        &[[r[0], r[2]], [r[1], r[2]], [r[1], r[3]], [r[0], r[3]]],
+    )
 }
 
 /// The inner face containing (x, y) that lies in free space (for a point on an edge or a
@@ -552,7 +1025,11 @@ mod tests {
         m: &Manoeuvre,
         refine: Option<f64>,
     ) -> Result<Corridor, CorridorError> {
-        let cp = CorridorParams::default();
+        // These tests are about the free-space bound; the channel has its own below.
+        let cp = CorridorParams {
+            channel: false,
+            ..CorridorParams::default()
+        };
         let vp = VehicleParams::default();
         let s = CorridorSettings {
             corridor: &cp,
@@ -833,5 +1310,66 @@ mod tests {
             assert_eq!((s.y_low, s.y_up), (-1.75, 1.75));
         }
         assert_avoids(&c, &sc.others);
+    }
+}
+
+#[cfg(test)]
+mod explore {
+    use super::*;
+    #[test]
+    fn explore_decision_instant() {
+        let road = Road::straight(3.5, 2);
+        let ego = EgoState::straight(35.1, 0.0, 13.0);
+        let others = vec![
+            Obstacle::along_road(66.5, 0.0, 4.5, 1.8, 10.0),
+            Obstacle::along_road(47.3, 3.5, 4.5, 1.8, 14.0),
+            Obstacle::along_road(7.9, 3.5, 4.5, 1.8, 12.0),
+        ];
+        let m = Manoeuvre::LaneChange {
+            from_lane: 0,
+            to_lane: 1,
+            leader: Some(1),
+        };
+        let cp = CorridorParams::default();
+        let vp = VehicleParams::default();
+        let s = CorridorSettings {
+            corridor: &cp,
+            vehicle: &vp,
+            d_o: 2.0,
+            refine_max_area: None,
+        };
+        let c = Corridor::build(&ego, &others, &road, &m, &s).unwrap();
+        println!(
+            "bound {:?} refused {:?} goal {:?}",
+            c.bound, c.channel_refused, c.goal
+        );
+        for t in &c.triangles {
+            println!("tri {:?}", t);
+        }
+        for p in &c.samples {
+            println!("s {:.2} {:.2} {:.2}", p.x, p.y_low, p.y_up);
+        }
+        println!("ahead {:?} mesh {}", c.ahead, c.mesh.len());
+        let fp = crate::params::FieldParams::default();
+        let f = crate::motion::field::repulsive_at(
+            &fp,
+            1.8,
+            &crate::motion::field::Bounds::Corridor(&c),
+            35.1,
+            0.0,
+            0.0,
+        );
+        let b = crate::motion::field::repulsive_at(
+            &fp,
+            1.8,
+            &crate::motion::field::Bounds::Band {
+                y_low: -1.75,
+                y_up: 5.25,
+            },
+            35.1,
+            0.0,
+            0.0,
+        );
+        println!("field {f:?} band {b:?}");
     }
 }

@@ -1,17 +1,18 @@
-//! The repulsive potential field of Eq. (10) on a pair of lateral bounds, and the
-//! attractive speed field of the APF-MPC baseline (Section V-B).
+//! The repulsive potential field of Eq. (10) on a pair of bounds, and the attractive
+//! speed field of the APF-MPC baseline (Section V-B).
 //!
 //! Eq. (10): P^r = exp((-r_low + d_c + w/2) h) + exp((-r_up + d_c + w/2) h), summed over
-//! the lower and upper bound. The paper calls r_i the minimum distance to bound i; on a
-//! straight road with piecewise-constant bounds we take the lateral distance,
-//! r_low = y - y_low(x), r_up = y_up(x) - y (the distance to the bound at the ego's x;
-//! the bounds' steps in x are seen by the prediction as it moves along them).
+//! the lower and upper bound, r_i the minimum distance from (x, y) to bound i. On the
+//! channel (a piecewise-linear outline) r_i is the signed Euclidean distance to the
+//! bound's polyline ([`Corridor::distances`]), so it depends on x as well as y and a bound
+//! rising ahead of the ego is felt before the ego is level with it; on a band (the road
+//! edges, a lane) or the free-space bound it is the lateral distance. Positive inside.
 //!
 //! Far outside a bound the exponent is capped at `field.exponent_cap` and the field
 //! continues linearly (value and slope match at the cap), so the QP data stay finite
 //! while the push keeps its direction.
 
-use super::corridor::Corridor;
+use super::corridor::{BoundDistance, Corridor};
 use crate::params::FieldParams;
 
 /// Where the repulsive field's bounds come from.
@@ -48,6 +49,40 @@ impl Bounds<'_> {
             Bounds::Band { y_low, y_up } => (*y_low, *y_up),
         }
     }
+
+    /// (r_low, r_up) with their gradients at (x, y), `t` seconds into the horizon.
+    pub fn distances(&self, x: f64, y: f64, t: f64) -> (BoundDistance, BoundDistance) {
+        match self {
+            Bounds::Corridor(c) => c.distances(x, y),
+            Bounds::CorridorInTime {
+                corridor,
+                frame_speed,
+            } => corridor.distances_at_time(x, y, t, *frame_speed),
+            Bounds::Band { y_low, y_up } => (
+                BoundDistance {
+                    r: y - y_low,
+                    dx: 0.0,
+                    dy: 1.0,
+                },
+                BoundDistance {
+                    r: y_up - y,
+                    dx: 0.0,
+                    dy: -1.0,
+                },
+            ),
+        }
+    }
+}
+
+/// Eq. (10) and its gradient at one point: P^r, dP^r/dx, dP^r/dy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldValue {
+    /// P^r.
+    pub p: f64,
+    /// dP^r/dx.
+    pub dx: f64,
+    /// dP^r/dy.
+    pub dy: f64,
 }
 
 /// exp(a) below the cap, continued linearly above it; returns (value, d/da).
@@ -73,6 +108,23 @@ pub fn repulsive(fp: &FieldParams, w: f64, y_low: f64, y_up: f64, y: f64) -> (f6
     (e_low + e_up, fp.h * (de_up - de_low))
 }
 
+/// Eq. (10) from the two signed distances: P^r and its gradient.
+pub fn repulsive_from(
+    fp: &FieldParams,
+    w: f64,
+    low: BoundDistance,
+    up: BoundDistance,
+) -> FieldValue {
+    let offset = fp.d_c + 0.5 * w;
+    let (e_low, de_low) = capped_exp((-low.r + offset) * fp.h, fp.exponent_cap);
+    let (e_up, de_up) = capped_exp((-up.r + offset) * fp.h, fp.exponent_cap);
+    FieldValue {
+        p: e_low + e_up,
+        dx: -fp.h * (de_low * low.dx + de_up * up.dx),
+        dy: -fp.h * (de_low * low.dy + de_up * up.dy),
+    }
+}
+
 /// Eq. (10) at (x, y), `t` seconds into the horizon, on `bounds`.
 pub fn repulsive_at(
     fp: &FieldParams,
@@ -81,9 +133,9 @@ pub fn repulsive_at(
     x: f64,
     y: f64,
     t: f64,
-) -> (f64, f64) {
-    let (lo, up) = bounds.at(x, t);
-    repulsive(fp, w, lo, up, y)
+) -> FieldValue {
+    let (low, up) = bounds.distances(x, y, t);
+    repulsive_from(fp, w, low, up)
 }
 
 #[cfg(test)]

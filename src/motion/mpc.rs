@@ -15,7 +15,8 @@
 //! Cost. Every term of Eq. (12) is a squared residual rho_i(z); Gauss-Newton keeps
 //! rho_i ~ rho_i(0) + J_i z, so the QP is min 1/2 z' (J'J) z + (J' rho)' z, convex even
 //! where the field is not. Residuals, stages k = 1..H_p:
-//! 1. sqrt(R) P^r(x_k, y_k), Eq. (10) on the controller's bounds;
+//! 1. sqrt(R) P^r(x_k, y_k), Eq. (10) on the controller's bounds (its Jacobian row
+//!    dP/dx S_k^x + dP/dy S_k^y: on the channel r_i is a distance to a sloped segment);
 //! 2. sqrt(W) (y_k - y_target);
 //! 3. sqrt(H) (v_x,k - v_target) (for APF-MPC, the attractive field with its own weight);
 //! 4. sqrt(N) (r_k - r_{k-1}) / T_s: dr/dt of Eq. (12) as the difference of the predicted
@@ -28,7 +29,7 @@
 //! Constraints: Eq. (13d), u_min <= u_k <= u_max for k < H_c (the held inputs equal
 //! u_{H_c-1}, so they satisfy them too).
 
-use super::field::{repulsive_at, Bounds};
+use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{self, EgoState, Input, NU, NX};
 use super::MotionConfig;
 use clarabel::algebra::CscMatrix;
@@ -53,8 +54,8 @@ pub struct CostSpec<'a> {
 }
 
 impl CostSpec<'_> {
-    /// Eq. (10) at stage k's predicted position (time k T_s): (P^r, dP^r/dy).
-    fn field(&self, cfg: &MotionConfig, k: usize, x: f64, y: f64) -> (f64, f64) {
+    /// Eq. (10) at stage k's predicted position (time k T_s): P^r and its gradient.
+    pub fn field(&self, cfg: &MotionConfig, k: usize, x: f64, y: f64) -> FieldValue {
         let t = k as f64 * cfg.mpc.ts;
         repulsive_at(&cfg.field, cfg.vehicle.width, &self.bounds, x, y, t)
     }
@@ -197,8 +198,7 @@ pub fn residuals(
     let mut out = Vec::with_capacity(5 * cfg.mpc.hp + 2 * inputs.len());
     for k in 1..=cfg.mpc.hp {
         let s = &traj[k];
-        let (p, _) = cost.field(cfg, k, s.x, s.y);
-        out.push(w.field * p);
+        out.push(w.field * cost.field(cfg, k, s.x, s.y).p);
         out.push(w.lateral * (s.y - cost.y_target));
         out.push(w.speed * (s.vx - cost.v_target));
         out.push(w.yaw * (s.r - traj[k - 1].r));
@@ -264,15 +264,16 @@ pub fn assemble(
         let sv = |i: usize, c: usize| sens[i * nz + c];
 
         let row0 = 5 * k;
-        let (p, dpdy) = cost.field(cfg, k + 1, s[0], s[1]);
-        rho[row0] = w.field * p;
+        let f = cost.field(cfg, k + 1, s[0], s[1]);
+        rho[row0] = w.field * f.p;
         rho[row0 + 1] = w.lateral * (s[1] - cost.y_target);
         rho[row0 + 2] = w.speed * (s[3] - cost.v_target);
         rho[row0 + 3] = w.yaw * (s[5] - r_prev);
         rho[row0 + 4] = w.heading * s[2];
         for c in 0..nz {
             // The field's x-dependence is through piecewise-constant bounds: no slope in x.
-            jac[(row0, c)] = w.field * dpdy * sv(1, c);
+            // r_i depends on x too (the distance to a sloped bound): both derivatives.
+            jac[(row0, c)] = w.field * (f.dx * sv(0, c) + f.dy * sv(1, c));
             jac[(row0 + 1, c)] = w.lateral * sv(1, c);
             jac[(row0 + 2, c)] = w.speed * sv(3, c);
             jac[(row0 + 3, c)] = w.yaw * (sv(5, c) - r_prev_row[c]);

@@ -62,7 +62,7 @@ pub struct TraceStep {
     pub min_gap: f64,
     /// The ego's body lies between the road edges.
     pub on_road: bool,
-    /// A corridor was built and the ego's body lies within its bounds at the ego's x.
+    /// The centre was inside the corridor at its x (CDT-APF-MPC with a corridor only).
     pub in_corridor: Option<bool>,
     /// The controller's fallback, if any.
     pub fallback: Option<Fallback>,
@@ -119,9 +119,12 @@ pub fn run(
         let on_road = body
             .iter()
             .all(|c| c[1] >= scenario.road.y_min && c[1] <= scenario.road.y_max);
+        // The centre against the bounds at its x: Eq. (10) bounds the centre (its offset
+        // w/2 + d_c keeps the body off the bound); the channel hugs the ego's grown
+        // footprint and ramps up from its centre, so the body overhangs it there by design.
         let in_corridor = out.corridor.as_ref().map(|c| {
             let (lo, up) = c.bounds_at(ego.x);
-            body.iter().all(|p| p[1] >= lo - 1e-9 && p[1] <= up + 1e-9)
+            ego.y > lo && ego.y < up
         });
         trace.push(TraceStep {
             t: k as f64 * ts,

@@ -125,6 +125,18 @@ param_section! {
         /// Read the corridor along the horizon in time: its target region moves on with the target (leader/preceding) vehicle and the other vehicles' boxes move at their speeds; false reads the snapshot as fixed in the road
         moving_target: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: the target region is defined relative to a moving vehicle; read as a fixed snapshot, a short gap (Table II: F_p 3 m ahead) puts most of the 0.5 s horizon past F_p and the field then demands an impossible lateral jump";
+        /// The field's bounds are the outline of the triangle branch T_s .. T_f (the channel, piecewise linear); false: the free interval between the obstacles at each x (vertical rays, piecewise constant; the bound before issue 10, kept for comparison)
+        channel: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "paper: Section IV-A, the safe area is the sequence of triangles from the start point to the target region and its boundary is the field's bound (Fig. 8b-d)";
+        /// The driving region starts this far behind the ego (so the follower is in the triangulation)
+        region_behind: f64 = 30.0, unit = "m", range = ParamRange::closed(0.0, 200.0),
+            source = "chosen: Table II's follower is 20 m behind, about 25 m at the decision instant; the paper regards all surrounding vehicles as obstacles";
+        /// The driving region ends this far past the target point (so the leader or preceding car is in it)
+        region_ahead: f64 = 10.0, unit = "m", range = ParamRange::closed(0.0, 200.0),
+            source = "chosen: the target point is d_o + half a car behind that car's rear, so 10 m holds its whole grown box";
+        /// Record the triangulation and the branch in the trace every this many steps (the outline every step)
+        trace_every: usize = 10, unit = "1", range = ParamRange::closed(1.0, 10000.0),
+            source = "chosen: twice a second at 0.05 s steps is enough to draw Fig. 8b-d and keeps result.json small";
         /// Target point distance ahead of the ego when there is no leader/preceding vehicle
         free_lookahead: f64 = 30.0, unit = "m", range = ParamRange::above(0.0, 500.0),
             source = "chosen: about 2 s at 15 m/s, past the horizon so the corridor covers the whole prediction";
