@@ -3,6 +3,7 @@
 //! own faults); `common` holds what the subcommands share.
 
 mod common;
+mod compare;
 mod estimate;
 mod params_cmd;
 mod plot;
@@ -42,6 +43,9 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Write the paper's figures of a run (result.json) as SVG files.
     Plot(plot::PlotArgs),
+    /// Run one scenario under several controllers and write the Fig. 10 table (JSON and
+    /// Markdown).
+    Compare(Box<compare::CompareArgs>),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -56,6 +60,7 @@ pub fn main() -> ExitCode {
         Command::Worker => return lcsim::sumo::worker::worker_main(),
         Command::Serve(args) => serve::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Compare(args) => compare::run(*args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

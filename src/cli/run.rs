@@ -2,11 +2,11 @@
 
 use super::common::{print_json, CliError};
 use lcsim::record::Summary;
-use lcsim::run::{execute, Run, RunError, RunRequest, WorldKind};
+use lcsim::run::{execute, Run, RunError, RunOutcome, RunRequest, WorldKind};
 #[cfg(feature = "sumo")]
 use lcsim::sumo::{CosimError, FailureKind, Pool, PoolConfig};
 use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 /// `lcsim run`'s flags: the run request the API takes too, and where the result goes.
@@ -28,14 +28,32 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .validate()
         .map_err(|e| CliError::Usage(format!("--{}: {}", flag_of(&e.field), e.message)))?;
 
-    // SUMO's files go to --out, or to a temporary directory removed afterwards.
+    let show = std::io::stderr().is_terminal() && !args.json;
+    let outcome = execute_run(&run, args.out.as_deref(), show)?;
+    if args.json {
+        return print_json(&outcome.result.summary);
+    }
+    print_summary(&run, &outcome.result.summary);
+    if let Some(dir) = &args.out {
+        println!("  written   {}", dir.join("result.json").display());
+    }
+    Ok(())
+}
+
+/// Execute a validated run, its SUMO files in `out` (or a temporary directory removed
+/// afterwards), with a progress bar on stderr when `show`; writes `out/result.json`.
+pub(super) fn execute_run(
+    run: &Run,
+    out: Option<&Path>,
+    show: bool,
+) -> Result<RunOutcome, CliError> {
     let temp;
-    let run_dir = match &args.out {
+    let run_dir = match out {
         Some(dir) => {
             std::fs::create_dir_all(dir).map_err(|e| {
                 CliError::Usage(format!("cannot create --out {}: {e}", dir.display()))
             })?;
-            dir.clone()
+            dir.to_path_buf()
         }
         None => {
             temp = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
@@ -56,11 +74,10 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     #[cfg(not(feature = "sumo"))]
     let pool = None;
 
-    let show = std::io::stderr().is_terminal() && !args.json;
     let total = run.spec.duration_s;
     let mut last_shown = f64::NEG_INFINITY;
     let outcome = execute(
-        &run,
+        run,
         pool.as_ref(),
         &run_dir,
         &mut |p| {
@@ -83,27 +100,19 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         eprintln!();
     }
     let outcome = outcome.map_err(run_error)?;
-
-    if let Some(dir) = &args.out {
+    if let Some(dir) = out {
         let path = dir.join("result.json");
         let text =
             serde_json::to_vec(&outcome.result).map_err(|e| CliError::Internal(e.to_string()))?;
         std::fs::write(&path, text)
             .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))?;
     }
-    if args.json {
-        return print_json(&outcome.result.summary);
-    }
-    print_summary(&run, &outcome.result.summary);
-    if let Some(dir) = &args.out {
-        println!("  written   {}", dir.join("result.json").display());
-    }
-    Ok(())
+    Ok(outcome)
 }
 
 /// The command-line flag of a request field (`duration_s` is `--duration`; a parameter
 /// key is set in the `--params` file).
-fn flag_of(field: &str) -> String {
+pub(super) fn flag_of(field: &str) -> String {
     match field {
         "duration_s" => "duration".into(),
         f if f.starts_with("params") => format!("params ({f})"),

@@ -18,7 +18,7 @@
 //! - a non-finite state: steer straight and brake.
 
 use super::corridor::{Corridor, CorridorError, CorridorSettings};
-use super::field::Bounds;
+use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{EgoState, Input};
 use super::mpc::{self, CostSpec, QpStatus};
 use super::{Manoeuvre, MotionConfig, Obstacle, Road};
@@ -73,6 +73,9 @@ pub struct ControlOutput {
     pub sqp_iterations: u32,
     /// Cost (sum of squared residuals) of the plan, when the QP succeeded.
     pub cost: Option<f64>,
+    /// Eq. (10) and its gradient at the ego's position on the bounds the controller used
+    /// (the corridor, the road edges, or the fallback lane); `None` for an invalid state.
+    pub field: Option<FieldValue>,
 }
 
 /// A controller and its memory (the previous plan, for the warm guess and the fallback).
@@ -158,6 +161,7 @@ impl Controller {
                 qp_iterations: 0,
                 sqp_iterations: 0,
                 cost: None,
+                field: None,
             };
         }
         let v_target = if v_target.is_finite() {
@@ -215,6 +219,14 @@ impl Controller {
                 y_up: road.y_max,
             },
         };
+        let field = Some(repulsive_at(
+            &self.cfg.field,
+            self.cfg.vehicle.width,
+            &bounds,
+            ego.x,
+            ego.y,
+            0.0,
+        ));
         let cost = CostSpec {
             bounds,
             y_target,
@@ -245,6 +257,7 @@ impl Controller {
                     qp_iterations: sol.qp_iterations,
                     sqp_iterations: sol.sqp_iterations,
                     cost: Some(sol.cost),
+                    field,
                 }
             }
             Err(failure) => {
@@ -282,6 +295,7 @@ impl Controller {
                     qp_iterations: failure.qp_iterations,
                     sqp_iterations: 1,
                     cost: None,
+                    field,
                 }
             }
         }

@@ -74,8 +74,9 @@ impl Bounds<'_> {
     }
 }
 
-/// Eq. (10) and its gradient at one point: P^r, dP^r/dx, dP^r/dy.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Eq. (10) and its gradient at one point: P^r, dP^r/dx, dP^r/dy (the repulsive force is
+/// minus the gradient).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FieldValue {
     /// P^r.
     pub p: f64,

@@ -67,7 +67,8 @@ fn point(v: &Value) -> Option<(f64, f64)> {
 fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
     let list = step
         .get("triangles")
-        .or_else(|| step.get("channel").map(|c| c.get("triangles").unwrap_or(c)));
+        .or_else(|| step.get("channel").map(|c| c.get("triangles").unwrap_or(c)))
+        .or_else(|| step.get("corridor").and_then(|c| c.get("triangles")));
     let Some(Value::Array(list)) = list else {
         return Vec::new();
     };
@@ -326,7 +327,10 @@ fn scene(
         )))
         .map_err(out_err)?;
     }
-    if let Some(CorridorSample { x, lower, upper }) = &step.corridor {
+    if let Some(CorridorSample {
+        x, lower, upper, ..
+    }) = &step.corridor
+    {
         let mut area: Vec<(f64, f64)> = x.iter().copied().zip(upper.iter().copied()).collect();
         area.extend(x.iter().copied().zip(lower.iter().copied()).rev());
         c.draw_series(std::iter::once(Polygon::new(area, GREEN.mix(0.18))))

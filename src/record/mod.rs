@@ -12,4 +12,4 @@ pub use fcd::fcd_export;
 pub use result::RunResult;
 pub use series::{downsample_indices, field_value, SERIES_FIELDS};
 pub use summary::{summarise, StepTimes, Summary};
-pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};
+pub use trace::{CorridorSample, EgoSample, EndReason, FieldSample, Progress, SumoLane, TraceStep};

@@ -55,6 +55,9 @@ pub struct Summary {
     pub max_abs_yaw_accel: f64,
     /// a_y = dv_y/dt + v_x r.
     pub max_abs_lat_accel: f64,
+    /// Largest |da_y/dt|, the lateral jerk between consecutive a_y (m/s^3).
+    #[serde(default)]
+    pub max_abs_lat_jerk: f64,
     /// Largest distance between the commanded and the world's ego pose (co-simulation).
     pub max_sync_error_m: Option<f64>,
     /// Steps at which the controller fell back (failed QP or no corridor).
@@ -116,10 +119,20 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
     let pairs = || trace.windows(2).filter(|w| w[1].t > w[0].t);
     let max_abs_yaw_accel =
         max_abs(pairs().map(|w| (w[1].ego.state.r - w[0].ego.state.r) / (w[1].t - w[0].t)));
-    let max_abs_lat_accel = max_abs(pairs().map(|w| {
-        (w[1].ego.state.vy - w[0].ego.state.vy) / (w[1].t - w[0].t)
-            + w[0].ego.state.vx * w[0].ego.state.r
-    }));
+    let lat_accel: Vec<(f64, f64)> = pairs()
+        .map(|w| {
+            let a = (w[1].ego.state.vy - w[0].ego.state.vy) / (w[1].t - w[0].t)
+                + w[0].ego.state.vx * w[0].ego.state.r;
+            (w[0].t, a)
+        })
+        .collect();
+    let max_abs_lat_accel = max_abs(lat_accel.iter().map(|a| a.1));
+    let max_abs_lat_jerk = max_abs(
+        lat_accel
+            .windows(2)
+            .filter(|w| w[1].0 > w[0].0)
+            .map(|w| (w[1].1 - w[0].1) / (w[1].0 - w[0].0)),
+    );
 
     let mut times: Vec<f64> = trace.iter().map(|s| s.step_time_us).collect();
     times.sort_by(f64::total_cmp);
@@ -177,6 +190,7 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
         max_abs_yaw_rate: max_abs(trace.iter().map(|s| s.ego.state.r)),
         max_abs_yaw_accel,
         max_abs_lat_accel,
+        max_abs_lat_jerk,
         max_sync_error_m: trace.iter().filter_map(|s| s.sync_error_m).reduce(f64::max),
         controller_fallbacks: trace
             .iter()
@@ -247,6 +261,8 @@ mod tests {
             follower: None,
             lane_choice: None,
             corridor: None,
+            plan: Vec::new(),
+            field: None,
             controller_fallback: None,
             step_time_us: time_us,
             sync_error_m: None,

@@ -54,16 +54,43 @@ pub struct SumoLane {
     pub width: f64,
 }
 
-/// The safe corridor's boundary sampled along the road (the road frame: x is s, the bounds
-/// are d), as the controller used it.
+/// The safe corridor as the controller used it (the road frame: x is s, the bounds are d):
+/// its bound sampled along the road, and, every `corridor.trace_every` steps, the
+/// triangulation and the branch of Algorithm 1 (Fig. 8b-d).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CorridorSample {
-    /// Sample abscissae (m).
+    /// Sample abscissae (m): the channel's outline vertices (two at one x where it steps),
+    /// or the free-space bound's evenly spaced rays.
     pub x: Vec<f64>,
     /// Lower bound y_low(x) (m).
     pub lower: Vec<f64>,
     /// Upper bound y_up(x) (m).
     pub upper: Vec<f64>,
+    /// Which bound: `channel` or `free_space` (absent in traces from before the channel).
+    #[serde(default)]
+    pub bound: Option<crate::motion::corridor::BoundKind>,
+    /// Why the channel was refused and the free-space bound used instead.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub channel_refused: Option<String>,
+    /// The branch T_s .. T_f, vertex triples (m); empty between recorded steps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub triangles: Vec<[[f64; 2]; 3]>,
+    /// Every free triangle of the triangulation, vertex triples (m); empty between
+    /// recorded steps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mesh: Vec<[[f64; 2]; 3]>,
+}
+
+/// Eq. (10) at the ego on the bounds its controller used: the value and the repulsive
+/// force (minus the gradient), in the road frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FieldSample {
+    /// P^r at the ego (1).
+    pub value: f64,
+    /// -dP^r/dx (1/m).
+    pub force_x: f64,
+    /// -dP^r/dy (1/m): positive pushes the ego to the left.
+    pub force_y: f64,
 }
 
 /// One step of the loop: the state the driver was handed, what it decided, and what the
@@ -90,6 +117,12 @@ pub struct TraceStep {
     pub lane_choice: Option<crate::pilot::LaneChoice>,
     /// The corridor the controller used.
     pub corridor: Option<CorridorSample>,
+    /// The MPC's planned horizon: the predicted (x, y) of x_0 .. x_{H_p} (road frame).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plan: Vec<[f64; 2]>,
+    /// Eq. (10) at the ego on the controller's bounds (Fig. 10b/c's repulsive force).
+    #[serde(default)]
+    pub field: Option<FieldSample>,
     /// Why the controller fell back (failed QP, no corridor), if it did.
     pub controller_fallback: Option<String>,
     /// Wall time of the driver's step (decision and control) (us).

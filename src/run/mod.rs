@@ -6,7 +6,7 @@ mod request;
 
 pub use execute::{execute, RunError, RunOutcome, SumoPool};
 pub use request::{
-    aggressiveness_schema, params_error, params_schema, run_request_rules, scenario_name_schema,
-    scenario_names, seed_schema, AggressivenessChoice, ControllerChoice, Run, RunRequest,
-    WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
+    aggressiveness_schema, params_error, params_schema, read_params_file, run_request_rules,
+    scenario_name_schema, scenario_names, seed_schema, AggressivenessChoice, ControllerChoice, Run,
+    RunRequest, WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
 };

@@ -375,7 +375,7 @@ fn read_sumo_file(path: &str) -> Result<String, String> {
 }
 
 /// A TOML parameter file named on the command line, as the JSON object the API takes.
-fn read_params_file(path: &str) -> Result<Value, String> {
+pub fn read_params_file(path: &str) -> Result<Value, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
     let table: toml::Table = toml::from_str(&text).map_err(|e| format!("{path}: {e}"))?;
     serde_json::to_value(table).map_err(|e| format!("{path}: {e}"))

@@ -5,7 +5,7 @@ use super::{EgoCommand, Snapshot, World};
 use crate::geometry::wrap_angle;
 use crate::motion::{EgoState, Input};
 use crate::params::Params;
-use crate::record::{CorridorSample, EgoSample, EndReason, TraceStep};
+use crate::record::{CorridorSample, EgoSample, EndReason, FieldSample, TraceStep};
 use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -94,7 +94,8 @@ pub fn simulate<W: World>(
         check_command(&step.command, current.t)?;
         let next = world.0.step(&step.command).map_err(LoopError::World)?;
 
-        let mut record = record(&current, &step, step_time_us, dt, previous_psi);
+        let full = index % params.corridor.trace_every.max(1) == 0;
+        let mut record = record(&current, &step, step_time_us, dt, previous_psi, full);
         previous_psi = Some(current.ego.psi);
         if let Some(next) = &next {
             if let EgoCommand::Pose { x, y, psi, .. } = step.command {
@@ -150,6 +151,7 @@ fn record(
     step_time_us: f64,
     dt: f64,
     previous_psi: Option<f64>,
+    full_corridor: bool,
 ) -> TraceStep {
     let e = &state.ego;
     // Drivers that own the ego's dynamics report their model state; for the others the
@@ -193,7 +195,27 @@ fn record(
                 x: c.samples.iter().map(|s| s.x).collect(),
                 lower: c.samples.iter().map(|s| s.y_low).collect(),
                 upper: c.samples.iter().map(|s| s.y_up).collect(),
+                bound: Some(c.bound),
+                channel_refused: c.channel_refused.clone(),
+                triangles: if full_corridor {
+                    c.triangles.clone()
+                } else {
+                    Vec::new()
+                },
+                mesh: if full_corridor {
+                    c.mesh.clone()
+                } else {
+                    Vec::new()
+                },
             }),
+        plan: pilot
+            .map(|p| p.control.predicted.iter().map(|s| [s.x, s.y]).collect())
+            .unwrap_or_default(),
+        field: pilot.and_then(|p| p.control.field).map(|f| FieldSample {
+            value: f.p,
+            force_x: -f.dx,
+            force_y: -f.dy,
+        }),
         controller_fallback: pilot
             .and_then(|p| p.control.fallback.as_ref())
             .map(|f| format!("{f:?}")),
