@@ -1312,4 +1312,3 @@ mod tests {
         assert_avoids(&c, &sc.others);
     }
 }
-
