@@ -1296,6 +1296,126 @@ mod tests {
         }
     }
 
+    fn build_channel(
+        ego: &EgoState,
+        obstacles: &[Obstacle],
+        road: &Road,
+        m: &Manoeuvre,
+    ) -> Result<Corridor, CorridorError> {
+        let cp = CorridorParams::default();
+        let vp = VehicleParams::default();
+        let s = CorridorSettings {
+            corridor: &cp,
+            vehicle: &vp,
+            d_o: 2.0,
+            refine_max_area: None,
+        };
+        Corridor::build(ego, obstacles, road, m, &s)
+    }
+
+    /// The Table II geometry part-way to the decision: the leader 12 m ahead, the
+    /// follower 27 m behind, the preceding car 31 m ahead.
+    fn mid_scene() -> (Road, EgoState, Vec<Obstacle>) {
+        (
+            Road::straight(3.5, 2),
+            EgoState::straight(35.0, 0.0, 13.0),
+            vec![
+                Obstacle::along_road(66.0, 0.0, 4.5, 1.8, 10.0),
+                Obstacle::along_road(47.0, 3.5, 4.5, 1.8, 14.0),
+                Obstacle::along_road(8.0, 3.5, 4.5, 1.8, 12.0),
+            ],
+        )
+    }
+
+    #[test]
+    fn the_channel_is_the_branch_outline_through_the_funnel() {
+        let (road, ego, others) = mid_scene();
+        let c = build_channel(&ego, &others, &road, &lane_change()).unwrap();
+        assert_eq!(c.bound, BoundKind::Channel, "{:?}", c.channel_refused);
+        assert_avoids(&c, &others);
+        // F_p: 2 m + half a car behind the leader's rear (47 - 2.25).
+        assert!((c.goal[0] - 40.5).abs() < 1e-9);
+        // At the ego: from its grown side (0 - 0.9 - 0.2) up; at the target region's rear
+        // (F_p - 2.25) the target region [3.5 -+ 1.1]; linear in between.
+        assert_eq!(c.bounds_at(35.0).0, -1.1);
+        let (lo, up) = c.bounds_at(38.25);
+        assert!(
+            (lo - 2.4).abs() < 1e-9 && (up - 4.6).abs() < 1e-9,
+            "{lo} {up}"
+        );
+        let (mid, _) = c.bounds_at(0.5 * (35.0 + 38.25));
+        assert!((mid - 0.5 * (-1.1 + 2.4)).abs() < 1e-9, "{mid}");
+        assert_eq!(c.ahead, [2.4, 4.6]);
+        assert_eq!(c.bounds_at(45.0), (2.4, 4.6));
+        // Every branch triangle is a mesh triangle, and the follower and the preceding car
+        // are holes of the region (the mesh goes round the follower's box).
+        for t in &c.triangles {
+            assert!(c.mesh.contains(t));
+        }
+        assert!(c.mesh.len() > c.triangles.len());
+        assert!(c.mesh.iter().flatten().any(|p| (p[0] - 11.25).abs() < 1e-9));
+        // The same scene listed in another order gives the same channel.
+        let mut shuffled = others.clone();
+        shuffled.rotate_left(1);
+        let m = Manoeuvre::LaneChange {
+            from_lane: 0,
+            to_lane: 1,
+            leader: Some(0),
+        };
+        let d = build_channel(&ego, &shuffled, &road, &m).unwrap();
+        assert_eq!(c.samples, d.samples);
+        assert_eq!(c.triangles, d.triangles);
+    }
+
+    #[test]
+    fn the_distance_to_the_channel_and_its_gradient_match_finite_differences() {
+        let (road, ego, others) = mid_scene();
+        let c = build_channel(&ego, &others, &road, &lane_change()).unwrap();
+        for &(x, y) in &[
+            (35.0, 0.0),
+            (36.0, 0.5),
+            (37.5, 2.0),
+            (34.0, -0.5),
+            (36.5, -1.0),
+        ] {
+            let (lo, up) = c.distances(x, y);
+            let e = 1e-6;
+            let num = |f: &dyn Fn(f64, f64) -> f64| {
+                (
+                    (f(x + e, y) - f(x - e, y)) / (2.0 * e),
+                    (f(x, y + e) - f(x, y - e)) / (2.0 * e),
+                )
+            };
+            let (lx, ly) = num(&|x, y| c.distances(x, y).0.r);
+            let (ux, uy) = num(&|x, y| c.distances(x, y).1.r);
+            for (a, b) in [(lo.dx, lx), (lo.dy, ly), (up.dx, ux), (up.dy, uy)] {
+                assert!((a - b).abs() < 1e-5, "({x}, {y}): {a} vs {b}");
+            }
+            // Inside, the distance to a sloped bound is at most the lateral one.
+            let (blo, _) = c.bounds_at(x);
+            if y > blo {
+                assert!(lo.r <= y - blo + 1e-12);
+            }
+        }
+        // Below the bound the distance is negative and still points back in.
+        let (lo, _) = c.distances(37.0, -1.0);
+        assert!(lo.r < 0.0 && lo.dy > 0.0, "{lo:?}");
+    }
+
+    #[test]
+    fn a_refused_channel_falls_back_to_the_free_space_bound_and_says_why() {
+        // A car in the target lane beside the ego's front, drifting to the left, leaves the
+        // funnel narrower than the ego plus its margin where it reaches the target region:
+        // the channel is refused, the free-space bound is used.
+        let (road, ego, mut others) = mid_scene();
+        others.push(Obstacle::along_road(36.0, 4.3, 4.5, 1.8, 13.0));
+        let c = build_channel(&ego, &others, &road, &lane_change()).unwrap();
+        assert_eq!(c.bound, BoundKind::FreeSpace);
+        let why = c.channel_refused.as_deref().unwrap();
+        assert!(why.contains("channel"), "{why}");
+        assert_avoids(&c, &others);
+    }
+
     #[test]
     fn lane_keep_corridor_is_the_own_lane() {
         let sc = table_ii(13.0, 4.5, 1.8);

@@ -547,6 +547,71 @@ mod tests {
             .collect()
     }
 
+    /// A channel whose lower bound rises ahead of the ego (Table II part-way to the
+    /// decision), read as a snapshot: the field depends on x as well as y.
+    fn channel() -> super::super::Corridor {
+        use super::super::{Manoeuvre, Obstacle, Road};
+        let cfg = cfg();
+        let settings = super::super::corridor::CorridorSettings {
+            corridor: &cfg.corridor,
+            vehicle: &cfg.vehicle,
+            d_o: 2.0,
+            refine_max_area: None,
+        };
+        let others = [
+            Obstacle::along_road(47.0, 3.5, 4.5, 1.8, 14.0),
+            Obstacle::along_road(8.0, 3.5, 4.5, 1.8, 12.0),
+        ];
+        let m = Manoeuvre::LaneChange {
+            from_lane: 0,
+            to_lane: 1,
+            leader: Some(0),
+        };
+        let ego = EgoState::straight(30.0, 0.0, 13.0);
+        super::super::Corridor::build(&ego, &others, &Road::straight(3.5, 2), &m, &settings)
+            .unwrap()
+    }
+
+    #[test]
+    fn gauss_newton_jacobian_matches_finite_differences_on_the_channel() {
+        // The prediction runs up the channel's ramp, so dP/dx matters: without it in the
+        // Jacobian the field's rows would not match.
+        let c = cfg();
+        let corridor = channel();
+        assert_eq!(corridor.bound, super::super::corridor::BoundKind::Channel);
+        let cost = CostSpec {
+            bounds: Bounds::Corridor(&corridor),
+            ..road_cost(3.5)
+        };
+        let x0 = EgoState {
+            x: 30.3,
+            y: 0.2,
+            psi: 0.02,
+            vx: 13.0,
+            vy: 0.05,
+            r: 0.02,
+        };
+        let guess = vec![Input::new(0.01, 0.2); c.mpc.hc];
+        let (_, jac, rho) = assemble(&c, &cost, &x0, &guess);
+        let r0 = DVector::from_vec(residuals(&c, &cost, &x0, &guess));
+        assert!((&r0 - &rho).amax() < 1e-9);
+        let mut dx_matters = false;
+        for col in 0..NU * c.mpc.hc {
+            let e = 1e-6;
+            let mut zp = DVector::zeros(NU * c.mpc.hc);
+            zp[col] = e;
+            let rp = DVector::from_vec(residuals(&c, &cost, &x0, &apply(&guess, &zp)));
+            zp[col] = -e;
+            let rm = DVector::from_vec(residuals(&c, &cost, &x0, &apply(&guess, &zp)));
+            let fd = (rp - rm) / (2.0 * e);
+            let diff = (&fd - jac.column(col)).amax();
+            assert!(diff < 1e-4 * (1.0 + fd.amax()), "column {col}: {diff}");
+            dx_matters |= col % NU == 1 && fd[0].abs() > 1e-3;
+        }
+        // The acceleration moves the first stage only along x: its field row is dP/dx.
+        assert!(dx_matters, "the test must exercise dP/dx");
+    }
+
     #[test]
     fn gauss_newton_jacobian_matches_finite_differences_of_the_residuals() {
         let c = cfg();
