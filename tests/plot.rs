@@ -166,12 +166,16 @@ fn plot_writes_the_figures_with_the_traces_data() {
     // The replay: one snapshot per instant (start, intention, departure, done).
     let replay = std::fs::read_to_string(out.join("replay.svg")).unwrap();
     assert_eq!(replay.matches("Replay at t = ").count(), 4, "{replay}");
-    for instant in ["0.00 s", "2.70 s", "3.85 s", "6.60 s"] {
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(&a).unwrap()).unwrap();
+    let s = &result["summary"];
+    for key in ["t_intention", "t_lane_departure", "t_lane_change_done"] {
+        let instant = format!("{:.2} s", s[key].as_f64().unwrap());
         assert!(
             replay.contains(&format!("Replay at t = {instant}")),
-            "{instant}"
+            "{key} {instant}"
         );
     }
+    assert!(replay.contains("Replay at t = 0.00 s"));
     // Without --compare there is no Fig. 10.
     let solo = dir.path().join("solo");
     let o = lcsim(&[

@@ -3,27 +3,53 @@
 //! search over adjacent triangles (Algorithm 1) from the ego's triangle T_s to the
 //! target triangle T_f, and the corridor's lower and upper bounds as functions of x.
 //!
+//! Two bounds (`corridor.channel`):
+//!
+//! **The channel** (default): the bound is the outline of the branch T_s .. T_f, as the
+//! paper draws the safe area (Fig. 8b-d): at each x the lower and upper edge of the union
+//! of the branch's triangles there ([`outline`]). Between two vertex abscissae no edge ends,
+//! so the outline is exactly piecewise linear with samples at the vertices' x. The
+//! triangulation's vertices decide its shape, so they are chosen, not left to chance:
+//! - the driving region is the *lane-change funnel* ([`funnel`]), a polygon from
+//!   `corridor.region_behind` behind the ego (the follower is in it) to
+//!   `corridor.region_ahead` past F_p (the leader or preceding car is in it). Behind and
+//!   at the ego it spans from the ego's footprint grown by `margin_lat` on the side away
+//!   from the target (never past the target region's own side) to its mirror image about
+//!   the target lane's centre, clipped to the manoeuvre's lanes; from the ego it narrows
+//!   linearly to the target region at the target region's rear and keeps that width. So
+//!   the ego's lane below it is not part of the region, and the bound rises from the ego
+//!   to the target lane. For a lane keep the same construction gives the ego's grown band
+//!   narrowing to its own lane's target region;
+//! - its eight corners, and the four corners of every other vehicle's grown box (all of
+//!   them: the follower, the leader, the preceding car), clipped to the region's
+//!   rectangle, are the vertices; the region's sides and the boxes are constraint edges;
+//! - the target region is the ego's grown footprint at F_p; past its rear the bound is the
+//!   target region (`ahead`).
+//!
+//! Boxes are inserted in a fixed order (rear edge, then lower edge) and Algorithm 1 visits
+//! neighbours in spade's fixed edge order, so the same scene gives the same branch whatever
+//! order the world lists its vehicles in. Every channel is checked ([`check_channel`]): it
+//! contains the ego, is at least the ego's width plus `margin_lat` wide, overlaps no box,
+//! and reaches the target region with F_p in it; a refused channel falls back to the
+//! free-space bound and `channel_refused` says why.
+//!
+//! **The free space** (`corridor.channel = false`, and the fallback): the region is the
+//! manoeuvre's lanes from a car length behind the ego to one past F_p; vertical rays at
+//! fixed x (every `sample_spacing`) against the constraint edges give, at each x, the free
+//! interval the triangle sequence passes through (nearest the segment S_p F_p if several).
+//! The triangles choose *which* gap, the constraint edges alone fix its bounds, so a
+//! refined mesh gives the same bound; between samples the tighter neighbour holds.
+//!
 //! Decisions where the paper is silent:
-//! - Driving region: the lanes the manoeuvre may use (its own lane for a lane keep, both
-//!   lanes for a lane change), widened to contain the ego, never past the road edges;
-//!   from just behind the ego to just past the target point.
 //! - Obstacles: the axis-aligned bounding box of each other vehicle, grown by
-//!   `corridor.margin_long` / `margin_lat`, clipped to the driving region. Overlapping
-//!   boxes are inserted with `add_constraint_and_split`, so they merge instead of panicking.
+//!   `corridor.margin_long` / `margin_lat`. Overlapping boxes are inserted with
+//!   `add_constraint_and_split`, so they merge instead of panicking.
 //! - Target point F_p: on the target lane's centre, with the ego's front bumper d_o
 //!   behind the rear of the leader (lane change) or preceding (lane keep) vehicle, at
 //!   most `corridor.max_length` ahead; `free_lookahead` ahead without such a vehicle.
-//! - Bounds: the paper reads them off the outline of the triangle sequence, which depends
-//!   on the mesh. We cast vertical rays at fixed x (every `sample_spacing`) against the
-//!   constraint edges; at each x the corridor is the free interval that the triangle
-//!   sequence passes through (nearest the segment S_p F_p if it passes through several).
-//!   The triangles thus choose *which* gap; the constraint edges alone fix its bounds,
-//!   so a refined mesh gives the same corridor. Between samples the tighter neighbour
-//!   holds (the bounds are piecewise constant and conservative).
-//! - Past the target point (the prediction usually runs beyond it): the free interval at
-//!   F_p intersected with the target lane, i.e. the target region itself; before the
-//!   ego, the first sample.
-//! - A corridor narrower than the ego's width anywhere is reported missing.
+//! - Eq. (10)'s r_i ([`Corridor::distances`]): on the channel the signed Euclidean
+//!   distance to the bound's polyline (with its gradient in x and y); on the free-space
+//!   bound the lateral distance.
 //! - Time: the corridor is a snapshot, rebuilt every step (as in the paper). With
 //!   `corridor.moving_target` the MPC reads it along the horizon in time
 //!   ([`Corridor::bounds_at_time`]): the snapshot in the target vehicle's frame (the
@@ -271,14 +297,14 @@ impl Corridor {
             let built = triangulate(&polygon, &boxes, settings.refine_max_area)
                 .and_then(|cdt| branch_of(&cdt, start, goal, &free));
             match built {
-                Ok((cdt, triangles, mesh)) => {
+                Ok((face_count, triangles, mesh)) => {
                     let candidate = Corridor {
                         start,
                         goal,
                         samples: outline(&triangles, start, goal, x_end),
                         triangles,
                         ahead: target,
-                        face_count: cdt.num_inner_faces(),
+                        face_count,
                         band: [y_lo, y_hi],
                         moving: moving.clone(),
                         bound: BoundKind::Channel,
@@ -310,7 +336,7 @@ impl Corridor {
             [dom[0], dom[3]],
         ];
         let cdt = triangulate(&rect, &boxes, settings.refine_max_area)?;
-        let (cdt, triangles, mesh) = branch_of(&cdt, start, goal, &free)?;
+        let (face_count, triangles, mesh) = branch_of(&cdt, start, goal, &free)?;
         let mut corridor = Corridor {
             start,
             goal,
@@ -782,22 +808,22 @@ fn triangulate(
     Ok(cdt)
 }
 
-/// T_s, T_f and Algorithm 1's branch between them, with the free mesh (every face
-/// reachable from T_s without crossing a constraint edge).
+/// Algorithm 1's branch from T_s to T_f, the free mesh (every face
+/// reachable from T_s without crossing a constraint edge) and the number of faces.
 #[allow(clippy::type_complexity)]
 fn branch_of(
     cdt: &Cdt,
     start: [f64; 2],
     goal: [f64; 2],
     free: &dyn Fn(f64, f64) -> bool,
-) -> Result<(Cdt, Vec<[[f64; 2]; 3]>, Vec<[[f64; 2]; 3]>), CorridorError> {
+) -> Result<(usize, Vec<[[f64; 2]; 3]>, Vec<[[f64; 2]; 3]>), CorridorError> {
     let t_s = locate_free_face(cdt, start[0], start[1], free).ok_or(CorridorError::NoPath)?;
     let t_f = locate_free_face(cdt, goal[0], goal[1], free).ok_or(CorridorError::NoPath)?;
     let branch = tree_search(cdt, t_s, t_f).ok_or(CorridorError::NoPath)?;
     let corners = |f: FixedFaceHandle<InnerTag>| cdt.face(f).positions().map(|p| [p.x, p.y]);
     let triangles = branch.iter().map(|&f| corners(f)).collect();
     let mesh = reachable(cdt, t_s).into_iter().map(corners).collect();
-    Ok((cdt.clone(), triangles, mesh))
+    Ok((cdt.num_inner_faces(), triangles, mesh))
 }
 
 /// Every inner face reachable from `t_s` across non-constraint edges, in visiting order.

@@ -94,7 +94,12 @@ pub fn simulate<W: World>(
         check_command(&step.command, current.t)?;
         let next = world.0.step(&step.command).map_err(LoopError::World)?;
 
-        let full = index % params.corridor.trace_every.max(1) == 0;
+        // The triangulation every `trace_every` steps, and at each change of the decision
+        // (so the instant a lane change starts always has its triangles, as Fig. 8 draws).
+        let decision = |d: Option<&crate::decision::DecisionOutput>| d.map(|d| d.decision);
+        let changed = decision(step.pilot.as_ref().map(|p| &p.decision))
+            != decision(outcome.trace.last().and_then(|s| s.decision.as_ref()));
+        let full = index % params.corridor.trace_every.max(1) == 0 || changed;
         let mut record = record(&current, &step, step_time_us, dt, previous_psi, full);
         previous_psi = Some(current.ego.psi);
         if let Some(next) = &next {
