@@ -141,6 +141,10 @@ pub struct Pilot {
     lane_rule: LaneRule,
     /// Why the lane change under way was started.
     change_reason: TargetReason,
+    /// The id of the leader of the last lane change: once the ego is behind it in its new
+    /// lane it is the ego's target vehicle (Section IV-C: the target is the leader or the
+    /// preceding car), whose speed the ego tracks.
+    changed_behind: Option<String>,
 }
 
 impl Pilot {
@@ -161,6 +165,7 @@ impl Pilot {
             ids: Vec::new(),
             lane_rule,
             change_reason: TargetReason::Overtake,
+            changed_behind: None,
         }
     }
 
@@ -245,22 +250,34 @@ impl Pilot {
             self.change_reason = target_reason;
         }
 
+        let id_of = |k: usize| obs.others[self.ids[k]].id.clone();
         let (manoeuvre, v_target) = match decision.phase {
-            Phase::ChangingLanes { from, to, .. } => (
-                Manoeuvre::LaneChange {
-                    from_lane: from,
-                    to_lane: to,
-                    leader: leader.map(|l| l.0),
-                },
-                leader.map_or(desired, |l| self.obstacles[l.0].speed),
-            ),
+            Phase::ChangingLanes { from, to, .. } => {
+                self.changed_behind = leader.map(|l| id_of(l.0));
+                (
+                    Manoeuvre::LaneChange {
+                        from_lane: from,
+                        to_lane: to,
+                        leader: leader.map(|l| l.0),
+                    },
+                    leader.map_or(desired, |l| self.obstacles[l.0].speed),
+                )
+            }
             phase => {
                 // Follow the preceding car once lane keeping is locked at point C, or
                 // whenever it is nearer than the minimal safe gap of Eq. (2) at the
                 // current speeds (a safety net the paper's constant-speed set-up never
                 // needs); otherwise cruise at the desired speed.
                 let follow = preceding.map(|(k, gap)| (self.obstacles[k].speed, gap));
+                // After a lane change the leader it was made behind is the target vehicle
+                // while it stays the car ahead.
+                let behind_leader = preceding
+                    .is_some_and(|(k, _)| self.changed_behind.as_deref() == Some(&id_of(k)));
+                if !behind_leader {
+                    self.changed_behind = None;
+                }
                 let v = match follow {
+                    Some((v_p, _)) if behind_leader => v_p,
                     Some((v_p, _)) if phase == Phase::KeepingLane => v_p.min(desired),
                     Some((v_p, gap))
                         if gap < safe_distance(&self.params.thresholds, ego.vx, v_p) =>

@@ -113,3 +113,27 @@ fn the_channel_at_the_decision_instant_lifts_the_ego_towards_the_target_lane() {
         cost_slope(&b)
     );
 }
+
+#[test]
+fn after_the_lane_change_the_ego_tracks_the_leader_it_changed_behind() {
+    // Table II: the ego starts at 13 m/s, the leader drives at 14 m/s. Once settled behind
+    // it, the leader is the ego's target vehicle (not its own initial speed).
+    let r = run(ControllerChoice::CdtApfMpc);
+    let done = r
+        .summary
+        .t_lane_change_done
+        .expect("the lane change settles");
+    let last = r.trace.last().unwrap();
+    assert!(last.t > done + 3.0);
+    let leader = last.others.iter().find(|o| o.id == "leader").unwrap();
+    assert_eq!(
+        last.preceding.as_ref().map(|p| p.id.as_str()),
+        Some("leader")
+    );
+    assert!(
+        (last.ego.state.vx - leader.speed).abs() < 0.1,
+        "{} vs {}",
+        last.ego.state.vx,
+        leader.speed
+    );
+}

@@ -343,7 +343,7 @@ impl Corridor {
             triangles,
             samples: Vec::new(),
             ahead: [band[0], band[1]],
-            face_count: cdt.num_inner_faces(),
+            face_count,
             band: [y_lo, y_hi],
             moving,
             bound: BoundKind::FreeSpace,
