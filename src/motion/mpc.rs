@@ -271,7 +271,6 @@ pub fn assemble(
         rho[row0 + 3] = w.yaw * (s[5] - r_prev);
         rho[row0 + 4] = w.heading * s[2];
         for c in 0..nz {
-            // The field's x-dependence is through piecewise-constant bounds: no slope in x.
             // r_i depends on x too (the distance to a sloped bound): both derivatives.
             jac[(row0, c)] = w.field * (f.dx * sv(0, c) + f.dy * sv(1, c));
             jac[(row0 + 1, c)] = w.lateral * sv(1, c);

@@ -298,6 +298,12 @@ mod tests {
             "(−0.1 − 0.1) / 0.05"
         );
         assert!((s.max_abs_lat_accel - 1.3).abs() < 1e-9, "v_x r = 13 * 0.1");
+        // a_y at t = 0, 0.05, 0.1, 0.15: 0, 1.3, -1.3, 0; its steepest change 2.6 / 0.05.
+        assert!(
+            (s.max_abs_lat_jerk - 52.0).abs() < 1e-9,
+            "{}",
+            s.max_abs_lat_jerk
+        );
         assert_eq!(s.step_time_us.p50, 200.0);
         assert_eq!(s.step_time_us.max, 400.0);
         assert_eq!(s.decision, Decision::LaneKeep);
