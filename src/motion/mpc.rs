@@ -15,7 +15,8 @@
 //! Cost. Every term of Eq. (12) is a squared residual rho_i(z); Gauss-Newton keeps
 //! rho_i ~ rho_i(0) + J_i z, so the QP is min 1/2 z' (J'J) z + (J' rho)' z, convex even
 //! where the field is not. Residuals, stages k = 1..H_p:
-//! 1. sqrt(R) P^r(x_k, y_k), Eq. (10) on the controller's bounds;
+//! 1. sqrt(R) P^r(x_k, y_k), Eq. (10) on the controller's bounds (its Jacobian row
+//!    dP/dx S_k^x + dP/dy S_k^y: on the channel r_i is a distance to a sloped segment);
 //! 2. sqrt(W) (y_k - y_target);
 //! 3. sqrt(H) (v_x,k - v_target) (for APF-MPC, the attractive field with its own weight);
 //! 4. sqrt(N) (r_k - r_{k-1}) / T_s: dr/dt of Eq. (12) as the difference of the predicted
@@ -38,7 +39,7 @@
 //! yaw rate at every speed, so the lateral acceleration grows with speed (9.4 m/s^2 at
 //! 30 m/s); with them a lane change lengthens with speed instead.
 
-use super::field::{repulsive_at, Bounds};
+use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{self, EgoState, Input, NU, NX};
 use super::MotionConfig;
 use clarabel::algebra::CscMatrix;
@@ -66,8 +67,8 @@ pub struct CostSpec<'a> {
 }
 
 impl CostSpec<'_> {
-    /// Eq. (10) at stage k's predicted position (time k T_s): (P^r, dP^r/dy).
-    fn field(&self, cfg: &MotionConfig, k: usize, x: f64, y: f64) -> (f64, f64) {
+    /// Eq. (10) at stage k's predicted position (time k T_s): P^r and its gradient.
+    pub fn field(&self, cfg: &MotionConfig, k: usize, x: f64, y: f64) -> FieldValue {
         let t = k as f64 * cfg.mpc.ts;
         repulsive_at(&cfg.field, cfg.vehicle.width, &self.bounds, x, y, t)
     }
@@ -214,8 +215,7 @@ pub fn residuals(
     let mut out = Vec::with_capacity(5 * cfg.mpc.hp + 2 * inputs.len());
     for k in 1..=cfg.mpc.hp {
         let s = &traj[k];
-        let (p, _) = cost.field(cfg, k, s.x, s.y);
-        out.push(w.field * p);
+        out.push(w.field * cost.field(cfg, k, s.x, s.y).p);
         out.push(w.lateral * (s.y - cost.y_target));
         out.push(w.speed * (s.vx - cost.v_target));
         out.push(w.yaw * (s.r - traj[k - 1].r));
@@ -362,15 +362,15 @@ pub fn assemble(
         let sv = |i: usize, c: usize| sens[i * nz + c];
 
         let row0 = 5 * k;
-        let (p, dpdy) = cost.field(cfg, k + 1, s[0], s[1]);
-        rho[row0] = w.field * p;
+        let f = cost.field(cfg, k + 1, s[0], s[1]);
+        rho[row0] = w.field * f.p;
         rho[row0 + 1] = w.lateral * (s[1] - cost.y_target);
         rho[row0 + 2] = w.speed * (s[3] - cost.v_target);
         rho[row0 + 3] = w.yaw * (s[5] - r_prev);
         rho[row0 + 4] = w.heading * s[2];
         for c in 0..nz {
-            // The field's x-dependence is through piecewise-constant bounds: no slope in x.
-            jac[(row0, c)] = w.field * dpdy * sv(1, c);
+            // r_i depends on x too (the distance to a sloped bound): both derivatives.
+            jac[(row0, c)] = w.field * (f.dx * sv(0, c) + f.dy * sv(1, c));
             jac[(row0 + 1, c)] = w.lateral * sv(1, c);
             jac[(row0 + 2, c)] = w.speed * sv(3, c);
             jac[(row0 + 3, c)] = w.yaw * (sv(5, c) - r_prev_row[c]);
@@ -810,6 +810,71 @@ mod tests {
                 Input::new(u.delta_f + acc[0], u.a_x + acc[1])
             })
             .collect()
+    }
+
+    /// A channel whose lower bound rises ahead of the ego (Table II part-way to the
+    /// decision), read as a snapshot: the field depends on x as well as y.
+    fn channel() -> super::super::Corridor {
+        use super::super::{Manoeuvre, Obstacle, Road};
+        let cfg = cfg();
+        let settings = super::super::corridor::CorridorSettings {
+            corridor: &cfg.corridor,
+            vehicle: &cfg.vehicle,
+            d_o: 2.0,
+            refine_max_area: None,
+        };
+        let others = [
+            Obstacle::along_road(47.0, 3.5, 4.5, 1.8, 14.0),
+            Obstacle::along_road(8.0, 3.5, 4.5, 1.8, 12.0),
+        ];
+        let m = Manoeuvre::LaneChange {
+            from_lane: 0,
+            to_lane: 1,
+            leader: Some(0),
+        };
+        let ego = EgoState::straight(30.0, 0.0, 13.0);
+        super::super::Corridor::build(&ego, &others, &Road::straight(3.5, 2), &m, &settings)
+            .unwrap()
+    }
+
+    #[test]
+    fn gauss_newton_jacobian_matches_finite_differences_on_the_channel() {
+        // The prediction runs up the channel's ramp, so dP/dx matters: without it in the
+        // Jacobian the field's rows would not match.
+        let c = cfg();
+        let corridor = channel();
+        assert_eq!(corridor.bound, super::super::corridor::BoundKind::Channel);
+        let cost = CostSpec {
+            bounds: Bounds::Corridor(&corridor),
+            ..road_cost(3.5)
+        };
+        let x0 = EgoState {
+            x: 30.3,
+            y: 0.2,
+            psi: 0.02,
+            vx: 13.0,
+            vy: 0.05,
+            r: 0.02,
+        };
+        let guess = vec![Input::new(0.01, 0.2); c.mpc.hc];
+        let (_, jac, rho) = assemble(&c, &cost, &x0, &guess);
+        let r0 = DVector::from_vec(residuals(&c, &cost, &x0, &guess));
+        assert!((&r0 - &rho).amax() < 1e-9);
+        let mut dx_matters = false;
+        for col in 0..NU * c.mpc.hc {
+            let e = 1e-6;
+            let mut zp = DVector::zeros(NU * c.mpc.hc);
+            zp[col] = e;
+            let rp = DVector::from_vec(residuals(&c, &cost, &x0, &apply(&guess, &zp)));
+            zp[col] = -e;
+            let rm = DVector::from_vec(residuals(&c, &cost, &x0, &apply(&guess, &zp)));
+            let fd = (rp - rm) / (2.0 * e);
+            let diff = (&fd - jac.column(col)).amax();
+            assert!(diff < 1e-4 * (1.0 + fd.amax()), "column {col}: {diff}");
+            dx_matters |= col % NU == 1 && fd[0].abs() > 1e-3;
+        }
+        // The acceleration moves the first stage only along x: its field row is dP/dx.
+        assert!(dx_matters, "the test must exercise dP/dx");
     }
 
     #[test]

@@ -68,7 +68,8 @@ fn point(v: &Value) -> Option<(f64, f64)> {
 fn triangles_of(step: &Value) -> Vec<[(f64, f64); 3]> {
     let list = step
         .get("triangles")
-        .or_else(|| step.get("channel").map(|c| c.get("triangles").unwrap_or(c)));
+        .or_else(|| step.get("channel").map(|c| c.get("triangles").unwrap_or(c)))
+        .or_else(|| step.get("corridor").and_then(|c| c.get("triangles")));
     let Some(Value::Array(list)) = list else {
         return Vec::new();
     };

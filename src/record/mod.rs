@@ -19,4 +19,4 @@ pub use series::{
     corridor_in_network, downsample_indices, field_value, NetworkCorridor, SERIES_FIELDS,
 };
 pub use summary::{summarise, StepTimes, Summary};
-pub use trace::{CorridorSample, EgoSample, EndReason, Progress, SumoLane, TraceStep};
+pub use trace::{CorridorSample, EgoSample, EndReason, FieldSample, Progress, SumoLane, TraceStep};

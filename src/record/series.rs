@@ -154,6 +154,10 @@ mod tests {
             x: vec![50.0, 150.0, 250.0],
             lower: vec![-5.25, -5.25, -5.25],
             upper: vec![-1.75, -0.5, -1.75],
+            bound: None,
+            channel_refused: None,
+            triangles: Vec::new(),
+            mesh: Vec::new(),
         };
         let n = corridor_in_network(&c, &road);
         assert_eq!((n.lower.len(), n.upper.len()), (3, 3));
