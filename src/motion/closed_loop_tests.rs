@@ -72,10 +72,14 @@ fn apf_mpc_changes_lane_on_table_ii() {
 fn cdt_with_a_fixed_snapshot_corridor_is_faster_but_harsher() {
     // `corridor.moving_target = false` reads the corridor as a fixed snapshot: the target
     // region 3 m ahead then covers most of the horizon and pulls the ego over hard.
-    let mut cfg = MotionConfig::default();
+    // The paper's MPC (no comfort limits): with them the snapshot's jump cannot be made
+    // at all, and the ego runs into the leader's box instead of out of its lane.
+    let mut paper = MotionConfig::default();
+    paper.comfort.enabled = false;
+    let mut cfg = paper.clone();
     cfg.corridor.moving_target = false;
     let (fixed, _) = forced_lane_change(ControllerKind::CdtApfMpc, cfg);
-    let (moving, _) = forced_lane_change(ControllerKind::CdtApfMpc, MotionConfig::default());
+    let (moving, _) = forced_lane_change(ControllerKind::CdtApfMpc, paper);
     println!("CdtApfMpc fixed snapshot: {fixed:?}");
     assert!(!fixed.collided);
     assert!(fixed.lane_line_time.unwrap() < moving.lane_line_time.unwrap());
