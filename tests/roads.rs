@@ -246,7 +246,7 @@ fn a_lane_change_across_a_junction() {
     );
     let edges = "    <edge id=\"a\" from=\"n0\" to=\"n1\" numLanes=\"2\" speed=\"33.33\"/>\n    <edge id=\"b\" from=\"n1\" to=\"n2\" numLanes=\"2\" speed=\"33.33\"/>\n";
     let net = netconvert(dir.path(), "junction", &nodes, edges);
-    let rou = routes("a b", &[("ego", 0, 180.0, 13.0), ("slow", 0, 219.5, 10.0)]);
+    let rou = routes("a b", &[("ego", 0, 200.0, 13.0), ("slow", 0, 239.5, 10.0)]);
     let r = run_custom(net, rou, pilot(LaneRule::Free), 14.0);
     let trace = &r.outcome.trace;
     let s = lcsim::record::summarise(trace);
