@@ -6,10 +6,10 @@
      SUMO's vehicles cruise at it and brake only when they must. -->
 <routes>
     <route id="motorway" edges="e0 e1 e2"/>
-    <vType id="follower_type" length="4.5" width="1.8" desiredMaxSpeed="12.000" speedDev="0" sigma="0"/>
-    <vType id="ego_type" length="4.5" width="1.8" desiredMaxSpeed="15.000" speedDev="0" sigma="0"/>
-    <vType id="leader_type" length="4.5" width="1.8" desiredMaxSpeed="14.000" speedDev="0" sigma="0"/>
-    <vType id="preceding_type" length="4.5" width="1.8" desiredMaxSpeed="10.000" speedDev="0" sigma="0"/>
+    <vType id="follower_type" length="4.500" width="1.800" desiredMaxSpeed="12.000" speedDev="0" sigma="0.000"/>
+    <vType id="ego_type" length="4.500" width="1.800" desiredMaxSpeed="15.000" speedDev="0" sigma="0.000"/>
+    <vType id="leader_type" length="4.500" width="1.800" desiredMaxSpeed="14.000" speedDev="0" sigma="0.000"/>
+    <vType id="preceding_type" length="4.500" width="1.800" desiredMaxSpeed="10.000" speedDev="0" sigma="0.000"/>
     <vehicle id="follower" type="follower_type" route="motorway" depart="0" departLane="1" departPos="177.750" departSpeed="12.000" insertionChecks="none"/>
     <vehicle id="ego" type="ego_type" route="motorway" depart="0" departLane="0" departPos="202.250" departSpeed="15.000" insertionChecks="none"/>
     <vehicle id="leader" type="leader_type" route="motorway" depart="0" departLane="1" departPos="211.750" departSpeed="14.000" insertionChecks="none"/>

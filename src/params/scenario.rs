@@ -31,11 +31,11 @@ param_section! {
         driver_sigma: f64 = 0.0, unit = "1", range = ParamRange::closed(0.0, 1.0),
             source = "chosen: 0, so SUMO's vehicles hold their Table II speeds unless they must react (the paper assumes constant speeds); SUMO's default 0.5 makes them dawdle at random";
         /// Length of every vehicle in the scenarios
-        vehicle_length: f64 = 4.5, unit = "m", range = ParamRange::above(0.0, 20.0),
-            source = "chosen: a typical passenger car, close to SUMO's default 5 m; the paper gives none";
+        vehicle_length: f64 = 4.5, unit = "m", range = ParamRange::closed(1.0, 20.0),
+            source = "chosen: a typical passenger car, close to SUMO's default 5 m; the paper gives none. At least 1 m: the route files state it to the millimetre, and SUMO refuses a vehicle of length 0";
         /// Width of every vehicle in the scenarios
-        vehicle_width: f64 = 1.8, unit = "m", range = ParamRange::above(0.0, 3.5),
-            source = "chosen: SUMO's default passenger car width; the paper gives none";
+        vehicle_width: f64 = 1.8, unit = "m", range = ParamRange::closed(0.5, 3.5),
+            source = "chosen: SUMO's default passenger car width; the paper gives none. At least 0.5 m, as vehicle_length";
     }
 }
 

@@ -201,7 +201,7 @@ pub fn paper_routes(case: PaperCase, p: &ScenarioParams) -> String {
     for (id, _, _, speed) in &vehicles {
         let _ = writeln!(
             out,
-            r#"    <vType id="{id}_type" length="{len}" width="{w}" desiredMaxSpeed="{speed:.3}" speedDev="0" sigma="{sigma}"/>"#,
+            r#"    <vType id="{id}_type" length="{len:.3}" width="{w:.3}" desiredMaxSpeed="{speed:.3}" speedDev="0" sigma="{sigma:.3}"/>"#,
             w = p.vehicle_width,
             sigma = p.driver_sigma,
         );
@@ -240,7 +240,7 @@ pub fn seeded_routes(traffic: &SeededTraffic, p: &ScenarioParams) -> String {
         let sigma = if v.id == EGO_ID { 0.0 } else { traffic.sigma };
         let _ = writeln!(
             out,
-            r#"    <vType id="{id}_type" length="{len}" width="{w}" desiredMaxSpeed="{speed:.3}" speedDev="0" sigma="{sigma}"/>"#,
+            r#"    <vType id="{id}_type" length="{len:.3}" width="{w:.3}" desiredMaxSpeed="{speed:.3}" speedDev="0" sigma="{sigma:.3}"/>"#,
             id = v.id,
             w = p.vehicle_width,
             speed = v.desired_speed,
@@ -249,7 +249,7 @@ pub fn seeded_routes(traffic: &SeededTraffic, p: &ScenarioParams) -> String {
     for (k, f) in traffic.flows.iter().enumerate() {
         let _ = writeln!(
             out,
-            r#"    <vType id="background{k}_type" length="{len}" width="{w}" desiredMaxSpeed="{speed:.3}" sigma="{sigma}"/>"#,
+            r#"    <vType id="background{k}_type" length="{len:.3}" width="{w:.3}" desiredMaxSpeed="{speed:.3}" sigma="{sigma:.3}"/>"#,
             w = p.vehicle_width,
             speed = f.desired_speed,
             sigma = traffic.sigma,
@@ -307,10 +307,33 @@ mod tests {
         // ego front 202.25; preceding front 202.25 + 35 + 4.5; leader 202.25 + 5 + 4.5;
         // follower 202.25 - 4.5 - 20
         assert!(xml.contains(r#"id="ego" type="ego_type" route="motorway" depart="0" departLane="0" departPos="202.250" departSpeed="15.000""#), "{xml}");
-        assert!(xml.contains(r#"<vType id="ego_type" length="4.5" width="1.8" desiredMaxSpeed="15.000" speedDev="0" sigma="0""#), "{xml}");
+        assert!(xml.contains(r#"<vType id="ego_type" length="4.500" width="1.800" desiredMaxSpeed="15.000" speedDev="0" sigma="0.000""#), "{xml}");
         assert!(xml.contains(r#"departLane="0" departPos="241.750" departSpeed="10.000""#));
         assert!(xml.contains(r#"departLane="1" departPos="211.750" departSpeed="14.000""#));
         assert!(xml.contains(r#"departLane="1" departPos="177.750" departSpeed="12.000""#));
+    }
+
+    /// Schemathesis found it: a tiny in-range value (5e-324) printed in full is a number
+    /// SUMO cannot parse, so the run failed after it was accepted. Every number in a route
+    /// file lcsim writes is short, whatever the parameters.
+    #[test]
+    fn route_files_state_every_number_briefly() {
+        let mut p = ScenarioParams {
+            vehicle_length: 1.0,
+            vehicle_width: 0.5,
+            driver_sigma: 5e-324,
+            ..ScenarioParams::default()
+        };
+        p.follower_speed = 1e-300;
+        let files = [
+            paper_routes(PaperCase::Medium, &p),
+            seeded_routes(&SeededTraffic::generate(7, p.vehicle_length), &p),
+        ];
+        for xml in files {
+            for value in xml.split('"').skip(1).step_by(2) {
+                assert!(value.len() <= 16, "{value:.40}... in {xml}");
+            }
+        }
     }
 
     #[test]
