@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{fcd_ego_overlaps, pool, spec, venv_python};
+use common::{fcd_ego_overlaps, netconvert, pool, spec};
 use lcsim::decision::{Decision, TargetReason};
 use lcsim::motion::ControllerKind;
 use lcsim::params::{PaperCase, Params};
@@ -15,32 +15,6 @@ use lcsim::sumo::scenario::paper_routes;
 use lcsim::sumo::SumoOutcome;
 use lcsim::world::{DriverSpec, Scenario};
 use std::path::Path;
-use std::process::Command;
-
-/// netconvert `nodes` + `edges` (plain XML bodies) into a network; its contents.
-fn netconvert(dir: &Path, name: &str, nodes: &str, edges: &str) -> String {
-    let nod = dir.join(format!("{name}.nod.xml"));
-    let edg = dir.join(format!("{name}.edg.xml"));
-    let net = dir.join(format!("{name}.net.xml"));
-    std::fs::write(&nod, format!("<nodes>\n{nodes}</nodes>\n")).unwrap();
-    std::fs::write(&edg, format!("<edges>\n{edges}</edges>\n")).unwrap();
-    let bin = venv_python().parent().unwrap().join("netconvert");
-    let out = Command::new(bin)
-        .arg("--node-files")
-        .arg(&nod)
-        .arg("--edge-files")
-        .arg(&edg)
-        .arg("-o")
-        .arg(&net)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "netconvert: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    std::fs::read_to_string(net).unwrap()
-}
 
 /// Nodes n0.. at the given arc lengths along a straight line from the origin at `heading`.
 fn straight_nodes(heading_deg: f64, at: &[f64]) -> String {

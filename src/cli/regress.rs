@@ -3,30 +3,15 @@
 //! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
 
 use super::common::CliError;
-use super::report::{parse_seed_range, run_matrix, write_file, SeedMatrix, SeedRange};
+use super::report::{run_matrix, write_file, SeedMatrixArgs};
 use lcsim::record::regress::{compare, Baseline, Limits, Tolerances};
-use lcsim::run::ControllerChoice;
 use std::path::PathBuf;
 
 /// `lcsim regress`'s flags.
 #[derive(Debug, clap::Args)]
 pub struct RegressArgs {
-    /// The traffic seeds: `A..B` (B excluded) or `A..=B`.
-    #[arg(long, value_parser = parse_seed_range)]
-    pub seeds: SeedRange,
-    /// The controllers, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "cdt-apf-mpc")]
-    pub controllers: Vec<ControllerChoice>,
-    /// Simulated seconds per run.
-    #[arg(long = "duration", default_value_t = 30.0)]
-    pub duration_s: f64,
-    /// Worker processes.
-    #[arg(long, default_value_t = 2)]
-    pub workers: usize,
-    /// A (partial) TOML parameter file over the defaults, for every run: the change under
-    /// test.
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub matrix: SeedMatrixArgs,
     /// The committed baseline (JSON).
     #[arg(long, value_name = "FILE")]
     pub baseline: PathBuf,
@@ -57,24 +42,15 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
     };
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
-    let matrix = SeedMatrix {
-        seeds: args.seeds,
-        controllers: args.controllers.clone(),
-        duration_s: args.duration_s,
-        workers: args.workers,
-        params: args.params.clone(),
-        out: args.out.clone(),
-        keep_runs: false,
-    };
     if let Some(b) = &baseline {
-        if (b.duration_s - args.duration_s).abs() > 1e-9 {
+        if (b.duration_s - args.matrix.duration_s).abs() > 1e-9 {
             return Err(CliError::Usage(format!(
                 "the baseline's runs are {} s long; run with --duration {}",
                 b.duration_s, b.duration_s
             )));
         }
     }
-    let (report, params, wall) = run_matrix(&matrix)?;
+    let (report, params, wall) = run_matrix(&args.matrix, &args.out, false)?;
     write_file(&args.out, "report.json", &pretty(&report)?)?;
     write_file(&args.out, "report.md", report.markdown().as_bytes())?;
 

@@ -12,13 +12,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// `lcsim report`'s flags.
+/// The seed matrix both `lcsim report` and `lcsim regress` run.
 #[derive(Debug, clap::Args)]
-pub struct ReportArgs {
+pub struct SeedMatrixArgs {
     /// The traffic seeds: `A..B` (B excluded) or `A..=B`.
     #[arg(long, value_parser = parse_seed_range)]
     pub seeds: SeedRange,
-    /// The controllers to compare, comma-separated.
+    /// The controllers, comma-separated.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "cdt-apf-mpc")]
     pub controllers: Vec<ControllerChoice>,
     /// Simulated seconds per run.
@@ -27,9 +27,17 @@ pub struct ReportArgs {
     /// Worker processes (SUMO simulations at once).
     #[arg(long, default_value_t = 2)]
     pub workers: usize,
-    /// A (partial) TOML parameter file over the defaults, for every run.
+    /// A (partial) TOML parameter file over the defaults, for every run (for `regress`:
+    /// the change under test).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
+}
+
+/// `lcsim report`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub matrix: SeedMatrixArgs,
     /// Write report.json and report.md into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -49,7 +57,7 @@ pub struct SeedRange {
 /// The most seeds one report runs.
 const MAX_SEEDS: u64 = 100_000;
 
-pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
+fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
     let bad = || format!("`{text}`: give A..B (B excluded) or A..=B, with A < B");
     let (a, b, inclusive) = if let Some((a, b)) = text.split_once("..=") {
         (a, b, true)
@@ -77,16 +85,7 @@ pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
 }
 
 pub fn run(args: ReportArgs) -> Result<(), CliError> {
-    let matrix = SeedMatrix {
-        seeds: args.seeds,
-        controllers: args.controllers.clone(),
-        duration_s: args.duration_s,
-        workers: args.workers,
-        params: args.params.clone(),
-        out: args.out.clone(),
-        keep_runs: args.keep_runs,
-    };
-    let (report, _, wall) = run_matrix(&matrix)?;
+    let (report, _, wall) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
     let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
     write_file(&args.out, "report.json", &json)?;
     let md = report.markdown();
@@ -96,7 +95,7 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
         "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
         report.runs.len(),
         report.runs.len() as f64 / wall * 60.0,
-        args.workers,
+        args.matrix.workers,
         args.out.join("report.md").display()
     );
     Ok(())
@@ -109,17 +108,6 @@ pub(super) fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Res
         .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
 }
 
-/// A matrix of seeds x controllers to run (shared by `report` and `regress`).
-pub(super) struct SeedMatrix {
-    pub seeds: SeedRange,
-    pub controllers: Vec<ControllerChoice>,
-    pub duration_s: f64,
-    pub workers: usize,
-    pub params: Option<PathBuf>,
-    pub out: PathBuf,
-    pub keep_runs: bool,
-}
-
 impl SeedRange {
     /// The seeds, in order.
     pub fn seeds(&self) -> Vec<u64> {
@@ -127,8 +115,13 @@ impl SeedRange {
     }
 }
 
-/// Run every seed under every controller: the report, the parameters used, the wall time.
-pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64), CliError> {
+/// Run every seed under every controller, the run directories under `out` (kept there
+/// with `keep_runs`): the report, the parameters used, the wall time.
+pub(super) fn run_matrix(
+    args: &SeedMatrixArgs,
+    out: &std::path::Path,
+    keep_runs: bool,
+) -> Result<(SeedReport, Params, f64), CliError> {
     if args.workers == 0 || args.workers > 64 {
         return Err(CliError::Usage("--workers must be in 1..=64".into()));
     }
@@ -161,11 +154,11 @@ pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64),
             jobs.push((seed, controller, run));
         }
     }
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", out.display())))?;
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-    let kept = args.out.join("runs");
-    let run_root = if args.keep_runs {
+    let kept = out.join("runs");
+    let run_root = if keep_runs {
         std::fs::create_dir_all(&kept)
             .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", kept.display())))?;
         kept.canonicalize()
@@ -192,7 +185,7 @@ pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64),
                 let Some((seed, controller, run)) = jobs.get(i) else {
                     break;
                 };
-                let dir = if args.keep_runs {
+                let dir = if keep_runs {
                     run_root
                         .join(controller.name())
                         .join(format!("seed-{seed}"))
@@ -201,7 +194,7 @@ pub(super) fn run_matrix(args: &SeedMatrix) -> Result<(SeedReport, Params, f64),
                 };
                 let t0 = Instant::now();
                 let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
-                if args.keep_runs {
+                if keep_runs {
                     if let Ok(o) = &outcome {
                         if let Ok(text) = serde_json::to_vec(&o.result) {
                             let _ = std::fs::write(dir.join("result.json"), text);
