@@ -54,8 +54,8 @@ fn lane_change(sc: &MotionScene) -> Manoeuvre {
 }
 
 /// Per-step wall times (µs) over a 10 s closed-loop forced lane change.
-fn closed_loop_timings(kind: ControllerKind) -> Vec<f64> {
-    let cfg = MotionConfig::default();
+fn closed_loop_timings(kind: ControllerKind, cfg: &MotionConfig) -> Vec<f64> {
+    let cfg = cfg.clone();
     let sc = table_ii();
     let m = lane_change(&sc);
     // Time each step of the loop as it runs (the controller carries its plan along).
@@ -86,20 +86,32 @@ fn bench(c: &mut Criterion) {
     // `cargo test --all-targets` runs benches once in test mode (no `--bench`): skip the
     // long timing runs there.
     let timing = std::env::args().any(|a| a == "--bench");
+    // The comfort rows screened (the default), all of them in every QP, and none.
+    let mut all_rows = MotionConfig::default();
+    all_rows.comfort.screened_rows = 1000;
+    let mut no_rows = MotionConfig::default();
+    no_rows.comfort.enabled = false;
+    let variants = [
+        ("", MotionConfig::default()),
+        (" (every comfort row in every QP)", all_rows),
+        (" (no comfort rows)", no_rows),
+    ];
     for kind in [ControllerKind::CdtApfMpc, ControllerKind::ApfMpc] {
-        let mut all = Vec::new();
-        for _ in 0..if timing { 10 } else { 1 } {
-            all.extend(closed_loop_timings(kind));
+        for (label, cfg) in &variants {
+            let mut all = Vec::new();
+            for _ in 0..if timing { 10 } else { 1 } {
+                all.extend(closed_loop_timings(kind, cfg));
+            }
+            all.sort_by(|a, b| a.total_cmp(b));
+            println!(
+                "{kind:?}{label} closed-loop step times over {} steps: median {:.1} us, p95 {:.1} us, p99 {:.1} us, max {:.1} us",
+                all.len(),
+                percentile(&all, 0.5),
+                percentile(&all, 0.95),
+                percentile(&all, 0.99),
+                all[all.len() - 1]
+            );
         }
-        all.sort_by(|a, b| a.total_cmp(b));
-        println!(
-            "{kind:?} closed-loop step times over {} steps: median {:.1} us, p95 {:.1} us, p99 {:.1} us, max {:.1} us",
-            all.len(),
-            percentile(&all, 0.5),
-            percentile(&all, 0.95),
-            percentile(&all, 0.99),
-            all[all.len() - 1]
-        );
 
         let cfg = MotionConfig::default();
         let sc = table_ii();

@@ -1,5 +1,5 @@
 #![cfg(feature = "sumo")]
-//! Traffic seeds through the real binary: `lcsim report` over 100 seeds in real SUMO, the
+//! Traffic seeds through the real binary: `lcsim report` over 500 seeds in real SUMO, the
 //! README's table kept in step with it, the motorway targets of issue 11 checked on every
 //! lane change, collisions checked on SUMO's FCD output with a test of our own; and a seed
 //! giving the same trace twice and with one worker or two.
@@ -34,34 +34,111 @@ fn deterministic_rows(markdown: &str) -> Vec<String> {
         .collect()
 }
 
+/// The number of points of every `<polyline>` of an SVG.
+fn polyline_lengths(svg: &str) -> Vec<usize> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|p| p.split("points=\"").nth(1)?.split('"').next())
+        .map(|points| points.split_whitespace().count())
+        .collect()
+}
+
+const CONTROLLERS: [&str; 4] = ["cdt-apf-mpc", "apf-mpc", "sumo", "sumo-sl2015"];
+
 #[test]
-fn one_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
+fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
     let dir = tempfile::tempdir().unwrap();
+    let controllers = CONTROLLERS.join(",");
     let r = report(
         dir.path(),
         &[
             "--seeds",
-            "0..100",
+            "0..500",
             "--controllers",
-            "cdt-apf-mpc,apf-mpc,sumo",
+            &controllers,
             "--keep-runs",
         ],
     );
 
-    // The README's table is this report's (all but the compute times).
+    // The README's table is this report's (all but the compute times); LCSIM_BLESS=1
+    // writes it there.
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    let readme = std::fs::read_to_string(common::manifest_dir().join("README.md")).unwrap();
-    let section = readme
-        .split("<!-- lcsim report --seeds 0..100 -->")
-        .nth(1)
-        .and_then(|s| s.split("<!-- end of report -->").next())
-        .expect("README has the seed report's table");
-    assert_eq!(
-        deterministic_rows(section),
-        deterministic_rows(&md),
-        "README's seed table is stale: paste the output of `lcsim report --seeds 0..100 \
-         --controllers cdt-apf-mpc,apf-mpc,sumo`"
+    let readme_path = common::manifest_dir().join("README.md");
+    let readme = std::fs::read_to_string(&readme_path).unwrap();
+    let (start, end) = (
+        "<!-- lcsim report --seeds 0..500 -->",
+        "<!-- end of report -->",
     );
+    let section = readme
+        .split(start)
+        .nth(1)
+        .and_then(|s| s.split(end).next())
+        .expect("README has the seed report's table");
+    if std::env::var_os("LCSIM_BLESS").is_some() {
+        let table: Vec<&str> = md.lines().filter(|l| l.starts_with("| ")).collect();
+        let blessed = readme.replacen(section, &format!("\n{}\n", table.join("\n")), 1);
+        std::fs::write(&readme_path, blessed).unwrap();
+    } else {
+        assert_eq!(
+            deterministic_rows(section),
+            deterministic_rows(&md),
+            "README's seed table is stale: rerun with LCSIM_BLESS=1 (or paste the output of \
+             `lcsim report --seeds 0..500 --controllers {controllers}`)"
+        );
+    }
+
+    // The report's figures: one distribution function per measure, a staircase of two
+    // points per lane change for every controller that has the measure.
+    for measure in [
+        "peak-lateral-accel",
+        "peak-lateral-jerk",
+        "peak-yaw-rate",
+        "duration",
+        "induced-braking",
+        "min-ttc",
+        "min-time-headway",
+    ] {
+        let name = format!("{measure}.svg");
+        assert!(
+            md.contains(&format!("(plots/{name})")),
+            "report.md links {name}"
+        );
+        let svg = std::fs::read_to_string(dir.path().join("plots").join(&name)).unwrap();
+        let lengths = polyline_lengths(&svg);
+        for c in r["controllers"].as_array().unwrap() {
+            let controller = c["controller"].as_str().unwrap();
+            let n = r["runs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|run| run["controller"] == controller)
+                .flat_map(|run| {
+                    run["summary"]["lane_changes"]
+                        .as_array()
+                        .cloned()
+                        .unwrap_or_default()
+                })
+                .filter(|lc| {
+                    let key = match measure {
+                        "peak-lateral-accel" => "peak_lateral_accel",
+                        "peak-lateral-jerk" => "peak_lateral_jerk",
+                        "peak-yaw-rate" => "peak_yaw_rate",
+                        "duration" => "duration_s",
+                        "induced-braking" => "induced_braking",
+                        "min-ttc" => "min_ttc_s",
+                        _ => "min_time_headway_s",
+                    };
+                    lc[key].is_number() && (measure != "duration" || lc["outcome"] == "completed")
+                })
+                .count();
+            if n >= 2 {
+                assert!(
+                    lengths.contains(&(2 * n)),
+                    "{name}: no staircase of {n} lane changes for {controller} in {lengths:?}"
+                );
+            }
+        }
+    }
 
     // Issue 11's targets, on every CDT-APF-MPC run and lane change.
     let mut lane_changes = 0;

@@ -3,7 +3,7 @@
 //! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
 
 use super::common::CliError;
-use super::report::{run_matrix, write_file, SeedMatrixArgs};
+use super::report::{run_matrix, write_file, write_report, SeedMatrixArgs};
 use lcsim::record::regress::{compare, Baseline, Limits, Tolerances};
 use std::path::PathBuf;
 
@@ -51,8 +51,7 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         }
     }
     let (report, params, wall) = run_matrix(&args.matrix, &args.out, false)?;
-    write_file(&args.out, "report.json", &pretty(&report)?)?;
-    write_file(&args.out, "report.md", report.markdown().as_bytes())?;
+    write_report(&args.out, &report)?;
 
     let Some(baseline) = baseline else {
         let b = Baseline::of(&report, params, Limits::default(), Tolerances::default());

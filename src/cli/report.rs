@@ -86,10 +86,7 @@ fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
 
 pub fn run(args: ReportArgs) -> Result<(), CliError> {
     let (report, _, wall) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
-    let json = serde_json::to_vec_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
-    write_file(&args.out, "report.json", &json)?;
-    let md = report.markdown();
-    write_file(&args.out, "report.md", md.as_bytes())?;
+    let md = write_report(&args.out, &report)?;
     print!("{md}");
     println!(
         "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
@@ -99,6 +96,26 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
         args.out.join("report.md").display()
     );
     Ok(())
+}
+
+/// Write the report as DIR/report.json, DIR/report.md and its figures as DIR/plots/*.svg
+/// (linked from the Markdown); returns the Markdown.
+pub(super) fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result<String, CliError> {
+    let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_file(dir, "report.json", &json)?;
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)
+        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", plots.display())))?;
+    let mut md = report.markdown();
+    md.push_str("\nEvery lane change's measures, as distribution functions per controller:\n\n");
+    for (name, svg) in
+        lcsim::plot::seed_report_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?
+    {
+        write_file(&plots, &name, svg.as_bytes())?;
+        md.push_str(&format!("![{name}](plots/{name})\n"));
+    }
+    write_file(dir, "report.md", md.as_bytes())?;
+    Ok(md)
 }
 
 /// Write `bytes` to DIR/name.

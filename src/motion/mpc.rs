@@ -89,6 +89,13 @@ pub struct QpData {
     /// Rows of A from this one on are comfort rows or slack signs: their sparsity pattern
     /// is kept whole (zeros included), so Clarabel can update A in place.
     pub dense_from_row: usize,
+    /// The last this many rows of A are the slacks' signs (-s <= 0); the comfort rows lie
+    /// between `dense_from_row` and them.
+    pub slack_rows: usize,
+    /// For each comfort row (from `dense_from_row` on), the row of the same limit one
+    /// stage earlier: where that limit will be at the next control step, whose horizon
+    /// starts one period later (None for the first stage).
+    pub comfort_row_one_stage_earlier: Vec<Option<usize>>,
     /// Sum of squared residuals at z = 0.
     pub cost0: f64,
 }
@@ -453,11 +460,13 @@ pub fn assemble(
     }
     // Comfort: +-(value + grad z) - s <= limit, then -s <= 0.
     let mut row = 2 * nz;
+    let mut one_stage_earlier = Vec::new();
     if comfort {
         for (i, (limit, scale, quantity, both)) in limits.iter().enumerate() {
             let signs: &[f64] = if *both { &[1.0, -1.0] } else { &[1.0] };
-            for (value, grad) in quantity.iter() {
+            for (stage, (value, grad)) in quantity.iter().enumerate() {
                 for sign in signs {
+                    one_stage_earlier.push((stage > 0).then(|| row - signs.len()));
                     for (col, g) in grad.iter().enumerate() {
                         a[(row, col)] = sign * g / scale;
                     }
@@ -481,6 +490,8 @@ pub fn assemble(
             a,
             b: bvec,
             dense_from_row: 2 * nz,
+            slack_rows: n_slack,
+            comfort_row_one_stage_earlier: one_stage_earlier,
             cost0,
         },
         jac,
@@ -530,77 +541,50 @@ fn settings(cfg: &MotionConfig) -> DefaultSettings<f64> {
     }
 }
 
-/// A Clarabel solver kept between control steps and refreshed with the new P, q and b
-/// (the QP's structure is fixed by H_c; A never changes). Clarabel has no warm start, so
-/// a refreshed solve gives the same answer as a new solver; it only saves the set-up.
+/// A Clarabel solver kept between control steps and refreshed with the new P, q, A and b
+/// (the pattern is fixed by H_c and the row count). Clarabel has no warm start, so a
+/// refreshed solve gives the same answer as a new solver; it only saves the set-up.
 #[derive(Default)]
-pub struct QpWorkspace {
+struct SolverSlot {
     solver: Option<DefaultSolver<f64>>,
     /// (variables, rows, tolerance, iteration limit) the solver was built for.
     key: Option<(usize, usize, f64, usize)>,
+    /// The constraints' multipliers at the last solution (one per row, >= 0).
+    duals: Vec<f64>,
 }
 
-impl Clone for QpWorkspace {
-    /// A clone starts without a solver (it is rebuilt on first use).
-    fn clone(&self) -> Self {
-        Self::default()
-    }
-}
-
-impl std::fmt::Debug for QpWorkspace {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("QpWorkspace")
-            .field("built", &self.solver.is_some())
-            .field("key", &self.key)
-            .finish()
-    }
-}
-
-impl QpWorkspace {
-    /// Solve one condensed QP: (z, status, iterations, Clarabel's status as text).
-    pub fn solve(
+impl SolverSlot {
+    /// Solve min 1/2 z'Pz + q'z s.t. A z <= b (P upper triangle, A with its dense rows
+    /// from `dense_from` on, both already in Clarabel's format).
+    fn solve(
         &mut self,
         cfg: &MotionConfig,
-        qp: &QpData,
+        p: &CscMatrix<f64>,
+        q: &[f64],
+        a: &CscMatrix<f64>,
+        b: &[f64],
     ) -> (DVector<f64>, QpStatus, u32, String) {
-        let nz = qp.q.len();
-        let finite =
-            qp.p.iter()
-                .chain(qp.q.iter())
-                .chain(qp.a.iter())
-                .chain(qp.b.iter())
-                .all(|v| v.is_finite());
-        if !finite {
-            return (
-                DVector::zeros(nz),
-                QpStatus::Failed,
-                0,
-                "non-finite QP data".into(),
-            );
-        }
-        let p = dense_to_csc(&qp.p, true, 0);
-        let q: Vec<f64> = qp.q.iter().copied().collect();
-        let b: Vec<f64> = qp.b.iter().copied().collect();
-        let key = (nz, qp.b.len(), cfg.mpc.qp_tolerance, cfg.mpc.qp_max_iter);
-        let a = dense_to_csc(&qp.a, false, qp.dense_from_row);
+        let nz = q.len();
+        let key = (nz, b.len(), cfg.mpc.qp_tolerance, cfg.mpc.qp_max_iter);
         let refreshed = match (&mut self.solver, self.key == Some(key)) {
             (Some(solver), true) => solver
                 .update_P(&p.nzval)
                 .and_then(|_| solver.update_A(&a.nzval))
-                .and_then(|_| solver.update_q(&q))
-                .and_then(|_| solver.update_b(&b))
+                .and_then(|_| solver.update_q(&q.to_vec()))
+                .and_then(|_| solver.update_b(&b.to_vec()))
                 .is_ok(),
             _ => false,
         };
         if !refreshed {
-            let cones = [SupportedConeT::NonnegativeConeT(qp.b.len())];
-            match DefaultSolver::new(&p, &q, &a, &b, &cones, settings(cfg)) {
+            let cones = [SupportedConeT::NonnegativeConeT(b.len())];
+            match DefaultSolver::new(p, q, a, b, &cones, settings(cfg)) {
                 Ok(s) => {
                     self.solver = Some(s);
                     self.key = Some(key);
                 }
                 Err(e) => {
                     self.solver = None;
+                    self.key = None;
                     return (DVector::zeros(nz), QpStatus::Failed, 0, format!("{e:?}"));
                 }
             }
@@ -619,6 +603,8 @@ impl QpWorkspace {
         } else {
             QpStatus::Failed
         };
+        self.duals.clear();
+        self.duals.extend_from_slice(&sol.z);
         let out = (z, status, sol.iterations, format!("{:?}", sol.status));
         if status == QpStatus::Failed {
             // Start the next step from a fresh solver.
@@ -626,6 +612,231 @@ impl QpWorkspace {
             self.key = None;
         }
         out
+    }
+}
+
+/// How far (in the rows' relative units: 1 is the whole limit) a solution may pass a
+/// comfort row that was left out of the screened QP before it is solved again with it:
+/// 1e-4 of a limit (0.3 mm/s^2 of 3 m/s^2) is far below anything the loop can feel and
+/// above Clarabel's own feasibility tolerance, so noise does not trigger a second solve.
+const SCREEN_TOLERANCE: f64 = 1e-4;
+
+/// Screened solves before the full QP is solved instead.
+const SCREEN_ROUNDS: usize = 3;
+
+/// The QP solver of the control loop: Clarabel kept between steps, and the comfort rows
+/// screened. Most of the about 70 comfort rows are far from their limits at any step, and
+/// Clarabel's time grows with the rows and, through the slacks' exact penalty, its
+/// iterations (measured: 11 against 5). So each QP is first solved without the comfort
+/// rows and slacks; a solution that keeps every comfort row is the full QP's (the slacks'
+/// optimum is 0 then). Otherwise the rows it breaks, filled up to
+/// `comfort.screened_rows` with the rows nearest their limits, are added with the slacks
+/// and the QP solved again, and again with the rows the new solution breaks (keeping the
+/// ones that bind). Each of these QPs is a relaxation of the full one, so the first
+/// solution that keeps every row is the full QP's; after [`SCREEN_ROUNDS`] rounds, or
+/// when more rows bind than fit, the full QP is solved. The answer is the full QP's in
+/// every case, to the solver's tolerance.
+#[derive(Default)]
+pub struct QpWorkspace {
+    plain: SolverSlot,
+    hard: SolverSlot,
+    screened: SolverSlot,
+    full: SolverSlot,
+    /// The comfort rows that bound at the last solution (row indices of the full QP),
+    /// empty when none did: the limits that bind at one step mostly bind at the next, so
+    /// a step after one with binding rows starts from them and skips the plain solve.
+    binding: Vec<usize>,
+}
+
+impl Clone for QpWorkspace {
+    /// A clone starts without a solver (it is rebuilt on first use).
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for QpWorkspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QpWorkspace")
+            .field("plain", &self.plain.key)
+            .field("hard", &self.hard.key)
+            .field("screened", &self.screened.key)
+            .field("full", &self.full.key)
+            .finish()
+    }
+}
+
+impl QpWorkspace {
+    /// Solve one condensed QP: (z, status, iterations over every solve, Clarabel's status
+    /// as text).
+    pub fn solve(
+        &mut self,
+        cfg: &MotionConfig,
+        qp: &QpData,
+    ) -> (DVector<f64>, QpStatus, u32, String) {
+        let nvar = qp.q.len();
+        let finite =
+            qp.p.iter()
+                .chain(qp.q.iter())
+                .chain(qp.a.iter())
+                .chain(qp.b.iter())
+                .all(|v| v.is_finite());
+        if !finite {
+            return (
+                DVector::zeros(nvar),
+                QpStatus::Failed,
+                0,
+                "non-finite QP data".into(),
+            );
+        }
+        let first = qp.dense_from_row;
+        let end = qp.a.nrows() - qp.slack_rows;
+        let p = dense_to_csc(&qp.p, true, 0);
+        let q: Vec<f64> = qp.q.iter().copied().collect();
+        let solve_full = |slot: &mut SolverSlot| {
+            let a = dense_to_csc(&qp.a, false, first);
+            let b: Vec<f64> = qp.b.iter().copied().collect();
+            slot.solve(cfg, &p, &q, &a, &b)
+        };
+        if end == first {
+            return solve_full(&mut self.full);
+        }
+        // How far a solution passes each comfort row (> 0: broken).
+        let excess = |z: &DVector<f64>, r: usize| {
+            qp.a.row(r)
+                .iter()
+                .zip(z.iter())
+                .map(|(a, x)| a * x)
+                .sum::<f64>()
+                - qp.b[r]
+        };
+        let keep = cfg.comfort.screened_rows;
+
+        // The rows that bound last, and the same limits one stage earlier (where the
+        // horizon's shift moves them).
+        let mut last_binding: Vec<usize> = std::mem::take(&mut self.binding)
+            .into_iter()
+            .filter(|r| (first..end).contains(r))
+            .flat_map(|r| {
+                let earlier = qp
+                    .comfort_row_one_stage_earlier
+                    .get(r - first)
+                    .copied()
+                    .flatten();
+                std::iter::once(r).chain(earlier)
+            })
+            .collect();
+        last_binding.sort_unstable();
+        last_binding.dedup();
+        let mut iterations = 0;
+        let mut z = DVector::zeros(nvar);
+        // The inputs' part of P (the QP without the slacks).
+        let n = nvar - qp.slack_rows;
+        let p_inputs = dense_to_csc(&qp.p.view((0, 0), (n, n)).into_owned(), true, 0);
+        if last_binding.is_empty() {
+            // Without the comfort rows and their slacks.
+            let (z_plain, status, it, text) = {
+                let p = &p_inputs;
+                let a = dense_to_csc(&qp.a.view((0, 0), (first, n)).into_owned(), false, first);
+                let b: Vec<f64> = qp.b.rows(0, first).iter().copied().collect();
+                self.plain.solve(cfg, p, &q[..n], &a, &b)
+            };
+            iterations += it;
+            if status != QpStatus::Failed {
+                z = z_plain.resize_vertically(nvar, 0.0);
+                if (first..end).all(|r| excess(&z, r) <= SCREEN_TOLERANCE) {
+                    return (z, status, iterations, text);
+                }
+            }
+        }
+        // The rows to solve with next: those that bind (kept from the last solve) or are
+        // broken, filled up with the nearest; None when more than fit.
+        let next_rows = |z: &DVector<f64>, binding: &[usize]| -> Option<Vec<usize>> {
+            let mut rows: Vec<usize> = binding
+                .iter()
+                .copied()
+                .chain((first..end).filter(|&r| excess(z, r) > SCREEN_TOLERANCE))
+                .collect();
+            rows.sort_unstable();
+            rows.dedup();
+            if rows.len() > keep {
+                return None;
+            }
+            let mut rest: Vec<(f64, usize)> = (first..end)
+                .filter(|r| rows.binary_search(r).is_err())
+                .map(|r| (excess(z, r), r))
+                .collect();
+            rest.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            rows.extend(rest.iter().take(keep - rows.len()).map(|(_, r)| *r));
+            rows.sort_unstable();
+            Some(rows)
+        };
+        // From the plain solution, or from the guess (z = 0) and the rows that bound last.
+        let mut chosen = next_rows(&z, &last_binding);
+        // Each comfort row's slack (its column's offset after the n inputs).
+        let slack_of = |r: usize| (0..qp.slack_rows).find(|&i| qp.a[(r, n + i)] != 0.0);
+        for _ in 0..SCREEN_ROUNDS {
+            let Some(rows_now) = chosen.take() else {
+                break;
+            };
+            let rows: Vec<usize> = (0..first).chain(rows_now.iter().copied()).collect();
+            let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
+            // First as hard limits, without the slacks: when that QP is feasible and no
+            // limit's multipliers add up to more than the slacks' linear weight, its
+            // solution with zero slacks meets the soft QP's optimality conditions (the
+            // exact penalty), and it takes a third of the soft QP's iterations (measured).
+            let (z_hard, status, it, _) = {
+                let a = qp.a.select_rows(&rows).columns(0, n).into_owned();
+                let a = dense_to_csc(&a, false, first);
+                self.hard.solve(cfg, &p_inputs, &q[..n], &a, &b)
+            };
+            iterations += it;
+            let mut solved = None;
+            if status != QpStatus::Failed {
+                let mut weight = vec![0.0; qp.slack_rows];
+                for (k, &r) in rows_now.iter().enumerate() {
+                    if let Some(i) = slack_of(r) {
+                        weight[i] += self.hard.duals.get(first + k).copied().unwrap_or(0.0);
+                    }
+                }
+                if weight.iter().all(|w| *w <= cfg.comfort.slack_weight_linear) {
+                    solved = Some((z_hard.resize_vertically(nvar, 0.0), status));
+                }
+            }
+            let (z, status) = match solved {
+                Some(found) => found,
+                None => {
+                    let rows: Vec<usize> = rows.iter().copied().chain(end..qp.a.nrows()).collect();
+                    let a = dense_to_csc(&qp.a.select_rows(&rows), false, first);
+                    let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
+                    let (z, status, it, _) = self.screened.solve(cfg, &p, &q, &a, &b);
+                    iterations += it;
+                    if status == QpStatus::Failed {
+                        break;
+                    }
+                    (z, status)
+                }
+            };
+            let broken = (first..end)
+                .any(|r| rows_now.binary_search(&r).is_err() && excess(&z, r) > SCREEN_TOLERANCE);
+            let binding: Vec<usize> = rows_now
+                .iter()
+                .copied()
+                .filter(|&r| excess(&z, r) > -SCREEN_TOLERANCE)
+                .collect();
+            if !broken {
+                self.binding = binding;
+                return (z, status, iterations, format!("{status:?}"));
+            }
+            chosen = next_rows(&z, &binding);
+        }
+        let (z, status, it, text) = solve_full(&mut self.full);
+        if status != QpStatus::Failed {
+            self.binding = (first..end)
+                .filter(|&r| excess(&z, r) > -SCREEN_TOLERANCE)
+                .collect();
+        }
+        (z, status, iterations + it, text)
     }
 }
 
@@ -1003,7 +1214,51 @@ mod tests {
             assert_eq!(st_ws, st_new);
             assert!((&z_ws - &z_new).amax() < 1e-9, "{z_ws} vs {z_new}");
         }
-        assert!(format!("{ws:?}").contains("built: true"));
+        assert!(format!("{ws:?}").contains("full: Some"));
+    }
+
+    #[test]
+    fn screened_comfort_rows_give_the_full_qps_answer() {
+        // A hard turn-in at 30 m/s toward a lane 3.5 m away: the lateral limits bind.
+        let mut full = MotionConfig::default();
+        full.comfort.screened_rows = 1000;
+        let cost = road_cost(3.5);
+        let x0 = EgoState {
+            vy: 0.5,
+            r: 0.08,
+            ..EgoState::straight(0.0, 0.5, 30.0)
+        };
+        for guess_delta in [0.0, 0.01, 0.03] {
+            let guess = vec![Input::new(guess_delta, 0.0); full.mpc.hc];
+            let (qp, _, _) = assemble(&full, &cost, &x0, &guess);
+            let (z_full, st_full, _, _) = solve_qp(&full, &qp);
+            assert_ne!(st_full, QpStatus::Failed);
+            let first = qp.dense_from_row;
+            let end = qp.a.nrows() - qp.slack_rows;
+            let excess = |z: &DVector<f64>, r: usize| (qp.a.row(r) * z)[0] - qp.b[r];
+            let binding = (first..end).filter(|&r| excess(&z_full, r) > -1e-4).count();
+            assert!(
+                binding >= 2,
+                "no comfort row binds: the test would prove nothing"
+            );
+            for keep in [1, binding - 1, binding, 16] {
+                let mut c = full.clone();
+                c.comfort.screened_rows = keep;
+                let mut ws = QpWorkspace::default();
+                // Twice: the kept solver must give the same answer as the first.
+                for _ in 0..2 {
+                    let (z, st, _, _) = ws.solve(&c, &qp);
+                    assert_ne!(st, QpStatus::Failed);
+                    assert!(
+                        (&z - &z_full).amax() < 1e-5,
+                        "keep {keep}, guess {guess_delta}: {z} vs {z_full}"
+                    );
+                    for r in first..end {
+                        assert!(excess(&z, r) < 1e-3, "keep {keep}: row {r} broken");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -27,6 +27,9 @@ param_section! {
         /// Simulated time between two progress events a worker sends during a run
         progress_interval: f64 = 1.0, unit = "s", range = ParamRange::closed(0.001, 60.0),
             source = "chosen: one message per simulated second costs nothing next to 20 steps and is enough for a live progress bar";
+        /// SUMO's lateral resolution (--lateral-resolution) for the runs of the sumo-sl2015 reference, whose whole simulation is on sublanes; the other controllers' runs have none
+        sublane_resolution: f64 = 0.8, unit = "m", range = ParamRange::closed(0.1, 3.75),
+            source = "chosen: under half a car's width (1.8 m), so that a car covers at least two sublanes and SL2015 can place it between lane centres; finer costs SUMO time without changing a motorway lane change";
     }
 }
 

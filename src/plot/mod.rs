@@ -16,6 +16,9 @@ use plotters::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+mod seeds;
+pub use seeds::{ecdf_points, seed_report_svgs};
+
 /// Why the figures could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {

@@ -13,7 +13,7 @@ pub mod trace;
 
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
-pub use report::{ControllerReport, SeedReport, SeedRun, Spread};
+pub use report::{ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};
 pub use result::RunResult;
 pub use series::{
     corridor_in_network, downsample_indices, field_value, NetworkCorridor, SERIES_FIELDS,

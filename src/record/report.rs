@@ -22,6 +22,95 @@ pub struct SeedRun {
     pub wall_s: f64,
 }
 
+/// A measure of each lane change the report gives the distribution of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LaneChangeMeasure {
+    /// Peak |a_y| (m/s^2).
+    PeakLateralAccel,
+    /// Peak |da_y/dt| (m/s^3).
+    PeakLateralJerk,
+    /// Peak |r| (rad/s).
+    PeakYawRate,
+    /// Start to settled, completed lane changes only (s).
+    Duration,
+    /// Smallest TTC to a vehicle in the ego's way (s).
+    MinTtc,
+    /// Smallest time headway to such a vehicle (s).
+    MinTimeHeadway,
+    /// The new follower's hardest braking (m/s^2).
+    InducedBraking,
+}
+
+impl LaneChangeMeasure {
+    /// Every measure, in the report's order.
+    pub const ALL: [LaneChangeMeasure; 7] = [
+        LaneChangeMeasure::PeakLateralAccel,
+        LaneChangeMeasure::PeakLateralJerk,
+        LaneChangeMeasure::PeakYawRate,
+        LaneChangeMeasure::Duration,
+        LaneChangeMeasure::InducedBraking,
+        LaneChangeMeasure::MinTtc,
+        LaneChangeMeasure::MinTimeHeadway,
+    ];
+
+    /// The measure of one lane change, if it has one.
+    pub fn of(self, l: &LaneChangeRecord) -> Option<f64> {
+        match self {
+            LaneChangeMeasure::PeakLateralAccel => Some(l.peak_lateral_accel),
+            LaneChangeMeasure::PeakLateralJerk => Some(l.peak_lateral_jerk),
+            LaneChangeMeasure::PeakYawRate => Some(l.peak_yaw_rate),
+            LaneChangeMeasure::Duration => {
+                (l.outcome == LaneChangeOutcome::Completed).then_some(l.duration_s)
+            }
+            LaneChangeMeasure::MinTtc => l.min_ttc_s,
+            LaneChangeMeasure::MinTimeHeadway => l.min_time_headway_s,
+            LaneChangeMeasure::InducedBraking => l.induced_braking,
+        }
+    }
+
+    /// (file-name stem, axis label with unit).
+    pub fn names(self) -> (&'static str, &'static str) {
+        match self {
+            LaneChangeMeasure::PeakLateralAccel => {
+                ("peak-lateral-accel", "peak lateral acceleration (m/s^2)")
+            }
+            LaneChangeMeasure::PeakLateralJerk => {
+                ("peak-lateral-jerk", "peak lateral jerk (m/s^3)")
+            }
+            LaneChangeMeasure::PeakYawRate => ("peak-yaw-rate", "peak yaw rate (rad/s)"),
+            LaneChangeMeasure::Duration => ("duration", "duration of a completed lane change (s)"),
+            LaneChangeMeasure::MinTtc => ("min-ttc", "min time to collision (s)"),
+            LaneChangeMeasure::MinTimeHeadway => ("min-time-headway", "min time headway (s)"),
+            LaneChangeMeasure::InducedBraking => {
+                ("induced-braking", "new follower's braking (m/s^2)")
+            }
+        }
+    }
+}
+
+impl SeedReport {
+    /// The measure over every lane change of `controller`'s runs, in seed order.
+    pub fn measure_values(&self, controller: &str, measure: LaneChangeMeasure) -> Vec<f64> {
+        lane_change_values(
+            self.runs
+                .iter()
+                .filter(|r| r.controller == controller)
+                .filter_map(|r| r.summary.as_ref()),
+            measure,
+        )
+    }
+}
+
+fn lane_change_values<'a>(
+    summaries: impl Iterator<Item = &'a Summary>,
+    measure: LaneChangeMeasure,
+) -> Vec<f64> {
+    summaries
+        .flat_map(|s| &s.lane_changes)
+        .filter_map(|l| measure.of(l))
+        .collect()
+}
+
 /// Nearest-rank percentile, `None` for no values.
 fn percentile(values: &[f64], q: f64) -> Option<f64> {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
@@ -290,9 +379,8 @@ impl ControllerReport {
         let summaries: Vec<&Summary> = runs.iter().filter_map(|r| r.summary.as_ref()).collect();
         let lcs: Vec<&LaneChangeRecord> = summaries.iter().flat_map(|s| &s.lane_changes).collect();
         let count = |o: LaneChangeOutcome| lcs.iter().filter(|l| l.outcome == o).count();
-        let values = |f: &dyn Fn(&LaneChangeRecord) -> Option<f64>| -> Vec<f64> {
-            lcs.iter().filter_map(|l| f(l)).collect()
-        };
+        let values =
+            |m: LaneChangeMeasure| Spread::of(&lane_change_values(summaries.iter().copied(), m));
         let collision_seeds: Vec<u64> = runs
             .iter()
             .filter(|r| r.summary.as_ref().is_some_and(|s| s.collisions > 0))
@@ -324,15 +412,13 @@ impl ControllerReport {
                     .map(|s| s.max_abs_lat_accel)
                     .collect::<Vec<_>>(),
             ),
-            peak_lateral_accel: Spread::of(&values(&|l| Some(l.peak_lateral_accel))),
-            peak_lateral_jerk: Spread::of(&values(&|l| Some(l.peak_lateral_jerk))),
-            peak_yaw_rate: Spread::of(&values(&|l| Some(l.peak_yaw_rate))),
-            duration_s: Spread::of(&values(&|l| {
-                (l.outcome == LaneChangeOutcome::Completed).then_some(l.duration_s)
-            })),
-            min_ttc_s: Spread::of(&values(&|l| l.min_ttc_s)),
-            min_time_headway_s: Spread::of(&values(&|l| l.min_time_headway_s)),
-            induced_braking: Spread::of(&values(&|l| l.induced_braking)),
+            peak_lateral_accel: values(LaneChangeMeasure::PeakLateralAccel),
+            peak_lateral_jerk: values(LaneChangeMeasure::PeakLateralJerk),
+            peak_yaw_rate: values(LaneChangeMeasure::PeakYawRate),
+            duration_s: values(LaneChangeMeasure::Duration),
+            min_ttc_s: values(LaneChangeMeasure::MinTtc),
+            min_time_headway_s: values(LaneChangeMeasure::MinTimeHeadway),
+            induced_braking: values(LaneChangeMeasure::InducedBraking),
             ttc_under_1_5_s: lcs
                 .iter()
                 .filter(|l| l.min_ttc_s.is_some_and(|t| t < 1.5))

@@ -55,15 +55,19 @@ pub enum ControllerChoice {
     ApfMpc,
     /// SUMO's own car-following and LC2013 lane changing (SUMO world only).
     Sumo,
+    /// SUMO's own car-following and its sublane model SL2015, the whole simulation on
+    /// sublanes (`cosim.sublane_resolution`; SUMO world only).
+    SumoSl2015,
 }
 
 impl ControllerChoice {
-    /// The name a result records (`cdt-apf-mpc`, `apf-mpc`, `sumo`).
+    /// The name a result records (`cdt-apf-mpc`, `apf-mpc`, `sumo`, `sumo-sl2015`).
     pub fn name(self) -> &'static str {
         match self {
             ControllerChoice::CdtApfMpc => "cdt-apf-mpc",
             ControllerChoice::ApfMpc => "apf-mpc",
             ControllerChoice::Sumo => "sumo",
+            ControllerChoice::SumoSl2015 => "sumo-sl2015",
         }
     }
 
@@ -77,6 +81,7 @@ impl ControllerChoice {
             ControllerChoice::CdtApfMpc => pilot(ControllerKind::CdtApfMpc),
             ControllerChoice::ApfMpc => pilot(ControllerKind::ApfMpc),
             ControllerChoice::Sumo => DriverSpec::Sumo,
+            ControllerChoice::SumoSl2015 => DriverSpec::SumoSublane,
         }
     }
 }
@@ -552,10 +557,14 @@ impl RunRequest {
     pub fn validate(&self) -> Result<Run, InvalidRun> {
         let scenario = self.scenario()?;
         match (self.world, self.controller, &scenario) {
-            (WorldKind::Kinematic, ControllerChoice::Sumo, _) => {
+            (
+                WorldKind::Kinematic,
+                c @ (ControllerChoice::Sumo | ControllerChoice::SumoSl2015),
+                _,
+            ) => {
                 return Err(InvalidRun::new(
                     "controller",
-                    "the sumo controller needs the sumo world",
+                    format!("the {} controller needs the sumo world", c.name()),
                 ))
             }
             (WorldKind::Kinematic, _, Scenario::Seeded { .. }) => {

@@ -98,13 +98,18 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
     let cosim = &spec.params.cosim;
     write(
         &sumocfg,
-        &sumocfg_xml(spec.seed, cosim.step_length, cosim.fcd_output),
+        &sumocfg_xml(
+            spec.seed,
+            cosim.step_length,
+            cosim.fcd_output,
+            matches!(spec.driver, DriverSpec::SumoSublane).then_some(cosim.sublane_resolution),
+        ),
     )?;
     Ok(PreparedRun {
         sim: SimStart {
             sumocfg,
             ego_id,
-            ego_external: !matches!(spec.driver, DriverSpec::Sumo),
+            ego_external: !matches!(spec.driver, DriverSpec::Sumo | DriverSpec::SumoSublane),
             hold_traffic_speed: cosim.hold_traffic_speed,
             traffic_lane_changes: cosim.traffic_lane_changes,
         },
@@ -125,13 +130,22 @@ fn write(path: &Path, text: &str) -> Result<(), CosimError> {
 ///   count (`collision.mingap-factor 0`; by default SUMO calls a gap below the follower's
 ///   minGap, 2.5 m, a collision);
 /// - no teleports (`time-to-teleport -1`), so a jammed vehicle stays where it is;
-/// - one thread and an explicit seed, so that a run is reproducible.
-pub fn sumocfg_xml(seed: u32, step_length: f64, fcd_output: bool) -> String {
+/// - one thread and an explicit seed, so that a run is reproducible;
+/// - with `lateral_resolution` (m), SUMO's sublane model for the whole simulation.
+pub fn sumocfg_xml(
+    seed: u32,
+    step_length: f64,
+    fcd_output: bool,
+    lateral_resolution: Option<f64>,
+) -> String {
     let output = if fcd_output {
         format!("\n    <output>\n        <fcd-output value=\"{FCD_FILE}\"/>\n    </output>")
     } else {
         String::new()
     };
+    let sublanes = lateral_resolution.map_or(String::new(), |r| {
+        format!("\n        <lateral-resolution value=\"{r:.3}\"/>")
+    });
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <!-- Written by lcsim for one run; SUMO is started with `-c` on this file only. -->
@@ -149,7 +163,7 @@ pub fn sumocfg_xml(seed: u32, step_length: f64, fcd_output: bool) -> String {
         <collision.check-junctions value="true"/>
         <collision.mingap-factor value="0"/>
         <time-to-teleport value="-1"/>
-        <threads value="1"/>
+        <threads value="1"/>{sublanes}
     </processing>
     <random_number>
         <seed value="{seed}"/>

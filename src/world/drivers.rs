@@ -46,6 +46,12 @@ pub enum DriverSpec {
     /// SUMO drives the ego (Krauss car-following, LC2013 lane changing): the reference a
     /// SUMO user would pick. Only the SUMO world can.
     Sumo,
+    /// SUMO drives the ego with its sublane model on (`--lateral-resolution`, from
+    /// `cosim.sublane_resolution`): lane changes by SL2015, the default model of a sublane
+    /// simulation, with a lateral speed instead of a jump. SUMO's lateral resolution is
+    /// global, so every vehicle of such a run is simulated on sublanes (and changes lanes
+    /// by SL2015 where it may change lanes at all). Only the SUMO world can.
+    SumoSublane,
     /// Constant speed along the ego's initial lane; `speed` None keeps the initial speed.
     LaneKeeping {
         /// m/s
@@ -79,7 +85,7 @@ impl DriverSpec {
     pub fn check(&self) -> Result<(), String> {
         let bad = |m: &str| Err(m.to_string());
         match self {
-            DriverSpec::Sumo => Ok(()),
+            DriverSpec::Sumo | DriverSpec::SumoSublane => Ok(()),
             DriverSpec::Pilot { fixed_rho, .. } => match fixed_rho {
                 Some(r) if !(0.0..=1.0).contains(r) => bad("fixed rho_e must lie in [0, 1]"),
                 _ => Ok(()),
@@ -111,7 +117,7 @@ impl DriverSpec {
     /// Build the driver this spec names.
     pub fn build(&self, params: &Params) -> Box<dyn EgoDriver> {
         match self {
-            DriverSpec::Sumo => Box::new(WorldDriven),
+            DriverSpec::Sumo | DriverSpec::SumoSublane => Box::new(WorldDriven),
             DriverSpec::Pilot {
                 controller,
                 fixed_rho,
