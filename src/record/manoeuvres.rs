@@ -116,28 +116,49 @@ fn in_the_way(step: &TraceStep, other: &crate::geometry::Vehicle) -> bool {
     across.abs() < 0.5 * (e.width + other.width) + IN_THE_WAY_MARGIN_M
 }
 
+/// A step whose lateral offset from the road's reference line moves by more than this
+/// (m) is part of a lane change SUMO drives: 1 mm per step is 2 cm/s at 0.05 s, far under
+/// SL2015's lateral speeds (1 m/s by default) and over the numerical noise of a lane
+/// centre.
+const LATERAL_MOTION_M: f64 = 1e-3;
+
 /// The lane changes of `trace`, in time order. Without a decision core (SUMO drove the
-/// ego) each change of the ego's lane is one, from the step before to the step after it
-/// (SUMO's default lane change is a jump between two steps).
+/// ego) each change of the ego's lane is one, over the steps around it in which the ego
+/// moves laterally: with LC2013 (no sublanes) a jump between two steps, with SL2015 (the
+/// sublane model) the whole lateral movement.
 pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
     if trace.iter().all(|s| s.decision.is_none()) {
-        return trace
-            .windows(2)
-            .enumerate()
-            .filter(|(_, w)| w[0].ego.lane != w[1].ego.lane)
-            .map(|(i, w)| {
-                let end = (i + 1).min(trace.len() - 1);
-                record(
-                    trace,
-                    i,
-                    end,
-                    w[0].ego.lane,
-                    w[1].ego.lane,
-                    None,
-                    LaneChangeOutcome::Completed,
-                )
-            })
-            .collect();
+        let moving =
+            |k: usize| (trace[k + 1].ego.road.d - trace[k].ego.road.d).abs() > LATERAL_MOTION_M;
+        let mut out: Vec<LaneChangeRecord> = Vec::new();
+        let mut last_end = 0;
+        for i in 0..trace.len().saturating_sub(1) {
+            if trace[i].ego.lane == trace[i + 1].ego.lane {
+                continue;
+            }
+            let mut start = i;
+            while start > last_end && moving(start - 1) {
+                start -= 1;
+            }
+            let mut end = i + 1;
+            while end + 1 < trace.len()
+                && moving(end)
+                && trace[end].ego.lane == trace[end + 1].ego.lane
+            {
+                end += 1;
+            }
+            out.push(record(
+                trace,
+                start,
+                end,
+                trace[i].ego.lane,
+                trace[i + 1].ego.lane,
+                None,
+                LaneChangeOutcome::Completed,
+            ));
+            last_end = end;
+        }
+        return out;
     }
     let mut out = Vec::new();
     let mut i = 0;

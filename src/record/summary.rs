@@ -280,6 +280,42 @@ mod tests {
     }
 
     #[test]
+    fn a_lane_change_sumo_drives_spans_its_lateral_movement() {
+        // No decision core: SUMO drove the ego. A jump (LC2013) is one step long; a
+        // sublane change (SL2015) at 1 m/s over 3.5 m lasts as long as the ego moves.
+        let world_driven = |y: &[f64]| -> Vec<TraceStep> {
+            y.iter()
+                .enumerate()
+                .map(|(k, &y)| TraceStep {
+                    decision: None,
+                    ..step(k as f64 * 0.05, y, 0.0, 500.0, false, 0.0)
+                })
+                .collect()
+        };
+        let mut jump = vec![0.0; 10];
+        jump.extend([3.5; 10]);
+        let lcs = lane_changes(&world_driven(&jump));
+        assert_eq!(lcs.len(), 1);
+        assert!(
+            (lcs[0].duration_s - 0.05).abs() < 1e-9,
+            "{}",
+            lcs[0].duration_s
+        );
+
+        let mut sublane = vec![0.0; 10];
+        sublane.extend((1..=70).map(|k| 0.05 * k as f64));
+        sublane.extend([3.5; 10]);
+        let lcs = lane_changes(&world_driven(&sublane));
+        assert_eq!(lcs.len(), 1);
+        assert_eq!((lcs[0].from_lane, lcs[0].to_lane), (0, 1));
+        assert!(
+            (lcs[0].duration_s - 3.5).abs() < 0.051,
+            "{}",
+            lcs[0].duration_s
+        );
+    }
+
+    #[test]
     fn summary_by_hand() {
         let trace = vec![
             step(0.0, 0.0, 0.0, 20.0, false, 100.0),
