@@ -1,6 +1,7 @@
 //! `lcsim plot` on real paper-medium results (the constant-speed world, both controllers,
 //! made by the real `lcsim run`): every figure is written and holds the trace's data (the
-//! trajectory's polyline has one point per step, on the trace's x and y), bad input is a
+//! trajectory's polyline has one point per step, on the trace's x and y; Fig. 10's lateral
+//! repulsive force over x; the planned horizon in Fig. 8 and the replay), bad input is a
 //! usage error, and the figure committed under docs/figures/ is what the command makes.
 //! Fig. 9 of several aggressiveness levels side by side; PNG output decoded and checked
 //! where the trajectory is drawn; and (SUMO) a run on a road that bends, whose corridor is
@@ -166,14 +167,62 @@ fn plot_writes_the_figures_with_the_traces_data() {
             &field(&trace, |s| &s["decision"]["gap_acceptance"]["p_lc"])
         ) >= 1
     );
-    // Fig. 10: both trajectories and both yaw rates.
+    // Fig. 10: both trajectories, both lateral repulsive forces along x (every step of
+    // the pilot has Eq. (10) at the ego) and both yaw rates.
     let fig10 = out.join("fig10.svg");
+    let fig10_text = std::fs::read_to_string(&fig10).unwrap();
+    assert!(
+        fig10_text.contains("lateral repulsive force"),
+        "{fig10_text}"
+    );
     for tr in [&trace, &base] {
         let (tx, ty) = (field(tr, |s| &s["ego"]["x"]), field(tr, |s| &s["ego"]["y"]));
         assert!(drawing(&fig10, &tx, &ty) >= 1);
+        let force = field(tr, |s| &s["field"]["force_y"]);
+        assert!(force.iter().any(|f| f.abs() > 1e-6), "some force");
+        assert!(drawing(&fig10, &tx, &force) >= 1, "force_y over x");
         let (tt, tr_) = (field(tr, |s| &s["t"]), field(tr, |s| &s["ego"]["r"]));
         assert!(drawing(&fig10, &tt, &tr_) >= 1);
     }
+    // The two runs' forces differ (the corridor against the road edges), so each line is
+    // its own run's, not one drawn twice.
+    assert_ne!(
+        field(&trace, |s| &s["field"]["force_y"]),
+        field(&base, |s| &s["field"]["force_y"])
+    );
+
+    // Fig. 8's planned horizon: the plan of its instant, on the chart's own map.
+    let fig8 = out.join("fig8.svg");
+    let svg8 = std::fs::read_to_string(&fig8).unwrap();
+    let at: f64 = svg8
+        .split("corridor at t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("Fig. 8's instant");
+    let step = trace
+        .iter()
+        .find(|s| (s["t"].as_f64().unwrap() - at).abs() < 0.006)
+        .unwrap();
+    let plan = step["plan"].as_array().expect("a plan at Fig. 8's instant");
+    assert!(plan.len() > 1);
+    let ((ax, bx), (ay, by)) = chart_maps(&fig8, &x, &y);
+    let expected: Vec<(f64, f64)> = plan
+        .iter()
+        .map(|p| {
+            (
+                ax * p[0].as_f64().unwrap() + bx,
+                ay * p[1].as_f64().unwrap() + by,
+            )
+        })
+        .collect();
+    assert!(
+        polylines(&fig8).iter().any(|p| p.len() == expected.len()
+            && p.iter()
+                .zip(&expected)
+                .all(|(a, b)| (a.0 - b.0).abs() <= 1.5 && (a.1 - b.1).abs() <= 1.5)),
+        "the planned horizon at {expected:?}"
+    );
     // The replay: one snapshot per instant (start, intention, departure, done).
     let replay = std::fs::read_to_string(out.join("replay.svg")).unwrap();
     assert_eq!(replay.matches("Replay at t = ").count(), 4, "{replay}");
@@ -187,6 +236,22 @@ fn plot_writes_the_figures_with_the_traces_data() {
         );
     }
     assert!(replay.contains("Replay at t = 0.00 s"));
+    // Each snapshot draws its step's planned horizon.
+    for key in ["t_intention", "t_lane_departure", "t_lane_change_done"] {
+        let t = s[key].as_f64().unwrap();
+        // The snapshot's step: the first at or after the instant (as `lcsim plot` picks it).
+        let step = trace
+            .iter()
+            .find(|st| st["t"].as_f64().unwrap() >= t - 1e-9)
+            .unwrap();
+        let plan = step["plan"].as_array().unwrap();
+        let px: Vec<f64> = plan.iter().map(|p| p[0].as_f64().unwrap()).collect();
+        let py: Vec<f64> = plan.iter().map(|p| p[1].as_f64().unwrap()).collect();
+        assert!(
+            drawing(&out.join("replay.svg"), &px, &py) >= 1,
+            "the plan at {key}"
+        );
+    }
     // Without --compare there is no Fig. 10.
     let solo = dir.path().join("solo");
     let o = lcsim(&[

@@ -99,6 +99,19 @@ async fn series_are_downsampled_keeping_the_ends_and_the_trace_values() {
         s["fields"].as_object().unwrap().len(),
         lcsim::record::SERIES_FIELDS.len()
     );
+    // Eq. (10) at the ego, as the trace records it (null where a step has no field).
+    for (name, key) in [
+        ("field_value", "value"),
+        ("force_x", "force_x"),
+        ("force_y", "force_y"),
+    ] {
+        let values = s["fields"][name].as_array().unwrap();
+        for (v, step) in values.iter().zip(&trace) {
+            let recorded = step["field"].get(key).cloned().unwrap_or(Value::Null);
+            assert_eq!(v, &recorded, "{name} at t = {}", step["t"]);
+        }
+        assert!(values.iter().any(Value::is_number), "{name}: some field");
+    }
 
     // Bad query parameters: 422 naming the parameter, for any run.
     for (query, field) in [
@@ -172,12 +185,28 @@ async fn frames_are_the_steps_of_a_time_window() {
     assert_eq!(road.lanes.len(), 2, "paper-medium's two lanes");
     let (_, _, list) = call(&router, Method::GET, "/api/runs", None, None).await;
     assert!(list["runs"][0].get("road").is_none(), "{list}");
-    let mut corridors = 0;
+    let (mut corridors, mut plans) = (0, 0);
     for (a, b) in frames.iter().zip(expected) {
-        // A frame is the trace's step, plus its corridor in network coordinates.
+        // A frame is the trace's step, plus its corridor and its planned horizon in
+        // network coordinates.
         let mut step = a.clone();
         let drawn = step.as_object_mut().unwrap().remove("corridor_network");
+        let plan = step.as_object_mut().unwrap().remove("plan_network");
         assert_eq!(&step, b, "a frame is the trace's step");
+        match plan {
+            None => assert!(b.get("plan").is_none(), "{a}"),
+            Some(plan) => {
+                plans += 1;
+                let recorded = b["plan"].as_array().unwrap();
+                assert!(recorded.len() > 1, "{b}");
+                let plan = plan.as_array().unwrap();
+                assert_eq!(plan.len(), recorded.len());
+                for (p, q) in plan.iter().zip(recorded) {
+                    let (s, d) = (q[0].as_f64().unwrap(), q[1].as_f64().unwrap());
+                    assert_eq!(p, &json!(road.reference.to_network(s, d).0));
+                }
+            }
+        }
         let Some(drawn) = drawn else {
             assert!(b["corridor"].is_null(), "{a}");
             continue;
@@ -200,6 +229,7 @@ async fn frames_are_the_steps_of_a_time_window() {
         corridors > 0,
         "the lane change between 1 s and 2 s has corridors"
     );
+    assert_eq!(plans, frames.len(), "every step of the pilot has its plan");
     assert_eq!(f["more"], false);
     let first = f["first_index"].as_u64().unwrap() as usize;
     assert_eq!(trace[first]["t"], frames[0]["t"]);

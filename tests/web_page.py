@@ -29,7 +29,9 @@ SERIES_JS = """(svgId) => {
       for (const xy of p.getAttribute("points").trim().split(/\\s+/)) pts.push(xy.split(",").map(Number));
     series[g.dataset.series] = { n: +g.dataset.n, points: pts };
   }
+  const title = svg.querySelector("text.title");
   return {
+    title: title ? title.textContent : null,
     box: { x0: +d.x0, x1: +d.x1, y0: +d.y0, y1: +d.y1, left: +d.left, top: +d.top,
            width: +d.width, height: +d.height },
     series,
@@ -115,6 +117,9 @@ def main():
         page.click("#play")
         out["play_label"] = page.text_content("#play")
 
+        # The replay's planned horizon once playback moved the slider (a step of its own).
+        out["play-replay"] = page.evaluate(SERIES_JS, "fig-replay")
+
         shot = os.path.join(SHOTS, "page-1280x800.png")
         page.screenshot(path=shot, full_page=True)
         out["screenshots"] = [shot]
@@ -129,7 +134,11 @@ def main():
         page.click("#compare-form button")
         page.wait_for_selector("#compare-figures:not([hidden]) #fig-10-r g.series", timeout=WAIT_MS)
         out["fig-10-y"] = page.evaluate(SERIES_JS, "fig-10-y")
+        out["fig-10-f"] = page.evaluate(SERIES_JS, "fig-10-f")
         out["fig-10-r"] = page.evaluate(SERIES_JS, "fig-10-r")
+        shot = os.path.join(SHOTS, "fig10.png")
+        page.locator("#compare").screenshot(path=shot)
+        out["screenshots"].append(shot)
 
         # The sweep view: its table, sorted by a column, and the metric's plot.
         page.click("#sweeps-refresh")

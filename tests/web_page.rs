@@ -9,7 +9,9 @@
 //! screenshots under the target directory. A sweep over aggressiveness is drawn as Fig. 9
 //! side by side (each column on its run's trace), and a SUMO run on a road that bends
 //! (netconvert) is drawn with its lanes and its corridor on the bend, where the recorded
-//! road puts the corridor's (s, d).
+//! road puts the corridor's (s, d). The replay and Fig. 8 draw the step's planned
+//! horizon (checked point by point at the slider's step, at the step playback stopped on,
+//! and on the bend), and Fig. 10 the lateral repulsive force along x of both runs.
 
 mod common;
 mod server_support;
@@ -56,6 +58,42 @@ fn n_of(fig: &Value, series: &str) -> usize {
     fig["series"][series]["n"]
         .as_u64()
         .unwrap_or_else(|| panic!("no series {series} in {fig}")) as usize
+}
+
+/// The step of `trace` a figure shows, from its title's "t = ... s".
+fn step_of_title<'a>(fig: &Value, trace: &'a [Value]) -> &'a Value {
+    let title = fig["title"]
+        .as_str()
+        .unwrap_or_else(|| panic!("no title: {fig}"));
+    let t: f64 = title
+        .split("t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no instant in {title:?}"));
+    trace
+        .iter()
+        .find(|s| (s["t"].as_f64().unwrap() - t).abs() < 0.006)
+        .unwrap_or_else(|| panic!("no step at {t} s"))
+}
+
+/// The planned horizon drawn in `fig` is the step's `plan` (road frame) where `road` puts
+/// each (s, d), one drawn point per planned point.
+fn assert_plan_drawn(fig: &Value, step: &Value, road: &lcsim::road::RoadLayout, name: &str) {
+    let plan = step["plan"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{name}: no plan at t = {}", step["t"]));
+    assert!(plan.len() > 1, "{name}: {plan:?}");
+    assert_eq!(n_of(fig, "plan"), plan.len(), "{name}");
+    let (tx, ty) = (tolerance(fig, "x"), tolerance(fig, "y"));
+    for (k, (p, q)) in data_points(fig, "plan").iter().zip(plan).enumerate() {
+        let (s, d) = (q[0].as_f64().unwrap(), q[1].as_f64().unwrap());
+        let (q, _) = road.reference.to_network(s, d);
+        assert!(
+            (p.0 - q[0]).abs() <= tx && (p.1 - q[1]).abs() <= ty,
+            "{name} plan {k}: drawn {p:?}, (s, d) = ({s}, {d}) is {q:?}"
+        );
+    }
 }
 
 #[test]
@@ -275,6 +313,22 @@ fn the_page_launches_runs_and_draws_their_figures() {
         }
     }
 
+    // The replay's (and Fig. 8's) planned horizon: the step's plan, at the slider's step
+    // and at the step playback stopped on.
+    let run_road: lcsim::road::RoadLayout =
+        serde_json::from_value(run["road"].clone()).unwrap_or_else(|e| panic!("{e}: {run}"));
+    for name in ["fig-replay", "fig-8"] {
+        assert_eq!(
+            step_of_title(&page[name], &trace)["t"],
+            at["t"],
+            "{name} at the slider's step"
+        );
+        assert_plan_drawn(&page[name], at, &run_road, name);
+    }
+    let played = step_of_title(&page["play-replay"], &trace);
+    assert!(played["t"].as_f64().unwrap() > 0.1, "{played}");
+    assert_plan_drawn(&page["play-replay"], played, &run_road, "play-replay");
+
     // Fig. 9: each flag has one sample per step and holds the trace's flag.
     for fig in ["fig-9-time", "fig-9-x"] {
         for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"]
@@ -323,7 +377,37 @@ fn the_page_launches_runs_and_draws_their_figures() {
     assert_eq!(n_of(&page["fig-plc"], "p_lc"), p_lc);
     assert_eq!(page["play_label"], "Play", "paused again");
 
-    // Fig. 10: both runs' trajectories and yaw rates, one point per step each.
+    // Fig. 10: both runs' trajectories and yaw rates, one point per step each, and the
+    // lateral repulsive force along x: one point per step with a field, on its x, force_y.
+    let force = &page["fig-10-f"];
+    let (fx, fy) = (tolerance(force, "x"), tolerance(force, "y"));
+    for (series, t) in [("A", &trace), ("B", &base_trace)] {
+        let with: Vec<(f64, f64)> = t
+            .iter()
+            .filter(|s| s["field"].is_object())
+            .map(|s| {
+                (
+                    s["ego"]["x"].as_f64().unwrap(),
+                    s["field"]["force_y"].as_f64().unwrap(),
+                )
+            })
+            .collect();
+        assert!(
+            with.len() * 2 > t.len(),
+            "{series}: most steps have a field"
+        );
+        assert!(
+            with.iter().any(|p| p.1.abs() > 1e-6),
+            "{series}: some force"
+        );
+        assert_eq!(n_of(force, series), with.len(), "{series}");
+        for (k, (p, q)) in data_points(force, series).iter().zip(&with).enumerate() {
+            assert!(
+                (p.0 - q.0).abs() <= fx && (p.1 - q.1).abs() <= fy,
+                "{series} force {k}: drawn {p:?}, trace {q:?}"
+            );
+        }
+    }
     for (series, t) in [("A", &trace), ("B", &base_trace)] {
         assert_eq!(n_of(&page["fig-10-y"], series), t.len());
         assert_eq!(n_of(&page["fig-10-r"], series), t.len());
@@ -436,6 +520,10 @@ fn the_page_launches_runs_and_draws_their_figures() {
             off_the_straight > 0,
             "{name}: drawn as if the road were straight"
         );
+    }
+    // ... and its planned horizon, converted the same way.
+    for name in ["bend-fig-8", "bend-replay"] {
+        assert_plan_drawn(&page[name], at, &road, name);
     }
     let bend8 = &page["bend-fig-8"];
     assert_eq!(n_of(bend8, "trajectory"), bend_trace.len());

@@ -290,6 +290,26 @@ function drawCorridor(f, step) {
   return g;
 }
 
+/** The ego's planned horizon at the step (the MPC's predicted positions) as network
+ * points: the trace records it in the road frame (`plan`, [s, d] pairs); the frames route
+ * adds it converted with the run's road (`plan_network`). Without it the road is taken as
+ * its own frame, as for the corridor. */
+function planPoints(step) {
+  const n = step.plan_network;
+  if (Array.isArray(n) && n.length) return n.map(pt);
+  return Array.isArray(step.plan) ? step.plan.map(pt) : [];
+}
+
+function drawPlan(f, step) {
+  const ps = planPoints(step);
+  if (ps.length < 2) return null;
+  const g = polyline(f, "plan", ps.map((p) => p.x), ps.map((p) => p.y), "#8e44ad",
+    { "stroke-width": 2, "stroke-dasharray": "4 2" });
+  g.setAttribute("data-kind", "plan");
+  for (const p of ps) el("circle", { cx: f.sx(p.x).toFixed(2), cy: f.sy(p.y).toFixed(2), r: 1.6, fill: "#8e44ad" }, g);
+  return g;
+}
+
 /** The constrained Delaunay triangles of the step, when the trace holds them (`triangles`,
  * or `channel` as a list of triangles or `{triangles}`): each a list of three points,
  * [x, y] or {x, y}. */
@@ -608,6 +628,8 @@ function drawReplay(step) {
   drawCorridor(f, step);
   drawTriangles(f, step);
   drawVehicles(f, step);
+  drawPlan(f, step);
+  legend(f, [{ name: "corridor", color: "#2e8b57" }, { name: "planned horizon", color: "#8e44ad", dash: "4 2" }]);
 }
 
 function drawFig8(step) {
@@ -624,7 +646,9 @@ function drawFig8(step) {
   const traj = polyline(f, "trajectory", xs, ys, "#1f5fbf", { "stroke-width": 1.8 });
   traj.setAttribute("data-kind", "trajectory");
   drawVehicles(f, step);
-  legend(f, [{ name: "ego trajectory", color: "#1f5fbf" }, { name: "corridor", color: "#2e8b57" }]);
+  drawPlan(f, step);
+  legend(f, [{ name: "ego trajectory", color: "#1f5fbf" }, { name: "corridor", color: "#2e8b57" },
+    { name: "planned horizon", color: "#8e44ad", dash: "4 2" }]);
 }
 
 /** Fig. 9's flags over `xs` (each flag offset by its row: LK_safety 0, LC_safety 1,
@@ -836,7 +860,7 @@ async function compare(ev) {
   showError(err, null);
   if (!a || !b) { showError(err, new Error("pick two finished runs")); return; }
   try {
-    const q = "fields=t,x,y,r&max_points=" + MAX_POINTS;
+    const q = "fields=t,x,y,r,force_y&max_points=" + MAX_POINTS;
     const [sa, sb] = await Promise.all([api(`/api/runs/${a}/series?${q}`), api(`/api/runs/${b}/series?${q}`)]);
     const label = (id) => { const r = state.runs.find((x) => x.id === id); return r ? `${r.request.controller} (${id.slice(0, 7)})` : id; };
     $("compare-figures").hidden = false;
@@ -845,12 +869,17 @@ async function compare(ev) {
       series: [{ name: "A", label: "A: " + label(a), x: sa.fields.x, y: sa.fields.y },
                { name: "B", label: "B: " + label(b), x: sb.fields.x, y: sb.fields.y, dash: "5 3" }],
     });
+    lineChart($("fig-10-f"), {
+      title: "Fig. 10: lateral repulsive force F_y = -dP^r/dy (Eq. 10) at the ego along x",
+      xLabel: "x (m)", yLabel: "F_y (1/m)",
+      series: [{ name: "A", label: "A: " + label(a), x: sa.fields.x, y: sa.fields.force_y },
+               { name: "B", label: "B: " + label(b), x: sb.fields.x, y: sb.fields.force_y, dash: "5 3" }],
+    });
     lineChart($("fig-10-r"), {
       title: "Fig. 10: yaw rate r(t)", xLabel: "t (s)", yLabel: "r (rad/s)",
       series: [{ name: "A", label: "A: " + label(a), x: sa.fields.t, y: sa.fields.r },
                { name: "B", label: "B: " + label(b), x: sb.fields.t, y: sb.fields.r, dash: "5 3" }],
     });
-    $("fig-10-note").textContent = "The repulsive force along the path is not in the trace, so it is not drawn.";
   } catch (e) { showError(err, e); }
 }
 

@@ -14,7 +14,8 @@ pub struct PlotArgs {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Other runs' result.json files (one or more): adds Fig. 10 (the run against the
-    /// first of them: both trajectories and yaw rates) and fig9-levels (Fig. 9 of the run
+    /// first of them: both trajectories, lateral repulsive forces along x and yaw rates)
+    /// and fig9-levels (Fig. 9 of the run
     /// and every one of them side by side, ordered by rho_e: e.g. a sweep over
     /// aggressiveness).
     #[arg(long, value_name = "OTHER.json", num_args = 1..)]

@@ -1,15 +1,16 @@
 //! `lcsim plot`: the paper's figures of a run (and of runs compared) as SVG and PNG files,
 //! drawn with `plotters` from a `result.json` ([`crate::record::RunResult`]); a PNG is its
 //! SVG rendered by `resvg` with a system font. The same figures as the web page: replay
-//! snapshots, Fig. 8 (trajectory, vehicles, corridor), Fig. 9 (flags over time and x,
-//! speed; several runs side by side), the decision quantities, Fig. 10 (two runs).
+//! snapshots (with the ego's planned horizon), Fig. 8 (trajectory, vehicles, corridor,
+//! planned horizon), Fig. 9 (flags over time and x, speed; several runs side by side), the
+//! decision quantities, Fig. 10 (two runs: trajectories, lateral repulsive force, yaw rate).
 //!
 //! I/O (reads and writes files), so it sits above `record`; it uses only `record` and
 //! `params`.
 
 use crate::params::Network;
 use crate::record::series::field_value;
-use crate::record::{corridor_in_network, NetworkCorridor, RunResult, TraceStep};
+use crate::record::{corridor_in_network, plan_in_network, NetworkCorridor, RunResult, TraceStep};
 use crate::road::RoadLayout;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -205,6 +206,7 @@ const GREEN: RGBColor = RGBColor(46, 139, 87);
 const GREY: RGBColor = RGBColor(138, 148, 166);
 const EGO: RGBColor = RGBColor(232, 84, 47);
 const ROAD: RGBColor = RGBColor(201, 206, 214);
+const PLAN: RGBColor = RGBColor(142, 68, 173);
 
 fn extent(values: impl IntoIterator<Item = f64>, pad: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -330,7 +332,18 @@ pub fn drawn_corridor(run: &PlotRun, step: &TraceStep) -> Option<NetworkCorridor
     })
 }
 
-/// The road, the corridor and triangles of `step`, and every vehicle at `step`.
+/// The ego's planned horizon at `step` where the road and the vehicles are drawn (as
+/// [`drawn_corridor`]: through the run's recorded road, else the road frame as its own).
+pub fn drawn_plan(run: &PlotRun, step: &TraceStep) -> Vec<(f64, f64)> {
+    let plan = match &run.result.road {
+        Some(road) => plan_in_network(&step.plan, road),
+        None => step.plan.clone(),
+    };
+    plan.into_iter().map(|p| (p[0], p[1])).collect()
+}
+
+/// The road, the corridor and triangles of `step`, every vehicle at `step` and the ego's
+/// planned horizon.
 fn scene(
     c: &mut Chart<'_, '_>,
     run: &PlotRun,
@@ -382,12 +395,22 @@ fn scene(
         EGO.filled(),
     )))
     .map_err(out_err)?;
+    let plan = drawn_plan(run, step);
+    if plan.len() > 1 {
+        line(
+            c,
+            "planned horizon",
+            plan.into_iter().map(Some).collect(),
+            PLAN,
+        )?;
+    }
     Ok(())
 }
 
 const WIDTH: u32 = 1000;
 
-/// Replay snapshots at [`PlotRun::instants`]: the road, the vehicles, the corridor.
+/// Replay snapshots at [`PlotRun::instants`]: the road, the vehicles, the corridor, the
+/// ego's planned horizon.
 pub fn replay_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
     let trace = &run.result.trace;
     let instants = run.instants();
@@ -417,8 +440,8 @@ pub fn replay_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
 }
 
 /// Fig. 8: the road over the whole run, the ego's trajectory (one point per step), the
-/// vehicles, the corridor and its boundary (and the triangles when the trace has them) at
-/// step `at`.
+/// vehicles, the corridor and its boundary (and the triangles when the trace has them) and
+/// the ego's planned horizon at step `at`.
 pub fn fig8_svg(run: &PlotRun, at: usize, buf: &mut String) -> Result<(), PlotError> {
     let trace = &run.result.trace;
     let step = &trace[at.min(trace.len() - 1)];
@@ -623,16 +646,24 @@ pub fn decision_svg(run: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
     root.present().map_err(out_err)
 }
 
-/// Fig. 10: two runs' trajectories y(x) and yaw rates r(t). The repulsive force along
-/// the path is not in the trace, so it is not drawn.
+/// Fig. 10: two runs' trajectories y(x), the lateral repulsive force at the ego along
+/// the path (`force_y` = -dP^r/dy of Eq. (10), road frame, positive to the left, against
+/// x; broken where a step has no field) and yaw rates r(t).
 pub fn fig10_svg(a: &PlotRun, b: &PlotRun, buf: &mut String) -> Result<(), PlotError> {
-    let root = canvas(buf, (WIDTH, 2 * 280));
+    let root = canvas(buf, (WIDTH, 3 * 280));
     root.fill(&WHITE).map_err(out_err)?;
-    let areas = root.split_evenly((2, 1));
+    let areas = root.split_evenly((3, 1));
     let label =
         |r: &PlotRun, tag: &str| format!("{tag}: {} ({})", r.result.controller, r.result.scenario);
     for (area, (x, y, caption, xd, yd)) in areas.iter().zip([
         ("x", "y", "Fig. 10: trajectories y(x)", "x (m)", "y (m)"),
+        (
+            "x",
+            "force_y",
+            "Fig. 10: lateral repulsive force F_y = -dP^r/dy (Eq. 10) at the ego along x",
+            "x (m)",
+            "F_y (1/m)",
+        ),
         ("t", "r", "Fig. 10: yaw rate r(t)", "t (s)", "r (rad/s)"),
     ]) {
         let pa = pairs(&a.result.trace, x, y);

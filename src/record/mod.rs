@@ -16,7 +16,8 @@ pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use report::{ControllerReport, SeedReport, SeedRun, Spread};
 pub use result::RunResult;
 pub use series::{
-    corridor_in_network, downsample_indices, field_value, NetworkCorridor, SERIES_FIELDS,
+    corridor_in_network, downsample_indices, field_value, plan_in_network, NetworkCorridor,
+    SERIES_FIELDS,
 };
 pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{CorridorSample, EgoSample, EndReason, FieldSample, Progress, SumoLane, TraceStep};

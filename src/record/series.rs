@@ -6,7 +6,8 @@ use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
 
 /// The quantities a series can hold, by name: the ego's state and inputs, the decision
-/// flags (1 or 0) and the quantities behind them, the neighbours' gaps and speeds.
+/// flags (1 or 0) and the quantities behind them, the neighbours' gaps and speeds, and
+/// Eq. (10) at the ego (the repulsive potential and its force, road frame).
 pub const SERIES_FIELDS: &[&str] = &[
     "t",
     "x",
@@ -36,11 +37,16 @@ pub const SERIES_FIELDS: &[&str] = &[
     "v_preceding",
     "v_leader",
     "v_follower",
+    "field_value",
+    "force_x",
+    "force_y",
     "step_time_us",
 ];
 
 /// The value of the named quantity at `step`: `None` when the step does not have it (no
-/// decision core, no preceding car) or the name is not one of [`SERIES_FIELDS`].
+/// decision core, no preceding car, no controller field) or the name is not one of
+/// [`SERIES_FIELDS`]. `field_value` is P^r of Eq. (10) at the ego, `force_x` and `force_y`
+/// its repulsive force (-dP^r/dx along the road, -dP^r/dy across it, positive to the left).
 pub fn field_value(step: &TraceStep, name: &str) -> Option<f64> {
     let e = &step.ego;
     let d = step.decision.as_ref();
@@ -75,6 +81,9 @@ pub fn field_value(step: &TraceStep, name: &str) -> Option<f64> {
         "v_preceding" => step.preceding.as_ref().map(|n| n.speed),
         "v_leader" => step.leader.as_ref().map(|n| n.speed),
         "v_follower" => step.follower.as_ref().map(|n| n.speed),
+        "field_value" => step.field.map(|f| f.value),
+        "force_x" => step.field.map(|f| f.force_x),
+        "force_y" => step.field.map(|f| f.force_y),
         "step_time_us" => Some(step.step_time_us),
         _ => None,
     }
@@ -99,6 +108,15 @@ pub fn series(trace: &[TraceStep], indices: &[usize], name: &str) -> Vec<Option<
     indices
         .iter()
         .map(|&i| trace.get(i).and_then(|s| field_value(s, name)))
+        .collect()
+}
+
+/// The ego's planned horizon (`TraceStep::plan`, road frame: s along the road, d across
+/// it) in network coordinates, where the road and the vehicles are drawn: each `[s, d]`
+/// through [`RoadLayout::to_network`]'s reference line.
+pub fn plan_in_network(plan: &[[f64; 2]], road: &RoadLayout) -> Vec<[f64; 2]> {
+    plan.iter()
+        .map(|&[s, d]| road.reference.to_network(s, d).0)
         .collect()
 }
 
@@ -224,5 +242,76 @@ mod tests {
         assert_eq!(field_value(&step, "lc_intention"), None);
         assert_eq!(field_value(&step, "nonsense"), None);
         assert_eq!(series(&[step], &[0, 5], "t"), vec![Some(1.0), None]);
+    }
+
+    /// A step as the trace holds it, with `field` as given (`null`: no controller field).
+    fn step_with_field(field: serde_json::Value) -> TraceStep {
+        serde_json::from_value(serde_json::json!({
+            "t": 0.5,
+            "ego": {"x": 40.0, "y": 0.2, "psi": 0.0, "vx": 15.0, "vy": 0.0, "r": 0.0,
+                    "delta_f": 0.0, "a_x": 0.0, "lane": 0, "length": 4.5, "width": 1.8,
+                    "road": {"s": 40.0, "d": 0.2, "psi": 0.0}},
+            "others": [], "decision": null, "preceding": null, "leader": null,
+            "follower": null, "corridor": null, "controller_fallback": null,
+            "field": field,
+            "step_time_us": 80.0, "sync_error_m": null, "sync_yaw_error_rad": null,
+            "sumo_lane": null, "collisions": []
+        }))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_field_at_the_ego_is_a_series_and_null_without_one() {
+        for name in ["field_value", "force_x", "force_y"] {
+            assert!(SERIES_FIELDS.contains(&name), "{name}");
+        }
+        let with =
+            step_with_field(serde_json::json!({"value": 0.25, "force_x": -0.03, "force_y": 1.5}));
+        assert_eq!(field_value(&with, "field_value"), Some(0.25));
+        assert_eq!(field_value(&with, "force_x"), Some(-0.03));
+        assert_eq!(field_value(&with, "force_y"), Some(1.5));
+        let without = step_with_field(serde_json::Value::Null);
+        for name in ["field_value", "force_x", "force_y"] {
+            assert_eq!(field_value(&without, name), None, "{name}");
+        }
+        // A series over both: null where the step has no field.
+        let trace = [with, without];
+        assert_eq!(
+            series(&trace, &[0, 1], "force_y"),
+            vec![Some(1.5), None],
+            "force_y"
+        );
+    }
+
+    #[test]
+    fn a_plan_is_drawn_where_the_road_puts_its_s_d() {
+        let r = 200.0;
+        let arc: Vec<[f64; 2]> = (0..=90)
+            .map(|k| {
+                let a = std::f64::consts::FRAC_PI_2 * k as f64 / 90.0;
+                [r * a.sin(), r - r * a.cos()]
+            })
+            .collect();
+        let road = RoadLayout {
+            reference: crate::road::ReferenceLine::new(&arc).unwrap(),
+            ..RoadLayout::straight(3.5, 2, 0.0, 100.0)
+        };
+        let plan = [[10.0, -1.75], [120.0, -1.0], [250.0, -3.0]];
+        let drawn = plan_in_network(&plan, &road);
+        assert_eq!(drawn.len(), 3);
+        for (p, &[s, d]) in drawn.iter().zip(&plan) {
+            assert_eq!(*p, road.reference.to_network(s, d).0);
+            let radius = p[0].hypot(p[1] - r);
+            assert!((radius - (r - d)).abs() < 0.05, "{p:?}: {radius}");
+        }
+        assert!((drawn[2][0] - 250.0).abs() > 50.0, "{:?}", drawn[2]);
+        let straight = plan_in_network(&plan, &RoadLayout::straight(3.5, 2, 0.0, 300.0));
+        for (p, q) in straight.iter().zip(&plan) {
+            assert!(
+                (p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9,
+                "{p:?}"
+            );
+        }
+        assert!(plan_in_network(&[], &road).is_empty());
     }
 }

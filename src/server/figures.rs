@@ -4,7 +4,9 @@
 
 use super::error::ApiError;
 use super::store::SweepCounts;
-use crate::record::series::{corridor_in_network, downsample_indices, series, SERIES_FIELDS};
+use crate::record::series::{
+    corridor_in_network, downsample_indices, plan_in_network, series, SERIES_FIELDS,
+};
 use crate::record::TraceStep;
 use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
@@ -28,7 +30,9 @@ pub struct SeriesQuery {
     /// Comma-separated names of the quantities (default: every one): t, x, y, psi, vx, vy,
     /// r, delta_f, a_x, lane, lc_intention, lc_safety, lk_safety (1 or 0), rho_e, u, u_b,
     /// u_c, d_pe, g_l, g_f, gap_lead, gap_lag, p_lead, p_lag, p_lc, v_preceding, v_leader,
-    /// v_follower, step_time_us.
+    /// v_follower, field_value, force_x, force_y (Eq. (10) at the ego: P^r and its
+    /// repulsive force -dP^r/dx, -dP^r/dy in the road frame, positive y to the left; null
+    /// where the controller recorded no field), step_time_us.
     #[param(schema_with = fields_schema)]
     pub fields: Option<String>,
     /// At most this many samples per series, evenly spread over the run, always with the
@@ -142,7 +146,9 @@ pub struct FramesView {
     /// a step with a corridor also has `corridor_network`: that corridor (recorded in the
     /// road frame, s along the road and the bounds in d) in network coordinates, where the
     /// road and the vehicles are, `{lower: [[x, y], ...], upper: [[x, y], ...]}` (one point
-    /// per corridor sample), when the run has its road stored.
+    /// per corridor sample), when the run has its road stored; likewise a step with a
+    /// planned horizon (`plan`, the MPC's predicted positions in the road frame) also has
+    /// `plan_network`, `[[x, y], ...]`, those positions in network coordinates.
     #[schema(value_type = Vec<Object>)]
     pub frames: Vec<Value>,
     /// True when the window holds more steps than were returned.
@@ -180,9 +186,15 @@ impl FramesQuery {
         let take = (end - first).min(limit as usize);
         let frame = |step: &TraceStep| -> Result<Value, serde_json::Error> {
             let mut value = serde_json::to_value(step)?;
-            if let (Some(c), Some(road), Value::Object(o)) = (&step.corridor, road, &mut value) {
-                let drawn = serde_json::to_value(corridor_in_network(c, road))?;
-                o.insert("corridor_network".into(), drawn);
+            if let (Some(road), Value::Object(o)) = (road, &mut value) {
+                if let Some(c) = &step.corridor {
+                    let drawn = serde_json::to_value(corridor_in_network(c, road))?;
+                    o.insert("corridor_network".into(), drawn);
+                }
+                if !step.plan.is_empty() {
+                    let drawn = serde_json::to_value(plan_in_network(&step.plan, road))?;
+                    o.insert("plan_network".into(), drawn);
+                }
             }
             Ok(value)
         };
