@@ -5,7 +5,7 @@
 //! usage error, and the figure committed under docs/figures/ is what the command makes.
 //! Fig. 9 of several aggressiveness levels side by side; PNG output decoded and checked
 //! where the trajectory is drawn; and (SUMO) a run on a road that bends, whose corridor is
-//! drawn where the recorded road puts its (s, d).
+//! drawn where the recorded road puts its (s, d), and so is the planned horizon.
 
 mod common;
 
@@ -563,4 +563,21 @@ fn the_corridor_is_drawn_on_the_bend() {
             .zip(&expected)
             .any(|(a, b)| (a.0 - b.0).abs() > 5.0 || (a.1 - b.1).abs() > 5.0));
     }
+    // The planned horizon (road frame too) where the recorded road puts it.
+    assert!(step.plan.len() > 1, "a plan at Fig. 8's instant");
+    let expected: Vec<(f64, f64)> = step
+        .plan
+        .iter()
+        .map(|&[s, d]| {
+            let (q, _) = road.reference.to_network(s, d);
+            (ax * q[0] + bx, ay * q[1] + by)
+        })
+        .collect();
+    assert!(
+        lines.iter().any(|p| p.len() == expected.len()
+            && p.iter()
+                .zip(&expected)
+                .all(|(a, b)| (a.0 - b.0).abs() <= 1.5 && (a.1 - b.1).abs() <= 1.5)),
+        "the planned horizon at {expected:?}"
+    );
 }
