@@ -79,6 +79,36 @@ fn the_committed_baseline_passes_and_a_perturbed_controller_fails_by_name() {
         .any(|c| c["metric"].as_str().unwrap().contains("lane line at")));
     let md = std::fs::read_to_string(out.join("regress.md")).unwrap();
     assert!(md.starts_with("FAILED"), "{md}");
+    // The same as web pages: the gate's result with a row per change, the seed report
+    // with its table and its figures.
+    let page = std::fs::read_to_string(out.join("regress.html")).unwrap();
+    assert!(
+        page.starts_with("<!doctype html>") && page.contains("<table>"),
+        "{page}"
+    );
+    let md_rows = md.lines().filter(|l| l.starts_with("| ")).count();
+    let separators = md.lines().filter(|l| l.starts_with("| --- ")).count();
+    assert!(separators >= 1);
+    assert_eq!(
+        page.matches("<tr>").count(),
+        md_rows - separators,
+        "one row per table row"
+    );
+    for c in &regressions {
+        if let Some(seed) = c["seed"].as_u64() {
+            assert!(
+                page.contains(&format!("<td>{seed}</td>")),
+                "seed {seed} in {page}"
+            );
+        }
+    }
+    let report_page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report_page.contains("<table>"), "{report_page}");
+    for img in ["peak-lateral-accel", "duration", "min-ttc"] {
+        let src = format!("src=\"plots/{img}.svg\"");
+        assert!(report_page.contains(&src), "{src} in {report_page}");
+        assert!(out.join(format!("plots/{img}.svg")).exists());
+    }
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
     assert!(junit.contains("<failure message="), "{junit}");
 

@@ -3,7 +3,7 @@
 //! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
 
 use super::common::CliError;
-use super::report::{run_matrix, write_file, write_report, SeedMatrixArgs};
+use super::report::{html_page, run_matrix, write_file, write_report, SeedMatrixArgs};
 use lcsim::record::regress::{compare, Baseline, Limits, Tolerances};
 use std::path::PathBuf;
 
@@ -73,6 +73,11 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
     write_file(&args.out, "regress.json", &pretty(&result)?)?;
     let md = result.markdown();
     write_file(&args.out, "regress.md", md.as_bytes())?;
+    write_file(
+        &args.out,
+        "regress.html",
+        html_page("lcsim regress: the traffic-seed gate", &md).as_bytes(),
+    )?;
     write_file(
         &args.out,
         "junit.xml",
