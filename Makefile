@@ -5,11 +5,12 @@ CARGO ?= cargo
 
 include mk/sumo.mk
 include mk/web.mk
+include mk/ray.mk
 
 .PHONY: serve test build lint docs-check setup
 
 ## Set up the machine-level prerequisites (idempotent).
-setup: venv web-test-deps
+setup: venv web-test-deps ray-deps
 	@true
 
 build: setup

@@ -2,11 +2,15 @@
 //! command table and maps errors to exit codes (2 for the user's mistakes, 1 for lcsim's
 //! own faults); `common` holds what the subcommands share.
 
+#[cfg(feature = "sumo")]
+mod batch;
 mod common;
 mod compare;
 mod estimate;
 mod params_cmd;
 mod plot;
+#[cfg(feature = "sumo")]
+mod ray;
 #[cfg(feature = "sumo")]
 mod regress;
 #[cfg(feature = "sumo")]
@@ -42,6 +46,11 @@ pub enum Command {
     #[cfg(feature = "sumo")]
     #[command(hide = true)]
     Worker,
+    /// Run a JSON list of seed-matrix jobs on this machine's worker pool and print each
+    /// finished run as a JSON line: what a Ray task runs on a node (docs/ray.md).
+    #[cfg(feature = "sumo")]
+    #[command(hide = true)]
+    Batch(batch::BatchArgs),
     /// Run the REST/JSON co-simulation server and its web page (runs, sweeps, results,
     /// live progress, figures).
     Serve(serve::ServeArgs),
@@ -70,6 +79,8 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(*args),
         #[cfg(feature = "sumo")]
         Command::Worker => return lcsim::sumo::worker::worker_main(),
+        #[cfg(feature = "sumo")]
+        Command::Batch(args) => batch::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Compare(args) => compare::run(*args),

@@ -1,16 +1,14 @@
 //! `lcsim report --seeds A..B`: every traffic seed under every controller, in SUMO, on the
 //! worker pool; the figures per controller as `report.json` and `report.md`.
 
+use super::batch::{run_jobs, MatrixJob, MatrixProgress};
 use super::common::CliError;
+use super::ray::{run_on_ray, RayOptions};
 use lcsim::params::Params;
-use lcsim::record::{SeedReport, SeedRun};
-use lcsim::run::{execute, ControllerChoice, RunRequest, WorldKind};
-use lcsim::sumo::{Pool, PoolConfig};
-use std::io::{IsTerminal, Write};
+use lcsim::record::SeedReport;
+use lcsim::run::ControllerChoice;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
-use std::time::Instant;
 
 /// The seed matrix both `lcsim report` and `lcsim regress` run.
 #[derive(Debug, clap::Args)]
@@ -24,14 +22,43 @@ pub struct SeedMatrixArgs {
     /// Simulated seconds per run.
     #[arg(long = "duration", default_value_t = 30.0)]
     pub duration_s: f64,
-    /// Worker processes (SUMO simulations at once).
+    /// Worker processes (SUMO simulations at once); with `--engine ray`, per task (each
+    /// task reserves as many CPUs on its node).
     #[arg(long, default_value_t = 2)]
     pub workers: usize,
+    /// Where the runs execute: `local`, this machine's worker pool, or `ray`, the Ray
+    /// cluster at `--address` (each task runs `lcsim batch` on a node; docs/ray.md).
+    #[arg(long, value_enum, default_value_t)]
+    pub engine: MatrixEngine,
+    /// The Ray cluster for `--engine ray`: `HOST:PORT` of the head's GCS (port 6379 by
+    /// default), or `auto`.
+    #[arg(long, value_name = "ADDR")]
+    pub address: Option<String>,
+    /// Runs per Ray task (`--engine ray`): large enough that a task's start (a Ray lease,
+    /// an `lcsim batch` process, its SUMO workers) is small against its runs, small
+    /// enough that the cluster's cores stay busy to the end and a lost node costs little.
+    #[arg(long, default_value_t = DEFAULT_RUNS_PER_TASK)]
+    pub runs_per_task: usize,
     /// A (partial) TOML parameter file over the defaults, for every run (for `regress`:
     /// the change under test).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
 }
+
+/// Where a seed matrix runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MatrixEngine {
+    /// This machine's worker pool.
+    #[default]
+    Local,
+    /// A Ray cluster (`--address`).
+    Ray,
+}
+
+/// Runs per Ray task unless `--runs-per-task` says otherwise (README, "Scale-out on Ray").
+const DEFAULT_RUNS_PER_TASK: usize = 10;
+/// The most runs per task.
+const MAX_RUNS_PER_TASK: usize = 10_000;
 
 /// `lcsim report`'s flags.
 #[derive(Debug, clap::Args)]
@@ -91,11 +118,17 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     let md = report.markdown();
     write_file(&args.out, "report.md", md.as_bytes())?;
     print!("{md}");
+    let engine = match args.matrix.engine {
+        MatrixEngine::Local => format!("{} workers", args.matrix.workers),
+        MatrixEngine::Ray => format!(
+            "Ray, {} runs x {} workers per task",
+            args.matrix.runs_per_task, args.matrix.workers
+        ),
+    };
     println!(
-        "\n{} runs in {wall:.0} s ({:.0} runs/min, {} workers); written {}",
+        "\n{} runs in {wall:.0} s ({:.0} runs/min, {engine}); written {}",
         report.runs.len(),
         report.runs.len() as f64 / wall * 60.0,
-        args.matrix.workers,
         args.out.join("report.md").display()
     );
     Ok(())
@@ -115,8 +148,9 @@ impl SeedRange {
     }
 }
 
-/// Run every seed under every controller, the run directories under `out` (kept there
-/// with `keep_runs`): the report, the parameters used, the wall time.
+/// Run every seed under every controller on the chosen engine, the local engine's run
+/// directories under `out` (kept there with `keep_runs`): the report, the parameters used,
+/// the wall time. Both engines give the same report (all but the timing fields).
 pub(super) fn run_matrix(
     args: &SeedMatrixArgs,
     out: &std::path::Path,
@@ -125,6 +159,29 @@ pub(super) fn run_matrix(
     if args.workers == 0 || args.workers > 64 {
         return Err(CliError::Usage("--workers must be in 1..=64".into()));
     }
+    if args.runs_per_task == 0 || args.runs_per_task > MAX_RUNS_PER_TASK {
+        return Err(CliError::Usage(format!(
+            "--runs-per-task must be in 1..={MAX_RUNS_PER_TASK}"
+        )));
+    }
+    let address = match (args.engine, &args.address) {
+        (MatrixEngine::Ray, None) => {
+            return Err(CliError::Usage(
+                "--engine ray needs --address HOST:PORT (the Ray head's GCS) or auto".into(),
+            ))
+        }
+        (MatrixEngine::Local, Some(_)) => {
+            return Err(CliError::Usage(
+                "--address is for --engine ray (the default engine is local)".into(),
+            ))
+        }
+        (MatrixEngine::Ray, Some(_)) if keep_runs => {
+            return Err(CliError::Usage(
+                "--keep-runs needs --engine local (Ray's runs stay on its nodes)".into(),
+            ))
+        }
+        (_, address) => address.clone(),
+    };
     let loaded = match &args.params {
         Some(path) => Params::from_toml_file(path)?,
         None => Params::default(),
@@ -136,107 +193,60 @@ pub(super) fn run_matrix(
         None => None,
     };
     let seeds: Vec<u64> = args.seeds.seeds();
+    let jobs: Vec<MatrixJob> = seeds
+        .iter()
+        .flat_map(|&seed| {
+            args.controllers
+                .iter()
+                .map(move |&controller| (seed, controller))
+        })
+        .map(|(seed, controller)| MatrixJob {
+            seed,
+            controller,
+            duration_s: args.duration_s,
+            params: params.clone(),
+        })
+        .collect();
     // Check every request before the first run, so a mistake costs nothing.
-    let mut jobs = Vec::new();
-    for &seed in &seeds {
-        for &controller in &args.controllers {
-            let request = RunRequest {
-                scenario: Some(format!("seed:{seed}")),
-                world: WorldKind::Sumo,
-                controller,
-                duration_s: args.duration_s,
-                params: params.clone(),
-                ..RunRequest::default()
-            };
-            let run = request
-                .validate()
-                .map_err(|e| CliError::Usage(format!("{}: {}", e.field, e.message)))?;
-            jobs.push((seed, controller, run));
-        }
-    }
+    let runs = jobs
+        .iter()
+        .map(MatrixJob::validate)
+        .collect::<Result<Vec<_>, _>>()?;
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", out.display())))?;
-    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-    let kept = out.join("runs");
-    let run_root = if keep_runs {
-        std::fs::create_dir_all(&kept)
-            .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", kept.display())))?;
-        kept.canonicalize()
-            .map_err(|e| CliError::Internal(e.to_string()))?
-    } else {
-        scratch.path().to_path_buf()
-    };
-    let mut config =
-        PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
-    config.size = args.workers;
-    config.write_dir = Some(run_root.clone());
-    let pool = Pool::new(config);
 
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let results = Mutex::new(Vec::with_capacity(jobs.len()));
-    let started = Instant::now();
-    let show = std::io::stderr().is_terminal();
-    let never = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        for _ in 0..args.workers {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some((seed, controller, run)) = jobs.get(i) else {
-                    break;
-                };
-                let dir = if keep_runs {
-                    run_root
-                        .join(controller.name())
-                        .join(format!("seed-{seed}"))
-                } else {
-                    run_root.join(format!("{i}"))
-                };
-                let t0 = Instant::now();
-                let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
-                if keep_runs {
-                    if let Ok(o) = &outcome {
-                        if let Ok(text) = serde_json::to_vec(&o.result) {
-                            let _ = std::fs::write(dir.join("result.json"), text);
-                        }
-                    }
-                } else {
-                    let _ = std::fs::remove_dir_all(&dir);
-                }
-                let (summary, error) = match outcome {
-                    Ok(o) => (Some(o.result.summary), None),
-                    Err(e) => (None, Some(e.to_string())),
-                };
-                results.lock().expect("no panics hold it").push(SeedRun {
-                    seed: *seed,
-                    controller: controller.name().to_string(),
-                    summary,
-                    error,
-                    wall_s: t0.elapsed().as_secs_f64(),
-                });
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                let elapsed = started.elapsed().as_secs_f64();
-                let eta = elapsed / n as f64 * (jobs.len() - n) as f64;
-                if show {
-                    eprint!(
-                        "\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ",
-                        jobs.len()
-                    );
-                    let _ = std::io::stderr().flush();
-                } else if n % 50 == 0 || n == jobs.len() {
-                    eprintln!(
-                        "  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left",
-                        jobs.len()
-                    );
-                }
-            });
+    let progress = MatrixProgress::new(jobs.len());
+    let mut runs = match address {
+        Some(address) => run_on_ray(
+            &jobs,
+            &RayOptions {
+                address: &address,
+                runs_per_task: args.runs_per_task,
+                workers: args.workers,
+            },
+            &progress,
+        )?,
+        None => {
+            let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+            let kept = out.join("runs");
+            let run_root = if keep_runs {
+                std::fs::create_dir_all(&kept).map_err(|e| {
+                    CliError::Usage(format!("cannot create {}: {e}", kept.display()))
+                })?;
+                kept.canonicalize()
+                    .map_err(|e| CliError::Internal(e.to_string()))?
+            } else {
+                scratch.path().to_path_buf()
+            };
+            let results = Mutex::new(Vec::with_capacity(jobs.len()));
+            run_jobs(&jobs, &runs, args.workers, &run_root, keep_runs, &|run| {
+                results.lock().expect("no panics hold it").push(run);
+                progress.tick();
+            })?;
+            results.into_inner().expect("no panics hold it")
         }
-    });
-    if show {
-        eprintln!();
-    }
-    let wall = started.elapsed().as_secs_f64();
-    let mut runs = results.into_inner().expect("no panics hold it");
+    };
+    let wall = progress.finish();
     runs.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
     let names: Vec<String> = args
         .controllers

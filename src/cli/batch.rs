@@ -1,0 +1,251 @@
+//! Seed-matrix runs as stateless jobs, and `lcsim batch`: the unit of work a cluster node
+//! executes.
+//!
+//! A [`MatrixJob`] is everything one run of a seed matrix depends on (traffic seed,
+//! controller, duration, parameter overrides); [`MatrixJob::request`] turns it into the
+//! same `RunRequest` on every machine, so a job's result does not depend on where it runs
+//! (the traffic seeds are reproducible, see `world::seeded`). [`run_jobs`] executes a list
+//! of jobs on this machine's worker pool; the local engine of `lcsim report`/`regress`
+//! calls it directly, and `lcsim batch` calls it on a cluster node (a Ray task, see
+//! `ray.rs`) and prints each finished run as one JSON line (a `record::SeedRun`).
+
+use super::common::CliError;
+use lcsim::record::SeedRun;
+use lcsim::run::{execute, ControllerChoice, Run, RunRequest, WorldKind};
+use lcsim::sumo::{Pool, PoolConfig};
+use serde::{Deserialize, Serialize};
+use std::io::{IsTerminal, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// One run of a seed matrix, fully described: no store, no server, no file of the caller's
+/// is needed to execute it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MatrixJob {
+    /// The traffic seed (`seed:N`).
+    pub seed: u64,
+    /// Who drives the ego.
+    pub controller: ControllerChoice,
+    /// Simulated seconds.
+    pub duration_s: f64,
+    /// Parameter overrides over the defaults (the complete parameter set the caller
+    /// loaded, as JSON), or none for the defaults.
+    #[serde(default)]
+    pub params: Option<serde_json::Value>,
+}
+
+impl MatrixJob {
+    /// The run request of this job: the one place a seed-matrix run is described, for the
+    /// local engine and every cluster node alike.
+    pub fn request(&self) -> RunRequest {
+        RunRequest {
+            scenario: Some(format!("seed:{}", self.seed)),
+            world: WorldKind::Sumo,
+            controller: self.controller,
+            duration_s: self.duration_s,
+            params: self.params.clone(),
+            ..RunRequest::default()
+        }
+    }
+
+    /// The validated run, or the user's mistake.
+    pub fn validate(&self) -> Result<Run, CliError> {
+        self.request()
+            .validate()
+            .map_err(|e| CliError::Usage(format!("{}: {}", e.field, e.message)))
+    }
+}
+
+/// Execute `jobs` (already validated into `runs`, in the same order) on a pool of
+/// `workers` worker processes, the run directories beneath `run_root` (kept as
+/// `run_root/CONTROLLER/seed-N` with `keep_runs`, else removed after each run). Calls
+/// `on_done` once per finished run, from the pool's threads, in completion order.
+pub fn run_jobs(
+    jobs: &[MatrixJob],
+    runs: &[Run],
+    workers: usize,
+    run_root: &Path,
+    keep_runs: bool,
+    on_done: &(dyn Fn(SeedRun) + Sync),
+) -> Result<(), CliError> {
+    let mut config =
+        PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
+    config.size = workers;
+    config.write_dir = Some(run_root.to_path_buf());
+    let pool = Pool::new(config);
+    let next = AtomicUsize::new(0);
+    let never = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let (Some(job), Some(run)) = (jobs.get(i), runs.get(i)) else {
+                    break;
+                };
+                let dir = if keep_runs {
+                    run_root
+                        .join(job.controller.name())
+                        .join(format!("seed-{}", job.seed))
+                } else {
+                    run_root.join(format!("{i}"))
+                };
+                let t0 = Instant::now();
+                let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
+                if keep_runs {
+                    if let Ok(o) = &outcome {
+                        if let Ok(text) = serde_json::to_vec(&o.result) {
+                            let _ = std::fs::write(dir.join("result.json"), text);
+                        }
+                    }
+                } else {
+                    let _ = std::fs::remove_dir_all(&dir);
+                }
+                let (summary, error) = match outcome {
+                    Ok(o) => (Some(o.result.summary), None),
+                    Err(e) => (None, Some(e.to_string())),
+                };
+                on_done(SeedRun {
+                    seed: job.seed,
+                    controller: job.controller.name().to_string(),
+                    summary,
+                    error,
+                    wall_s: t0.elapsed().as_secs_f64(),
+                });
+            });
+        }
+    });
+    Ok(())
+}
+
+/// The progress and ETA lines of a seed matrix on stderr, whichever engine runs it: one
+/// line rewritten in place on a terminal, else a line every 50 runs and at the end.
+pub struct MatrixProgress {
+    total: usize,
+    done: AtomicUsize,
+    started: Instant,
+    terminal: bool,
+}
+
+impl MatrixProgress {
+    /// Progress over `total` runs, starting now.
+    pub fn new(total: usize) -> Self {
+        MatrixProgress {
+            total,
+            done: AtomicUsize::new(0),
+            started: Instant::now(),
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// One more run finished.
+    pub fn tick(&self) {
+        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let eta = elapsed / n as f64 * self.total.saturating_sub(n) as f64;
+        if self.terminal {
+            eprint!(
+                "\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ",
+                self.total
+            );
+            let _ = std::io::stderr().flush();
+        } else if n % 50 == 0 || n == self.total {
+            eprintln!(
+                "  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left",
+                self.total
+            );
+        }
+    }
+
+    /// End the in-place line; the wall time since the start (s).
+    pub fn finish(&self) -> f64 {
+        if self.terminal {
+            eprintln!();
+        }
+        self.started.elapsed().as_secs_f64()
+    }
+}
+
+/// `lcsim batch`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct BatchArgs {
+    /// A JSON array of jobs (`{"seed", "controller", "duration_s", "params"}`); `-` (the
+    /// default) reads it from stdin.
+    #[arg(long, value_name = "FILE", default_value = "-")]
+    pub jobs: PathBuf,
+    /// Worker processes (SUMO simulations at once) on this node.
+    #[arg(long, default_value_t = 1)]
+    pub workers: usize,
+}
+
+/// The most jobs one batch takes (a task is meant to be a small slice of a matrix).
+const MAX_BATCH_JOBS: usize = 100_000;
+
+/// `lcsim batch`: run the jobs on this node's worker pool, in a scratch directory of its
+/// own, and print each finished run as one JSON line on stdout (flushed at once, so the
+/// caller sees progress). The runs' order is the order they finish in.
+pub fn run(args: BatchArgs) -> Result<(), CliError> {
+    if args.workers == 0 || args.workers > 64 {
+        return Err(CliError::Usage("--workers must be in 1..=64".into()));
+    }
+    let mut text = Vec::new();
+    let read = if args.jobs.as_os_str() == "-" {
+        std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
+    } else {
+        std::fs::read(&args.jobs).map(|t| text = t)
+    };
+    read.map_err(|e| CliError::Usage(format!("cannot read --jobs {}: {e}", args.jobs.display())))?;
+    let jobs: Vec<MatrixJob> = serde_json::from_slice(&text)
+        .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
+    if jobs.len() > MAX_BATCH_JOBS {
+        return Err(CliError::Usage(format!(
+            "at most {MAX_BATCH_JOBS} jobs per batch"
+        )));
+    }
+    let runs = jobs
+        .iter()
+        .map(MatrixJob::validate)
+        .collect::<Result<Vec<_>, _>>()?;
+    die_with_parent();
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let stdout = Mutex::new(std::io::stdout());
+    run_jobs(
+        &jobs,
+        &runs,
+        args.workers.min(jobs.len().max(1)),
+        scratch.path(),
+        false,
+        &|run| {
+            let Ok(line) = serde_json::to_string(&run) else {
+                return;
+            };
+            let mut out = stdout.lock().expect("no panics hold it");
+            // A closed stdout means the caller is gone (its task was cancelled): the
+            // remaining runs are of no use, so stop as soon as possible.
+            if writeln!(out, "{line}").and_then(|_| out.flush()).is_err() {
+                std::process::exit(1);
+            }
+        },
+    )?;
+    Ok(())
+}
+
+/// A batch started by a Ray task ends when that task's worker process does (a lost node,
+/// `ray.cancel(force=True)`): otherwise an orphaned batch would keep a node's cores busy
+/// with runs nobody reads. Its pool's workers then see their stdin close and exit after
+/// their current run.
+fn die_with_parent() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl(PR_SET_PDEATHSIG) only sets a flag of this process; getppid has no
+    // preconditions.
+    unsafe {
+        let parent = libc::getppid();
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong);
+        // The parent may have gone before the flag was set.
+        if libc::getppid() != parent {
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,350 @@
+#![cfg(feature = "sumo")]
+//! Issue 15's done-when test: a real two-node Ray cluster on this machine runs a 200-seed
+//! regression through the real `lcsim` binary and real SUMO (`--engine ray`), loses its
+//! worker node mid-sweep (raylet SIGKILLed), and still gives, seed by seed, exactly the
+//! local engine's results (all but the timing fields) with every seed present once and
+//! the same gate; a cancelled sweep's Ray tasks end.
+//!
+//! Network rule: Ray binds and advertises the machine's interface address even when told
+//! 127.0.0.1, so the cluster, lcsim and the driver run in namespaces of their own:
+//! `unshare --net` with only `lo` up (all traffic on loopback), `--pid --fork
+//! --mount-proc` so that `ray stop --force` sees only this test's Ray and every process
+//! left dies with the namespace. Without `unshare` (not root, no user namespaces) the test
+//! says so and skips; it never starts Ray on the real interface.
+
+mod common;
+
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+/// Seeds of the sweep (issue 15: at least 200), simulated seconds per run.
+const SEEDS: &str = "0..200";
+const SEED_COUNT: usize = 200;
+const DURATION: &str = "8";
+/// The worker node's node-manager port: how the script finds its raylet to kill.
+const WORKER_NODE_PORT: u16 = 62000;
+
+/// The cluster's life, run under `unshare`: two nodes of one CPU each (this machine has
+/// two cores), the sweep with the worker node's raylet killed once that node has finished
+/// a task, then a second sweep cancelled with SIGTERM, then everything stopped. Every
+/// outcome goes into files under $DIR for the test to read.
+const SCRIPT: &str = r#"
+set -u
+ip link set lo up || { echo "cannot bring lo up" > "$DIR/fail"; exit 1; }
+export RAY_USAGE_STATS_ENABLED=0
+RAY="$VENV/bin/ray"
+NODE="--node-ip-address 127.0.0.1 --num-cpus 1 --object-store-memory 100000000 --disable-usage-stats"
+"$RAY" start --head --port 6379 --include-dashboard=false $NODE --temp-dir "$DIR/ray-head" \
+    > "$DIR/head.log" 2>&1 || { echo "ray start --head failed" > "$DIR/fail"; exit 1; }
+"$RAY" start --address 127.0.0.1:6379 --node-manager-port $PORT $NODE --temp-dir "$DIR/ray-w2" \
+    > "$DIR/w2.log" 2>&1 || { echo "ray start --address failed" > "$DIR/fail"; exit 1; }
+
+# A usage error on the reachable loopback: nothing listens on port 1.
+"$LCSIM" report --seeds 0..2 --duration 1 --engine ray --address 127.0.0.1:1 --out "$DIR/nowhere" \
+    > /dev/null 2> "$DIR/nowhere.err"
+echo $? > "$DIR/nowhere.code"
+
+# The sweep, gated on the local engine's baseline.
+LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURATION \
+    --controllers cdt-apf-mpc --engine ray --address 127.0.0.1:6379 --workers 1 \
+    --runs-per-task 10 --baseline "$DIR/local-baseline.json" --out "$DIR/ray" \
+    > "$DIR/ray.out" 2> "$DIR/ray.err" &
+SWEEP=$!
+# Once the worker node has finished a task (so it is surely working on its next one),
+# kill its raylet.
+i=0
+while [ $i -lt 1200 ] && ! grep -q "node 127.0.0.1:$PORT" "$DIR/tasks.log" 2>/dev/null; do
+    sleep 0.1; i=$((i+1))
+done
+RAYLET=$(pgrep -f "raylet.*--node_manager_port=$PORT")
+if [ -n "$RAYLET" ]; then kill -9 $RAYLET; echo "killed raylet $RAYLET" >> "$DIR/tasks.log"; fi
+wait $SWEEP
+echo $? > "$DIR/ray.code"
+
+# Cancelling: SIGTERM to lcsim once a task runs; its Ray tasks and their `lcsim batch`
+# processes must end.
+LCSIM_RAY_LOG="$DIR/cancel.log" "$LCSIM" report --seeds 1000..1100 --duration $DURATION \
+    --engine ray --address 127.0.0.1:6379 --workers 1 --out "$DIR/cancel" \
+    > /dev/null 2> "$DIR/cancel.err" &
+CANCEL=$!
+i=0
+while [ $i -lt 600 ] && ! grep -q "^start task" "$DIR/cancel.log" 2>/dev/null; do
+    sleep 0.1; i=$((i+1))
+done
+pgrep -f "$LCSIM batch" > /dev/null && echo yes > "$DIR/cancel.batch-before"
+kill -TERM $CANCEL
+wait $CANCEL
+i=0
+while [ $i -lt 150 ] && pgrep -f "$LCSIM batch" > /dev/null; do sleep 0.1; i=$((i+1)); done
+pgrep -f "$LCSIM batch" > /dev/null && echo yes > "$DIR/cancel.batch-after"
+
+"$RAY" stop --force > "$DIR/stop.log" 2>&1
+echo done > "$DIR/finished"
+"#;
+
+/// Whether this process may make namespaces: `unshare` exists and works here.
+fn unshare_works() -> bool {
+    Command::new("unshare")
+        .args(["--net", "--pid", "--fork", "--mount-proc", "true"])
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// A SeedRun without its timing: `wall_s`, and the summary's per-step compute times (the
+/// machine's, not the seed's).
+fn without_timing(run: &Value) -> Value {
+    let mut run = run.clone();
+    let obj = run.as_object_mut().unwrap();
+    obj.remove("wall_s");
+    if let Some(summary) = obj.get_mut("summary").and_then(Value::as_object_mut) {
+        summary.remove("step_time_us");
+    }
+    run
+}
+
+/// report.json's runs by seed (each seed once: a second copy fails the test).
+fn runs_by_seed(out: &Path) -> BTreeMap<u64, Value> {
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let mut runs = BTreeMap::new();
+    for run in report["runs"].as_array().unwrap() {
+        let seed = run["seed"].as_u64().unwrap();
+        assert!(
+            runs.insert(seed, without_timing(run)).is_none(),
+            "{}: seed {seed} counted twice",
+            out.display()
+        );
+    }
+    runs
+}
+
+/// report.json's per-controller figures without the compute-time ones.
+fn controller_figures(out: &Path) -> Value {
+    let mut report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let mut controllers = report["controllers"].take();
+    for c in controllers.as_array_mut().unwrap() {
+        let c = c.as_object_mut().unwrap();
+        c.remove("step_time_p50_us");
+        c.remove("step_time_p99_us");
+    }
+    controllers
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_default()
+}
+
+#[test]
+fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() {
+    let venv = common::venv_python()
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    if !venv.join("bin/ray").exists() {
+        panic!(
+            "Ray is not installed in {}: run `make setup`",
+            venv.display()
+        );
+    }
+    if !unshare_works() {
+        eprintln!(
+            "SKIPPED: `unshare --net --pid` is not available here (needs root or user \
+             namespaces); the Ray cluster test never binds the real interface"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    let lcsim = env!("CARGO_BIN_EXE_lcsim");
+
+    // The local engine's results and its baseline (outside the namespace: no network).
+    let status = Command::new(lcsim)
+        .args([
+            "regress",
+            "--update",
+            "--seeds",
+            SEEDS,
+            "--duration",
+            DURATION,
+        ])
+        .args([
+            "--controllers",
+            "cdt-apf-mpc",
+            "--workers",
+            "2",
+            "--baseline",
+        ])
+        .arg(dir.join("local-baseline.json"))
+        .arg("--out")
+        .arg(dir.join("local"))
+        .status()
+        .unwrap();
+    assert!(status.success(), "the local engine's sweep failed");
+
+    let status = Command::new("unshare")
+        .args([
+            "--net",
+            "--pid",
+            "--fork",
+            "--mount-proc",
+            "sh",
+            "-c",
+            SCRIPT,
+        ])
+        .env("DIR", dir)
+        .env("VENV", &venv)
+        .env("LCSIM", lcsim)
+        .env("LCSIM_PYTHON", common::venv_python())
+        .env("PORT", WORKER_NODE_PORT.to_string())
+        .env("SEEDS", SEEDS)
+        .env("DURATION", DURATION)
+        .status()
+        .unwrap();
+    let tasks_log = read(&dir.join("tasks.log"));
+    let context = format!(
+        "fail: {}\nsweep stderr:\n{}\ntasks:\n{tasks_log}",
+        read(&dir.join("fail")),
+        read(&dir.join("ray.err"))
+    );
+    assert!(status.success(), "{context}");
+    assert_eq!(read(&dir.join("finished")).trim(), "done", "{context}");
+
+    // A cluster nobody listens at: a usage error naming the address.
+    assert_eq!(read(&dir.join("nowhere.code")).trim(), "2");
+    assert!(
+        read(&dir.join("nowhere.err")).contains("127.0.0.1:1"),
+        "{}",
+        read(&dir.join("nowhere.err"))
+    );
+
+    // The gate passed on the Ray engine's results (exit 0: nothing regressed against the
+    // local engine's baseline).
+    assert_eq!(read(&dir.join("ray.code")).trim(), "0", "{context}");
+
+    // Both nodes worked; the worker node was killed mid-sweep and did nothing after;
+    // its unfinished task ran again (more starts than tasks).
+    let (before, after) = tasks_log
+        .split_once("killed raylet")
+        .unwrap_or_else(|| panic!("the worker node's raylet was never killed:\n{context}"));
+    let worker_node = format!("node 127.0.0.1:{WORKER_NODE_PORT}");
+    assert!(before.contains(&worker_node), "{context}");
+    assert!(
+        !after.lines().any(|l| l.contains(&worker_node)),
+        "{context}"
+    );
+    let tasks = SEED_COUNT.div_ceil(10);
+    let starts = tasks_log
+        .lines()
+        .filter(|l| l.starts_with("start task"))
+        .count();
+    let done = tasks_log
+        .lines()
+        .filter(|l| l.starts_with("done task"))
+        .count();
+    assert_eq!(done, tasks, "every task's results taken once:\n{context}");
+    assert!(starts > tasks, "the lost task ran again:\n{context}");
+
+    // Seed by seed, the same results as the local engine; each seed exactly once.
+    let local = runs_by_seed(&dir.join("local"));
+    let ray = runs_by_seed(&dir.join("ray"));
+    assert_eq!(local.len(), SEED_COUNT);
+    assert_eq!(
+        ray.keys().collect::<Vec<_>>(),
+        local.keys().collect::<Vec<_>>()
+    );
+    for (seed, run) in &local {
+        assert!(run["summary"].is_object(), "seed {seed} failed: {run}");
+        assert_eq!(&ray[seed], run, "seed {seed}: Ray vs local");
+    }
+    assert_eq!(
+        controller_figures(&dir.join("ray")),
+        controller_figures(&dir.join("local"))
+    );
+
+    // The cancelled sweep had `lcsim batch` running, and none was left after SIGTERM.
+    assert_eq!(
+        read(&dir.join("cancel.batch-before")).trim(),
+        "yes",
+        "{}",
+        read(&dir.join("cancel.err"))
+    );
+    assert_eq!(
+        read(&dir.join("cancel.batch-after")).trim(),
+        "",
+        "`lcsim batch` outlived its cancelled sweep: {}",
+        read(&dir.join("cancel.err"))
+    );
+}
+
+#[test]
+fn the_ray_engine_refuses_missing_flags_and_a_python_without_ray() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str], python: &Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+            .args(["report", "--seeds", "0..2", "--duration", "1", "--out"])
+            .arg(dir.path().join("out"))
+            .args(args)
+            .env("LCSIM_PYTHON", python)
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let venv = common::venv_python();
+    let (code, err) = run(&["--engine", "ray"], &venv);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--address"), "{err}");
+    let (code, err) = run(&["--address", "127.0.0.1:6379"], &venv);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--engine ray"), "{err}");
+    let (code, err) = run(
+        &[
+            "--engine",
+            "ray",
+            "--address",
+            "x:1",
+            "--runs-per-task",
+            "0",
+        ],
+        &venv,
+    );
+    assert_eq!(code, 2, "{err}");
+    // A Python without Ray (a plain venv of our own): exit 2, naming `make setup`.
+    let bare = dir.path().join("bare");
+    let made = Command::new("python3")
+        .args(["-m", "venv", "--without-pip"])
+        .arg(&bare)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let (code, err) = run(
+        &["--engine", "ray", "--address", "127.0.0.1:1"],
+        &bare.join("bin/python"),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("make setup"), "{err}");
+
+    // `lcsim batch` refuses a bad job list with a usage error, not a panic.
+    let mut batch = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .arg("batch")
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    batch
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(br#"[{"seed": 1, "controller": "nobody", "duration_s": 1}]"#)
+        .unwrap();
+    let out = batch.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
