@@ -33,7 +33,8 @@ measure() { # label, then lcsim report flags
     rate=$("$LCSIM" report --seeds "$SEEDS" --duration "$DURATION" --out "$DIR/out" "$@" \
         2> "$DIR/err" | sed -n "s/.* runs in \([0-9]*\) s (\([0-9]*\) runs\/min.*/\2 runs\/min (\1 s)/p")
     [ -n "$rate" ] || { cat "$DIR/err" >&2; exit 1; }
-    printf "%-44s %s\n" "$label" "$rate"
+    # Other processes on the machine skew the figures: the load average says how much.
+    printf "%-48s %-22s load %s\n" "$label" "$rate" "$(cut -d" " -f1 /proc/loadavg)"
 }
 
 measure "local engine, --workers 2" --workers 2
@@ -50,7 +51,7 @@ measure "Ray, 1 node x 2 CPUs, 10 runs x 2 workers/task" \
     --temp-dir "$DIR/ray-head" > /dev/null 2>&1
 "$RAY" start --address 127.0.0.1:6379 --num-cpus 1 $NODE \
     --temp-dir "$DIR/ray-w2" > /dev/null 2>&1
-for r in 1 5 10 25 50; do
+for r in 1 10 40; do
     measure "Ray, 2 nodes x 1 CPU, $r runs x 1 worker/task" \
         --engine ray --address 127.0.0.1:6379 --workers 1 --runs-per-task $r
 done
