@@ -52,11 +52,18 @@ LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURAT
     --runs-per-task 10 --baseline "$DIR/local-baseline.json" --out "$DIR/ray" \
     > "$DIR/ray.out" 2> "$DIR/ray.err" &
 SWEEP=$!
-# Once the worker node has finished a task (so it is surely working on its next one),
-# kill its raylet.
+# Once the worker node has finished a task and started its next one, kill its raylet
+# (so a task is surely lost with it). Task starts name the node by its id, the driver's
+# "done" lines by its address: the "end" line of the same task links the two.
 i=0
 while [ $i -lt 1200 ] && ! grep -q "node 127.0.0.1:$PORT" "$DIR/tasks.log" 2>/dev/null; do
     sleep 0.1; i=$((i+1))
+done
+TASK=$(grep "node 127.0.0.1:$PORT" "$DIR/tasks.log" | head -n 1 | awk '{print $3}')
+ID=$(grep "^end task $TASK node" "$DIR/tasks.log" | awk '{print $5}')
+i=0
+while [ $i -lt 1200 ] && [ "$(grep -c "^start task .* node $ID" "$DIR/tasks.log")" -lt 2 ]; do
+    sleep 0.05; i=$((i+1))
 done
 RAYLET=$(pgrep -f "raylet.*--node_manager_port=$PORT")
 if [ -n "$RAYLET" ]; then kill -9 $RAYLET; echo "killed raylet $RAYLET" >> "$DIR/tasks.log"; fi
