@@ -41,7 +41,7 @@ param_section! {
             source = "chosen: the same as the linear weight";
         /// How many comfort rows (of about 70 at H_p = 10) a screened QP holds when the QP without them breaks a limit: those that bind or break, then the nearest to their limits; the answer is the full QP's whatever the number (see motion::mpc::QpWorkspace), only the time changes
         screened_rows: usize = 16, unit = "1", range = ParamRange::closed(1.0, 1000.0),
-            source = "measured (Table II lane change, closed loop): p95 of the control step 204 us with 16, 224 with 24, 497 with 8 (more rounds); every row in every QP made the median step 342 us against 57 without the limits";
+            source = "measured (Table II lane change, closed loop, debug build on a loaded machine): p95 of the control step 204 us with 16, 224 with 24, 497 with 8 (more rounds); every row in every QP made the median step 342 us against 57 without the limits";
     }
 }
 
