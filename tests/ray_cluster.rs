@@ -65,8 +65,17 @@ i=0
 while [ $i -lt 1200 ] && [ "$(grep -c "^start task .* node $ID" "$DIR/tasks.log")" -lt 2 ]; do
     sleep 0.05; i=$((i+1))
 done
+# The node is lost as a machine is: its raylet and the worker running its task (with that
+# worker's `lcsim batch`) die at once. A raylet killed alone leaves its worker running,
+# which may still finish its task and hand the result to the driver directly (seen in
+# CI): then nothing was lost and nothing retried.
+WORKER=$(grep "^start task .* node $ID" "$DIR/tasks.log" | tail -n 1 | awk '{print $7}')
 RAYLET=$(pgrep -f "raylet.*--node_manager_port=$PORT")
-if [ -n "$RAYLET" ]; then kill -9 $RAYLET; echo "killed raylet $RAYLET" >> "$DIR/tasks.log"; fi
+if [ -n "$RAYLET" ]; then
+    BATCH=$(pgrep -P "$WORKER" 2>/dev/null)
+    kill -9 $RAYLET $WORKER $BATCH 2>/dev/null
+    echo "killed raylet $RAYLET worker $WORKER" >> "$DIR/tasks.log"
+fi
 wait $SWEEP
 echo $? > "$DIR/ray.code"
 
