@@ -94,8 +94,12 @@ fn the_openapi_document_states_what_the_server_enforces() {
         &[
             "--workers",
             "1",
+            // Room for every sweep schemathesis sends: a full queue answers 429, which
+            // schemathesis counts as generated data refused, and how soon a queue of 8
+            // filled depended on the machine's speed and load, not on the schema (seen:
+            // "validation_mismatch" on POST /api/sweeps in CI and here under load).
             "--queue-limit",
-            "8",
+            "100000",
             "--run-timeout",
             "5",
             "--token",
