@@ -153,21 +153,27 @@ pub fn corridor_in_network(corridor: &CorridorSample, road: &RoadLayout) -> Netw
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_corridor_on_a_bend_is_drawn_on_the_bend() {
-        // A left quarter circle of radius 200 m from the origin along +x: the reference
-        // line (the left road edge), so d = -1.75 is 201.75 m from the circle's centre.
-        let r = 200.0;
+    /// Two 3.5 m lanes whose reference line (the left road edge) is a left quarter circle
+    /// of radius `r` from the origin along +x.
+    fn bend_road(r: f64) -> RoadLayout {
         let arc: Vec<[f64; 2]> = (0..=90)
             .map(|k| {
                 let a = std::f64::consts::FRAC_PI_2 * k as f64 / 90.0;
                 [r * a.sin(), r - r * a.cos()]
             })
             .collect();
-        let road = RoadLayout {
+        RoadLayout {
             reference: crate::road::ReferenceLine::new(&arc).unwrap(),
             ..RoadLayout::straight(3.5, 2, 0.0, 100.0)
-        };
+        }
+    }
+
+    #[test]
+    fn a_corridor_on_a_bend_is_drawn_on_the_bend() {
+        // A left quarter circle of radius 200 m from the origin along +x: the reference
+        // line (the left road edge), so d = -1.75 is 201.75 m from the circle's centre.
+        let r = 200.0;
+        let road = bend_road(r);
         let c = CorridorSample {
             x: vec![50.0, 150.0, 250.0],
             lower: vec![-5.25, -5.25, -5.25],
@@ -286,16 +292,7 @@ mod tests {
     #[test]
     fn a_plan_is_drawn_where_the_road_puts_its_s_d() {
         let r = 200.0;
-        let arc: Vec<[f64; 2]> = (0..=90)
-            .map(|k| {
-                let a = std::f64::consts::FRAC_PI_2 * k as f64 / 90.0;
-                [r * a.sin(), r - r * a.cos()]
-            })
-            .collect();
-        let road = RoadLayout {
-            reference: crate::road::ReferenceLine::new(&arc).unwrap(),
-            ..RoadLayout::straight(3.5, 2, 0.0, 100.0)
-        };
+        let road = bend_road(r);
         let plan = [[10.0, -1.75], [120.0, -1.0], [250.0, -3.0]];
         let drawn = plan_in_network(&plan, &road);
         assert_eq!(drawn.len(), 3);
