@@ -1,33 +1,43 @@
-"""lcsim's Ray driver: a seed matrix's tasks on a Ray cluster, results streamed back.
+"""lcsim's Ray driver: lcsim's stateless jobs as Ray tasks, their results streamed back.
 
-Started by `lcsim report|regress --engine ray --address ADDR` (src/cli/ray.rs), which embeds
-this file and runs it with the venv's Python. It is also usable on its own:
+lcsim embeds this file and runs it with the venv's Python (`python -c`, so nothing is
+written to disk for it) in one of two modes:
 
-    python ray/lcsim_ray.py --address HOST:6379 --tasks tasks.json
+- **matrix** (`lcsim report|regress --engine ray`, src/cli/ray.rs): the first line on
+  stdin is `{"lcsim": PATH, "workers": W, "tasks": [[job, ...], ...]}`, each job a seed-
+  matrix job (`{"seed", "controller", "duration_s", "params"}`, src/cli/batch.rs). Every
+  task's runs come back on stdout, one JSON line per run (a `record::SeedRun`), each
+  (seed, controller) at most once whatever Ray retried; the driver exits when all are in.
+- **serve** (`--serve`, the server's sweeps, src/server/ray_executor.rs): the first line
+  is `{"lcsim": PATH, "workers": W}`; the driver answers `{"ready": {...}}` with the
+  cluster's size, then takes commands, one JSON line each, for as long as stdin is open:
+  `{"submit": ID, "jobs": [run job, ...]}` (src/run/job.rs) and `{"cancel": ID}`; for each
+  submitted task it writes one line `{"task": ID, "lines": [...]}` (one `run::JobLine` per
+  job), or `{"task": ID, "error": MESSAGE}`, or `{"task": ID, "cancelled": true}`.
 
-where tasks.json is `{"lcsim": PATH, "workers": W, "tasks": [[job, ...], ...]}`: each task
-is a list of stateless jobs (`{"seed", "controller", "duration_s", "params"}`, see
-src/cli/batch.rs). Each Ray task reserves W CPUs on some node and runs `PATH batch
---workers W` there as a subprocess: lcsim's own worker pool on that node's cores. PATH must
-exist on every node (the same image, or a shared filesystem); with `"ship": true` the
-binary is uploaded instead, through Ray's runtime_env `working_dir`.
+It can also be run by hand: `python ray/lcsim_ray.py --address HOST:6379 --tasks FILE`
+(matrix mode, the first line read from FILE instead).
 
-Output: one JSON line per finished run on stdout (and nothing else there) (a `record::SeedRun`, as lcsim's local
-engine builds it), each (seed, controller) at most once, whatever Ray retried. A task's
-lines arrive when the task has finished, so a task lost with its node (raylet killed) is
-re-run whole by Ray (`max_retries`) and none of its partial work is ever counted.
+Each Ray task reserves W CPUs on some node and runs `PATH batch --workers W` there as a
+subprocess: lcsim's own worker pool on that node's cores. PATH must exist on every node
+(the same image, or a shared filesystem); with `"ship": true` the binary is uploaded
+instead, through Ray's runtime_env `working_dir`. A task's result is taken only when the
+whole task has finished, so a task lost with its node (raylet killed) is re-run whole by
+Ray (`max_retries`) and none of its partial work is ever counted.
 
 Cancelling: SIGTERM, SIGINT or stdin closing (lcsim gone) cancels every unfinished task
 with `ray.cancel(force=True)`, which kills the tasks' worker processes; each `lcsim batch`
 dies with its worker (PR_SET_PDEATHSIG) and its SUMO workers after their current run.
 
-Exit codes: 0 all tasks done, 1 a task failed for good, 3 Ray is not installed, 4 the
-cluster cannot be reached or cannot run a task of this size.
+Exit codes: 0 done (or stdin closed in serve mode), 1 a task failed for good, 2 a bad
+first line, 3 Ray is not installed, 4 the cluster cannot be reached or cannot run a task
+of this size.
 """
 
 import argparse
 import json
 import os
+import queue
 import shutil
 import signal
 import socket
@@ -38,6 +48,7 @@ import threading
 import time
 
 EXIT_FAILED = 1
+EXIT_USAGE = 2
 EXIT_NO_RAY = 3
 EXIT_NO_CLUSTER = 4
 
@@ -48,7 +59,7 @@ def say(message):
 
 class TaskLog:
     """Optional log of task starts and ends (env LCSIM_RAY_LOG: a path every node can write,
-    as on one machine or a shared filesystem); what the fault test reads."""
+    as on one machine or a shared filesystem); what the fault tests read."""
 
     def __init__(self, path):
         self.path = path
@@ -59,7 +70,32 @@ class TaskLog:
                 f.write(line + "\n")
 
 
-def run_batch(lcsim, workers, jobs_json, index, log_path):
+class Lines:
+    """Lines of a file descriptor, read with os.read: a thread blocked in sys.stdin's
+    buffered reader holds its lock and makes the interpreter's shutdown abort."""
+
+    def __init__(self, fd):
+        self.fd = fd
+        self.buffer = b""
+
+    def next(self):
+        """The next line (without its newline), or None at end of file."""
+        while b"\n" not in self.buffer:
+            try:
+                chunk = os.read(self.fd, 1 << 20)
+            except OSError:
+                chunk = b""
+            if not chunk:
+                if self.buffer:
+                    line, self.buffer = self.buffer, b""
+                    return line.decode()
+                return None
+            self.buffer += chunk
+        line, self.buffer = self.buffer.split(b"\n", 1)
+        return line.decode()
+
+
+def run_batch(lcsim, workers, jobs_json, index, log_path, runs):
     """The body of one Ray task: `lcsim batch` on this node; its output lines."""
     import ray
 
@@ -68,8 +104,9 @@ def run_batch(lcsim, workers, jobs_json, index, log_path):
     if not os.path.isabs(lcsim):
         # Shipped in the runtime_env's working_dir, which is this worker's cwd.
         lcsim = os.path.join(os.getcwd(), lcsim)
+    command = [lcsim, "batch", "--workers", str(workers)] + (["--runs"] if runs else [])
     proc = subprocess.run(
-        [lcsim, "batch", "--workers", str(workers)],
+        command,
         input=jobs_json.encode(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -92,7 +129,7 @@ def run_batch(lcsim, workers, jobs_json, index, log_path):
 
 def reachable(address):
     """A quick TCP check of HOST:PORT, so a wrong address fails in seconds, not after
-    Ray's reconnection timeout. `auto` and URLs are left to Ray."""
+    Ray's reconnection timeout. `auto` and URLs (ray://) are left to Ray."""
     if address == "auto" or "://" in address or ":" not in address:
         return None
     host, _, port = address.rpartition(":")
@@ -103,28 +140,187 @@ def reachable(address):
         return str(e)
 
 
+class Driver:
+    """The connection to the cluster and the tasks in flight."""
+
+    def __init__(self, ray, spec, args, log):
+        self.ray = ray
+        self.lcsim = spec["lcsim"]
+        self.workers = int(spec["workers"])
+        self.log = log
+        self.log_path = log.path
+        self.pending = {}  # ObjectRef -> task id
+        self.stopping = threading.Event()
+        self.remote = ray.remote(
+            num_cpus=self.workers,
+            max_retries=args.max_retries,
+            retry_exceptions=True,
+        )(run_batch)
+
+    def submit(self, task_id, jobs, runs):
+        ref = self.remote.remote(
+            self.lcsim, self.workers, json.dumps(jobs), task_id, self.log_path, runs
+        )
+        self.pending[ref] = task_id
+        return ref
+
+    def cancel(self, refs):
+        for ref in refs:
+            try:
+                self.ray.cancel(ref, force=True)
+            except Exception:  # already finished or lost: nothing to cancel
+                pass
+
+    def cancel_and_exit(self, why, code=130):
+        if self.stopping.is_set():
+            return
+        self.stopping.set()
+        say(f"{why}: cancelling {len(self.pending)} Ray tasks")
+        self.cancel(list(self.pending))
+        self.log.write(f"cancelled {len(self.pending)}")
+        # Let the cancellations reach the workers before the driver (and so the job) ends;
+        # Ray also ends a finished job's workers, which catches any that were missed.
+        time.sleep(1.0)
+        os._exit(code)
+
+    def node_names(self):
+        return {
+            n["NodeID"]: f"{n['NodeManagerAddress']}:{n['NodeManagerPort']}"
+            for n in self.ray.nodes()
+        }
+
+    def wait(self, timeout):
+        """Finished tasks: (task id, node name or None, result or exception)."""
+        if not self.pending:
+            return []
+        done, _ = self.ray.wait(list(self.pending), num_returns=1, timeout=timeout)
+        out = []
+        names = None
+        for ref in done:
+            task_id = self.pending.pop(ref)
+            try:
+                result = self.ray.get(ref)
+            except Exception as e:  # retries exhausted, cancelled (RayTaskError, ...)
+                out.append((task_id, None, e))
+                continue
+            node = result["node"]
+            if names is None:
+                names = self.node_names()
+            out.append((task_id, names.get(node, node), result))
+        return out
+
+
+def run_matrix(driver, tasks, results):
+    """Matrix mode: every task once; each run's line written once."""
+    for i, jobs in enumerate(tasks):
+        driver.submit(i, jobs, runs=False)
+    seen = set()
+    duplicates = 0
+    total = len(tasks)
+    while driver.pending:
+        # A timeout, so the signal handlers get to run while Ray waits.
+        for index, node, result in driver.wait(1.0):
+            if isinstance(result, Exception):
+                say(f"task {index + 1}/{total} failed for good: {result}")
+                driver.cancel_and_exit("a task failed", EXIT_FAILED)
+            if "usage" in result:
+                say(f"task {index + 1}/{total}: lcsim batch refused its jobs: {result['usage']}")
+                driver.cancel_and_exit("a task failed", EXIT_FAILED)
+            out = []
+            for line in result["lines"]:
+                run = json.loads(line)
+                key = (run["seed"], run["controller"])
+                if key in seen:
+                    duplicates += 1
+                    continue
+                seen.add(key)
+                out.append(line)
+            if out:
+                results.write("\n".join(out) + "\n")
+                results.flush()
+            driver.log.write(f"done task {index} node {node} runs {len(result['lines'])}")
+    if duplicates:
+        say(f"{duplicates} duplicate runs dropped")
+    return 0
+
+
+def run_service(driver, commands, results, ray):
+    """Serve mode: tasks as lcsim submits them, each answered once, until stdin closes."""
+    by_id = {}
+
+    def answer(message):
+        results.write(json.dumps(message) + "\n")
+        results.flush()
+
+    while True:
+        # Take every command waiting; block briefly only when nothing is in flight.
+        try:
+            while True:
+                command = commands.get(timeout=0.0 if driver.pending else 1.0)
+                if command is None:
+                    driver.cancel_and_exit("lcsim has gone", 0)
+                if "submit" in command:
+                    task_id = command["submit"]
+                    by_id[task_id] = driver.submit(task_id, command["jobs"], runs=True)
+                elif "cancel" in command:
+                    ref = by_id.get(command["cancel"])
+                    if ref is not None:
+                        driver.cancel([ref])
+                        driver.log.write(f"cancel task {command['cancel']}")
+        except queue.Empty:
+            pass
+        for task_id, node, result in driver.wait(0.2):
+            by_id.pop(task_id, None)
+            if isinstance(result, ray.exceptions.TaskCancelledError):
+                answer({"task": task_id, "cancelled": True})
+            elif isinstance(result, Exception):
+                answer({"task": task_id, "error": f"the Ray task failed for good: {result}"})
+            elif "usage" in result:
+                answer({"task": task_id, "error": f"lcsim batch refused: {result['usage']}"})
+            else:
+                answer({"task": task_id, "node": node, "lines": result["lines"]})
+                driver.log.write(
+                    f"done task {task_id} node {node} runs {len(result['lines'])}"
+                )
+
+
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--address", required=True, help="the cluster: HOST:PORT of its GCS, or auto")
-    ap.add_argument("--tasks", required=True, help="the tasks (JSON, see above)")
+    # Run as `python -c`, the first entry of sys.path is the current directory, where a
+    # folder named `ray` (lcsim's own checkout has one) would shadow the real package.
+    if sys.path and sys.path[0] in ("", os.getcwd()):
+        sys.path.pop(0)
+    doc = (__doc__ or "lcsim's Ray driver").splitlines()[0]
+    ap = argparse.ArgumentParser(description=doc)
+    ap.add_argument("--address", required=True, help="the cluster: HOST:PORT of its GCS, ray://HOST:PORT or auto")
+    ap.add_argument("--tasks", help="read the first line from this file instead of stdin")
+    ap.add_argument("--serve", action="store_true", help="serve mode (see above)")
     ap.add_argument("--max-retries", type=int, default=4, help="Ray's retries of a lost task")
     args = ap.parse_args()
 
-    # The runs go to lcsim on the original stdout; Ray prints its own messages (a node
+    # The answers go to lcsim on the original stdout; Ray prints its own messages (a node
     # lost, a task retried) on stdout too, so everything else printed goes to stderr.
     results = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)
+
+    stdin = Lines(0)
+    if args.tasks:
+        with open(args.tasks, encoding="utf-8") as f:
+            first = f.readline()
+    else:
+        first = stdin.next()
+    try:
+        spec = json.loads(first or "")
+        int(spec["workers"]), spec["lcsim"]
+    except (ValueError, KeyError, TypeError) as e:
+        say(f"the first line must be the JSON spec (lcsim, workers, ...): {e}")
+        return EXIT_USAGE
 
     try:
         import ray
     except ImportError as e:
         say(f"Ray is not installed for {sys.executable} ({e}): run `make setup`")
         return EXIT_NO_RAY
-    with open(args.tasks, encoding="utf-8") as f:
-        spec = json.load(f)
-    lcsim, workers, tasks = spec["lcsim"], int(spec["workers"]), spec["tasks"]
-    log_path = os.environ.get("LCSIM_RAY_LOG") or None
-    log = TaskLog(log_path)
+    log = TaskLog(os.environ.get("LCSIM_RAY_LOG") or None)
 
     problem = reachable(args.address)
     if problem:
@@ -136,9 +332,9 @@ def main():
         # Upload the binary with the job: Ray copies the working_dir to every node that
         # runs one of its tasks and starts the task there.
         shipped = tempfile.mkdtemp(prefix="lcsim-ray-ship-")
-        shutil.copy2(lcsim, os.path.join(shipped, "lcsim"))
+        shutil.copy2(spec["lcsim"], os.path.join(shipped, "lcsim"))
         runtime_env["working_dir"] = shipped
-        lcsim = "lcsim"
+        spec["lcsim"] = "lcsim"
     try:
         ray.init(
             address=args.address,
@@ -153,110 +349,54 @@ def main():
         if shipped:
             shutil.rmtree(shipped, ignore_errors=True)
 
-    def node_names():
-        return {
-            n["NodeID"]: f"{n['NodeManagerAddress']}:{n['NodeManagerPort']}"
-            for n in ray.nodes()
-        }
-
-    largest = max(
-        (n["Resources"].get("CPU", 0) for n in ray.nodes() if n.get("Alive")), default=0
-    )
-    if largest < workers:
+    driver = Driver(ray, spec, args, log)
+    alive = [n for n in ray.nodes() if n.get("Alive")]
+    largest = max((n["Resources"].get("CPU", 0) for n in alive), default=0)
+    if largest < driver.workers:
         say(
-            f"no node of the cluster at {args.address} has {workers} CPUs (the largest has "
-            f"{largest:g}): give --workers {int(largest) or 1} or fewer"
+            f"no node of the cluster at {args.address} has {driver.workers} CPUs (the "
+            f"largest has {largest:g}): give {int(largest) or 1} workers per task or fewer"
         )
         return EXIT_NO_CLUSTER
 
-    remote = ray.remote(
-        num_cpus=workers,
-        max_retries=args.max_retries,
-        retry_exceptions=True,
-    )(run_batch)
-    pending = {
-        remote.remote(lcsim, workers, json.dumps(jobs), i, log_path): i
-        for i, jobs in enumerate(tasks)
-    }
+    signal.signal(signal.SIGTERM, lambda *_: driver.cancel_and_exit("SIGTERM"))
+    signal.signal(signal.SIGINT, lambda *_: driver.cancel_and_exit("interrupted"))
 
-    stopping = threading.Event()
+    commands = queue.Queue()
 
-    def cancel_and_exit(why, code=130):
-        if stopping.is_set():
-            return
-        stopping.set()
-        say(f"{why}: cancelling {len(pending)} Ray tasks")
-        for ref in list(pending):
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:  # already finished or lost: nothing to cancel
-                pass
-        log.write(f"cancelled {len(pending)}")
-        # Let the cancellations reach the workers before the driver (and so the job) ends;
-        # Ray also ends a finished job's workers, which catches any that were missed.
-        time.sleep(1.0)
-        os._exit(code)
+    def read_stdin():
+        # lcsim holds our stdin open for as long as it wants the results; in serve mode
+        # its lines are commands.
+        while True:
+            line = stdin.next()
+            if line is None:
+                break
+            if args.serve and line.strip():
+                try:
+                    commands.put(json.loads(line))
+                except ValueError:
+                    say(f"ignoring a command that is not JSON: {line[:200]}")
+        if args.serve:
+            commands.put(None)
+        else:
+            driver.cancel_and_exit("lcsim has gone")
 
-    signal.signal(signal.SIGTERM, lambda *_: cancel_and_exit("SIGTERM"))
-    signal.signal(signal.SIGINT, lambda *_: cancel_and_exit("interrupted"))
+    threading.Thread(target=read_stdin, daemon=True).start()
 
-    def watch_stdin():
-        # lcsim holds our stdin open for as long as it wants the results.
-        # os.read, not sys.stdin: a thread blocked in the buffered reader holds its lock
-        # and makes the interpreter's shutdown abort.
-        try:
-            while os.read(0, 65536):
-                pass
-        except OSError:
-            pass
-        cancel_and_exit("lcsim has gone")
-
-    threading.Thread(target=watch_stdin, daemon=True).start()
-
-    names = node_names()
-    seen = set()
-    duplicates = 0
-    total = len(tasks)
-    while pending:
-        # A timeout, so the signal handlers get to run while Ray waits.
-        done, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
-        for ref in done:
-            index = pending.pop(ref)
-            try:
-                result = ray.get(ref)
-            except Exception as e:  # retries exhausted (RayTaskError, WorkerCrashedError...)
-                say(f"task {index + 1}/{total} failed for good: {e}")
-                cancel_and_exit("a task failed", EXIT_FAILED)
-            if "usage" in result:
-                say(f"task {index + 1}/{total}: lcsim batch refused its jobs: {result['usage']}")
-                cancel_and_exit("a task failed", EXIT_FAILED)
-            node = result["node"]
-            if node not in names:
-                names = node_names()
-            out = []
-            for line in result["lines"]:
-                run = json.loads(line)
-                key = (run["seed"], run["controller"])
-                if key in seen:
-                    duplicates += 1
-                    continue
-                seen.add(key)
-                out.append(line)
-            if out:
-                results.write("\n".join(out) + "\n")
-                results.flush()
-            log.write(
-                f"done task {index} node {names.get(node, node)} runs {len(result['lines'])}"
-            )
-    if duplicates:
-        say(f"{duplicates} duplicate runs dropped")
-    return 0
+    if args.serve:
+        cpus = sum(n["Resources"].get("CPU", 0) for n in alive)
+        results.write(
+            json.dumps({"ready": {"nodes": len(alive), "cpus": cpus, "largest": largest}}) + "\n"
+        )
+        results.flush()
+        return run_service(driver, commands, results, ray)
+    return run_matrix(driver, spec["tasks"], results)
 
 
 if __name__ == "__main__":
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()
-    # Not sys.exit: the stdin watcher is still blocked in a read, and Ray's own threads
+    # Not sys.exit: the stdin reader is still blocked in a read, and Ray's own threads
     # need not be joined; the cluster ends this job's workers when the driver is gone.
     os._exit(code)

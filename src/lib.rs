@@ -10,10 +10,13 @@
 //! - [`world`]: the `World` trait, the drivers, the one simulation loop, the constant-speed world;
 //! - `sumo` (feature `sumo`): SUMO as a world, through libsumo in worker processes;
 //! - [`run`]: the run request shared by the CLI and the API, and its execution;
+//!   `cluster` (feature `sumo`): the Ray driver, for work sent to a Ray cluster;
 //! - `server`: the REST/JSON API over SQLite, and the web page;
 //! - [`plot`]: the paper's figures of a `result.json` as SVG files (`lcsim plot`).
 #![warn(missing_docs)]
 
+#[cfg(feature = "sumo")]
+pub mod cluster;
 pub mod confine;
 pub mod decision;
 pub mod geometry;

@@ -31,7 +31,7 @@ const LAYERS: &[&[&str]] = &[
     &["record"],
     &["world"],
     &["sumo"],
-    &["run"],
+    &["run", "cluster"],
     &["server"],
     &["plot"],
     &["cli"],

@@ -46,6 +46,23 @@ NODE="--node-ip-address 127.0.0.1 --num-cpus 1 --object-store-memory 100000000 -
     > /dev/null 2> "$DIR/nowhere.err"
 echo $? > "$DIR/nowhere.code"
 
+# The server's sweeps on the cluster (both nodes up): the same sweeps as the local
+# server's, then a large one cancelled once its first task has started.
+LCSIM_RAY_LOG="$DIR/server-tasks.log" "$LCSIM" serve --addr 127.0.0.1:18080 \
+    --db "$DIR/ray.sqlite" --ray-address 127.0.0.1:6379 --ray-runs-per-task 4 \
+    > "$DIR/serve.out" 2> "$DIR/serve.err" &
+SERVER=$!
+LCSIM_RAY_LOG="$DIR/server-tasks.log" "$VENV/bin/python" -c "$CLIENT" 127.0.0.1:18080 \
+    "$DIR/ray-server.json" cancel > "$DIR/client.log" 2>&1
+echo $? > "$DIR/client.code"
+# The cancelled sweep's tasks end on the cluster: no `lcsim batch` is left.
+i=0
+while [ $i -lt 150 ] && pgrep -f "$LCSIM batch" > /dev/null; do sleep 0.1; i=$((i+1)); done
+pgrep -f "$LCSIM batch" > /dev/null && echo yes > "$DIR/server-cancel.batch-after"
+kill -TERM $SERVER
+wait $SERVER
+echo $? > "$DIR/serve.code"
+
 # The sweep, gated on the local engine's baseline.
 LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURATION \
     --controllers cdt-apf-mpc --engine ray --address 127.0.0.1:6379 --workers 1 \
@@ -100,6 +117,145 @@ pgrep -f "$LCSIM batch" > /dev/null && echo yes > "$DIR/cancel.batch-after"
 echo done > "$DIR/finished"
 "#;
 
+/// The server's sweeps: SUMO runs of built-in scenarios and traffic seeds under two
+/// controllers with their traces, and constant-speed runs with their summaries only.
+const SERVER_SWEEPS: &str = r#"[
+  {"scenarios": ["paper-medium", "seed:5", "seed:6", "seed:7", "seed:8", "seed:9"],
+   "controllers": ["cdt-apf-mpc", "sumo"], "world": "sumo", "duration_s": 8,
+   "keep_traces": true},
+  {"scenarios": ["paper-medium", "paper-high"], "controllers": ["cdt-apf-mpc", "apf-mpc"],
+   "aggressiveness": ["auto", 0.3], "world": "kinematic", "duration_s": 6}
+]"#;
+/// The sweep that is cancelled on the cluster.
+const CANCELLED_SWEEP: &str = r#"{"scenarios": ["seed:3000", "seed:3001", "seed:3002",
+  "seed:3003", "seed:3004", "seed:3005", "seed:3006", "seed:3007", "seed:3008", "seed:3009",
+  "seed:3010", "seed:3011", "seed:3012", "seed:3013", "seed:3014", "seed:3015"],
+  "world": "sumo", "duration_s": 20}"#;
+
+/// The API client of the server tests (Python's standard library, so it can run inside
+/// the namespace): `CLIENT ADDR OUT MODE`. Runs `$SWEEPS` to the end and writes every
+/// run's row, trace and FCD export to OUT; with MODE `cancel` it then posts
+/// `$CANCELLED_SWEEP`, deletes it once `$LCSIM_RAY_LOG` shows its first task started (or,
+/// without a log, at once) and records what became of its runs.
+const CLIENT: &str = r#"
+import json, os, sys, time, urllib.error, urllib.request
+base, out, mode = "http://" + sys.argv[1] + "/api", sys.argv[2], sys.argv[3]
+
+def call(method, path, body=None):
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(base + path, data=data, method=method,
+                                 headers={"content-type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=120) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+
+for _ in range(600):
+    try:
+        call("GET", "/health")
+        break
+    except OSError:
+        time.sleep(0.1)
+
+def finish(sweep_id, limit):
+    t0 = time.time()
+    while time.time() - t0 < limit:
+        code, view = call("GET", "/sweeps/" + sweep_id)
+        if view["finished"] == view["total"]:
+            return view
+        time.sleep(0.3)
+    sys.exit("sweep " + sweep_id + " did not finish")
+
+result = {"sweeps": [], "runs": []}
+for sweep in json.loads(os.environ["SWEEPS"]):
+    code, accepted = call("POST", "/sweeps", sweep)
+    assert code == 202, (code, accepted)
+    result["sweeps"].append(finish(accepted["id"], 900)["counts"])
+    for run_id in accepted["runs"]:
+        _, run = call("GET", "/runs/" + run_id)
+        trace = call("GET", "/runs/" + run_id + "/trace")
+        fcd_req = urllib.request.Request(base + "/runs/" + run_id + "/fcd")
+        try:
+            with urllib.request.urlopen(fcd_req, timeout=120) as r:
+                fcd = r.read().decode()
+        except urllib.error.HTTPError as e:
+            fcd = e.code
+        result["runs"].append({"run": run, "trace": trace, "fcd": fcd})
+
+if mode == "cancel":
+    log = os.environ.get("LCSIM_RAY_LOG")
+    def starts():
+        return open(log).read().count("start task") if log and os.path.exists(log) else 0
+    before = starts()
+    code, accepted = call("POST", "/sweeps", json.loads(os.environ["CANCELLED_SWEEP"]))
+    assert code == 202, (code, accepted)
+    t0 = time.time()
+    while log and starts() == before and time.time() - t0 < 120:
+        time.sleep(0.05)
+    result["cancel"] = call("DELETE", "/sweeps/" + accepted["id"])
+    result["cancelled"] = finish(accepted["id"], 120)["counts"]
+    result["again"] = call("DELETE", "/sweeps/" + accepted["id"])
+    result["missing"] = call("DELETE", "/sweeps/s0000000000000000")[0]
+
+json.dump(result, open(out, "w"))
+"#;
+
+/// A run as two servers may differ on it only by identity and timing: its row without
+/// ids and times, its summary without compute times, its trace without each step's.
+fn comparable(entry: &Value) -> Value {
+    let mut entry = entry.clone();
+    let run = entry["run"].as_object_mut().unwrap();
+    for key in [
+        "id",
+        "sweep_id",
+        "created_at_ms",
+        "started_at_ms",
+        "finished_at_ms",
+    ] {
+        run.remove(key);
+    }
+    if let Some(summary) = run.get_mut("summary").and_then(Value::as_object_mut) {
+        summary.remove("step_time_us");
+    }
+    if let Some(steps) = entry["trace"][1].as_array_mut() {
+        for step in steps {
+            step.as_object_mut().unwrap().remove("step_time_us");
+        }
+    }
+    // SUMO's FCD export without its header comment (when and where SUMO wrote it).
+    if let Some(fcd) = entry["fcd"].as_str() {
+        let body = fcd
+            .find("<fcd-export")
+            .map_or(fcd, |i| &fcd[i..])
+            .to_owned();
+        entry["fcd"] = Value::String(body);
+    }
+    // A trace that is not kept: its error's code (the message names the run's id).
+    if let Some(code) = entry["trace"][1]["error"]["code"]
+        .as_str()
+        .map(str::to_owned)
+    {
+        entry["trace"][1] = Value::String(code);
+    }
+    entry
+}
+
+/// The server's runs, keyed by their request (each request once in these sweeps).
+fn server_runs(path: &Path) -> (Value, BTreeMap<String, Value>) {
+    let result: Value = serde_json::from_slice(&std::fs::read(path).unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut runs = BTreeMap::new();
+    for entry in result["runs"].as_array().unwrap() {
+        let key = entry["run"]["request"].to_string();
+        assert!(
+            runs.insert(key.clone(), comparable(entry)).is_none(),
+            "{key} twice"
+        );
+    }
+    (result, runs)
+}
+
 /// Whether this process may make namespaces: `unshare` exists and works here.
 fn unshare_works() -> bool {
     Command::new("unshare")
@@ -147,6 +303,16 @@ fn controller_figures(out: &Path) -> Value {
         c.remove("step_time_p99_us");
     }
     controllers
+}
+
+/// A child process killed when the test is done with it (or fails).
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 fn read(path: &Path) -> String {
@@ -202,6 +368,38 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         .unwrap();
     assert!(status.success(), "the local engine's sweep failed");
 
+    // The local server's sweeps (loopback, no namespace needed: nothing binds beyond it).
+    let local_server = Command::new(lcsim)
+        .args(["serve", "--addr", "127.0.0.1:0", "--workers", "2", "--db"])
+        .arg(dir.join("local.sqlite"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut local_server = KillOnDrop(local_server);
+    let addr = {
+        use std::io::BufRead;
+        let stdout = local_server.0.stdout.take().unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(stdout)
+            .read_line(&mut line)
+            .unwrap();
+        line.trim()
+            .strip_prefix("lcsim serving on http://")
+            .and_then(|l| l.strip_suffix("/api"))
+            .unwrap_or_else(|| panic!("no address in `{line}`"))
+            .to_string()
+    };
+    let client = Command::new(common::venv_python())
+        .args(["-c", CLIENT, &addr])
+        .arg(dir.join("local-server.json"))
+        .arg("sweep")
+        .env("SWEEPS", SERVER_SWEEPS)
+        .status()
+        .unwrap();
+    assert!(client.success(), "the local server's sweeps");
+    drop(local_server);
+
     let status = Command::new("unshare")
         .args([
             "--net",
@@ -219,6 +417,9 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         .env("PORT", WORKER_NODE_PORT.to_string())
         .env("SEEDS", SEEDS)
         .env("DURATION", DURATION)
+        .env("CLIENT", CLIENT)
+        .env("SWEEPS", SERVER_SWEEPS)
+        .env("CANCELLED_SWEEP", CANCELLED_SWEEP)
         .status()
         .unwrap();
     let tasks_log = read(&dir.join("tasks.log"));
@@ -241,6 +442,73 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     // The gate passed on the Ray engine's results (exit 0: nothing regressed against the
     // local engine's baseline).
     assert_eq!(read(&dir.join("ray.code")).trim(), "0", "{context}");
+
+    // The server's sweeps on Ray: the same store rows, traces and FCD exports as the local
+    // server's, run by run.
+    let server_context = format!(
+        "client:\n{}\nserver:\n{}\ntasks:\n{}",
+        read(&dir.join("client.log")),
+        read(&dir.join("serve.err"))
+            .lines()
+            .filter(|l| !l.contains("[state-dump]"))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        read(&dir.join("server-tasks.log"))
+    );
+    assert_eq!(
+        read(&dir.join("client.code")).trim(),
+        "0",
+        "{server_context}"
+    );
+    assert_eq!(
+        read(&dir.join("serve.code")).trim(),
+        "0",
+        "{server_context}"
+    );
+    let (local_result, local_runs) = server_runs(&dir.join("local-server.json"));
+    let (ray_result, ray_runs) = server_runs(&dir.join("ray-server.json"));
+    assert_eq!(local_runs.len(), 20);
+    assert_eq!(ray_result["sweeps"], local_result["sweeps"]);
+    assert_eq!(
+        ray_runs.keys().collect::<Vec<_>>(),
+        local_runs.keys().collect::<Vec<_>>()
+    );
+    for (request, local) in &local_runs {
+        assert_eq!(local["run"]["status"], "succeeded", "{request}: {local}");
+        let kept = local["run"]["keep_trace"] == true;
+        // Kept traces came back whole; the others answer 404 on both servers.
+        assert_eq!(local["trace"][0], if kept { 200 } else { 404 }, "{request}");
+        assert_eq!(&ray_runs[request], local, "{request}: Ray vs local server");
+    }
+    // Ray ran the sweeps' runs (none fell back to this machine's pool): 12 + 8 runs in
+    // tasks of 4.
+    let server_tasks = read(&dir.join("server-tasks.log"));
+    let done_runs: usize = server_tasks
+        .lines()
+        .filter(|l| l.starts_with("done task"))
+        .filter_map(|l| l.rsplit(' ').next()?.parse::<usize>().ok())
+        .sum();
+    assert!(done_runs >= 20, "{server_context}");
+    // The cancelled sweep: some runs were stopped, none was left running, its tasks
+    // ended on the cluster, and cancelling again or a sweep that does not exist is clean.
+    let cancel = &ray_result["cancel"];
+    assert_eq!(cancel[0], 200, "{cancel}");
+    let stopped =
+        cancel[1]["cancelled"].as_u64().unwrap() + cancel[1]["cancelling"].as_u64().unwrap();
+    assert!(stopped > 0, "{cancel}");
+    let counts = &ray_result["cancelled"];
+    assert_eq!(counts["running"], 0, "{counts}");
+    assert_eq!(counts["queued"], 0, "{counts}");
+    assert!(counts["cancelled"].as_u64().unwrap() > 0, "{counts}");
+    assert_eq!(ray_result["again"][1]["cancelled"], 0);
+    assert_eq!(ray_result["again"][1]["cancelling"], 0);
+    assert_eq!(ray_result["missing"], 404);
+    assert!(server_tasks.contains("cancel task"), "{server_context}");
+    assert_eq!(
+        read(&dir.join("server-cancel.batch-after")).trim(),
+        "",
+        "`lcsim batch` outlived the server's cancelled sweep:\n{server_context}"
+    );
 
     // Both nodes worked; the worker node was killed mid-sweep and did nothing after;
     // its unfinished task ran again (more starts than tasks).
@@ -346,6 +614,28 @@ fn the_ray_engine_refuses_missing_flags_and_a_python_without_ray() {
     );
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("make setup"), "{err}");
+
+    // A server whose sweeps are to run on a cluster that is not there does not start:
+    // exit 2 naming the address; and its task size is checked first.
+    let serve = |extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+            .args(["serve", "--addr", "127.0.0.1:0", "--db"])
+            .arg(dir.path().join("serve.sqlite"))
+            .args(extra)
+            .env("LCSIM_PYTHON", &venv)
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = serve(&["--ray-address", "127.0.0.1:1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("127.0.0.1:1"), "{err}");
+    let (code, err) = serve(&["--ray-address", "127.0.0.1:1", "--ray-runs-per-task", "0"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--ray-runs-per-task"), "{err}");
 
     // `lcsim batch` refuses a bad job list with a usage error, not a panic.
     let mut batch = Command::new(env!("CARGO_BIN_EXE_lcsim"))

@@ -11,7 +11,8 @@
 
 use super::common::CliError;
 use lcsim::record::SeedRun;
-use lcsim::run::{execute, ControllerChoice, Run, RunRequest, WorldKind};
+use lcsim::run::{execute, ControllerChoice, JobLine, Run, RunJob, RunRequest, WorldKind};
+use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure};
 use lcsim::sumo::{Pool, PoolConfig};
 use serde::{Deserialize, Serialize};
 use std::io::{IsTerminal, Read, Write};
@@ -178,6 +179,11 @@ pub struct BatchArgs {
     /// Worker processes (SUMO simulations at once) on this node.
     #[arg(long, default_value_t = 1)]
     pub workers: usize,
+    /// The jobs are whole runs (`run::RunJob`: `{"request", "keep_trace"}`, the server's
+    /// sweeps on Ray), executed as the server's own executor executes them; one
+    /// `run::JobLine` per job is printed.
+    #[arg(long)]
+    pub runs: bool,
 }
 
 /// The most jobs one batch takes (a task is meant to be a small slice of a matrix).
@@ -197,6 +203,9 @@ pub fn run(args: BatchArgs) -> Result<(), CliError> {
         std::fs::read(&args.jobs).map(|t| text = t)
     };
     read.map_err(|e| CliError::Usage(format!("cannot read --jobs {}: {e}", args.jobs.display())))?;
+    if args.runs {
+        return run_run_jobs(&text, &args);
+    }
     let jobs: Vec<MatrixJob> = serde_json::from_slice(&text)
         .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
     if jobs.len() > MAX_BATCH_JOBS {
@@ -218,17 +227,96 @@ pub fn run(args: BatchArgs) -> Result<(), CliError> {
         scratch.path(),
         false,
         &|run| {
-            let Ok(line) = serde_json::to_string(&run) else {
-                return;
-            };
-            let mut out = stdout.lock().expect("no panics hold it");
-            // A closed stdout means the caller is gone (its task was cancelled): the
-            // remaining runs are of no use, so stop as soon as possible.
-            if writeln!(out, "{line}").and_then(|_| out.flush()).is_err() {
-                std::process::exit(1);
+            if let Ok(line) = serde_json::to_string(&run) {
+                print_line(&stdout, &line);
             }
         },
     )?;
+    Ok(())
+}
+
+/// Print one JSON line on stdout at once; a closed stdout means the caller is gone (its
+/// task was cancelled): the remaining runs are of no use, so stop as soon as possible.
+fn print_line(stdout: &Mutex<std::io::Stdout>, line: &str) {
+    let mut out = stdout.lock().unwrap_or_else(|e| e.into_inner());
+    if writeln!(out, "{line}").and_then(|_| out.flush()).is_err() {
+        std::process::exit(1);
+    }
+}
+
+/// `lcsim batch --runs`: whole runs, each executed by the server's [`LcsimExecutor`] (so
+/// a sweep's run on a Ray node gives the row it would give on the server itself), on
+/// `--workers` threads over one worker pool.
+fn run_run_jobs(text: &[u8], args: &BatchArgs) -> Result<(), CliError> {
+    let jobs: Vec<RunJob> = serde_json::from_slice(text)
+        .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
+    if jobs.len() > MAX_BATCH_JOBS {
+        return Err(CliError::Usage(format!(
+            "at most {MAX_BATCH_JOBS} jobs per batch"
+        )));
+    }
+    let runs = jobs
+        .iter()
+        .enumerate()
+        .map(|(i, job)| {
+            job.request
+                .validate()
+                .map_err(|e| CliError::Usage(format!("job {i}: {}: {}", e.field, e.message)))
+        })
+        .collect::<Result<Vec<Run>, _>>()?;
+    die_with_parent();
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let workers = args.workers.min(jobs.len().max(1));
+    let mut config =
+        PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
+    config.size = workers;
+    config.write_dir = Some(scratch.path().to_path_buf());
+    let executor = LcsimExecutor::new(
+        Some(std::sync::Arc::new(Pool::new(config))),
+        scratch.path().to_path_buf(),
+    );
+    let stdout = Mutex::new(std::io::stdout());
+    let next = AtomicUsize::new(0);
+    let never = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let index = next.fetch_add(1, Ordering::Relaxed);
+                let (Some(job), Some(run)) = (jobs.get(index), runs.get(index)) else {
+                    break;
+                };
+                let line = match executor.execute(run, &mut |_| {}, &never) {
+                    Ok(mut outcome) => {
+                        if !job.keep_trace {
+                            // The caller keeps the summary only: do not ship the rest.
+                            outcome.result.trace.clear();
+                            outcome.fcd_xml = None;
+                        }
+                        JobLine {
+                            index,
+                            outcome: Some(outcome),
+                            error: None,
+                            worker_lost: false,
+                        }
+                    }
+                    Err(failure) => JobLine {
+                        index,
+                        outcome: None,
+                        worker_lost: matches!(failure, RunFailure::WorkerLost(_)),
+                        error: Some(failure.to_string()),
+                    },
+                };
+                match serde_json::to_string(&line) {
+                    Ok(text) => print_line(&stdout, &text),
+                    Err(e) => print_line(
+                        &stdout,
+                        &serde_json::json!({"index": index, "error": format!("cannot serialise the run: {e}")})
+                            .to_string(),
+                    ),
+                }
+            });
+        }
+    });
     Ok(())
 }
 

@@ -1,38 +1,24 @@
 //! The Ray engine of `lcsim report`/`regress` (`--engine ray --address ADDR`): the seed
 //! matrix split into tasks of `--runs-per-task` jobs, run on a Ray cluster by the driver
-//! `ray/lcsim_ray.py` (embedded here, run with the venv's Python), each task `lcsim batch`
+//! `ray/lcsim_ray.py` (embedded in `lcsim::cluster`, run with the venv's Python), each task `lcsim batch`
 //! on some node. The driver streams each finished run back as a JSON line; this side counts
 //! progress, refuses a run it did not ask for or gets twice, and fails when one is missing.
 //! The caller builds the report from these runs exactly as from the local engine's.
 //!
 //! Cancelling: lcsim holds the driver's stdin; when lcsim ends (Ctrl-C, SIGTERM) it closes
-//! and the driver cancels the cluster's tasks (see the driver's docstring).
+//! and the driver cancels the cluster's tasks (see the driver's docstring). Nothing is
+//! written to disk for the driver (`lcsim::cluster`), so a killed lcsim leaves nothing.
 
 use super::batch::{MatrixJob, MatrixProgress};
 use super::common::CliError;
+use lcsim::cluster::{self, ClusterError, Mode};
 use lcsim::record::SeedRun;
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
-
-/// The driver, embedded so that the binary alone is enough on the submitting machine.
-const DRIVER: &str = include_str!("../../ray/lcsim_ray.py");
-
-/// The driver's exit codes that are the user's to fix (see the driver).
-const DRIVER_NO_RAY: i32 = 3;
-const DRIVER_NO_CLUSTER: i32 = 4;
-
-/// Environment variable naming the lcsim binary as the nodes see it (default: this
-/// executable's path, right for one machine, a shared filesystem or the same image).
-pub const BINARY_ENV: &str = "LCSIM_RAY_BINARY";
-/// Set to `1` to upload this binary with the job (Ray's runtime_env `working_dir`)
-/// instead of expecting it on the nodes.
-pub const SHIP_ENV: &str = "LCSIM_RAY_SHIP";
 
 /// How a matrix is cut up and where it goes.
 pub struct RayOptions<'a> {
-    /// The cluster's address (`HOST:PORT` of the head's GCS, or `auto`).
+    /// The cluster's address (`HOST:PORT` of the head's GCS, `ray://HOST:PORT`, or `auto`).
     pub address: &'a str,
     /// Jobs per Ray task.
     pub runs_per_task: usize,
@@ -40,20 +26,13 @@ pub struct RayOptions<'a> {
     pub workers: usize,
 }
 
-/// The Python that runs the driver: `$LCSIM_PYTHON`, else the venv's lcsim was built with.
-fn python() -> Result<PathBuf, CliError> {
-    let exe = lcsim::sumo::python::python_executable().ok_or_else(|| {
-        CliError::Usage(
-            "--engine ray: no Python with Ray known: run `make setup` (or set LCSIM_PYTHON)".into(),
-        )
-    })?;
-    if !exe.exists() {
-        return Err(CliError::Usage(format!(
-            "--engine ray: {} does not exist: run `make setup` (or set LCSIM_PYTHON)",
-            exe.display()
-        )));
+impl From<ClusterError> for CliError {
+    fn from(e: ClusterError) -> Self {
+        match e {
+            ClusterError::Setup(m) => CliError::Usage(format!("--engine ray: {m}")),
+            ClusterError::Io(m) => CliError::Internal(m),
+        }
     }
-    Ok(exe)
 }
 
 /// Run `jobs` on the cluster; one `SeedRun` per job, in no particular order.
@@ -62,43 +41,18 @@ pub fn run_on_ray(
     options: &RayOptions,
     progress: &MatrixProgress,
 ) -> Result<Vec<SeedRun>, CliError> {
-    let python = python()?;
-    let binary = match std::env::var_os(BINARY_ENV).filter(|p| !p.is_empty()) {
-        Some(p) => PathBuf::from(p),
-        None => std::env::current_exe().map_err(|e| CliError::Internal(e.to_string()))?,
-    };
-    let ship = std::env::var(SHIP_ENV).is_ok_and(|v| v == "1");
-    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-    let driver = scratch.path().join("lcsim_ray.py");
-    let tasks_file = scratch.path().join("tasks.json");
     let tasks: Vec<&[MatrixJob]> = jobs.chunks(options.runs_per_task.max(1)).collect();
     let spec = serde_json::json!({
-        "lcsim": binary,
+        "lcsim": cluster::node_binary()?,
         "workers": options.workers,
-        "ship": ship,
+        "ship": cluster::ship_binary(),
         "tasks": tasks,
     });
-    let write = |path: &std::path::Path, bytes: &[u8]| {
-        std::fs::write(path, bytes).map_err(|e| CliError::Internal(format!("{e}")))
-    };
-    write(&driver, DRIVER.as_bytes())?;
-    write(&tasks_file, spec.to_string().as_bytes())?;
-
-    let mut child = Command::new(&python)
-        .arg(&driver)
-        .arg("--address")
-        .arg(options.address)
-        .arg("--tasks")
-        .arg(&tasks_file)
-        .env("RAY_USAGE_STATS_ENABLED", "0")
-        // The driver's stdin stays open as long as this process wants the results.
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .map_err(|e| CliError::Usage(format!("cannot start {}: {e}", python.display())))?;
-    let stdin = child.stdin.take();
-    let stdout = child.stdout.take().expect("stdout was piped");
+    let cluster::Driver {
+        mut child,
+        stdin,
+        stdout,
+    } = cluster::start(options.address, Mode::Matrix, &spec)?;
 
     // Each job's key, and whether its run has arrived.
     let mut expected: HashMap<(u64, String), bool> = jobs
@@ -143,11 +97,9 @@ pub fn run_on_ray(
         .map_err(|e| CliError::Internal(format!("waiting for the Ray driver: {e}")))?;
     match status.code() {
         Some(0) => {}
-        Some(DRIVER_NO_RAY) | Some(DRIVER_NO_CLUSTER) => {
-            return Err(CliError::Usage(format!(
-                "--engine ray --address {}: see the message above",
-                options.address
-            )))
+        code if cluster::exit_reason(code, options.address).is_some() => {
+            let reason = cluster::exit_reason(code, options.address).unwrap_or_default();
+            return Err(CliError::Usage(format!("--engine ray: {reason}")));
         }
         _ => {
             return Err(CliError::Internal(format!(

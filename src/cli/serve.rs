@@ -1,9 +1,10 @@
 //! `lcsim serve`: the REST/JSON co-simulation server (see `lcsim::server`).
 
 use super::common::CliError;
-use lcsim::server::{default_executor, serve, ServeError, ServerConfig};
+use lcsim::server::{default_executor, serve, RunExecutor, ServeError, ServerConfig};
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 /// Longest per-run wall-clock limit (s): a day; a run of 600 simulated seconds takes well
@@ -43,6 +44,17 @@ pub struct ServeArgs {
     /// Bearer token required on every /api route but /api/health.
     #[arg(long, env = "LCSIM_TOKEN", hide_env_values = true, value_name = "T")]
     pub token: Option<String>,
+    /// Run the sweeps' runs on this Ray cluster (`HOST:PORT` of its head, `ray://HOST:PORT`
+    /// or `auto`; docs/ray.md); single runs stay on this machine. Needs Ray in the venv
+    /// (`make setup`).
+    #[arg(long, value_name = "ADDR")]
+    pub ray_address: Option<String>,
+    /// Runs per Ray task (with --ray-address).
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    pub ray_runs_per_task: usize,
+    /// Worker processes per Ray task; each task reserves as many CPUs on its node.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub ray_workers_per_task: usize,
 }
 
 pub fn run(args: ServeArgs) -> Result<(), CliError> {
@@ -91,7 +103,16 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         .enable_all()
         .build()
         .map_err(|e| CliError::Internal(format!("cannot start the async runtime: {e}")))?;
-    let executor = default_executor(&config).map_err(|e| CliError::Internal(e.to_string()))?;
+    let executor = match args.ray_address {
+        None => default_executor(&config).map_err(|e| CliError::Internal(e.to_string()))?,
+        Some(address) => ray_executor(
+            &mut config,
+            address,
+            args.ray_runs_per_task,
+            args.ray_workers_per_task,
+            args.workers.is_some(),
+        )?,
+    };
     runtime
         .block_on(serve(config, executor))
         .map_err(|e| match e {
@@ -99,4 +120,58 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
             ServeError::Bind { .. } => CliError::Usage(e.to_string()),
             other => CliError::Internal(other.to_string()),
         })
+}
+
+/// Most runs per Ray task, and most workers per task.
+const MAX_RAY_RUNS_PER_TASK: usize = 10_000;
+const MAX_RAY_WORKERS_PER_TASK: usize = 64;
+
+/// The executor of a server whose sweeps run on Ray: connects to the cluster now, so a
+/// wrong address fails at start. Without `--workers`, the slots are this machine's cores
+/// (single runs) plus what the cluster can hold at once, twice over.
+#[cfg(feature = "sumo")]
+fn ray_executor(
+    config: &mut ServerConfig,
+    address: String,
+    runs_per_task: usize,
+    workers_per_task: usize,
+    workers_given: bool,
+) -> Result<Arc<dyn RunExecutor>, CliError> {
+    use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
+    if !(1..=MAX_RAY_RUNS_PER_TASK).contains(&runs_per_task) {
+        return Err(CliError::Usage(format!(
+            "--ray-runs-per-task must lie in [1, {MAX_RAY_RUNS_PER_TASK}]"
+        )));
+    }
+    if !(1..=MAX_RAY_WORKERS_PER_TASK).contains(&workers_per_task) {
+        return Err(CliError::Usage(format!(
+            "--ray-workers-per-task must lie in [1, {MAX_RAY_WORKERS_PER_TASK}]"
+        )));
+    }
+    let local =
+        lcsim::server::local_executor(config).map_err(|e| CliError::Internal(e.to_string()))?;
+    let mut ray = RayConfig::new(address);
+    ray.runs_per_task = runs_per_task;
+    ray.workers_per_task = workers_per_task;
+    let executor = RayExecutor::connect(ray.clone(), local).map_err(|e| match e {
+        ConnectError::Usage(m) => CliError::Usage(format!("--ray-address: {m}")),
+        ConnectError::Other(m) => CliError::Internal(m),
+    })?;
+    if !workers_given {
+        config.workers += executor.cluster_size().runs_in_flight(&ray);
+    }
+    Ok(Arc::new(executor))
+}
+
+#[cfg(not(feature = "sumo"))]
+fn ray_executor(
+    _config: &mut ServerConfig,
+    _address: String,
+    _runs_per_task: usize,
+    _workers_per_task: usize,
+    _workers_given: bool,
+) -> Result<Arc<dyn RunExecutor>, CliError> {
+    Err(CliError::Usage(
+        "--ray-address: this lcsim was built without SUMO (feature `sumo`), so without Ray".into(),
+    ))
 }

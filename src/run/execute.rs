@@ -20,8 +20,8 @@ pub use crate::sumo::Pool as SumoPool;
 #[derive(Debug)]
 pub enum SumoPool {}
 
-/// A finished run.
-#[derive(Debug, Clone)]
+/// A finished run (JSON both ways: a cluster node's `lcsim batch --runs` sends it back).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RunOutcome {
     /// What `result.json` holds.
     pub result: RunResult,

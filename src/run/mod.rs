@@ -2,9 +2,11 @@
 //! user writes), validated into a [`Run`], executed in either world by [`execute`].
 
 mod execute;
+mod job;
 mod request;
 
 pub use execute::{execute, RunError, RunOutcome, SumoPool};
+pub use job::{JobLine, RunJob};
 pub use request::{
     aggressiveness_schema, params_error, params_schema, read_params_file, run_request_rules,
     scenario_name_schema, scenario_names, seed_schema, AggressivenessChoice, ControllerChoice, Run,

@@ -5,7 +5,7 @@
 //! the queue.
 
 use crate::record::Progress;
-use crate::run::{Run, RunOutcome, WorldKind};
+use crate::run::{Run, RunOutcome, RunRequest, WorldKind};
 use crate::world::InvalidRun;
 use serde::Serialize;
 use std::sync::atomic::AtomicBool;
@@ -59,4 +59,19 @@ pub trait RunExecutor: Send + Sync + 'static {
         progress: &mut dyn FnMut(&Progress),
         cancel: &AtomicBool,
     ) -> Result<RunOutcome, RunFailure>;
+
+    /// Execute one run of a sweep: `request` is what it was validated from (a sweep's
+    /// runs carry no files), `keep_trace` false when only its summary will be stored.
+    /// By default as any other run; the Ray executor sends it to the cluster instead.
+    fn execute_sweep_run(
+        &self,
+        run: &Run,
+        request: &RunRequest,
+        keep_trace: bool,
+        progress: &mut dyn FnMut(&Progress),
+        cancel: &AtomicBool,
+    ) -> Result<RunOutcome, RunFailure> {
+        let _ = (request, keep_trace);
+        self.execute(run, progress, cancel)
+    }
 }

@@ -10,7 +10,7 @@ use super::error::ApiError;
 use super::executor::{RunExecutor, RunFailure};
 use super::store::{Finish, NewRun, RunStatus, Store};
 use crate::record::Progress;
-use crate::run::Run;
+use crate::run::{Run, RunRequest};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::{HashMap, VecDeque};
@@ -56,6 +56,18 @@ struct Queued {
     spec: Arc<Run>,
     /// Store the trace and FCD export (false: the summary only).
     keep_trace: bool,
+    /// A sweep's run: the request it was validated from.
+    sweep_request: Option<Arc<RunRequest>>,
+}
+
+/// A run handed to [`RunManager::submit`].
+pub struct Submission {
+    /// Its row in the store.
+    pub row: NewRun,
+    /// The validated run.
+    pub run: Run,
+    /// For a sweep's run, the request it was validated from (what a cluster executes).
+    pub sweep_request: Option<RunRequest>,
 }
 
 struct Queue {
@@ -173,7 +185,7 @@ impl RunManager {
     /// that is accepted is never lost.
     pub async fn submit(
         &self,
-        runs: Vec<(NewRun, Run)>,
+        runs: Vec<Submission>,
         sweep: Option<(String, Value)>,
     ) -> Result<(), ApiError> {
         let n = runs.len();
@@ -198,7 +210,7 @@ impl RunManager {
             }
             q.reserved += n;
         }
-        let rows: Vec<NewRun> = runs.iter().map(|(r, _)| r.clone()).collect();
+        let rows: Vec<NewRun> = runs.iter().map(|s| s.row.clone()).collect();
         let written = self
             .store
             .call(move |s| s.insert_runs(&rows, sweep.as_ref().map(|(id, req)| (id.as_str(), req))))
@@ -210,7 +222,7 @@ impl RunManager {
         }
         {
             let mut live = self.lock_live()?;
-            for (row, _) in &runs {
+            for Submission { row, .. } in &runs {
                 let (state, _) = watch::channel(LiveState::default());
                 live.insert(
                     row.id.clone(),
@@ -222,11 +234,17 @@ impl RunManager {
                 );
             }
         }
-        for (row, spec) in runs {
+        for Submission {
+            row,
+            run,
+            sweep_request,
+        } in runs
+        {
             q.items.push_back(Queued {
                 id: row.id,
                 keep_trace: row.keep_trace,
-                spec: Arc::new(spec),
+                spec: Arc::new(run),
+                sweep_request: sweep_request.map(Arc::new),
             });
             self.notify.notify_one();
         }
@@ -381,6 +399,7 @@ impl RunManager {
         let worker_live = Arc::clone(&live);
         let spec = Arc::clone(&item.spec);
         let keep_trace = item.keep_trace;
+        let sweep_request = item.sweep_request.clone();
         let mut handle = tokio::task::spawn_blocking(move || {
             let mut last: Option<Instant> = None;
             let mut report = |p: &Progress| {
@@ -391,7 +410,16 @@ impl RunManager {
                         .send_modify(|s| s.progress = Some(p.clone()));
                 }
             };
-            let result = executor.execute(&spec, &mut report, &worker_live.cancel);
+            let result = match &sweep_request {
+                Some(request) => executor.execute_sweep_run(
+                    &spec,
+                    request,
+                    keep_trace,
+                    &mut report,
+                    &worker_live.cancel,
+                ),
+                None => executor.execute(&spec, &mut report, &worker_live.cancel),
+            };
             // Serialise off the async threads, too; a summaries-only run's trace and FCD
             // are dropped here, never serialised.
             result.map(|out| {

@@ -3,6 +3,7 @@
 //!
 //! - [`executor`]: the seam to whatever runs a lane change ([`RunExecutor`]);
 //! - [`lcsim_executor`]: [`LcsimExecutor`], runs in SUMO (worker pool) or the constant-speed world;
+//! - `ray_executor` (feature `sumo`): `RayExecutor`, the sweeps' runs on a Ray cluster;
 //! - [`manager`]: bounded queue, executor slots, cancel, time limit, live progress;
 //! - [`store`]: SQLite in WAL mode (runs, traces, FCD, sweeps);
 //! - [`api`]: request/response bodies and their validation;
@@ -21,6 +22,8 @@ pub mod figures;
 pub mod lcsim_executor;
 pub mod manager;
 pub mod page;
+#[cfg(feature = "sumo")]
+pub mod ray_executor;
 pub mod routes;
 mod state;
 pub mod store;
@@ -28,7 +31,7 @@ pub mod store;
 pub use error::ApiError;
 pub use executor::{RunExecutor, RunFailure, ScenarioInfo};
 pub use lcsim_executor::LcsimExecutor;
-pub use manager::{ManagerConfig, RunManager};
+pub use manager::{ManagerConfig, RunManager, Submission};
 pub use routes::{route_table, router, ApiDoc};
 pub use state::{AppState, ServeError, ServerConfig};
 pub use store::{RunStatus, Store};
@@ -41,6 +44,11 @@ use std::sync::Arc;
 /// folder next to the database.
 /// Without the `sumo` feature, the constant-speed world only.
 pub fn default_executor(config: &ServerConfig) -> Result<Arc<dyn RunExecutor>, ServeError> {
+    Ok(Arc::new(local_executor(config)?))
+}
+
+/// The executor of [`default_executor`] itself (what a Ray executor runs single runs on).
+pub fn local_executor(config: &ServerConfig) -> Result<LcsimExecutor, ServeError> {
     let mut runs_dir = config.db.clone().into_os_string();
     runs_dir.push(".runs");
     let runs_dir = PathBuf::from(runs_dir);
@@ -58,7 +66,7 @@ pub fn default_executor(config: &ServerConfig) -> Result<Arc<dyn RunExecutor>, S
     };
     #[cfg(not(feature = "sumo"))]
     let pool = None;
-    Ok(Arc::new(LcsimExecutor::new(pool, runs_dir)))
+    Ok(LcsimExecutor::new(pool, runs_dir))
 }
 
 /// Refuse to listen beyond loopback without a token.

@@ -9,7 +9,7 @@ use super::executor::ScenarioInfo;
 use super::figures::{
     FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
 };
-use super::manager::{Cancel, FinalEvent, ManagerStats};
+use super::manager::{Cancel, FinalEvent, ManagerStats, Submission};
 use super::store::{NewRun, RunRow, RunStatus, TRACE_CHUNK_BYTES};
 use super::AppState;
 use crate::record::TraceStep;
@@ -49,6 +49,7 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
         (Method::POST, "/api/sweeps", post(create_sweep)),
         (Method::GET, "/api/sweeps", get(list_sweeps)),
         (Method::GET, "/api/sweeps/{id}", get(get_sweep)),
+        (Method::DELETE, "/api/sweeps/{id}", delete(cancel_sweep)),
     ]
 }
 
@@ -203,7 +204,17 @@ async fn create_run(
             .map_err(|e| ApiError::internal("serialising params", e))?,
         keep_trace: true,
     };
-    state.manager().submit(vec![(row, run)], None).await?;
+    state
+        .manager()
+        .submit(
+            vec![Submission {
+                row,
+                run,
+                sweep_request: None,
+            }],
+            None,
+        )
+        .await?;
     let mut response = (
         StatusCode::ACCEPTED,
         Json(Accepted {
@@ -691,10 +702,14 @@ async fn create_sweep(
                 .map_err(|e| ApiError::internal("serialising params", e))?,
             keep_trace: request.keep_traces,
         };
-        runs.push((row, valid));
+        runs.push(Submission {
+            row,
+            run: valid,
+            sweep_request: Some(run),
+        });
     }
     let id = new_id("s");
-    let ids: Vec<String> = runs.iter().map(|(r, _)| r.id.clone()).collect();
+    let ids: Vec<String> = runs.iter().map(|s| s.row.id.clone()).collect();
     let stored = serde_json::to_value(&request).unwrap_or_default();
     state
         .manager()
@@ -756,6 +771,56 @@ async fn get_sweep(
         .map_err(|e| ApiError::internal("reading a sweep", e))?;
     let (sweep, runs) = found.ok_or_else(|| ApiError::not_found(format!("no sweep `{id}`")))?;
     Ok(Json(SweepView::build(sweep, runs)))
+}
+
+/// `DELETE /api/sweeps/{id}`: what became of the sweep's runs.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct SweepCancelView {
+    /// The sweep's id.
+    pub id: String,
+    /// Runs that were queued and are now `cancelled`.
+    pub cancelled: usize,
+    /// Runs that were running and stop at their next step (on Ray: their tasks are
+    /// cancelled on the cluster).
+    pub cancelling: usize,
+    /// Runs that had already finished, left as they were.
+    pub finished: usize,
+}
+
+/// Cancel every queued or running run of a sweep (its finished runs stay as they are).
+/// Cancelling a sweep twice is harmless: the second time there is nothing left to stop.
+#[utoipa::path(delete, path = "/api/sweeps/{id}", tag = "sweeps",
+    params(("id" = String, Path, description = "sweep id")),
+    responses(
+        (status = 200, description = "what became of the sweep's runs", body = SweepCancelView),
+        (status = 404, description = "no such sweep", body = ErrorBody)))]
+async fn cancel_sweep(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SweepCancelView>, ApiError> {
+    let lookup = id.clone();
+    let found = state
+        .store()
+        .call(move |s| s.get_sweep(&lookup))
+        .await
+        .map_err(|e| ApiError::internal("reading a sweep", e))?;
+    let (_, runs) = found.ok_or_else(|| ApiError::not_found(format!("no sweep `{id}`")))?;
+    let mut view = SweepCancelView {
+        id,
+        cancelled: 0,
+        cancelling: 0,
+        finished: 0,
+    };
+    // The newest first: the queue's tail is the furthest from a slot, so fewer of the
+    // runs start while the rest are being cancelled.
+    for run in runs.iter().rev() {
+        match state.manager().cancel(&run.id).await? {
+            Some(Cancel::Cancelled) => view.cancelled += 1,
+            Some(Cancel::Requested) => view.cancelling += 1,
+            None => view.finished += 1,
+        }
+    }
+    Ok(Json(view))
 }
 
 /// One server-sent event of `GET /api/runs/{id}/events`, as OpenAPI 3.1 describes an
@@ -909,7 +974,7 @@ impl utoipa::Modify for BearerScheme {
     info(title = "lcsim", description = "Co-simulation server for safe and personalised autonomous lane changes"),
     paths(health, openapi_json, list_scenarios, create_run, list_runs, get_run, cancel_run,
           get_trace, get_series, get_frames, get_fcd, run_events, create_sweep, list_sweeps,
-          get_sweep),
+          get_sweep, cancel_sweep),
     components(schemas(EventStreamEvent)),
     modifiers(&BearerScheme, &CrossFieldRules),
     security(("bearer" = [])),
