@@ -63,6 +63,11 @@ kill -TERM $SERVER
 wait $SERVER
 echo $? > "$DIR/serve.code"
 
+# `lcsim sweep` on the cluster: the first of the server's sweeps from the command line.
+"$LCSIM" sweep "$DIR/cli-sweep.json" --engine ray --address 127.0.0.1:6379 --workers 1 \
+    --runs-per-task 4 --out "$DIR/cli-ray" > "$DIR/cli-ray.out" 2> "$DIR/cli-ray.err"
+echo $? > "$DIR/cli-ray.code"
+
 # The sweep, gated on the local engine's baseline.
 LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURATION \
     --controllers cdt-apf-mpc --engine ray --address 127.0.0.1:6379 --workers 1 \
@@ -256,6 +261,38 @@ fn server_runs(path: &Path) -> (Value, BTreeMap<String, Value>) {
     (result, runs)
 }
 
+/// `lcsim sweep`'s rows (OUT/sweep.json, in the sweep's order) with what identifies a
+/// request and its outcome, without compute times; each run's request and parameters
+/// from its runs/ result.json.
+fn cli_rows(out: &Path) -> Vec<Value> {
+    let view: Value = serde_json::from_slice(&std::fs::read(out.join("sweep.json")).unwrap())
+        .unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+    view["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|row| {
+            let mut summary = row["summary"].clone();
+            summary.as_object_mut().unwrap().remove("step_time_us");
+            let id = row["id"].as_str().unwrap();
+            let result: Value = serde_json::from_slice(
+                &std::fs::read(out.join("runs").join(format!("{id}.json"))).unwrap(),
+            )
+            .unwrap();
+            let first = &result["trace"][0];
+            serde_json::json!({
+                "status": row["status"],
+                "summary": summary,
+                "scenario": row["scenario"],
+                "controller": row["controller"],
+                "params": result["params"],
+                "first_step_ego": first["ego"],
+                "steps": result["trace"].as_array().unwrap().len(),
+            })
+        })
+        .collect()
+}
+
 /// Whether this process may make namespaces: `unshare` exists and works here.
 fn unshare_works() -> bool {
     Command::new("unshare")
@@ -400,6 +437,18 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     assert!(client.success(), "the local server's sweeps");
     drop(local_server);
 
+    // `lcsim sweep` here, of the server's first sweep.
+    let first_sweep = serde_json::from_str::<Value>(SERVER_SWEEPS).unwrap()[0].clone();
+    std::fs::write(dir.join("cli-sweep.json"), first_sweep.to_string()).unwrap();
+    let status = Command::new(lcsim)
+        .arg("sweep")
+        .arg(dir.join("cli-sweep.json"))
+        .arg("--out")
+        .arg(dir.join("cli-local"))
+        .status()
+        .unwrap();
+    assert!(status.success(), "lcsim sweep on the local engine");
+
     let status = Command::new("unshare")
         .args([
             "--net",
@@ -489,6 +538,33 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         .filter_map(|l| l.rsplit(' ').next()?.parse::<usize>().ok())
         .sum();
     assert!(done_runs >= 20, "{server_context}");
+    // `lcsim sweep` on Ray and here: the same rows, which are the server's.
+    assert_eq!(
+        read(&dir.join("cli-ray.code")).trim(),
+        "0",
+        "{}",
+        read(&dir.join("cli-ray.err"))
+    );
+    let cli_local = cli_rows(&dir.join("cli-local"));
+    assert_eq!(cli_local.len(), 12);
+    assert_eq!(cli_rows(&dir.join("cli-ray")), cli_local);
+    for row in &cli_local {
+        let server = local_runs
+            .values()
+            .map(|entry| &entry["run"])
+            .find(|run| {
+                run["request"]["scenario"] == row["scenario"]
+                    && run["request"]["controller"] == row["controller"]
+                    && run["request"]["world"] == "sumo"
+            })
+            .unwrap_or_else(|| panic!("no server run like {row}"));
+        assert_eq!(
+            row["summary"], server["summary"],
+            "lcsim sweep vs server: {row}"
+        );
+        assert_eq!(row["params"], server["params"], "{row}");
+    }
+
     // The cancelled sweep: some runs were stopped, none was left running, its tasks
     // ended on the cluster, and cancelling again or a sweep that does not exist is clean.
     let cancel = &ray_result["cancel"];

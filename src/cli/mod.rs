@@ -17,6 +17,8 @@ mod regress;
 mod report;
 mod run;
 mod serve;
+#[cfg(feature = "sumo")]
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -63,6 +65,10 @@ pub enum Command {
     /// collisions, lane changes and their comfort and safety measures per controller.
     #[cfg(feature = "sumo")]
     Report(report::ReportArgs),
+    /// Run a sweep (the body of `POST /api/sweeps`: scenarios x controllers x
+    /// aggressiveness x seeds) here or on a Ray cluster; write the sweep's view as JSON.
+    #[cfg(feature = "sumo")]
+    Sweep(sweep::SweepArgs),
     /// The traffic-seed regression gate: run seeds and compare them with a committed
     /// baseline, seed by seed and over the set; exit 3 on a regression.
     #[cfg(feature = "sumo")]
@@ -86,6 +92,8 @@ pub fn main() -> ExitCode {
         Command::Compare(args) => compare::run(*args),
         #[cfg(feature = "sumo")]
         Command::Report(args) => report::run(args),
+        #[cfg(feature = "sumo")]
+        Command::Sweep(args) => sweep::run(args),
         #[cfg(feature = "sumo")]
         Command::Regress(args) => match regress::run(args) {
             Ok(Some(code)) => return ExitCode::from(code),

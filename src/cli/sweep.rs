@@ -1,0 +1,244 @@
+//! `lcsim sweep REQUEST.json`: a sweep from the command line, the same body as
+//! `POST /api/sweeps` (every combination of scenarios, controllers, aggressiveness and
+//! seeds), on this machine's worker pool or on a Ray cluster (`--engine ray`). Writes
+//! `OUT/sweep.json`, the view `GET /api/sweeps/{id}` gives of the same sweep (counts, one
+//! row per run in the sweep's order, aggregates), and with `keep_traces` every run's
+//! `result.json` under `OUT/runs/`.
+//!
+//! Both engines execute each run with the server's own executor (`LcsimExecutor`; on Ray,
+//! inside `lcsim batch --runs` on a node), so a run's summary is the one the server would
+//! store for it, whichever engine ran it.
+
+use super::batch::MatrixProgress;
+use super::common::CliError;
+use super::report::MatrixEngine;
+use lcsim::run::{Run, RunRequest};
+use lcsim::server::api::{SweepRequest, SweepView};
+use lcsim::server::store::{now_ms, RunRow, SweepRecord};
+use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure, RunStatus};
+use std::io::Read;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// `lcsim sweep`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// The sweep: a JSON file holding the body of `POST /api/sweeps` (`-`: stdin).
+    #[arg(value_name = "REQUEST.json")]
+    pub request: PathBuf,
+    /// Where to write sweep.json (and runs/ with `keep_traces`).
+    #[arg(long, default_value = "sweep", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Worker processes (SUMO simulations at once); with `--engine ray`, per task (each
+    /// task reserves as many CPUs on its node).
+    #[arg(long, default_value_t = 2)]
+    pub workers: usize,
+    /// Where the runs execute: `local`, this machine's worker pool, or `ray`, the Ray
+    /// cluster at `--address` (docs/ray.md).
+    #[arg(long, value_enum, default_value_t)]
+    pub engine: MatrixEngine,
+    /// The Ray cluster for `--engine ray`: `HOST:PORT` of its head, `ray://HOST:PORT`, or
+    /// `auto`.
+    #[arg(long, value_name = "ADDR")]
+    pub address: Option<String>,
+    /// Runs per Ray task (`--engine ray`).
+    #[arg(long, default_value_t = 10)]
+    pub runs_per_task: usize,
+}
+
+/// Most worker processes on this machine, or per Ray task.
+const MAX_WORKERS: usize = 64;
+/// Most runs per Ray task.
+const MAX_RUNS_PER_TASK: usize = 10_000;
+
+pub fn run(args: SweepArgs) -> Result<(), CliError> {
+    if !(1..=MAX_WORKERS).contains(&args.workers) {
+        return Err(CliError::Usage(format!(
+            "--workers must lie in [1, {MAX_WORKERS}]"
+        )));
+    }
+    if !(1..=MAX_RUNS_PER_TASK).contains(&args.runs_per_task) {
+        return Err(CliError::Usage(format!(
+            "--runs-per-task must lie in [1, {MAX_RUNS_PER_TASK}]"
+        )));
+    }
+    let address = match (args.engine, &args.address) {
+        (MatrixEngine::Ray, None) => {
+            return Err(CliError::Usage("--engine ray needs --address".into()))
+        }
+        (MatrixEngine::Local, Some(_)) => {
+            return Err(CliError::Usage("--address needs --engine ray".into()))
+        }
+        (_, a) => a.clone(),
+    };
+    let mut text = Vec::new();
+    let read = if args.request.as_os_str() == "-" {
+        std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
+    } else {
+        std::fs::read(&args.request).map(|t| text = t)
+    };
+    read.map_err(|e| CliError::Usage(format!("cannot read {}: {e}", args.request.display())))?;
+    let request: SweepRequest = serde_json::from_slice(&text)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", args.request.display())))?;
+    let requests = request
+        .expand()
+        .map_err(|e| CliError::Usage(format!("{}: {}", args.request.display(), e.message)))?;
+    let runs = requests
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.validate()
+                .map_err(|e| CliError::Usage(format!("run {i}: {}: {}", e.field, e.message)))
+        })
+        .collect::<Result<Vec<Run>, _>>()?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", args.out.display())))?;
+
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let (executor, threads): (Arc<dyn RunExecutor>, usize) = match address {
+        None => {
+            let mut config = lcsim::sumo::PoolConfig::from_current_exe()
+                .map_err(|e| CliError::Internal(e.to_string()))?;
+            config.size = args.workers;
+            config.write_dir = Some(scratch.path().to_path_buf());
+            let pool = Arc::new(lcsim::sumo::Pool::new(config));
+            let local = LcsimExecutor::new(Some(pool), scratch.path().to_path_buf());
+            (Arc::new(local), args.workers)
+        }
+        Some(address) => {
+            use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
+            let mut config = RayConfig::new(address);
+            config.runs_per_task = args.runs_per_task;
+            config.workers_per_task = args.workers;
+            // Every run goes to the cluster; this machine's pool is not used.
+            let local = LcsimExecutor::new(None, scratch.path().to_path_buf());
+            let ray = RayExecutor::connect(config.clone(), local).map_err(|e| match e {
+                ConnectError::Usage(m) => CliError::Usage(format!("--engine ray: {m}")),
+                ConnectError::Other(m) => CliError::Internal(m),
+            })?;
+            let threads = ray.cluster_size().runs_in_flight(&config);
+            (Arc::new(ray), threads)
+        }
+    };
+
+    let created = now_ms();
+    let progress = MatrixProgress::new(runs.len());
+    let rows: Vec<Mutex<Option<RunRow>>> = runs.iter().map(|_| Mutex::new(None)).collect();
+    let results = args.out.join("runs");
+    if request.keep_traces {
+        std::fs::create_dir_all(&results)
+            .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", results.display())))?;
+    }
+    let next = AtomicUsize::new(0);
+    let never = AtomicBool::new(false);
+    let failure = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(runs.len()).max(1) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let (Some(run), Some(req)) = (runs.get(i), requests.get(i)) else {
+                    break;
+                };
+                let started = now_ms();
+                let outcome =
+                    executor.execute_sweep_run(run, req, request.keep_traces, &mut |_| {}, &never);
+                let row = match outcome {
+                    Ok(outcome) => {
+                        if request.keep_traces {
+                            let written = serde_json::to_vec(&outcome.result)
+                                .map_err(|e| e.to_string())
+                                .and_then(|t| {
+                                    std::fs::write(results.join(format!("{}.json", row_id(i))), t)
+                                        .map_err(|e| e.to_string())
+                                });
+                            if let Err(e) = written {
+                                failure
+                                    .lock()
+                                    .unwrap_or_else(|p| p.into_inner())
+                                    .get_or_insert(e);
+                            }
+                        }
+                        row(i, req, run, created, started, Ok(&outcome.result.summary))
+                    }
+                    Err(e) => row(i, req, run, created, started, Err(e)),
+                };
+                *rows[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(row);
+                progress.tick();
+            });
+        }
+    });
+    let wall = progress.finish();
+    if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(CliError::Usage(format!(
+            "writing {}: {e}",
+            results.display()
+        )));
+    }
+    let rows: Vec<RunRow> = rows
+        .into_iter()
+        .filter_map(|r| r.into_inner().unwrap_or_else(|p| p.into_inner()))
+        .collect();
+    let view = SweepView::build(
+        SweepRecord {
+            id: "cli".into(),
+            request: serde_json::to_value(&request).unwrap_or_default(),
+            created_ms: created,
+        },
+        rows,
+    );
+    let json = serde_json::to_vec_pretty(&view).map_err(|e| CliError::Internal(e.to_string()))?;
+    let path = args.out.join("sweep.json");
+    std::fs::write(&path, json)
+        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))?;
+    let failed = view.total - view.aggregates.succeeded;
+    println!(
+        "{} runs in {wall:.0} s ({:.0} runs/min): {} succeeded, {failed} did not, {} lane \
+         changes, {} collisions; written {}",
+        view.total,
+        view.total as f64 / wall.max(1e-9) * 60.0,
+        view.aggregates.succeeded,
+        view.aggregates.lane_changes,
+        view.aggregates.collisions,
+        path.display()
+    );
+    Ok(())
+}
+
+/// The id of the sweep's i-th run (its place in the expansion).
+fn row_id(i: usize) -> String {
+    format!("r{i:05}")
+}
+
+/// The row the server would store for the run.
+fn row(
+    i: usize,
+    request: &RunRequest,
+    run: &Run,
+    created_ms: i64,
+    started_ms: i64,
+    outcome: Result<&lcsim::record::Summary, RunFailure>,
+) -> RunRow {
+    let (status, summary, error) = match outcome {
+        Ok(summary) => (
+            RunStatus::Succeeded,
+            serde_json::to_value(summary).ok(),
+            None,
+        ),
+        Err(RunFailure::Cancelled) => (RunStatus::Cancelled, None, Some("cancelled".into())),
+        Err(e) => (RunStatus::Failed, None, Some(e.to_string())),
+    };
+    RunRow {
+        id: row_id(i),
+        sweep_id: Some("cli".into()),
+        status,
+        request: request.stored(),
+        params: serde_json::to_value(&run.spec.params).unwrap_or_default(),
+        created_ms,
+        started_ms: Some(started_ms),
+        finished_ms: Some(now_ms()),
+        summary,
+        error,
+        keep_trace: false,
+    }
+}
