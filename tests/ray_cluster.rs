@@ -63,8 +63,13 @@ kill -TERM $SERVER
 wait $SERVER
 echo $? > "$DIR/serve.code"
 
-# `lcsim sweep` on the cluster: the first of the server's sweeps from the command line.
-"$LCSIM" sweep "$DIR/cli-sweep.json" --engine ray --address 127.0.0.1:6379 --workers 1 \
+# `lcsim sweep` on the cluster: the first of the server's sweeps from the command line,
+# through Ray Client (`ray://`, the head's client server), as is a seed report.
+"$LCSIM" report --seeds 0..20 --duration $DURATION --controllers cdt-apf-mpc --engine ray \
+    --address ray://127.0.0.1:10001 --workers 1 --runs-per-task 5 --out "$DIR/ray-client" \
+    > /dev/null 2> "$DIR/ray-client.err"
+echo $? > "$DIR/ray-client.code"
+"$LCSIM" sweep "$DIR/cli-sweep.json" --engine ray --address ray://127.0.0.1:10001 --workers 1 \
     --runs-per-task 4 --out "$DIR/cli-ray" > "$DIR/cli-ray.out" 2> "$DIR/cli-ray.err"
 echo $? > "$DIR/cli-ray.code"
 
@@ -538,6 +543,20 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         .filter_map(|l| l.rsplit(' ').next()?.parse::<usize>().ok())
         .sum();
     assert!(done_runs >= 20, "{server_context}");
+    // Through Ray Client (`ray://`): the local engine's first 20 seeds.
+    assert_eq!(
+        read(&dir.join("ray-client.code")).trim(),
+        "0",
+        "{}",
+        read(&dir.join("ray-client.err"))
+    );
+    let local_seeds = runs_by_seed(&dir.join("local"));
+    let client_seeds = runs_by_seed(&dir.join("ray-client"));
+    assert_eq!(client_seeds.len(), 20);
+    for (seed, run) in &client_seeds {
+        assert_eq!(run, &local_seeds[seed], "seed {seed}: ray:// vs local");
+    }
+
     // `lcsim sweep` on Ray and here: the same rows, which are the server's.
     assert_eq!(
         read(&dir.join("cli-ray.code")).trim(),
