@@ -1,7 +1,9 @@
 #!/bin/sh
 # Throughput of a seed matrix: runs per minute with the local engine, and with the Ray
 # engine on one and on two Ray nodes of this one machine (the same cores in total, so the
-# difference is Ray's overhead), and Ray on two nodes at several task sizes.
+# difference is Ray's overhead), and Ray on two nodes at several task sizes; then the same
+# seeds as a sweep (`lcsim sweep`, the server's sweeps' path: whole runs, batched as they
+# come) locally and on the two nodes.
 # The README's "Scale-out on Ray" figures come from this script.
 #
 #   sh ray/bench.sh [LCSIM] [SEEDS] [DURATION]      (defaults: target-dir lcsim, 0..200, 30)
@@ -55,4 +57,20 @@ for r in 1 10 40; do
     measure "Ray, 2 nodes x 1 CPU, $r runs x 1 worker/task" \
         --engine ray --address 127.0.0.1:6379 --workers 1 --runs-per-task $r
 done
+
+# The same seeds as one sweep request (what POST /api/sweeps takes).
+first=${SEEDS%%..*}; end=${SEEDS##*..}
+scenarios=$(seq -s, "$first" $((end - 1)) | sed "s/\([0-9]*\)/\"seed:\1\"/g")
+echo "{\"scenarios\": [$scenarios], \"world\": \"sumo\", \"duration_s\": $DURATION}" > "$DIR/sweep.json"
+sweep() { # label, then lcsim sweep flags
+    label=$1; shift
+    rate=$("$LCSIM" sweep "$DIR/sweep.json" --out "$DIR/sweep" "$@" 2> "$DIR/err" \
+        | sed -n "s/.* runs in \([0-9]*\) s (\([0-9]*\) runs\/min.*/\2 runs\/min (\1 s)/p")
+    [ -n "$rate" ] || { cat "$DIR/err" >&2; exit 1; }
+    printf "%-48s %-22s load %s\n" "$label" "$rate" "$(cut -d" " -f1 /proc/loadavg)"
+}
+sweep "sweep, Ray, 2 nodes x 1 CPU, 10 runs x 1 worker/task" \
+    --engine ray --address 127.0.0.1:6379 --workers 1 --runs-per-task 10
+"$RAY" stop --force > /dev/null 2>&1
+sweep "sweep, local, --workers 2" --workers 2
 '

@@ -23,8 +23,10 @@ use std::process::Command;
 const SEEDS: &str = "0..200";
 const SEED_COUNT: usize = 200;
 const DURATION: &str = "8";
-/// The worker node's node-manager port: how the script finds its raylet to kill.
+/// The worker nodes' node-manager ports: how the script finds their raylets to kill (the
+/// first is lost during the server's sweep, the second during the regression).
 const WORKER_NODE_PORT: u16 = 62000;
+const SECOND_WORKER_NODE_PORT: u16 = 62001;
 
 /// The cluster's life, run under `unshare`: two nodes of one CPU each (this machine has
 /// two cores), the sweep with the worker node's raylet killed once that node has finished
@@ -41,19 +43,50 @@ NODE="--node-ip-address 127.0.0.1 --num-cpus 1 --object-store-memory 100000000 -
 "$RAY" start --address 127.0.0.1:6379 --node-manager-port $PORT $NODE --temp-dir "$DIR/ray-w2" \
     > "$DIR/w2.log" 2>&1 || { echo "ray start --address failed" > "$DIR/fail"; exit 1; }
 
+# Lose the worker node on port $1 once it has finished a task (in the task log $2) and
+# started its next one, so a task is surely lost with it. Task starts name the node by its
+# id, the driver's "done" lines by its address: the "end" line of the same task links the
+# two. The node is lost as a machine is: its raylet and the worker running its task (with
+# that worker's `lcsim batch`) die at once. A raylet killed alone leaves its worker
+# running, which may still finish its task and hand the result to the driver directly
+# (seen in CI): then nothing was lost and nothing retried.
+lose_node() {
+    i=0
+    while [ $i -lt 1200 ] && ! grep -q "node 127.0.0.1:$1" "$2" 2>/dev/null; do
+        sleep 0.1; i=$((i+1))
+    done
+    TASK=$(grep "node 127.0.0.1:$1" "$2" | head -n 1 | awk '{print $3}')
+    ID=$(grep "^end task $TASK node" "$2" | awk '{print $5}')
+    i=0
+    while [ $i -lt 1200 ] && [ "$(grep -c "^start task .* node $ID" "$2")" -lt 2 ]; do
+        sleep 0.05; i=$((i+1))
+    done
+    WORKER=$(grep "^start task .* node $ID" "$2" | tail -n 1 | awk '{print $7}')
+    RAYLET=$(pgrep -f "raylet.*--node_manager_port=$1")
+    if [ -n "$RAYLET" ]; then
+        BATCH=$(pgrep -P "$WORKER" 2>/dev/null)
+        kill -9 $RAYLET $WORKER $BATCH 2>/dev/null
+        echo "killed raylet $RAYLET worker $WORKER" >> "$2"
+    fi
+}
+
 # A usage error on the reachable loopback: nothing listens on port 1.
 "$LCSIM" report --seeds 0..2 --duration 1 --engine ray --address 127.0.0.1:1 --out "$DIR/nowhere" \
     > /dev/null 2> "$DIR/nowhere.err"
 echo $? > "$DIR/nowhere.code"
 
-# The server's sweeps on the cluster (both nodes up): the same sweeps as the local
-# server's, then a large one cancelled once its first task has started.
+# The server's sweeps on the cluster: first a sweep of traffic seeds during which the
+# worker node is lost; then the same sweeps as the local server's, then a large one
+# cancelled once its first task has started.
 LCSIM_RAY_LOG="$DIR/server-tasks.log" "$LCSIM" serve --addr 127.0.0.1:18080 \
     --db "$DIR/ray.sqlite" --ray-address 127.0.0.1:6379 --ray-runs-per-task 4 \
     > "$DIR/serve.out" 2> "$DIR/serve.err" &
 SERVER=$!
 LCSIM_RAY_LOG="$DIR/server-tasks.log" "$VENV/bin/python" -c "$CLIENT" 127.0.0.1:18080 \
-    "$DIR/ray-server.json" cancel > "$DIR/client.log" 2>&1
+    "$DIR/ray-server.json" cancel > "$DIR/client.log" 2>&1 &
+CLIENT_PID=$!
+lose_node $PORT "$DIR/server-tasks.log"
+wait $CLIENT_PID
 echo $? > "$DIR/client.code"
 # The cancelled sweep's tasks end on the cluster: no `lcsim batch` is left.
 i=0
@@ -62,6 +95,10 @@ pgrep -f "$LCSIM batch" > /dev/null && echo yes > "$DIR/server-cancel.batch-afte
 kill -TERM $SERVER
 wait $SERVER
 echo $? > "$DIR/serve.code"
+
+# A new worker node for the rest, as a cluster's autoscaler would bring one.
+"$RAY" start --address 127.0.0.1:6379 --node-manager-port $PORT2 $NODE --temp-dir "$DIR/ray-w3" \
+    > "$DIR/w3.log" 2>&1 || { echo "ray start --address (second worker) failed" > "$DIR/fail"; exit 1; }
 
 # `lcsim sweep` on the cluster: the first of the server's sweeps from the command line,
 # through Ray Client (`ray://`, the head's client server), as is a seed report.
@@ -79,30 +116,7 @@ LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURAT
     --runs-per-task 10 --baseline "$DIR/local-baseline.json" --out "$DIR/ray" \
     > "$DIR/ray.out" 2> "$DIR/ray.err" &
 SWEEP=$!
-# Once the worker node has finished a task and started its next one, kill its raylet
-# (so a task is surely lost with it). Task starts name the node by its id, the driver's
-# "done" lines by its address: the "end" line of the same task links the two.
-i=0
-while [ $i -lt 1200 ] && ! grep -q "node 127.0.0.1:$PORT" "$DIR/tasks.log" 2>/dev/null; do
-    sleep 0.1; i=$((i+1))
-done
-TASK=$(grep "node 127.0.0.1:$PORT" "$DIR/tasks.log" | head -n 1 | awk '{print $3}')
-ID=$(grep "^end task $TASK node" "$DIR/tasks.log" | awk '{print $5}')
-i=0
-while [ $i -lt 1200 ] && [ "$(grep -c "^start task .* node $ID" "$DIR/tasks.log")" -lt 2 ]; do
-    sleep 0.05; i=$((i+1))
-done
-# The node is lost as a machine is: its raylet and the worker running its task (with that
-# worker's `lcsim batch`) die at once. A raylet killed alone leaves its worker running,
-# which may still finish its task and hand the result to the driver directly (seen in
-# CI): then nothing was lost and nothing retried.
-WORKER=$(grep "^start task .* node $ID" "$DIR/tasks.log" | tail -n 1 | awk '{print $7}')
-RAYLET=$(pgrep -f "raylet.*--node_manager_port=$PORT")
-if [ -n "$RAYLET" ]; then
-    BATCH=$(pgrep -P "$WORKER" 2>/dev/null)
-    kill -9 $RAYLET $WORKER $BATCH 2>/dev/null
-    echo "killed raylet $RAYLET worker $WORKER" >> "$DIR/tasks.log"
-fi
+lose_node $PORT2 "$DIR/tasks.log"
 wait $SWEEP
 echo $? > "$DIR/ray.code"
 
@@ -136,6 +150,9 @@ const SERVER_SWEEPS: &str = r#"[
   {"scenarios": ["paper-medium", "paper-high"], "controllers": ["cdt-apf-mpc", "apf-mpc"],
    "aggressiveness": ["auto", 0.3], "world": "kinematic", "duration_s": 6}
 ]"#;
+/// The server's sweep during which the worker node is lost: traffic seeds the local
+/// engine's report has too.
+const FAULT_SWEEP_SEEDS: u64 = 60;
 /// The sweep that is cancelled on the cluster.
 const CANCELLED_SWEEP: &str = r#"{"scenarios": ["seed:3000", "seed:3001", "seed:3002",
   "seed:3003", "seed:3004", "seed:3005", "seed:3006", "seed:3007", "seed:3008", "seed:3009",
@@ -178,6 +195,10 @@ def finish(sweep_id, limit):
     sys.exit("sweep " + sweep_id + " did not finish")
 
 result = {"sweeps": [], "runs": []}
+if os.environ.get("FAULT_SWEEP"):
+    code, accepted = call("POST", "/sweeps", json.loads(os.environ["FAULT_SWEEP"]))
+    assert code == 202, (code, accepted)
+    result["fault"] = finish(accepted["id"], 900)
 for sweep in json.loads(os.environ["SWEEPS"]):
     code, accepted = call("POST", "/sweeps", sweep)
     assert code == 202, (code, accepted)
@@ -442,6 +463,13 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     assert!(client.success(), "the local server's sweeps");
     drop(local_server);
 
+    let fault_sweep = serde_json::json!({
+        "scenarios": (0..FAULT_SWEEP_SEEDS).map(|s| format!("seed:{s}")).collect::<Vec<_>>(),
+        "controllers": ["cdt-apf-mpc"],
+        "world": "sumo",
+        "duration_s": DURATION.parse::<f64>().unwrap(),
+    });
+
     // `lcsim sweep` here, of the server's first sweep.
     let first_sweep = serde_json::from_str::<Value>(SERVER_SWEEPS).unwrap()[0].clone();
     std::fs::write(dir.join("cli-sweep.json"), first_sweep.to_string()).unwrap();
@@ -469,6 +497,8 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         .env("LCSIM", lcsim)
         .env("LCSIM_PYTHON", common::venv_python())
         .env("PORT", WORKER_NODE_PORT.to_string())
+        .env("PORT2", SECOND_WORKER_NODE_PORT.to_string())
+        .env("FAULT_SWEEP", fault_sweep.to_string())
         .env("SEEDS", SEEDS)
         .env("DURATION", DURATION)
         .env("CLIENT", CLIENT)
@@ -534,15 +564,63 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         assert_eq!(local["trace"][0], if kept { 200 } else { 404 }, "{request}");
         assert_eq!(&ray_runs[request], local, "{request}: Ray vs local server");
     }
+    // The sweep that lost the worker node: every run succeeded once, and each is the
+    // local engine's run of that seed; the lost task ran again.
+    let fault = &ray_result["fault"];
+    assert_eq!(
+        fault["counts"]["succeeded"], FAULT_SWEEP_SEEDS,
+        "{server_context}"
+    );
+    let local_seeds = runs_by_seed(&dir.join("local"));
+    for row in fault["runs"].as_array().unwrap() {
+        let seed: u64 = row["scenario"].as_str().unwrap()[5..].parse().unwrap();
+        let mut summary = row["summary"].clone();
+        summary.as_object_mut().unwrap().remove("step_time_us");
+        assert_eq!(
+            summary, local_seeds[&seed]["summary"],
+            "seed {seed}: server on Ray vs local"
+        );
+    }
+    let server_tasks = read(&dir.join("server-tasks.log"));
+    let (before, after) = server_tasks
+        .split_once("killed raylet")
+        .unwrap_or_else(|| panic!("the server's worker node was never lost:\n{server_context}"));
+    let lost_node = format!("node 127.0.0.1:{WORKER_NODE_PORT}");
+    assert!(before.contains(&lost_node), "{server_context}");
+    assert!(
+        !after.lines().any(|l| l.contains(&lost_node)),
+        "{server_context}"
+    );
+    let fault_tasks = (FAULT_SWEEP_SEEDS as usize).div_ceil(4);
+    // The fault sweep's tasks are the server's first (ids 0..fault_tasks): more starts
+    // than tasks, since the lost one ran again.
+    let fault_starts = server_tasks
+        .lines()
+        .filter_map(|l| {
+            l.strip_prefix("start task ")?
+                .split(' ')
+                .next()?
+                .parse::<usize>()
+                .ok()
+        })
+        .filter(|&task| task < fault_tasks)
+        .count();
+    assert!(
+        fault_starts > fault_tasks,
+        "the lost task ran again:\n{server_context}"
+    );
+
     // Ray ran the sweeps' runs (none fell back to this machine's pool): 12 + 8 runs in
     // tasks of 4.
-    let server_tasks = read(&dir.join("server-tasks.log"));
     let done_runs: usize = server_tasks
         .lines()
         .filter(|l| l.starts_with("done task"))
         .filter_map(|l| l.rsplit(' ').next()?.parse::<usize>().ok())
         .sum();
-    assert!(done_runs >= 20, "{server_context}");
+    assert!(
+        done_runs >= FAULT_SWEEP_SEEDS as usize + 20,
+        "{server_context}"
+    );
     // Through Ray Client (`ray://`): the local engine's first 20 seeds.
     assert_eq!(
         read(&dir.join("ray-client.code")).trim(),
@@ -550,7 +628,6 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
         "{}",
         read(&dir.join("ray-client.err"))
     );
-    let local_seeds = runs_by_seed(&dir.join("local"));
     let client_seeds = runs_by_seed(&dir.join("ray-client"));
     assert_eq!(client_seeds.len(), 20);
     for (seed, run) in &client_seeds {
@@ -610,7 +687,7 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     let (before, after) = tasks_log
         .split_once("killed raylet")
         .unwrap_or_else(|| panic!("the worker node's raylet was never killed:\n{context}"));
-    let worker_node = format!("node 127.0.0.1:{WORKER_NODE_PORT}");
+    let worker_node = format!("node 127.0.0.1:{SECOND_WORKER_NODE_PORT}");
     assert!(before.contains(&worker_node), "{context}");
     assert!(
         !after.lines().any(|l| l.contains(&worker_node)),
