@@ -46,7 +46,8 @@ const MAX_EXAMPLES: &str = "40";
 /// - `POST /api/sweeps`: the product of its lists is at most 1000 runs.
 ///
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
-/// (status `cancelled`). `ensure_resource_availability` is off for a run's trace (and its
+/// (status `cancelled`), and `DELETE /api/sweeps/{id}` cancels a sweep's runs, which stays
+/// with them. `ensure_resource_availability` is off for a run's trace (and its
 /// series and frames) and FCD export, which exist only once the run has ended (404 until
 /// then, as documented).
 const CONFIG: &str = r#"
