@@ -103,6 +103,16 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         .enable_all()
         .build()
         .map_err(|e| CliError::Internal(format!("cannot start the async runtime: {e}")))?;
+    if !(1..=MAX_RAY_RUNS_PER_TASK).contains(&args.ray_runs_per_task) {
+        return Err(CliError::Usage(format!(
+            "--ray-runs-per-task must lie in [1, {MAX_RAY_RUNS_PER_TASK}]"
+        )));
+    }
+    if !(1..=MAX_RAY_WORKERS_PER_TASK).contains(&args.ray_workers_per_task) {
+        return Err(CliError::Usage(format!(
+            "--ray-workers-per-task must lie in [1, {MAX_RAY_WORKERS_PER_TASK}]"
+        )));
+    }
     let executor = match args.ray_address {
         None => default_executor(&config).map_err(|e| CliError::Internal(e.to_string()))?,
         Some(address) => ray_executor(
@@ -138,16 +148,6 @@ fn ray_executor(
     workers_given: bool,
 ) -> Result<Arc<dyn RunExecutor>, CliError> {
     use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
-    if !(1..=MAX_RAY_RUNS_PER_TASK).contains(&runs_per_task) {
-        return Err(CliError::Usage(format!(
-            "--ray-runs-per-task must lie in [1, {MAX_RAY_RUNS_PER_TASK}]"
-        )));
-    }
-    if !(1..=MAX_RAY_WORKERS_PER_TASK).contains(&workers_per_task) {
-        return Err(CliError::Usage(format!(
-            "--ray-workers-per-task must lie in [1, {MAX_RAY_WORKERS_PER_TASK}]"
-        )));
-    }
     let local =
         lcsim::server::local_executor(config).map_err(|e| CliError::Internal(e.to_string()))?;
     let mut ray = RayConfig::new(address);

@@ -326,6 +326,9 @@ fn batch_loop(shared: Weak<Shared>) {
 }
 
 /// Send the buffered runs as one task (starting a driver first if the last one died).
+/// Starting one holds the state's lock until it is connected (up to `connect_timeout`):
+/// runs arriving or being cancelled meanwhile wait for it. Only after a driver died; the
+/// first one is started before the server takes requests.
 fn flush(shared: &Arc<Shared>, state: &mut State) {
     state.first_buffered = None;
     let batch = std::mem::take(&mut state.buffer);
