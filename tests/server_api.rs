@@ -894,3 +894,70 @@ async fn a_summaries_only_sweep_stores_a_tenth_of_the_bytes() {
         }
     }
 }
+
+/// `DELETE /api/sweeps/{id}`: the queued runs are cancelled at once, the running one stops
+/// at its next step; a second cancel finds nothing left to stop; an unknown sweep is 404.
+#[tokio::test]
+async fn cancel_a_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let (executor, _gate) = gated();
+    let (_, router) = app_with(executor, &config(&dir, 1, 16));
+    let (status, _, accepted) = call(
+        &router,
+        Method::POST,
+        "/api/sweeps",
+        Some(json!({"world": "kinematic", "scenarios": ["paper-high"], "seeds": [1, 2, 3]})),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{accepted}");
+    let sweep = accepted["id"].as_str().unwrap().to_string();
+    let first = accepted["runs"][0].as_str().unwrap().to_string();
+    // The first run holds the only slot at its first step (the gate stays shut).
+    let mut held = false;
+    for _ in 0..20_000 {
+        let (_, _, run) = call(
+            &router,
+            Method::GET,
+            &format!("/api/runs/{first}"),
+            None,
+            None,
+        )
+        .await;
+        if run["status"] == "running" && run.get("progress").is_some() {
+            held = true;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+    }
+    assert!(held, "run {first} never reached its first step");
+    let path = format!("/api/sweeps/{sweep}");
+    let (status, _, body) = call(&router, Method::DELETE, &path, None, None).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(
+        (&body["cancelled"], &body["cancelling"], &body["finished"]),
+        (&json!(2), &json!(1), &json!(0)),
+        "{body}"
+    );
+    for id in accepted["runs"].as_array().unwrap() {
+        let run = wait_final(&router, id.as_str().unwrap(), None).await;
+        assert_eq!(run["status"], "cancelled", "{run}");
+    }
+    let (_, _, view) = call(&router, Method::GET, &path, None, None).await;
+    assert_eq!(view["counts"]["cancelled"], 3, "{view}");
+    let (status, _, body) = call(&router, Method::DELETE, &path, None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        (&body["cancelled"], &body["finished"]),
+        (&json!(0), &json!(3))
+    );
+    let (status, _, body) = call(
+        &router,
+        Method::DELETE,
+        "/api/sweeps/s0000000000000000",
+        None,
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::NOT_FOUND, "{body}");
+}

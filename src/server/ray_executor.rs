@@ -94,13 +94,13 @@ pub enum ConnectError {
     Other(String),
 }
 
-type Reply = mpsc::Sender<Result<RunOutcome, RunFailure>>;
+type RunReply = mpsc::Sender<Result<RunOutcome, RunFailure>>;
 
 /// A run waiting for its batch to be sent.
 struct Waiting {
     ticket: u64,
     job: RunJob,
-    reply: Reply,
+    reply: RunReply,
 }
 
 /// A task sent to the driver and not yet answered.
@@ -108,7 +108,7 @@ struct Task {
     /// The driver it was sent to.
     generation: u64,
     /// Each job's ticket and reply; `None` once the run was withdrawn (cancelled).
-    replies: Vec<Option<(u64, Reply)>>,
+    replies: Vec<Option<(u64, RunReply)>>,
 }
 
 /// The live driver.
