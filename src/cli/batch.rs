@@ -72,53 +72,68 @@ pub fn run_jobs(
     keep_runs: bool,
     on_done: &(dyn Fn(SeedRun) + Sync),
 ) -> Result<(), CliError> {
+    let pool = worker_pool(workers, run_root)?;
+    let never = AtomicBool::new(false);
+    for_each_on_threads(jobs.len().min(runs.len()), workers, |i| {
+        let (job, run) = (&jobs[i], &runs[i]);
+        let dir = if keep_runs {
+            run_root
+                .join(job.controller.name())
+                .join(format!("seed-{}", job.seed))
+        } else {
+            run_root.join(format!("{i}"))
+        };
+        let t0 = Instant::now();
+        let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
+        if keep_runs {
+            if let Ok(o) = &outcome {
+                if let Ok(text) = serde_json::to_vec(&o.result) {
+                    let _ = std::fs::write(dir.join("result.json"), text);
+                }
+            }
+        } else {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        let (summary, error) = match outcome {
+            Ok(o) => (Some(o.result.summary), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        on_done(SeedRun {
+            seed: job.seed,
+            controller: job.controller.name().to_string(),
+            summary,
+            error,
+            wall_s: t0.elapsed().as_secs_f64(),
+        });
+    });
+    Ok(())
+}
+
+/// A pool of `workers` SUMO worker processes of this binary, writing beneath `write_dir`.
+pub fn worker_pool(workers: usize, write_dir: &Path) -> Result<Pool, CliError> {
     let mut config =
         PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
     config.size = workers;
-    config.write_dir = Some(run_root.to_path_buf());
-    let pool = Pool::new(config);
+    config.write_dir = Some(write_dir.to_path_buf());
+    Ok(Pool::new(config))
+}
+
+/// Call `f` once for each index below `count`, on `threads` threads that each take the
+/// next index as they finish one (so the slow runs do not hold the rest up); returns
+/// when every call has.
+pub fn for_each_on_threads(count: usize, threads: usize, f: impl Fn(usize) + Sync) {
     let next = AtomicUsize::new(0);
-    let never = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        for _ in 0..workers {
+        for _ in 0..threads.clamp(1, count.max(1)) {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
-                let (Some(job), Some(run)) = (jobs.get(i), runs.get(i)) else {
+                if i >= count {
                     break;
-                };
-                let dir = if keep_runs {
-                    run_root
-                        .join(job.controller.name())
-                        .join(format!("seed-{}", job.seed))
-                } else {
-                    run_root.join(format!("{i}"))
-                };
-                let t0 = Instant::now();
-                let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
-                if keep_runs {
-                    if let Ok(o) = &outcome {
-                        if let Ok(text) = serde_json::to_vec(&o.result) {
-                            let _ = std::fs::write(dir.join("result.json"), text);
-                        }
-                    }
-                } else {
-                    let _ = std::fs::remove_dir_all(&dir);
                 }
-                let (summary, error) = match outcome {
-                    Ok(o) => (Some(o.result.summary), None),
-                    Err(e) => (None, Some(e.to_string())),
-                };
-                on_done(SeedRun {
-                    seed: job.seed,
-                    controller: job.controller.name().to_string(),
-                    summary,
-                    error,
-                    wall_s: t0.elapsed().as_secs_f64(),
-                });
+                f(i);
             });
         }
     });
-    Ok(())
 }
 
 /// The progress and ETA lines of a seed matrix on stderr, whichever engine runs it: one
@@ -267,46 +282,36 @@ fn run_run_jobs(text: &[u8], args: &BatchArgs) -> Result<(), CliError> {
     die_with_parent();
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
     let workers = args.workers.min(jobs.len().max(1));
-    let mut config =
-        PoolConfig::from_current_exe().map_err(|e| CliError::Internal(e.to_string()))?;
-    config.size = workers;
-    config.write_dir = Some(scratch.path().to_path_buf());
     let executor = LcsimExecutor::new(
-        Some(std::sync::Arc::new(Pool::new(config))),
+        Some(std::sync::Arc::new(worker_pool(workers, scratch.path())?)),
         scratch.path().to_path_buf(),
     );
     let stdout = Mutex::new(std::io::stdout());
-    let next = AtomicUsize::new(0);
     let never = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let index = next.fetch_add(1, Ordering::Relaxed);
-                let (Some(job), Some(run)) = (jobs.get(index), runs.get(index)) else {
-                    break;
-                };
-                let line = match executor.execute(run, &mut |_| {}, &never) {
-                    Ok(mut outcome) => {
-                        if !job.keep_trace {
-                            // The caller keeps the summary only: do not ship the rest.
-                            outcome.result.trace.clear();
-                            outcome.fcd_xml = None;
-                        }
-                        JobLine {
-                            index,
-                            outcome: Some(outcome),
-                            error: None,
-                            worker_lost: false,
-                        }
-                    }
-                    Err(failure) => JobLine {
-                        index,
-                        outcome: None,
-                        worker_lost: matches!(failure, RunFailure::WorkerLost(_)),
-                        error: Some(failure.to_string()),
-                    },
-                };
-                match serde_json::to_string(&line) {
+    for_each_on_threads(jobs.len(), workers, |index| {
+        let (job, run) = (&jobs[index], &runs[index]);
+        let line = match executor.execute(run, &mut |_| {}, &never) {
+            Ok(mut outcome) => {
+                if !job.keep_trace {
+                    // The caller keeps the summary only: do not ship the rest.
+                    outcome.result.trace.clear();
+                    outcome.fcd_xml = None;
+                }
+                JobLine {
+                    index,
+                    outcome: Some(outcome),
+                    error: None,
+                    worker_lost: false,
+                }
+            }
+            Err(failure) => JobLine {
+                index,
+                outcome: None,
+                worker_lost: matches!(failure, RunFailure::WorkerLost(_)),
+                error: Some(failure.to_string()),
+            },
+        };
+        match serde_json::to_string(&line) {
                     Ok(text) => print_line(&stdout, &text),
                     Err(e) => print_line(
                         &stdout,
@@ -314,8 +319,6 @@ fn run_run_jobs(text: &[u8], args: &BatchArgs) -> Result<(), CliError> {
                             .to_string(),
                     ),
                 }
-            });
-        }
     });
     Ok(())
 }

@@ -22,6 +22,17 @@ pub struct SeedMatrixArgs {
     /// Simulated seconds per run.
     #[arg(long = "duration", default_value_t = 30.0)]
     pub duration_s: f64,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    /// A (partial) TOML parameter file over the defaults, for every run (for `regress`:
+    /// the change under test).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+}
+
+/// Where runs execute: the flags `report`, `regress` and `sweep` share.
+#[derive(Debug, clap::Args)]
+pub struct EngineArgs {
     /// Worker processes (SUMO simulations at once); with `--engine ray`, per task (each
     /// task reserves as many CPUs on its node).
     #[arg(long, default_value_t = 2)]
@@ -31,7 +42,7 @@ pub struct SeedMatrixArgs {
     #[arg(long, value_enum, default_value_t)]
     pub engine: MatrixEngine,
     /// The Ray cluster for `--engine ray`: `HOST:PORT` of the head's GCS (port 6379 by
-    /// default), or `auto`.
+    /// default), `ray://HOST:PORT` (Ray Client, port 10001 by default), or `auto`.
     #[arg(long, value_name = "ADDR")]
     pub address: Option<String>,
     /// Runs per Ray task (`--engine ray`): large enough that a task's start (a Ray lease,
@@ -39,10 +50,43 @@ pub struct SeedMatrixArgs {
     /// enough that the cluster's cores stay busy to the end and a lost node costs little.
     #[arg(long, default_value_t = DEFAULT_RUNS_PER_TASK)]
     pub runs_per_task: usize,
-    /// A (partial) TOML parameter file over the defaults, for every run (for `regress`:
-    /// the change under test).
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+}
+
+impl EngineArgs {
+    /// The flags checked: the Ray cluster's address with `--engine ray`, `None` for the
+    /// local engine.
+    pub fn checked_address(&self) -> Result<Option<String>, CliError> {
+        if self.workers == 0 || self.workers > 64 {
+            return Err(CliError::Usage("--workers must be in 1..=64".into()));
+        }
+        if self.runs_per_task == 0 || self.runs_per_task > MAX_RUNS_PER_TASK {
+            return Err(CliError::Usage(format!(
+                "--runs-per-task must be in 1..={MAX_RUNS_PER_TASK}"
+            )));
+        }
+        match (self.engine, &self.address) {
+            (MatrixEngine::Ray, None) => Err(CliError::Usage(
+                "--engine ray needs --address HOST:PORT (the Ray head's GCS), ray://HOST:PORT \
+                 or auto"
+                    .into(),
+            )),
+            (MatrixEngine::Local, Some(_)) => Err(CliError::Usage(
+                "--address is for --engine ray (the default engine is local)".into(),
+            )),
+            (_, address) => Ok(address.clone()),
+        }
+    }
+
+    /// How the engine ran, for the closing line.
+    pub fn describe(&self) -> String {
+        match self.engine {
+            MatrixEngine::Local => format!("{} workers", self.workers),
+            MatrixEngine::Ray => format!(
+                "Ray, {} runs x {} workers per task",
+                self.runs_per_task, self.workers
+            ),
+        }
+    }
 }
 
 /// Where a seed matrix runs.
@@ -115,13 +159,7 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     let (report, _, wall) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
     let md = write_report(&args.out, &report)?;
     print!("{md}");
-    let engine = match args.matrix.engine {
-        MatrixEngine::Local => format!("{} workers", args.matrix.workers),
-        MatrixEngine::Ray => format!(
-            "Ray, {} runs x {} workers per task",
-            args.matrix.runs_per_task, args.matrix.workers
-        ),
-    };
+    let engine = args.matrix.engine.describe();
     println!(
         "\n{} runs in {wall:.0} s ({:.0} runs/min, {engine}); written {}",
         report.runs.len(),
@@ -213,31 +251,13 @@ pub(super) fn run_matrix(
     out: &std::path::Path,
     keep_runs: bool,
 ) -> Result<(SeedReport, Params, f64), CliError> {
-    if args.workers == 0 || args.workers > 64 {
-        return Err(CliError::Usage("--workers must be in 1..=64".into()));
-    }
-    if args.runs_per_task == 0 || args.runs_per_task > MAX_RUNS_PER_TASK {
-        return Err(CliError::Usage(format!(
-            "--runs-per-task must be in 1..={MAX_RUNS_PER_TASK}"
-        )));
-    }
-    let address = match (args.engine, &args.address) {
-        (MatrixEngine::Ray, None) => {
-            return Err(CliError::Usage(
-                "--engine ray needs --address HOST:PORT (the Ray head's GCS) or auto".into(),
-            ))
-        }
-        (MatrixEngine::Local, Some(_)) => {
-            return Err(CliError::Usage(
-                "--address is for --engine ray (the default engine is local)".into(),
-            ))
-        }
-        (MatrixEngine::Ray, Some(_)) if keep_runs => {
+    let address = match args.engine.checked_address()? {
+        Some(_) if keep_runs => {
             return Err(CliError::Usage(
                 "--keep-runs needs --engine local (Ray's runs stay on its nodes)".into(),
             ))
         }
-        (_, address) => address.clone(),
+        address => address,
     };
     let loaded = match &args.params {
         Some(path) => Params::from_toml_file(path)?,
@@ -278,8 +298,8 @@ pub(super) fn run_matrix(
             &jobs,
             &RayOptions {
                 address: &address,
-                runs_per_task: args.runs_per_task,
-                workers: args.workers,
+                runs_per_task: args.engine.runs_per_task,
+                workers: args.engine.workers,
             },
             &progress,
         )?,
@@ -296,10 +316,17 @@ pub(super) fn run_matrix(
                 scratch.path().to_path_buf()
             };
             let results = Mutex::new(Vec::with_capacity(jobs.len()));
-            run_jobs(&jobs, &runs, args.workers, &run_root, keep_runs, &|run| {
-                results.lock().expect("no panics hold it").push(run);
-                progress.tick();
-            })?;
+            run_jobs(
+                &jobs,
+                &runs,
+                args.engine.workers,
+                &run_root,
+                keep_runs,
+                &|run| {
+                    results.lock().expect("no panics hold it").push(run);
+                    progress.tick();
+                },
+            )?;
             results.into_inner().expect("no panics hold it")
         }
     };

@@ -9,16 +9,16 @@
 //! inside `lcsim batch --runs` on a node), so a run's summary is the one the server would
 //! store for it, whichever engine ran it.
 
-use super::batch::MatrixProgress;
+use super::batch::{for_each_on_threads, worker_pool, MatrixProgress};
 use super::common::CliError;
-use super::report::MatrixEngine;
+use super::report::EngineArgs;
 use lcsim::run::{Run, RunRequest};
 use lcsim::server::api::{SweepRequest, SweepView};
 use lcsim::server::store::{now_ms, RunRow, SweepRecord};
 use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure, RunStatus};
 use std::io::Read;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
 /// `lcsim sweep`'s flags.
@@ -30,48 +30,13 @@ pub struct SweepArgs {
     /// Where to write sweep.json (and runs/ with `keep_traces`).
     #[arg(long, default_value = "sweep", value_name = "DIR")]
     pub out: PathBuf,
-    /// Worker processes (SUMO simulations at once); with `--engine ray`, per task (each
-    /// task reserves as many CPUs on its node).
-    #[arg(long, default_value_t = 2)]
-    pub workers: usize,
-    /// Where the runs execute: `local`, this machine's worker pool, or `ray`, the Ray
-    /// cluster at `--address` (docs/ray.md).
-    #[arg(long, value_enum, default_value_t)]
-    pub engine: MatrixEngine,
-    /// The Ray cluster for `--engine ray`: `HOST:PORT` of its head, `ray://HOST:PORT`, or
-    /// `auto`.
-    #[arg(long, value_name = "ADDR")]
-    pub address: Option<String>,
-    /// Runs per Ray task (`--engine ray`).
-    #[arg(long, default_value_t = 10)]
-    pub runs_per_task: usize,
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
-/// Most worker processes on this machine, or per Ray task.
-const MAX_WORKERS: usize = 64;
-/// Most runs per Ray task.
-const MAX_RUNS_PER_TASK: usize = 10_000;
-
 pub fn run(args: SweepArgs) -> Result<(), CliError> {
-    if !(1..=MAX_WORKERS).contains(&args.workers) {
-        return Err(CliError::Usage(format!(
-            "--workers must lie in [1, {MAX_WORKERS}]"
-        )));
-    }
-    if !(1..=MAX_RUNS_PER_TASK).contains(&args.runs_per_task) {
-        return Err(CliError::Usage(format!(
-            "--runs-per-task must lie in [1, {MAX_RUNS_PER_TASK}]"
-        )));
-    }
-    let address = match (args.engine, &args.address) {
-        (MatrixEngine::Ray, None) => {
-            return Err(CliError::Usage("--engine ray needs --address".into()))
-        }
-        (MatrixEngine::Local, Some(_)) => {
-            return Err(CliError::Usage("--address needs --engine ray".into()))
-        }
-        (_, a) => a.clone(),
-    };
+    let address = args.engine.checked_address()?;
+    let workers = args.engine.workers;
     let mut text = Vec::new();
     let read = if args.request.as_os_str() == "-" {
         std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
@@ -98,19 +63,15 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
     let (executor, threads): (Arc<dyn RunExecutor>, usize) = match address {
         None => {
-            let mut config = lcsim::sumo::PoolConfig::from_current_exe()
-                .map_err(|e| CliError::Internal(e.to_string()))?;
-            config.size = args.workers;
-            config.write_dir = Some(scratch.path().to_path_buf());
-            let pool = Arc::new(lcsim::sumo::Pool::new(config));
+            let pool = Arc::new(worker_pool(workers, scratch.path())?);
             let local = LcsimExecutor::new(Some(pool), scratch.path().to_path_buf());
-            (Arc::new(local), args.workers)
+            (Arc::new(local), workers)
         }
         Some(address) => {
             use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
             let mut config = RayConfig::new(address);
-            config.runs_per_task = args.runs_per_task;
-            config.workers_per_task = args.workers;
+            config.runs_per_task = args.engine.runs_per_task;
+            config.workers_per_task = workers;
             // Every run goes to the cluster; this machine's pool is not used.
             let local = LcsimExecutor::new(None, scratch.path().to_path_buf());
             let ray = RayExecutor::connect(config.clone(), local).map_err(|e| match e {
@@ -130,43 +91,35 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         std::fs::create_dir_all(&results)
             .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", results.display())))?;
     }
-    let next = AtomicUsize::new(0);
     let never = AtomicBool::new(false);
     let failure = Mutex::new(None);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.min(runs.len()).max(1) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let (Some(run), Some(req)) = (runs.get(i), requests.get(i)) else {
-                    break;
-                };
-                let started = now_ms();
-                let outcome =
-                    executor.execute_sweep_run(run, req, request.keep_traces, &mut |_| {}, &never);
-                let row = match outcome {
-                    Ok(outcome) => {
-                        if request.keep_traces {
-                            let written = serde_json::to_vec(&outcome.result)
+    for_each_on_threads(runs.len(), threads, |i| {
+        let (run, req) = (&runs[i], &requests[i]);
+        let started = now_ms();
+        let outcome =
+            executor.execute_sweep_run(run, req, request.keep_traces, &mut |_| {}, &never);
+        let row = match outcome {
+            Ok(outcome) => {
+                if request.keep_traces {
+                    let written = serde_json::to_vec(&outcome.result)
+                        .map_err(|e| e.to_string())
+                        .and_then(|t| {
+                            std::fs::write(results.join(format!("{}.json", row_id(i))), t)
                                 .map_err(|e| e.to_string())
-                                .and_then(|t| {
-                                    std::fs::write(results.join(format!("{}.json", row_id(i))), t)
-                                        .map_err(|e| e.to_string())
-                                });
-                            if let Err(e) = written {
-                                failure
-                                    .lock()
-                                    .unwrap_or_else(|p| p.into_inner())
-                                    .get_or_insert(e);
-                            }
-                        }
-                        row(i, req, run, created, started, Ok(&outcome.result.summary))
+                        });
+                    if let Err(e) = written {
+                        failure
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
                     }
-                    Err(e) => row(i, req, run, created, started, Err(e)),
-                };
-                *rows[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(row);
-                progress.tick();
-            });
-        }
+                }
+                row(i, req, run, created, started, Ok(&outcome.result.summary))
+            }
+            Err(e) => row(i, req, run, created, started, Err(e)),
+        };
+        *rows[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(row);
+        progress.tick();
     });
     let wall = progress.finish();
     if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {

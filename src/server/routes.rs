@@ -10,7 +10,7 @@ use super::figures::{
     FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
 };
 use super::manager::{Cancel, FinalEvent, ManagerStats, Submission};
-use super::store::{NewRun, RunRow, RunStatus, TRACE_CHUNK_BYTES};
+use super::store::{NewRun, RunRow, RunStatus, SweepRecord, TRACE_CHUNK_BYTES};
 use super::AppState;
 use crate::record::TraceStep;
 use crate::road::RoadLayout;
@@ -763,14 +763,19 @@ async fn get_sweep(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<SweepView>, ApiError> {
+    let (sweep, runs) = load_sweep(&state, id).await?;
+    Ok(Json(SweepView::build(sweep, runs)))
+}
+
+/// A stored sweep and its runs, or 404.
+async fn load_sweep(state: &AppState, id: String) -> Result<(SweepRecord, Vec<RunRow>), ApiError> {
     let lookup = id.clone();
     let found = state
         .store()
         .call(move |s| s.get_sweep(&lookup))
         .await
         .map_err(|e| ApiError::internal("reading a sweep", e))?;
-    let (sweep, runs) = found.ok_or_else(|| ApiError::not_found(format!("no sweep `{id}`")))?;
-    Ok(Json(SweepView::build(sweep, runs)))
+    found.ok_or_else(|| ApiError::not_found(format!("no sweep `{id}`")))
 }
 
 /// `DELETE /api/sweeps/{id}`: what became of the sweep's runs.
@@ -798,13 +803,7 @@ async fn cancel_sweep(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<SweepCancelView>, ApiError> {
-    let lookup = id.clone();
-    let found = state
-        .store()
-        .call(move |s| s.get_sweep(&lookup))
-        .await
-        .map_err(|e| ApiError::internal("reading a sweep", e))?;
-    let (_, runs) = found.ok_or_else(|| ApiError::not_found(format!("no sweep `{id}`")))?;
+    let (_, runs) = load_sweep(&state, id.clone()).await?;
     let mut view = SweepCancelView {
         id,
         cancelled: 0,
