@@ -52,6 +52,9 @@ EXIT_USAGE = 2
 EXIT_NO_RAY = 3
 EXIT_NO_CLUSTER = 4
 
+# Tries of a Ray Client (ray://) connection before the driver gives up.
+CLIENT_CONNECT_ATTEMPTS = 3
+
 
 def say(message):
     print(f"lcsim-ray: {message}", file=sys.stderr, flush=True)
@@ -335,16 +338,27 @@ def main():
         shutil.copy2(spec["lcsim"], os.path.join(shipped, "lcsim"))
         runtime_env["working_dir"] = shipped
         spec["lcsim"] = "lcsim"
+    # Through Ray Client (ray://) the head starts a server process per connection, and
+    # that start can fail once and succeed on the next try ("Starting Ray client server
+    # failed", seen in CI), so a ray:// connection is tried a few times; any other
+    # address fails at once (the TCP check above has already found it listening).
+    attempts = CLIENT_CONNECT_ATTEMPTS if args.address.startswith("ray://") else 1
     try:
-        ray.init(
-            address=args.address,
-            logging_level="ERROR",
-            log_to_driver=False,
-            runtime_env=runtime_env,
-        )
-    except Exception as e:  # Ray raises several types for an unusable address
-        say(f"cannot connect to the Ray cluster at {args.address}: {e}")
-        return EXIT_NO_CLUSTER
+        for attempt in range(1, attempts + 1):
+            try:
+                ray.init(
+                    address=args.address,
+                    logging_level="ERROR",
+                    log_to_driver=False,
+                    runtime_env=runtime_env,
+                )
+                break
+            except Exception as e:  # Ray raises several types for an unusable address
+                if attempt == attempts:
+                    say(f"cannot connect to the Ray cluster at {args.address}: {e}")
+                    return EXIT_NO_CLUSTER
+                say(f"connecting to {args.address} failed (try {attempt} of {attempts}): {e}")
+                time.sleep(2.0 * attempt)
     finally:
         if shipped:
             shutil.rmtree(shipped, ignore_errors=True)

@@ -109,6 +109,8 @@ echo $? > "$DIR/ray-client.code"
 "$LCSIM" sweep "$DIR/cli-sweep.json" --engine ray --address ray://127.0.0.1:10001 --workers 1 \
     --runs-per-task 4 --out "$DIR/cli-ray" > "$DIR/cli-ray.out" 2> "$DIR/cli-ray.err"
 echo $? > "$DIR/cli-ray.code"
+# Ray Client's own logs, for the assertion's message if a ray:// connection failed.
+tail -n 40 "$DIR"/ray-head/session_latest/logs/ray_client_server*.err > "$DIR/ray-client.logs" 2>&1
 
 # The sweep, gated on the local engine's baseline.
 LCSIM_RAY_LOG="$DIR/tasks.log" "$LCSIM" regress --seeds $SEEDS --duration $DURATION \
@@ -625,8 +627,9 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     assert_eq!(
         read(&dir.join("ray-client.code")).trim(),
         "0",
-        "{}",
-        read(&dir.join("ray-client.err"))
+        "{}\nRay Client's logs:\n{}",
+        read(&dir.join("ray-client.err")),
+        read(&dir.join("ray-client.logs"))
     );
     let client_seeds = runs_by_seed(&dir.join("ray-client"));
     assert_eq!(client_seeds.len(), 20);
@@ -638,8 +641,9 @@ fn a_sweep_on_two_ray_nodes_matches_the_local_engine_and_survives_a_lost_node() 
     assert_eq!(
         read(&dir.join("cli-ray.code")).trim(),
         "0",
-        "{}",
-        read(&dir.join("cli-ray.err"))
+        "{}\nRay Client's logs:\n{}",
+        read(&dir.join("cli-ray.err")),
+        read(&dir.join("ray-client.logs"))
     );
     let cli_local = cli_rows(&dir.join("cli-local"));
     assert_eq!(cli_local.len(), 12);
