@@ -9,13 +9,13 @@
 //! calls it directly, and `lcsim batch` calls it on a cluster node (a Ray task, see
 //! `ray.rs`) and prints each finished run as one JSON line (a `record::SeedRun`).
 
-use super::common::CliError;
+use super::common::{read_input, CliError};
 use lcsim::record::SeedRun;
 use lcsim::run::{execute, ControllerChoice, JobLine, Run, RunJob, RunRequest, WorldKind};
 use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure};
 use lcsim::sumo::{Pool, PoolConfig};
 use serde::{Deserialize, Serialize};
-use std::io::{IsTerminal, Read, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -211,23 +211,11 @@ pub fn run(args: BatchArgs) -> Result<(), CliError> {
     if args.workers == 0 || args.workers > 64 {
         return Err(CliError::Usage("--workers must be in 1..=64".into()));
     }
-    let mut text = Vec::new();
-    let read = if args.jobs.as_os_str() == "-" {
-        std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
-    } else {
-        std::fs::read(&args.jobs).map(|t| text = t)
-    };
-    read.map_err(|e| CliError::Usage(format!("cannot read --jobs {}: {e}", args.jobs.display())))?;
+    let text = read_input(&args.jobs, "--jobs ")?;
     if args.runs {
         return run_run_jobs(&text, &args);
     }
-    let jobs: Vec<MatrixJob> = serde_json::from_slice(&text)
-        .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
-    if jobs.len() > MAX_BATCH_JOBS {
-        return Err(CliError::Usage(format!(
-            "at most {MAX_BATCH_JOBS} jobs per batch"
-        )));
-    }
+    let jobs: Vec<MatrixJob> = parse_jobs(&text, &args)?;
     let runs = jobs
         .iter()
         .map(MatrixJob::validate)
@@ -250,6 +238,21 @@ pub fn run(args: BatchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The batch's jobs (of either kind) from their JSON array, at most [`MAX_BATCH_JOBS`].
+fn parse_jobs<T: serde::de::DeserializeOwned>(
+    text: &[u8],
+    args: &BatchArgs,
+) -> Result<Vec<T>, CliError> {
+    let jobs: Vec<T> = serde_json::from_slice(text)
+        .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
+    if jobs.len() > MAX_BATCH_JOBS {
+        return Err(CliError::Usage(format!(
+            "at most {MAX_BATCH_JOBS} jobs per batch"
+        )));
+    }
+    Ok(jobs)
+}
+
 /// Print one JSON line on stdout at once; a closed stdout means the caller is gone (its
 /// task was cancelled): the remaining runs are of no use, so stop as soon as possible.
 fn print_line(stdout: &Mutex<std::io::Stdout>, line: &str) {
@@ -263,13 +266,7 @@ fn print_line(stdout: &Mutex<std::io::Stdout>, line: &str) {
 /// a sweep's run on a Ray node gives the row it would give on the server itself), on
 /// `--workers` threads over one worker pool.
 fn run_run_jobs(text: &[u8], args: &BatchArgs) -> Result<(), CliError> {
-    let jobs: Vec<RunJob> = serde_json::from_slice(text)
-        .map_err(|e| CliError::Usage(format!("--jobs {}: {e}", args.jobs.display())))?;
-    if jobs.len() > MAX_BATCH_JOBS {
-        return Err(CliError::Usage(format!(
-            "at most {MAX_BATCH_JOBS} jobs per batch"
-        )));
-    }
+    let jobs: Vec<RunJob> = parse_jobs(text, args)?;
     let runs = jobs
         .iter()
         .enumerate()

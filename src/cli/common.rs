@@ -21,6 +21,21 @@ impl ParamsOpt {
     }
 }
 
+/// The bytes of an input file, or of stdin for `-`; `what` names the input in the error
+/// (the user's mistake: a missing or unreadable file).
+#[cfg(feature = "sumo")]
+pub fn read_input(path: &std::path::Path, what: &str) -> Result<Vec<u8>, CliError> {
+    use std::io::Read;
+    let mut text = Vec::new();
+    let read = if path.as_os_str() == "-" {
+        std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
+    } else {
+        std::fs::read(path).map(|t| text = t)
+    };
+    read.map_err(|e| CliError::Usage(format!("cannot read {what}{}: {e}", path.display())))?;
+    Ok(text)
+}
+
 /// Why a command failed, and so which exit code it returns.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {

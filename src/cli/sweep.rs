@@ -10,13 +10,12 @@
 //! store for it, whichever engine ran it.
 
 use super::batch::{for_each_on_threads, worker_pool, MatrixProgress};
-use super::common::CliError;
+use super::common::{read_input, CliError};
 use super::report::EngineArgs;
 use lcsim::run::{Run, RunRequest};
 use lcsim::server::api::{SweepRequest, SweepView};
 use lcsim::server::store::{now_ms, RunRow, SweepRecord};
 use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure, RunStatus};
-use std::io::Read;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
@@ -37,13 +36,7 @@ pub struct SweepArgs {
 pub fn run(args: SweepArgs) -> Result<(), CliError> {
     let address = args.engine.checked_address()?;
     let workers = args.engine.workers;
-    let mut text = Vec::new();
-    let read = if args.request.as_os_str() == "-" {
-        std::io::stdin().lock().read_to_end(&mut text).map(|_| ())
-    } else {
-        std::fs::read(&args.request).map(|t| text = t)
-    };
-    read.map_err(|e| CliError::Usage(format!("cannot read {}: {e}", args.request.display())))?;
+    let text = read_input(&args.request, "")?;
     let request: SweepRequest = serde_json::from_slice(&text)
         .map_err(|e| CliError::Usage(format!("{}: {e}", args.request.display())))?;
     let requests = request
