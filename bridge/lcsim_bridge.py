@@ -47,6 +47,10 @@ class _State:
         self.lane_width = {}  # lane id -> width (m)
         self.ego_gone = False
         self.step_length = _simulation.getDeltaT()
+        # The ego's own speed factor, read before an external ego's is raised (see start()).
+        self.speed_factor = None
+        self.speed_factor_raised = False
+        self.desired_by_lane = {}  # lane id -> the ego's desired speed there (m/s)
 
 
 _state = None
@@ -80,8 +84,10 @@ def start(config):
         bool(config["traffic_lane_changes"]),
     )
     libsumo.simulationStep()
-    snapshot = _snapshot()
     ego = _state.ego_id
+    if ego in _vehicle.getIDList():
+        _state.speed_factor = _vehicle.getSpeedFactor(ego)
+    snapshot = _snapshot()
     if ego not in _state.dims:
         present = sorted(_state.dims)
         close()
@@ -97,6 +103,7 @@ def start(config):
         # maximum (the route's desiredMaxSpeed, e.g. the Table II speed, times speedFactor).
         # The controller owns the ego's speed: leave only the vType's physical maximum.
         _vehicle.setSpeedFactor(ego, _EXTERNAL_SPEED_FACTOR)
+        _state.speed_factor_raised = True
     return snapshot
 
 
@@ -170,15 +177,34 @@ def _on_departed(vid):
 
 def _route_geometry(ego):
     """The lanes of every edge of the ego's route, in route order: a list of
-    (edge_id, [(lane_id, index, width, [(x, y), ...]), ...]) with SUMO's lane centre shapes
-    in network coordinates. lcsim builds its road frame from them (src/road.rs)."""
+    (edge_id, [(lane_id, index, width, [(x, y), ...], [next_index, ...], off_route), ...])
+    with SUMO's lane centre shapes in network coordinates and, per lane, the indices of the
+    lanes of the route's next edge that SUMO connects it to (empty on the last edge, and for
+    a lane that does not lead on along the route, such as an acceleration lane), and whether
+    it is connected onward only to edges off the route (a diverge's other branch). lcsim builds its road
+    frame from them (src/road.rs, src/sumo/sumo_world.rs)."""
+    route = list(_vehicle.getRoute(ego))
     edges = []
-    for edge in _vehicle.getRoute(ego):
+    for k, edge in enumerate(route):
+        following = route[k + 1] if k + 1 < len(route) else None
         lanes = []
         for index in range(libsumo.edge.getLaneNumber(edge)):
             lane = "%s_%d" % (edge, index)
             shape = [(float(x), float(y)) for x, y in libsumo.lane.getShape(lane)]
-            lanes.append((lane, index, float(libsumo.lane.getWidth(lane)), shape))
+            links = []
+            elsewhere = False
+            if following is not None:
+                for link in libsumo.lane.getLinks(lane):
+                    # a lane id is always "<edge id>_<index>", and edge ids may hold "_"
+                    to_edge, _, to_index = link[0].rpartition("_")
+                    if to_edge == following:
+                        links.append(int(to_index))
+                    else:
+                        elsewhere = True
+            off_route = elsewhere and not links
+            lanes.append(
+                (lane, index, float(libsumo.lane.getWidth(lane)), shape, sorted(links), off_route)
+            )
         edges.append((edge, lanes))
     return edges
 
@@ -189,6 +215,27 @@ def _lane_width(lane_id):
         width = libsumo.lane.getWidth(lane_id)
         _state.lane_width[lane_id] = width
     return width
+
+
+def _desired_speed(lane_id):
+    """The speed the ego's driver wants on lane `lane_id` (m/s), as SUMO computes it for the
+    vehicle: min(type maxSpeed, speedFactor * min(lane speed limit, desiredMaxSpeed))
+    (vehicle.getAllowedSpeed, checked against those attributes by tests/journeys.rs).
+
+    An external ego's speed factor is raised (start()), so SUMO's value is read with the
+    vehicle's own factor restored for the call, once per lane."""
+    st = _state
+    v = st.desired_by_lane.get(lane_id)
+    if v is None:
+        ego = st.ego_id
+        raised = st.speed_factor_raised
+        if raised:
+            _vehicle.setSpeedFactor(ego, st.speed_factor)
+        v = float(_vehicle.getAllowedSpeed(ego))
+        if raised:
+            _vehicle.setSpeedFactor(ego, _EXTERNAL_SPEED_FACTOR)
+        st.desired_by_lane[lane_id] = v
+    return v
 
 
 def _snapshot():
@@ -226,7 +273,7 @@ def _snapshot():
                     "the ego is not on any lane: it was placed off the road, with its front "
                     "bumper at (%.2f, %.2f)" % (x, y)
                 )
-            ego = (lane_id, _lane_width(lane_id), lateral)
+            ego = (lane_id, _lane_width(lane_id), lateral, _desired_speed(lane_id))
     if ego is None:
         st.ego_gone = True
     collisions = [

@@ -16,8 +16,16 @@ use crate::motion::{
     Obstacle, Road,
 };
 use crate::params::Params;
-use crate::road::RoadLayout;
+use crate::road::{LaneEndKind, RoadLayout, RouteLanes};
 use serde::{Deserialize, Serialize};
+
+/// How far beside a lane a vehicle's centre may be and still count as in it (m): the
+/// frame's polyline approximations put a vehicle on the road's edge a few centimetres out;
+/// a vehicle on a ramp that has not joined yet is metres out.
+const LANE_TOLERANCE_M: f64 = 0.5;
+
+/// The ego stops this far before the end of a lane it could not leave (m, front bumper).
+const LANE_END_MARGIN_M: f64 = 1.0;
 
 /// Which adjacent lanes the ego may change into on a road with several lanes (Remark 5.1:
 /// the decision evaluates both adjacent lanes where they exist).
@@ -46,27 +54,66 @@ pub enum LaneRule {
 }
 
 /// Which adjacent lanes exist where the ego is and go on for a lane change's length, and
-/// whether the ego's own lane ends ahead: what the road's layout tells the pilot.
+/// whether the ego's own lane ends ahead or leaves the route: what the road's layout tells
+/// the pilot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LaneAvailability {
-    /// The lane to the left exists and continues.
+    /// The lane to the left exists, continues, and does not strand the ego off its route.
     pub left: bool,
-    /// The lane to the right exists and continues.
+    /// The lane to the right exists, continues, and does not strand the ego off its route.
     pub right: bool,
-    /// Distance to the end of the ego's own lane (m), if within `decision.lane_end_lookahead`.
+    /// Distance to where the ego's own lane stops serving its route (m), when that is near
+    /// enough for the changes still needed: `decision.lane_end_lookahead` per change.
     pub own_lane_ends_in: Option<f64>,
+    /// What the route asks of the ego's lane.
+    #[serde(default)]
+    pub route: RouteLanes,
 }
 
 impl LaneAvailability {
     /// What `layout` offers an ego at `s` in `lane` driving at `speed`.
     pub fn at(layout: &RoadLayout, params: &Params, s: f64, lane: usize, speed: f64) -> Self {
         let length = speed.max(1.0) * params.decision.lane_check_time;
+        let lookahead = params.decision.lane_end_lookahead;
+        // A lane the route needs the ego out of soon: within the look-ahead per change.
+        let pressing = |r: &RouteLanes| {
+            r.changes > 0
+                && r.lane_end
+                    .is_some_and(|d| d <= lookahead * r.changes as f64)
+        };
+        let route = layout.route_lanes(s, lane);
+        // A discretionary change must not take the ego into a lane from which its route
+        // would become pressing while it is not pressing already.
+        let keeps_route = |l: usize| {
+            let r = layout.route_lanes(s, l);
+            !pressing(&r) || r.changes < route.changes.max(1) || route.toward == Some(l)
+        };
         LaneAvailability {
-            left: layout.lane_continues(s, lane + 1, length),
-            right: lane > 0 && layout.lane_continues(s, lane - 1, length),
-            own_lane_ends_in: layout.lane_ends_within(s, lane, params.decision.lane_end_lookahead),
+            left: layout.lane_continues(s, lane + 1, length) && keeps_route(lane + 1),
+            right: lane > 0 && layout.lane_continues(s, lane - 1, length) && keeps_route(lane - 1),
+            own_lane_ends_in: if pressing(&route) {
+                route.lane_end
+            } else {
+                // a lane that ends without the route needing a change (the route's own
+                // lanes all end there) still ends
+                layout
+                    .lane_ends_within(s, lane, lookahead)
+                    .filter(|_| route.changes > 0)
+            },
+            route,
         }
     }
+}
+
+/// The target-lane gap the ego lines up with before a change its route needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChosenGap {
+    /// The vehicle that will be behind the ego (None: nobody within perception range).
+    pub follower: Option<String>,
+    /// The vehicle that will be ahead of it.
+    pub leader: Option<String>,
+    /// The speed the ego aims at to line up with the gap's middle (m/s).
+    pub v_align: f64,
 }
 
 /// One adjacent lane the pilot considered.
@@ -91,6 +138,12 @@ pub struct LaneChoice {
     pub target: Option<usize>,
     /// Why that lane.
     pub reason: TargetReason,
+    /// For a change the road or the route needs: the distance left to make it (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline: Option<f64>,
+    /// For such a change: the gap the ego lines up with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap: Option<ChosenGap>,
 }
 
 /// What the pilot sees at one step.
@@ -106,6 +159,9 @@ pub struct Observation<'a> {
     pub lanes: LaneAvailability,
     /// Every other vehicle the world reports.
     pub others: &'a [Vehicle],
+    /// The speed the ego's driver wants here (m/s), if the world says (SUMO: the vehicle's
+    /// type, speed factor and the lane's limit); None: the ego's speed at its first step.
+    pub desired_speed: Option<f64>,
 }
 
 /// What the pilot decided and commanded at one step.
@@ -123,6 +179,8 @@ pub struct PilotStep {
     pub follower: Option<Neighbour>,
     /// The speed the controller was asked to track (m/s).
     pub v_target: f64,
+    /// The desired speed in force at this step (m/s).
+    pub desired_speed: f64,
     /// How the target lane was chosen (`None` while a lane change is under way).
     pub lane_choice: Option<LaneChoice>,
 }
@@ -133,8 +191,9 @@ pub struct Pilot {
     decision: DecisionMaker,
     controller: Controller,
     params: Params,
-    /// The speed the ego cruises at when nothing constrains it: its initial speed.
-    desired_speed: Option<f64>,
+    /// The speed the ego cruises at when nothing constrains it and the world does not say:
+    /// its initial speed.
+    initial_speed: Option<f64>,
     u_prev: Input,
     obstacles: Vec<Obstacle>,
     ids: Vec<usize>,
@@ -159,7 +218,7 @@ impl Pilot {
             decision: DecisionMaker::new(params.clone(), fixed_rho),
             controller: Controller::new(kind, MotionConfig::from_params(&params)),
             params,
-            desired_speed: None,
+            initial_speed: None,
             u_prev: Input::default(),
             obstacles: Vec::new(),
             ids: Vec::new(),
@@ -179,7 +238,8 @@ impl Pilot {
         let road = obs.road;
         let ego = obs.ego;
         let (ego_length, _) = self.ego_size();
-        let desired = *self.desired_speed.get_or_insert(ego.vx.max(0.0));
+        let initial = *self.initial_speed.get_or_insert(ego.vx.max(0.0));
+        let desired = obs.desired_speed.map_or(initial, |v| v.max(0.0));
         let lane = road.lane_of(ego.y);
 
         // The vehicles within perception range become the controller's obstacles.
@@ -205,7 +265,9 @@ impl Pilot {
             self.obstacles
                 .iter()
                 .enumerate()
-                .filter(|(_, o)| road.lane_of(o.y) == lane && (o.x > ego.x) == ahead)
+                .filter(|(_, o)| {
+                    road.lane_at(o.y, LANE_TOLERANCE_M) == Some(lane) && (o.x > ego.x) == ahead
+                })
                 .map(|(k, o)| (k, (o.x - ego.x).abs() - 0.5 * (o.length + ego_length)))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
         };
@@ -287,6 +349,20 @@ impl Pilot {
                     }
                     _ => desired,
                 };
+                // A change the road or route needs and that has not started: line up with
+                // a gap (faster or slower, never past the car ahead's limit above), and
+                // never drive past the end of the lane.
+                let v = match lane_choice.as_ref().and_then(|c| c.gap.as_ref()) {
+                    Some(gap) => v.min(gap.v_align),
+                    None => v,
+                };
+                let v = match obs.lanes.own_lane_ends_in {
+                    Some(end) => {
+                        let room = (end - 0.5 * ego_length - LANE_END_MARGIN_M).max(0.0);
+                        v.min((2.0 * self.params.decision.lane_end_decel * room).sqrt())
+                    }
+                    None => v,
+                };
                 (
                     Manoeuvre::LaneKeep {
                         lane,
@@ -321,6 +397,7 @@ impl Pilot {
             decision,
             control,
             v_target,
+            desired_speed: desired,
             lane_choice,
         })
     }
@@ -377,31 +454,115 @@ impl Pilot {
         let not_passing =
             preceding.is_none_or(|(gap, speed)| speed >= desired.max(v) - 0.5 || gap >= headway);
 
-        let (target, reason, allowed): (Option<usize>, TargetReason, Vec<usize>) =
-            if obs.lanes.own_lane_ends_in.is_some() {
-                let both = [left, right];
-                (
-                    best_of(&both, &options),
-                    TargetReason::LaneEnds,
-                    both.into_iter().flatten().collect(),
-                )
-            } else if let Some(p) = preferred.filter(|&p| free(p) && not_passing) {
-                (Some(p), TargetReason::ReturnToPreferredLane, vec![p])
-            } else {
-                (
-                    best_of(&overtake_side, &options),
-                    TargetReason::Overtake,
-                    overtake_side.into_iter().flatten().collect(),
-                )
+        let route = obs.lanes.route;
+        let needed = obs.lanes.own_lane_ends_in.is_some();
+        let (target, reason, allowed): (Option<usize>, TargetReason, Vec<usize>) = if needed {
+            let reason = match route.kind {
+                Some(LaneEndKind::AccelerationLane) => TargetReason::AccelerationLane,
+                Some(LaneEndKind::Route) => TargetReason::Route,
+                _ => TargetReason::LaneEnds,
             };
+            // The side the route needs; without one (a plain lane drop the route does
+            // not care about) the better of the two.
+            let toward = route
+                .toward
+                .filter(|&l| Some(l) == left || Some(l) == right)
+                .or_else(|| {
+                    route
+                        .toward
+                        .is_none()
+                        .then(|| best_of(&[left, right], &options))
+                        .flatten()
+                });
+            (toward, reason, toward.into_iter().collect())
+        } else if let Some(p) = preferred.filter(|&p| free(p) && not_passing) {
+            (Some(p), TargetReason::ReturnToPreferredLane, vec![p])
+        } else {
+            (
+                best_of(&overtake_side, &options),
+                TargetReason::Overtake,
+                overtake_side.into_iter().flatten().collect(),
+            )
+        };
         for o in &mut options {
             o.allowed = allowed.contains(&o.lane);
         }
+        let gap = match target {
+            Some(t) if needed => Some(self.line_up(obs, t, desired)),
+            _ => None,
+        };
         LaneChoice {
             rule: self.lane_rule,
             options,
             target,
             reason,
+            deadline: needed.then_some(obs.lanes.own_lane_ends_in).flatten(),
+            gap,
         }
+    }
+
+    /// The gap of lane `target` the ego lines up with, and the speed that brings it there:
+    /// of the gaps between the lane's vehicles within perception range (and the open ends)
+    /// that leave `decision.gap_align_headway` each side of the ego, the one whose middle
+    /// is nearest; the ego aims at the gap's speed plus `decision.gap_align_gain` per metre
+    /// it is behind the middle (less when it is ahead), as LC2013 speeds up or slows down
+    /// to reach a gap.
+    fn line_up(&self, obs: &Observation<'_>, target: usize, desired: f64) -> ChosenGap {
+        let ego = obs.ego;
+        let (ego_length, _) = self.ego_size();
+        let dp = &self.params.decision;
+        let v = ego.vx.max(0.0);
+        let mut lane: Vec<&Vehicle> = obs
+            .others
+            .iter()
+            .filter(|o| {
+                (o.x - ego.x).abs() <= dp.perception_range
+                    && obs.road.lane_at(o.y, LANE_TOLERANCE_M) == Some(target)
+            })
+            .collect();
+        lane.sort_by(|a, b| a.x.total_cmp(&b.x));
+        let margin = 2.0 + dp.gap_align_headway * v;
+        let need = ego_length + 2.0 * margin;
+        // (follower, leader) pairs in order along the lane, the open ends included.
+        let mut best: Option<(f64, ChosenGap)> = None;
+        for k in 0..=lane.len() {
+            let follower = k.checked_sub(1).map(|i| lane[i]);
+            let leader = lane.get(k).copied();
+            let rear = follower.map_or(f64::NEG_INFINITY, |f| f.x + 0.5 * f.length);
+            let front = leader.map_or(f64::INFINITY, |l| l.x - 0.5 * l.length);
+            if front - rear < need {
+                continue;
+            }
+            // Where the ego's centre would sit: the middle, or one margin off the open end.
+            let middle = match (follower, leader) {
+                (Some(_), Some(_)) => 0.5 * (rear + front),
+                (Some(_), None) => (rear + margin + 0.5 * ego_length).max(ego.x),
+                (None, Some(_)) => (front - margin - 0.5 * ego_length).min(ego.x),
+                (None, None) => ego.x,
+            };
+            let v_gap = match (follower, leader) {
+                (Some(f), Some(l)) => 0.5 * (f.speed + l.speed),
+                (Some(f), None) => f.speed.max(v),
+                (None, Some(l)) => l.speed.min(v),
+                (None, None) => v,
+            };
+            let distance = middle - ego.x;
+            let v_align = (v_gap + dp.gap_align_gain * distance).clamp(0.0, desired.max(0.0));
+            if best.as_ref().is_none_or(|(d, _)| distance.abs() < *d) {
+                best = Some((
+                    distance.abs(),
+                    ChosenGap {
+                        follower: follower.map(|f| f.id.clone()),
+                        leader: leader.map(|l| l.id.clone()),
+                        v_align,
+                    },
+                ));
+            }
+        }
+        best.map(|(_, g)| g).unwrap_or(ChosenGap {
+            follower: None,
+            leader: None,
+            v_align: v.min(desired),
+        })
     }
 }

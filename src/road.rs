@@ -4,12 +4,25 @@
 //! The decision and motion cores work on a straight road ([`Road`]: lanes are bands of `y`,
 //! the road runs along `+x`). On a SUMO network that straight road is the route *unrolled*:
 //! `x` is `s`, the distance along a reference line, and `y` is `d`, the signed offset from it
-//! (positive to the left). The reference line is the **left border of the leftmost lane** of
-//! each edge of the route, joined across junctions. That line is where netconvert draws an
-//! edge with its default `spreadType="right"`, and it stays continuous where a motorway
-//! loses or gains a lane on the right (lane drops, on-ramps), so `d` does not jump there.
-//! Lane `i` of an edge with `n` lanes of width `w` is the band `d` in
-//! `[-(n - i) w, -(n - i - 1) w]`.
+//! (positive to the left).
+//!
+//! **Bands.** The reference line runs along one lane border of each edge of the route, joined
+//! across junctions, and the lanes are numbered by *band*: band `k` is `d` in
+//! `[k w, (k + 1) w]` for the edge's lane width `w`, and lane `i` of an edge is band
+//! `first_band + i` ([`LaneSection::first_band`]). Which border carries the line on each
+//! edge follows SUMO's connections between the route's consecutive edges (see
+//! `sumo::sumo_world::road_layout`): a lane and the lane it connects to are the same band, so
+//! `d` does not jump where lanes are added, dropped or split on either side (an on-ramp's
+//! lane becomes the acceleration lane, the main line's lanes keep their bands past it, a
+//! diverge keeps the bands of the lanes the route follows). On a plain motorway the line is
+//! the left border of the leftmost lane, where netconvert draws an edge with its default
+//! `spreadType="right"`: lane `i` of `n` is then band `i - n`.
+//!
+//! A lane *leads on* when SUMO connects it to the route's next edge; a lane that does not
+//! (an acceleration lane, a lane that turns off the route) ends with its edge. Together with
+//! the bands this says, for each lane, how far it can be driven along the route and how many
+//! lane changes the route still needs ([`RoadLayout::route_lanes`]), the strategic input that
+//! SUMO's LC2013 takes from `getBestLanes`.
 //!
 //! The frame is exact and invertible: each vertex of the reference polyline carries a miter
 //! normal (the bisector, scaled so that the offset lines stay parallel to their segments), and
@@ -61,6 +74,12 @@ impl Road {
     pub fn lane_band(&self, lane: usize) -> [f64; 2] {
         let lo = self.y_min + lane as f64 * self.lane_width;
         [lo, lo + self.lane_width]
+    }
+
+    /// The lane containing y, or None when y is more than `tolerance` (m) beside the road:
+    /// a vehicle on another road (a ramp before it joins) is in none of this road's lanes.
+    pub fn lane_at(&self, y: f64, tolerance: f64) -> Option<usize> {
+        (y >= self.y_min - tolerance && y <= self.y_max + tolerance).then(|| self.lane_of(y))
     }
 
     /// The lane containing y (clamped to the road).
@@ -438,6 +457,82 @@ pub struct LaneSection {
     pub lane_count: usize,
     /// Their width (m).
     pub lane_width: f64,
+    /// The band of lane 0 (module doc). None: `-lane_count`, the reference line on the
+    /// section's left edge (as every layout recorded before bands were).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_band: Option<i32>,
+    /// Per lane, whether it leads on into the next section along the route (SUMO connects
+    /// it to the route's next edge). Empty: every lane does.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub leads_on: Vec<bool>,
+    /// Per lane, whether it goes on past the section but off the route (SUMO connects it
+    /// only to edges the route does not take). Empty: none does.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub off_route: Vec<bool>,
+}
+
+impl LaneSection {
+    /// A section whose reference line is its left edge and whose lanes all lead on.
+    pub fn plain(edge: &str, s_start: f64, lane_count: usize, lane_width: f64) -> Self {
+        LaneSection {
+            edge: edge.into(),
+            s_start,
+            lane_count,
+            lane_width,
+            first_band: None,
+            leads_on: Vec::new(),
+            off_route: Vec::new(),
+        }
+    }
+
+    /// The band of lane 0.
+    pub fn first_band(&self) -> i32 {
+        self.first_band.unwrap_or(-(self.lane_count as i32))
+    }
+
+    /// The band of `lane`.
+    pub fn band_of(&self, lane: usize) -> i32 {
+        self.first_band() + lane as i32
+    }
+
+    /// The lane that is `band` here, if the section has it.
+    pub fn lane_of_band(&self, band: i32) -> Option<usize> {
+        let k = band - self.first_band();
+        (k >= 0 && (k as usize) < self.lane_count).then_some(k as usize)
+    }
+
+    /// Whether `lane` leads on into the next section.
+    pub fn leads_on(&self, lane: usize) -> bool {
+        self.leads_on.get(lane).copied().unwrap_or(true)
+    }
+}
+
+/// Why the route needs the ego out of its lane (see [`RoadLayout::route_lanes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LaneEndKind {
+    /// The lane stops (a lane drop).
+    LaneEnds,
+    /// The lane stops where lanes of another road joined it: an acceleration lane.
+    AccelerationLane,
+    /// The lane goes on, but not along the route (the route turns off, or stays on the
+    /// main line where this lane leaves it).
+    Route,
+}
+
+/// What the route asks of the ego in one lane at one point (LC2013's `getBestLanes`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RouteLanes {
+    /// Lane changes still needed to stay on the route (0: the lane serves the route).
+    pub changes: usize,
+    /// The adjacent lane, here, that needs one change less, if there is one now (None
+    /// while the lane the route needs has not begun yet).
+    pub toward: Option<usize>,
+    /// Distance to where the ego's lane stops serving the route (m): the deadline of the
+    /// changes. None: it reaches the route's end.
+    pub lane_end: Option<f64>,
+    /// Why the lane stops serving the route there.
+    pub kind: Option<LaneEndKind>,
 }
 
 /// The road along the ego's route: the reference line and the lane layout along it.
@@ -452,6 +547,10 @@ pub struct RoadLayout {
     /// Every lane's centre line along the route, network coordinates (for drawing).
     #[serde(default)]
     pub lanes: Vec<LaneShape>,
+    /// Where the ego's route ends (m of s): a run ends when the ego arrives there. None:
+    /// the road has no end (a built-in straight road).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route_end: Option<f64>,
 }
 
 /// One lane's centre line in network coordinates (for drawing the road).
@@ -488,17 +587,13 @@ impl RoadLayout {
     /// along +x. The lanes' shapes (for drawing) span x in [`x_from`, `x_to`]; the frame
     /// itself extends exactly beyond both ends (a straight line).
     pub fn straight(lane_width: f64, lane_count: usize, x_from: f64, x_to: f64) -> Self {
-        let sections = vec![LaneSection {
-            edge: "road".into(),
-            s_start: 0.0,
-            lane_count,
-            lane_width,
-        }];
+        let sections = vec![LaneSection::plain("road", 0.0, lane_count, lane_width)];
         let mut layout = RoadLayout {
             reference: ReferenceLine::straight([0.0, 0.0], 0.0, x_to.max(1.0)),
             sections,
             curvature_half_window: CURVATURE_HALF_WINDOW_M,
             lanes: Vec::new(),
+            route_end: None,
         };
         let road = layout.road_at(0.0);
         layout.lanes = (0..lane_count)
@@ -526,37 +621,132 @@ impl RoadLayout {
         }
     }
 
-    /// Whether the lane that is lane `lane` at `s` (a band of `d`, counted from the left
-    /// border) exists all the way over [s, s + length].
+    /// Index of the section at `s`.
+    fn section_index(&self, s: f64) -> usize {
+        self.sections
+            .partition_point(|sec| sec.s_start <= s)
+            .saturating_sub(1)
+    }
+
+    /// Where section `k` ends (m; infinite for the last).
+    fn section_end(&self, k: usize) -> f64 {
+        self.sections
+            .get(k + 1)
+            .map_or(f64::INFINITY, |n| n.s_start)
+    }
+
+    /// Whether band `band`, in section `k`, carries on into section `k + 1`.
+    fn band_leads_on(&self, k: usize, band: i32) -> bool {
+        let (Some(sec), Some(next)) = (self.sections.get(k), self.sections.get(k + 1)) else {
+            return false;
+        };
+        sec.lane_of_band(band).is_some_and(|l| sec.leads_on(l)) && next.lane_of_band(band).is_some()
+    }
+
+    /// Where the band of `lane` at `s` stops along the route: the section it stops in, or
+    /// None when it reaches the route's end.
+    fn band_end(&self, s: f64, lane: usize) -> Option<usize> {
+        let k0 = self.section_index(s);
+        let band = self.sections[k0].band_of(lane);
+        (k0..self.sections.len() - 1).find(|&k| !self.band_leads_on(k, band))
+    }
+
+    /// Whether the lane that is lane `lane` at `s` exists, along the route, all the way
+    /// over [s, s + length].
     pub fn lane_continues(&self, s: f64, lane: usize, length: f64) -> bool {
         let here = self.section_at(s);
         if lane >= here.lane_count {
             return false;
         }
-        let from_left = here.lane_count - lane;
-        let end = s + length;
-        self.sections
-            .iter()
-            .enumerate()
-            .filter(|(k, sec)| {
-                let next = self
-                    .sections
-                    .get(k + 1)
-                    .map_or(f64::INFINITY, |n| n.s_start);
-                next > s && sec.s_start < end
-            })
-            .all(|(_, sec)| sec.lane_count >= from_left)
+        self.band_end(s, lane)
+            .is_none_or(|k| self.section_end(k) >= s + length)
+    }
+
+    /// Distance from `s` to where lane `lane` (as numbered at `s`) stops along the route.
+    pub fn lane_end(&self, s: f64, lane: usize) -> Option<f64> {
+        if lane >= self.section_at(s).lane_count {
+            return Some(0.0);
+        }
+        self.band_end(s, lane).map(|k| self.section_end(k) - s)
     }
 
     /// Distance from `s` to where lane `lane` (as numbered at `s`) ends, if within `horizon`.
     pub fn lane_ends_within(&self, s: f64, lane: usize, horizon: f64) -> Option<f64> {
-        let here = self.section_at(s);
-        let from_left = here.lane_count.checked_sub(lane)?;
-        self.sections
-            .iter()
-            .filter(|sec| sec.s_start > s && sec.s_start <= s + horizon)
-            .find(|sec| sec.lane_count < from_left)
-            .map(|sec| sec.s_start - s)
+        self.lane_end(s, lane).filter(|&d| d <= horizon)
+    }
+
+    /// What the route asks of an ego in `lane` at `s`: how many lane changes it still
+    /// needs, which adjacent lane brings it closer, and by when. Computed backwards from
+    /// the route's end (every lane of the last section serves it): a band's cost in a
+    /// section is the fewest changes, made in that section, to a band that carries on,
+    /// plus that band's cost in the next section.
+    pub fn route_lanes(&self, s: f64, lane: usize) -> RouteLanes {
+        let k0 = self.section_index(s);
+        let here = &self.sections[k0];
+        const UNREACHABLE: usize = usize::MAX / 4;
+        // cost[b - first_band] of each band of the section, from the last section back.
+        let last = self.sections.len() - 1;
+        let mut cost: Vec<usize> = vec![0; self.sections[last].lane_count];
+        for k in (k0..last).rev() {
+            let (sec, next) = (&self.sections[k], &self.sections[k + 1]);
+            let next_cost = |b: i32| next.lane_of_band(b).map_or(UNREACHABLE, |l| cost[l]);
+            let carried: Vec<(i32, usize)> = (0..sec.lane_count)
+                .map(|l| sec.band_of(l))
+                .filter(|&b| self.band_leads_on(k, b))
+                .map(|b| (b, next_cost(b)))
+                .collect();
+            cost = (0..sec.lane_count)
+                .map(|l| {
+                    let b = sec.band_of(l);
+                    carried
+                        .iter()
+                        .map(|&(h, c)| c.saturating_add(b.abs_diff(h) as usize))
+                        .min()
+                        .unwrap_or(UNREACHABLE)
+                        .min(UNREACHABLE)
+                })
+                .collect();
+        }
+        let Some(&own) = cost.get(lane) else {
+            return RouteLanes {
+                changes: 0,
+                toward: None,
+                lane_end: Some(0.0),
+                kind: Some(LaneEndKind::LaneEnds),
+            };
+        };
+        let toward = [lane.checked_sub(1), Some(lane + 1)]
+            .into_iter()
+            .flatten()
+            .filter(|&l| cost.get(l).is_some_and(|&c| c < own))
+            .min_by_key(|&l| cost[l]);
+        let end = self.band_end(s, lane);
+        let kind = end.map(|k| {
+            let band = here.band_of(lane);
+            let sec = &self.sections[k];
+            let turns_off = sec
+                .lane_of_band(band)
+                .is_some_and(|l| sec.off_route.get(l).copied().unwrap_or(false));
+            if turns_off || self.sections[k + 1].lane_of_band(band).is_some() {
+                LaneEndKind::Route
+            } else {
+                // The lanes the ego has to move into began where lanes of another road
+                // joined its own: an acceleration lane. Otherwise a lane drop.
+                let side = toward.map_or(band + 1, |t| here.band_of(t));
+                let joined = k > 0 && self.sections[k - 1].lane_of_band(side).is_none();
+                if joined {
+                    LaneEndKind::AccelerationLane
+                } else {
+                    LaneEndKind::LaneEnds
+                }
+            }
+        });
+        RouteLanes {
+            changes: if own >= UNREACHABLE { 0 } else { own },
+            toward,
+            lane_end: end.map(|k| self.section_end(k) - s),
+            kind,
+        }
     }
 
     /// The road-frame pose of a network pose (x, y, yaw).
@@ -566,6 +756,34 @@ impl RoadLayout {
             s: p.s,
             d: p.d,
             psi: crate::geometry::wrap_angle(psi - p.heading),
+        }
+    }
+
+    /// The road-frame pose of a network pose (x, y, yaw) as an ego at `s_ego` sees it: as
+    /// [`Self::to_road`], except that a point whose projection falls before the start of
+    /// the ego's section is measured along that section's start direction, extended
+    /// straight back. Behind an on-ramp's junction the reference line follows the ramp,
+    /// which meets the main line at an angle; the main line's vehicles there are the ego's
+    /// followers in its target lane, and seen along the main line's direction they are in
+    /// their lanes rather than metres beside them.
+    pub fn to_road_seen_from(&self, x: f64, y: f64, psi: f64, s_ego: f64) -> RoadPose {
+        let pose = self.to_road(x, y, psi);
+        let k = self.section_index(s_ego);
+        let s0 = self.sections[k].s_start;
+        if k == 0 || pose.s >= s0 {
+            return pose;
+        }
+        let (q, h) = self.reference.to_network(s0, 0.0);
+        let (dx, dy) = (x - q[0], y - q[1]);
+        let (c, sn) = (h.cos(), h.sin());
+        let along = dx * c + dy * sn;
+        if along >= 0.0 {
+            return pose;
+        }
+        RoadPose {
+            s: s0 + along,
+            d: -dx * sn + dy * c,
+            psi: crate::geometry::wrap_angle(psi - h),
         }
     }
 
@@ -583,9 +801,10 @@ impl RoadLayout {
     /// [`Self::road_at`] without the curvature (cheaper, for lane look-ups).
     fn lanes_at(&self, s: f64) -> Road {
         let sec = self.section_at(s);
+        let right = sec.lane_width * sec.first_band() as f64;
         Road {
-            y_min: -sec.lane_width * sec.lane_count as f64,
-            y_max: 0.0,
+            y_min: right,
+            y_max: right + sec.lane_width * sec.lane_count as f64,
             lane_width: sec.lane_width,
             lane_count: sec.lane_count,
             curvature: 0.0,
@@ -651,12 +870,7 @@ mod tests {
     #[test]
     fn lane_layout_counts_from_the_left_border() {
         let mut road = RoadLayout::straight(3.5, 3, 0.0, 1000.0);
-        road.sections.push(LaneSection {
-            edge: "two".into(),
-            s_start: 400.0,
-            lane_count: 2,
-            lane_width: 3.5,
-        });
+        road.sections.push(LaneSection::plain("two", 400.0, 2, 3.5));
         // lane 0 of three at s = 100 is the one that ends at 400
         let d0 = road.road_at(100.0).lane_centre(0);
         assert_eq!(road.lane_of(100.0, d0), 0);

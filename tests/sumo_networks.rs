@@ -20,7 +20,7 @@ fn committed_networks_are_up_to_date_with_their_sources() {
     let dir = manifest_dir().join("sumo_networks");
     let netconvert = manifest_dir().join(".venv/bin/netconvert");
     let out = tempfile::tempdir().unwrap();
-    for name in ["two_lane", "three_lane"] {
+    for name in ["two_lane", "three_lane", "osm_motorway"] {
         let fresh = out.path().join(format!("{name}.net.xml"));
         let status = Command::new(&netconvert)
             .arg("-c")

@@ -508,7 +508,9 @@ async function openRun(id) {
   $("run-id").textContent = id;
   // Which run the figures show, once they are drawn (until then, the previous run's).
   $("run").dataset.loaded = "";
-  if (view.status !== "succeeded") {
+  // A run that failed at a step keeps its trace up to the failure (and a summary of it).
+  const failedWithRecord = view.status === "failed" && view.summary;
+  if (view.status !== "succeeded" && !failedWithRecord) {
     state.run = null;
     for (const s of document.querySelectorAll("#run svg")) clear(s);
     $("run-summary").textContent = `${view.status}: ${view.error || "no trace"}`;
@@ -529,8 +531,10 @@ async function openRun(id) {
   state.run = { view, series, frames: new Map(), steps: n, dt, t0: t[0], maxLane, pending: null };
   const s = view.summary || {};
   $("run-summary").textContent =
+    (failedWithRecord ? `failed: ${view.error} — the trace up to the failure: ` : "") +
     `${runLabel(view)} — ${n} steps; rho_e ${fmt(s.rho_e, 4)} (${s.level || "-"}), ${s.decision || "-"}; ` +
     `intention ${fmt(s.t_intention)} s at x = ${fmt(s.x_intention, 1)} m; lane change done ${fmt(s.t_lane_change_done)} s; ` +
+    (s.t_arrived !== null && s.t_arrived !== undefined ? `arrived at the route's end ${fmt(s.t_arrived)} s; ` : "") +
     `min gap ${fmt(s.min_gap_m)} m; collisions ${s.collisions}`;
   const slider = $("slider");
   slider.max = Math.max(0, n - 1);
@@ -887,7 +891,7 @@ async function compare(ev) {
 // Sweeps
 
 const SWEEP_METRICS = ["rho_e", "t_intention", "x_intention", "t_decision", "t_lane_departure",
-  "t_lane_change_done", "collisions", "min_gap_m", "min_ttc_s", "max_abs_yaw_rate",
+  "t_lane_change_done", "t_arrived", "collisions", "min_gap_m", "min_ttc_s", "max_abs_yaw_rate",
   "max_abs_yaw_accel", "max_abs_lat_accel", "controller_fallbacks"];
 const SWEEP_COLUMNS = ["id", "status", "scenario", "controller", "aggressiveness", "seed", "decision"]
   .concat(SWEEP_METRICS);

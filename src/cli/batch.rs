@@ -11,7 +11,9 @@
 
 use super::common::{read_input, CliError};
 use lcsim::record::SeedRun;
-use lcsim::run::{execute, ControllerChoice, JobLine, Run, RunJob, RunRequest, WorldKind};
+use lcsim::run::{
+    execute, ControllerChoice, JobLine, Run, RunError, RunJob, RunRequest, WorldKind,
+};
 use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure};
 use lcsim::sumo::{Pool, PoolConfig};
 use serde::{Deserialize, Serialize};
@@ -86,7 +88,13 @@ pub fn run_jobs(
         let t0 = Instant::now();
         let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
         if keep_runs {
-            if let Ok(o) = &outcome {
+            // A run that failed at a step keeps its record too.
+            let kept = match &outcome {
+                Ok(o) => Some(o),
+                Err(RunError::Failed(o)) => Some(&**o),
+                Err(_) => None,
+            };
+            if let Some(o) = kept {
                 if let Ok(text) = serde_json::to_vec(&o.result) {
                     let _ = std::fs::write(dir.join("result.json"), text);
                 }

@@ -47,6 +47,9 @@ pub enum CliError {
     /// lcsim's own fault (exit code 1).
     #[error("internal error: {0}")]
     Internal(String),
+    /// A run started and failed at a step; its record was kept (exit code 3).
+    #[error("the run failed {0}")]
+    RunFailed(String),
 }
 
 /// The exit code of a failed command.
@@ -54,6 +57,7 @@ pub fn exit_code(err: &CliError) -> ExitCode {
     match err {
         CliError::Usage(_) | CliError::Params(_) => ExitCode::from(2),
         CliError::Internal(_) => ExitCode::from(1),
+        CliError::RunFailed(_) => ExitCode::from(3),
     }
 }
 

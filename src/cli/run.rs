@@ -99,15 +99,37 @@ pub(super) fn execute_run(
     if show {
         eprintln!();
     }
-    let outcome = outcome.map_err(run_error)?;
-    if let Some(dir) = out {
+    let write = |outcome: &RunOutcome| -> Result<(), CliError> {
+        let Some(dir) = out else { return Ok(()) };
         let path = dir.join("result.json");
         let text =
             serde_json::to_vec(&outcome.result).map_err(|e| CliError::Internal(e.to_string()))?;
         std::fs::write(&path, text)
-            .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))?;
+            .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
+    };
+    match outcome {
+        Ok(outcome) => {
+            write(&outcome)?;
+            Ok(outcome)
+        }
+        // A run that failed at a step keeps its record: the trace up to the failure.
+        Err(RunError::Failed(failed)) => {
+            write(&failed)?;
+            let failure = failed
+                .result
+                .failure
+                .as_ref()
+                .map_or_else(|| "at a step".to_string(), |f| f.to_string());
+            Err(CliError::RunFailed(match out {
+                Some(dir) => format!(
+                    "{failure}; its trace up to the failure is in {}",
+                    dir.join("result.json").display()
+                ),
+                None => format!("{failure} (--out DIR keeps its trace)"),
+            }))
+        }
+        Err(e) => Err(run_error(e)),
     }
-    Ok(outcome)
 }
 
 /// The command-line flag of a request field (`duration_s` is `--duration`; a parameter
@@ -164,6 +186,9 @@ fn print_summary(run: &Run, s: &Summary) {
         opt(s.t_lane_departure, "s"),
         opt(s.t_lane_change_done, "s")
     );
+    if let Some(t) = s.t_arrived {
+        println!("  arrived   {t:.2} s (the end of the ego's route)");
+    }
     println!(
         "  safety    collisions {}, min gap {}, min TTC {}",
         s.collisions,

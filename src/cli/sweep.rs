@@ -107,7 +107,16 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
                             .get_or_insert(e);
                     }
                 }
-                row(i, req, run, created, started, Ok(&outcome.result.summary))
+                let failure = outcome.result.failure.as_ref();
+                let failure = failure.map(|f| format!("the run failed {f}"));
+                row(
+                    i,
+                    req,
+                    run,
+                    created,
+                    started,
+                    Ok((&outcome.result.summary, failure)),
+                )
             }
             Err(e) => row(i, req, run, created, started, Err(e)),
         };
@@ -163,13 +172,17 @@ fn row(
     run: &Run,
     created_ms: i64,
     started_ms: i64,
-    outcome: Result<&lcsim::record::Summary, RunFailure>,
+    outcome: Result<(&lcsim::record::Summary, Option<String>), RunFailure>,
 ) -> RunRow {
     let (status, summary, error) = match outcome {
-        Ok(summary) => (
-            RunStatus::Succeeded,
+        Ok((summary, failure)) => (
+            if failure.is_some() {
+                RunStatus::Failed
+            } else {
+                RunStatus::Succeeded
+            },
             serde_json::to_value(summary).ok(),
-            None,
+            failure,
         ),
         Err(RunFailure::Cancelled) => (RunStatus::Cancelled, None, Some("cancelled".into())),
         Err(e) => (RunStatus::Failed, None, Some(e.to_string())),

@@ -89,6 +89,12 @@ pub enum TargetReason {
     /// The ego's lane ends ahead: the change is needed, the gap acceptance still decides
     /// (lcsim's addition).
     LaneEnds,
+    /// The ego is on an acceleration lane: it must join the main line before the lane
+    /// ends; the gap acceptance still decides (lcsim's addition).
+    AccelerationLane,
+    /// The ego's lane goes on, but not along its route (an exit, a diverge): the change is
+    /// needed, the gap acceptance still decides (lcsim's addition).
+    Route,
 }
 
 /// The manoeuvre the motion layer should execute.

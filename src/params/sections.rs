@@ -151,6 +151,15 @@ param_section! {
         /// The ego changes out of a lane that ends within this distance (a lane drop) without waiting for the intention
         lane_end_lookahead: f64 = 300.0, unit = "m", range = ParamRange::above(0.0, 5000.0),
             source = "chosen (lcsim's addition, the paper has no lane drops): about 10 s at motorway speed, the order of distance at which SUMO's LC2013 makes its strategic changes urgent";
+        /// Braking the ego plans with to stop at the end of a lane it has not yet left (an acceleration lane with no gap, the last metres before a diverge)
+        lane_end_decel: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
+            source = "chosen (lcsim's addition): below SUMO's default passenger-car decel of 4.5 m/s^2 and under the 4 m/s^2 comfort bound the seed gate checks";
+        /// How fast the ego closes on the middle of the target-lane gap it lines up with before a lane change the route needs: speed offset per metre of distance to it
+        gap_align_gain: f64 = 0.25, unit = "1/s", range = ParamRange::above(0.0, 10.0),
+            source = "chosen (lcsim's addition): a 4 s time constant, slower than the MPC's speed tracking so the ego does not surge; LC2013 lines up by speeding up or slowing down likewise";
+        /// A target-lane gap is lined up with only if it leaves this time headway (at the ego's speed, plus 2 m) ahead of and behind the ego
+        gap_align_headway: f64 = 1.0, unit = "s", range = ParamRange::above(0.0, 10.0),
+            source = "chosen (lcsim's addition): half the 2 s rule; the gap acceptance (Eq. 6-9) and politeness still decide whether the ego enters it";
         /// Under keep-right (keep-left) the preferred lane counts as free when no vehicle in it is ahead within this time headway at the ego's speed, nor slower than the ego
         keep_right_headway: f64 = 6.0, unit = "s", range = ParamRange::above(0.0, 60.0),
             source = "chosen (lcsim's addition): three times the 2 s rule, so that a return is not followed at once by a new overtaking";

@@ -133,7 +133,10 @@ pub fn lane_changes(trace: &[TraceStep]) -> Vec<LaneChangeRecord> {
         let mut out: Vec<LaneChangeRecord> = Vec::new();
         let mut last_end = 0;
         for i in 0..trace.len().saturating_sub(1) {
-            if trace[i].ego.lane == trace[i + 1].ego.lane {
+            // A new lane number without lateral motion is the road's, not a lane change:
+            // lanes are numbered per edge, and where lanes are added or dropped on the
+            // right (an on-ramp's acceleration lane) the same band has another number.
+            if trace[i].ego.lane == trace[i + 1].ego.lane || !moving(i) {
                 continue;
             }
             let mut start = i;

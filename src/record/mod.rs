@@ -20,4 +20,7 @@ pub use series::{
     SERIES_FIELDS,
 };
 pub use summary::{summarise, StepTimes, Summary};
-pub use trace::{CorridorSample, EgoSample, EndReason, FieldSample, Progress, SumoLane, TraceStep};
+pub use trace::{
+    CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample, Progress,
+    StepFailure, SumoLane, TraceStep,
+};

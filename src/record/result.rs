@@ -1,7 +1,7 @@
 //! The [`RunResult`] that `result.json` holds: what the run was, its summary and its trace.
 
 use super::summary::Summary;
-use super::trace::{EndReason, TraceStep};
+use super::trace::{EndReason, StepFailure, TraceStep};
 use crate::params::Params;
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +27,9 @@ pub struct RunResult {
     pub sumo_version: Option<String>,
     /// Why the run stopped.
     pub end: EndReason,
+    /// What failed, at which step and where, for a run that ended as `failed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<StepFailure>,
     /// The exact parameter set the run used.
     pub params: Params,
     /// The road the run drove on: its frame, lane layout and every lane's shape (network

@@ -44,6 +44,14 @@ pub struct Summary {
     pub t_lane_departure: Option<f64>,
     /// The ego has settled in the target lane (the decision core's criterion).
     pub t_lane_change_done: Option<f64>,
+    /// When the ego arrived at the end of its route (the run's end `arrived`); the trace
+    /// alone does not say, so [`summarise`] leaves it None and the run fills it in.
+    #[serde(default)]
+    pub t_arrived: Option<f64>,
+    /// How the run ended (`duration`, `arrived`, `failed`), as `result.json`'s `end`;
+    /// filled in by the run like `t_arrived`.
+    #[serde(default)]
+    pub end: Option<super::EndReason>,
     /// Number of collision onsets (a vehicle starting to overlap the ego).
     pub collisions: usize,
     /// Smallest bumper-to-bumper gap to a vehicle sharing lateral extent with the ego.
@@ -189,6 +197,8 @@ pub fn summarise(trace: &[TraceStep]) -> Summary {
         .map(|s| s.t),
         t_lane_departure,
         t_lane_change_done: first(&|s| flag(s, |d| d.lane_change_completed)).map(|s| s.t),
+        t_arrived: None,
+        end: None,
         collisions,
         min_gap_m: min_gap,
         min_ttc_s: min_ttc,
@@ -263,6 +273,7 @@ mod tests {
                 width: 1.8,
             }],
             decision: Some(decision),
+            desired_speed: None,
             preceding: None,
             leader: None,
             follower: None,

@@ -106,6 +106,10 @@ pub struct TraceStep {
     /// The decision and every quantity behind it; `None` for drivers without the decision
     /// core (SUMO's own model, lane keeping).
     pub decision: Option<DecisionOutput>,
+    /// The desired speed the pilot drove by at this step (m/s): SUMO's for the vehicle on
+    /// its lane, or its initial speed; None without the pilot.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub desired_speed: Option<f64>,
     /// The pilot's preceding car, with its gap.
     pub preceding: Option<Neighbour>,
     /// The pilot's leader in the target lane.
@@ -145,8 +149,79 @@ pub struct TraceStep {
 pub enum EndReason {
     /// The requested duration was simulated.
     Duration,
-    /// The ego left the network (end of its route).
-    EgoLeft,
+    /// The ego reached the end of its route (`t_arrived` in the summary).
+    #[serde(alias = "ego_left")]
+    Arrived,
+    /// The driver or the world failed at a step (`failure` says what and where).
+    Failed,
+}
+
+/// Which part of a run failed at a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailedPart {
+    /// The world (SUMO refused the pose, the ego left the road, SUMO failed).
+    World,
+    /// The ego's driver (the decision or the controller refused the state, an unusable
+    /// command).
+    Driver,
+}
+
+/// What failed, at which step and where: the record a failed run keeps with its trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepFailure {
+    /// Which part failed.
+    pub part: FailedPart,
+    /// What went wrong, as that part reported it.
+    pub message: String,
+    /// 0-based index of the step that failed.
+    pub step: usize,
+    /// Simulation time of the state that step started from (s).
+    pub t: f64,
+    /// The ego's centre in network coordinates at that state (m).
+    pub x: f64,
+    /// m
+    pub y: f64,
+    /// The same in the road frame: distance along the route (m).
+    pub s: f64,
+    /// Offset from the reference line (m, positive = left).
+    pub d: f64,
+    /// SUMO's lane of the ego at that state (SUMO world).
+    pub sumo_lane: Option<String>,
+    /// Where the driver commanded the ego's centre for the step, if it got that far (and
+    /// the world was not driving the ego).
+    pub command: Option<CommandedPose>,
+}
+
+/// A pose the driver commanded: the ego's centre (m), heading (rad) and speed (m/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CommandedPose {
+    /// m
+    pub x: f64,
+    /// m
+    pub y: f64,
+    /// rad
+    pub psi: f64,
+    /// m/s
+    pub speed: f64,
+}
+
+impl std::fmt::Display for StepFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let part = match self.part {
+            FailedPart::World => "the world",
+            FailedPart::Driver => "the driver",
+        };
+        write!(
+            f,
+            "at step {} (t = {:.2} s) {part} failed: {} [the ego at ({:.2}, {:.2}), s = {:.1} m, d = {:.2} m",
+            self.step, self.t, self.message, self.x, self.y, self.s, self.d
+        )?;
+        if let Some(lane) = &self.sumo_lane {
+            write!(f, ", on SUMO lane {lane}")?;
+        }
+        f.write_str("]")
+    }
 }
 
 /// Where a running run is, as the CLI's progress bar and the server's event stream show it.

@@ -1,7 +1,7 @@
 //! One run, end to end, in either world: what `lcsim run` and the server execute.
 
 use super::request::{Run, WorldKind};
-use crate::record::{summarise, Progress, RunResult};
+use crate::record::{summarise, EndReason, Progress, RunResult};
 #[cfg(feature = "sumo")]
 use crate::sumo::CosimError;
 use crate::world::constant_speed::{ConstantSpeedWorld, Scene};
@@ -42,7 +42,11 @@ pub enum RunError {
     #[cfg(feature = "sumo")]
     #[error(transparent)]
     Sumo(#[from] CosimError),
-    /// The driver failed (the decision core refused the world's state, ...).
+    /// The run started and then failed at a step (the driver or the world): its record up
+    /// to the failure, `result.failure` saying what, when and where.
+    #[error("{}", .0.result.failure.as_ref().map_or_else(|| "the run failed".to_string(), |f| f.to_string()))]
+    Failed(Box<RunOutcome>),
+    /// The world failed to start (the kinematic world's scene cannot be driven, ...).
     #[error("{0}")]
     Driver(String),
     /// This process has no SUMO workers.
@@ -62,6 +66,7 @@ pub enum RunError {
 /// the run's progress (every step in the constant-speed world, every
 /// `cosim.progress_interval` in SUMO); setting `cancel` ends the run with
 /// [`RunError::Cancelled`] (at the next step, or the next progress event of a SUMO run).
+/// A run that fails after its start ends with [`RunError::Failed`], which holds its record.
 pub fn execute(
     run: &Run,
     pool: Option<&SumoPool>,
@@ -93,7 +98,6 @@ pub fn execute(
                 })
                 .map_err(|e| match e {
                     LoopError::Stopped => RunError::Cancelled,
-                    LoopError::Driver { .. } => RunError::Driver(e.to_string()),
                     LoopError::World(e) => RunError::Driver(e.to_string()),
                 })?;
             (outcome, None, None)
@@ -131,7 +135,11 @@ pub fn execute(
             (result.outcome, Some(result.sumo_version), fcd_xml)
         }
     };
-    Ok(RunOutcome {
+    let mut summary = summarise(&outcome.trace);
+    summary.t_arrived = outcome.t_arrived;
+    summary.end = Some(outcome.end);
+    let failed = outcome.end == EndReason::Failed;
+    let out = RunOutcome {
         result: RunResult {
             lcsim_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario: spec.scenario.name(),
@@ -148,11 +156,17 @@ pub fn execute(
             },
             sumo_version,
             end: outcome.end,
+            failure: outcome.failure,
             params: spec.params.clone(),
-            summary: summarise(&outcome.trace),
+            summary,
             road: outcome.road,
             trace: outcome.trace,
         },
         fcd_xml,
-    })
+    };
+    if failed {
+        Err(RunError::Failed(Box::new(out)))
+    } else {
+        Ok(out)
+    }
 }

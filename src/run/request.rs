@@ -207,7 +207,10 @@ pub fn scenario_name_schema() -> utoipa::openapi::schema::Schema {
             ObjectBuilder::new()
                 .schema_type(Type::String)
                 .pattern(Some(SEED_NAME_PATTERN))
-                .description(Some("A traffic seed, seed:N with N of at most 10 digits")),
+                .description(Some(
+                    "A traffic seed, seed:N, or a journey seed on the OSM motorway, \
+                     seed:merge:N, seed:exit:N or seed:through:N; N of at most 10 digits",
+                )),
         )
         .build()
         .into()
@@ -215,7 +218,7 @@ pub fn scenario_name_schema() -> utoipa::openapi::schema::Schema {
 
 /// A traffic seed's name as a regular expression: N of at most 10 digits, exactly what
 /// [`Scenario::from_name`] accepts.
-pub const SEED_NAME_PATTERN: &str = "^seed:[0-9]{1,10}$";
+pub const SEED_NAME_PATTERN: &str = "^seed:((merge|exit|through):)?[0-9]{1,10}$";
 
 /// `scenario` in a [`RunRequest`]: a built-in name, or null when the request gives its own
 /// SUMO files (which of the two is required is stated by [`run_request_rules`]).
@@ -567,7 +570,7 @@ impl RunRequest {
                     format!("the {} controller needs the sumo world", c.name()),
                 ))
             }
-            (WorldKind::Kinematic, _, Scenario::Seeded { .. }) => {
+            (WorldKind::Kinematic, _, Scenario::Seeded { .. } | Scenario::Journey { .. }) => {
                 return Err(InvalidRun::new(
                     "world",
                     "a traffic seed has SUMO traffic (flows, driver imperfection): it needs \
@@ -613,7 +616,9 @@ impl RunRequest {
             })?;
         // A traffic seed also seeds SUMO, unless the request names SUMO's seed itself.
         let seed = match scenario {
-            Scenario::Seeded { seed: n } if seed == 0 => SeededTraffic::sumo_seed_of(n),
+            Scenario::Seeded { seed: n } | Scenario::Journey { seed: n, .. } if seed == 0 => {
+                SeededTraffic::sumo_seed_of(n)
+            }
             _ => seed,
         };
         let spec = RunSpec {

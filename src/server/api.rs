@@ -207,7 +207,9 @@ pub struct RunView {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Object)]
     pub params: Option<Value>,
-    /// `lcsim::run::Summary`, once the run succeeded (null before, or otherwise).
+    /// `lcsim::run::Summary`, once the run succeeded, or failed at a step (then of the
+    /// trace up to the failure); null before, or otherwise. Its `end` says how the run
+    /// ended (`duration`, `arrived` with `t_arrived`, `failed`).
     #[schema(value_type = Option<Object>)]
     pub summary: Option<Value>,
     /// Why the run did not succeed, once it ended otherwise.

@@ -93,6 +93,12 @@ impl RunExecutor for LcsimExecutor {
             .join(format!("run-{}-{n}", std::process::id()));
         let outcome = run::execute(run, self.pool.as_deref(), &run_dir, progress, cancel);
         let _ = std::fs::remove_dir_all(&run_dir);
+        // A run that failed at a step is an output too: its record up to the failure, with
+        // `result.failure` (the server stores it as `failed`, trace and all).
+        let outcome = match outcome {
+            Err(RunError::Failed(o)) => Ok(*o),
+            other => other,
+        };
         match outcome {
             Ok(mut o) => {
                 if o.fcd_xml.is_none() && run.world == WorldKind::Kinematic {

@@ -432,7 +432,12 @@ impl RunManager {
                         Ok((serde_json::to_vec(&out.result.trace)?, road.transpose()?))
                     })
                     .transpose();
-                (summary, trace, out.fcd_xml.filter(|_| keep_trace))
+                let failure = out
+                    .result
+                    .failure
+                    .as_ref()
+                    .map(|f| format!("the run failed {f}"));
+                (summary, trace, out.fcd_xml.filter(|_| keep_trace), failure)
             })
         });
         let joined = match self.config.run_timeout {
@@ -448,10 +453,15 @@ impl RunManager {
         };
 
         let outcome = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), fcd))) => {
+            Ok(Ok((Ok(summary), Ok(trace), fcd, None))) => {
                 (RunStatus::Succeeded, Some(summary), None, trace, fcd)
             }
-            Ok(Ok((summary, trace, _))) => {
+            // Failed at a step: stored as failed, with the record up to the failure.
+            Ok(Ok((Ok(summary), Ok(trace), fcd, Some(failure)))) => {
+                tracing::warn!(run = %id, error = %failure, "run failed");
+                (RunStatus::Failed, Some(summary), Some(failure), trace, fcd)
+            }
+            Ok(Ok((summary, trace, _, _))) => {
                 let err = summary
                     .err()
                     .or(trace.err())

@@ -19,7 +19,10 @@ pub const BRIDGE_SOURCE: &str = include_str!("../../bridge/lcsim_bridge.py");
 
 type VehicleTuple = (String, f64, f64, f64, f64, i32, f64, f64);
 type CollisionTuple = (String, String, String, f64, f64, f64);
-type RouteTuple = Vec<(String, Vec<(String, usize, f64, Vec<(f64, f64)>)>)>;
+type RouteTuple = Vec<(
+    String,
+    Vec<(String, usize, f64, Vec<(f64, f64)>, Vec<usize>, bool)>,
+)>;
 
 fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
     let route: RouteTuple = obj.get_item("route")?.extract()?;
@@ -29,12 +32,16 @@ fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
             id,
             lanes: lanes
                 .into_iter()
-                .map(|(id, index, width, shape)| SumoRouteLane {
-                    id,
-                    index,
-                    width,
-                    shape: shape.into_iter().map(|(x, y)| [x, y]).collect(),
-                })
+                .map(
+                    |(id, index, width, shape, links, off_route)| SumoRouteLane {
+                        id,
+                        index,
+                        width,
+                        shape: shape.into_iter().map(|(x, y)| [x, y]).collect(),
+                        links,
+                        off_route,
+                    },
+                )
                 .collect(),
         })
         .collect())
@@ -97,7 +104,7 @@ impl Bridge {
 fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
     let t: f64 = obj.get_item("time")?.extract()?;
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
-    let ego: Option<(String, f64, f64)> = obj.get_item("ego")?.extract()?;
+    let ego: Option<(String, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
     // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
     let lane = |index: i32| usize::try_from(index).unwrap_or(0);
@@ -116,11 +123,14 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
                 },
             )
             .collect(),
-        ego: ego.map(|(lane_id, lane_width, lateral_offset)| SumoEgoLane {
-            lane_id,
-            lane_width,
-            lateral_offset,
-        }),
+        ego: ego.map(
+            |(lane_id, lane_width, lateral_offset, desired_speed)| SumoEgoLane {
+                lane_id,
+                lane_width,
+                lateral_offset,
+                desired_speed,
+            },
+        ),
         collisions: collisions
             .into_iter()
             .map(

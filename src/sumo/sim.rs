@@ -58,6 +58,10 @@ pub struct SumoEgoLane {
     /// Offset of the ego's front bumper from its lane's centre line (m, positive = left),
     /// SUMO's lateral lane position.
     pub lateral_offset: f64,
+    /// The speed the ego's driver wants on this lane (m/s), as SUMO computes it for the
+    /// vehicle: its type's maximum speed, and the lane's limit and the type's
+    /// `desiredMaxSpeed` times the vehicle's `speedFactor`.
+    pub desired_speed: f64,
 }
 
 /// One lane of the ego's route as SUMO has it.
@@ -71,6 +75,15 @@ pub struct SumoRouteLane {
     pub width: f64,
     /// The lane's centre line, network coordinates (m).
     pub shape: Vec<[f64; 2]>,
+    /// Indices of the lanes of the route's next edge this lane is connected to (SUMO's
+    /// links); empty on the route's last edge and for a lane that does not lead on along
+    /// the route (an acceleration lane, a lane that turns off).
+    #[serde(default)]
+    pub links: Vec<usize>,
+    /// SUMO connects the lane onward, but only to edges off the route (the other branch
+    /// of a diverge).
+    #[serde(default)]
+    pub off_route: bool,
 }
 
 /// One edge of the ego's route and its lanes.

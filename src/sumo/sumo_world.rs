@@ -35,9 +35,11 @@ fn append_joined(line: &mut Vec<[f64; 2]>, next: &[[f64; 2]]) {
 /// The shortest step from one edge's border into the next one's (m).
 const JOIN_MIN_STEP_M: f64 = 0.5;
 
-/// The road frame of a route (see [`crate::road`]): the reference line is the left border
-/// of each edge's leftmost lane, the edges' borders joined straight across the junctions
-/// between them; one lane section per edge.
+/// The road frame of a route (see [`crate::road`]): on each edge the reference line runs
+/// along the lane border that SUMO's connections from the previous edge carry it to (the
+/// left border of the leftmost lane on the first edge), the edges' borders joined straight
+/// across the junctions between them; one lane section per edge, with its lanes' bands and
+/// which of them lead on along the route.
 ///
 /// Limits, stated rather than guessed around: the lanes of one edge must share a width
 /// (SUMO allows per-lane widths; lcsim takes the leftmost lane's and refuses a spread of
@@ -47,7 +49,9 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
     let mut points: Vec<[f64; 2]> = Vec::new();
     let mut starts = Vec::new();
     let mut lanes = Vec::new();
-    for edge in route {
+    let mut first_band: Option<i32> = None;
+    let mut previous: Option<(&SumoRouteEdge, ReferenceLine)> = None;
+    for (k, edge) in route.iter().enumerate() {
         let Some(left) = edge.lanes.last() else {
             return Err(RoadError(format!("edge {} has no lanes", edge.id)));
         };
@@ -63,13 +67,33 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
                 edge.id
             )));
         }
-        let border = ReferenceLine::new(&left.shape)?.offset(0.5 * left.width)?;
-        starts.push((
-            edge.id.clone(),
-            border.points()[0],
-            edge.lanes.len(),
-            left.width,
-        ));
+        let band = match &previous {
+            None => -(edge.lanes.len() as i32),
+            Some((prev, prev_border)) => {
+                let prev_band = first_band.expect("set with the previous edge");
+                next_first_band(prev, prev_band, prev_border, edge)?
+            }
+        };
+        first_band = Some(band);
+        let border = band_border(edge, band)?;
+        let last = k + 1 == route.len();
+        starts.push(LaneSection {
+            edge: edge.id.clone(),
+            s_start: 0.0,
+            lane_count: edge.lanes.len(),
+            lane_width: left.width,
+            first_band: Some(band),
+            leads_on: if last {
+                Vec::new()
+            } else {
+                edge.lanes.iter().map(|l| !l.links.is_empty()).collect()
+            },
+            off_route: if last {
+                Vec::new()
+            } else {
+                edge.lanes.iter().map(|l| l.off_route).collect()
+            },
+        });
         append_joined(&mut points, border.points());
         lanes.extend(edge.lanes.iter().map(|l| LaneShape {
             id: l.id.clone(),
@@ -77,28 +101,83 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
             width: l.width,
             shape: l.shape.clone(),
         }));
+        previous = Some((edge, border));
     }
     let reference = ReferenceLine::new(&points)?;
-    let sections = starts
-        .into_iter()
-        .enumerate()
-        .map(|(k, (edge, first, lane_count, lane_width))| LaneSection {
-            edge,
-            s_start: if k == 0 {
-                0.0
-            } else {
-                reference.project(first[0], first[1]).s
-            },
-            lane_count,
-            lane_width,
-        })
-        .collect();
+    let mut sections = starts;
+    let mut borders = Vec::with_capacity(route.len());
+    for (edge, sec) in route.iter().zip(&sections) {
+        borders.push(band_border(edge, sec.first_band())?.points()[0]);
+    }
+    for (k, (sec, first)) in sections.iter_mut().zip(borders).enumerate() {
+        sec.s_start = if k == 0 {
+            0.0
+        } else {
+            reference.project(first[0], first[1]).s
+        };
+    }
     Ok(RoadLayout {
+        // SUMO's vehicles arrive where their route's last edge ends (arrivalPos's default),
+        // and the reference line ends with that edge's border.
+        route_end: Some(reference.length()),
         reference,
         sections,
         curvature_half_window: crate::road::CURVATURE_HALF_WINDOW_M,
         lanes,
     })
+}
+
+/// The border of `edge` at band offset 0 when its lane 0 is band `first_band`: the border
+/// below lane `-first_band` (it may lie beside the edge, a whole number of lanes out).
+fn band_border(edge: &SumoRouteEdge, first_band: i32) -> Result<ReferenceLine, RoadError> {
+    let n = edge.lanes.len() as i32;
+    let border = -first_band;
+    let lane = &edge.lanes[border.clamp(0, n - 1) as usize];
+    let offset = (border - lane.index as i32) as f64 - 0.5;
+    ReferenceLine::new(&lane.shape)?.offset(offset * lane.width)
+}
+
+/// The band of `next`'s lane 0, given `prev`'s (lane 0 at `prev_band`, reference border
+/// `prev_border`): a lane and the lane SUMO connects it to are the same band. The shift
+/// most of `prev`'s connections into `next` make decides (a diverge connects one lane to
+/// two; an on-ramp's merge connects the ending lane sideways); a tie, or an edge with no
+/// connection into `next`, is decided by geometry: the border of `next` that starts
+/// nearest to where `prev`'s reference border ends.
+fn next_first_band(
+    prev: &SumoRouteEdge,
+    prev_band: i32,
+    prev_border: &ReferenceLine,
+    next: &SumoRouteEdge,
+) -> Result<i32, RoadError> {
+    let mut votes: Vec<(i32, usize)> = Vec::new();
+    for lane in &prev.lanes {
+        for &to in &lane.links {
+            // band(prev, i) = band(next, j)  =>  next's first band = prev's + i - j
+            let candidate = prev_band + lane.index as i32 - to as i32;
+            match votes.iter_mut().find(|(b, _)| *b == candidate) {
+                Some((_, n)) => *n += 1,
+                None => votes.push((candidate, 1)),
+            }
+        }
+    }
+    let end = *prev_border.points().last().expect("two points at least");
+    let distance = |band: i32| -> Result<f64, RoadError> {
+        let start = band_border(next, band)?.points()[0];
+        Ok((start[0] - end[0]).hypot(start[1] - end[1]))
+    };
+    let most = votes.iter().map(|v| v.1).max();
+    let candidates: Vec<i32> = match most {
+        Some(most) => votes.iter().filter(|v| v.1 == most).map(|v| v.0).collect(),
+        None => (0..=next.lanes.len() as i32).map(|b| -b).collect(),
+    };
+    let mut best: Option<(i32, f64)> = None;
+    for band in candidates {
+        let d = distance(band)?;
+        if best.is_none_or(|(_, bd)| d < bd) {
+            best = Some((band, d));
+        }
+    }
+    Ok(best.expect("one candidate at least").0)
 }
 
 /// One SUMO simulation on a loaded bridge.
@@ -144,6 +223,7 @@ impl<'a> SumoWorld<'a> {
                 lateral_offset: lane.lateral_offset,
                 width: lane.lane_width,
             }),
+            ego_desired_speed: Some(lane.desired_speed),
             ego,
             others,
             road,
@@ -203,5 +283,137 @@ impl World for SumoWorld<'_> {
 
     fn close(&mut self) {
         self.bridge.close();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::road::LaneEndKind;
+    use crate::sumo::sim::SumoRouteLane;
+
+    /// An edge along +x from `x0` to `x1` with lanes centred on `ys` (rightmost first),
+    /// 3.2 m wide, each lane's links to the next edge given.
+    fn edge(id: &str, x0: f64, x1: f64, ys: &[f64], links: &[&[usize]]) -> SumoRouteEdge {
+        SumoRouteEdge {
+            id: id.into(),
+            lanes: ys
+                .iter()
+                .enumerate()
+                .map(|(i, &y)| SumoRouteLane {
+                    id: format!("{id}_{i}"),
+                    index: i,
+                    width: 3.2,
+                    shape: vec![[x0, y], [x1, y]],
+                    links: links.get(i).map_or(Vec::new(), |l| l.to_vec()),
+                    off_route: false,
+                })
+                .collect(),
+        }
+    }
+
+    /// The lane layout of netconvert's `--ramps.guess` on a two-lane motorway, as a route
+    /// from the on-ramp to the off-ramp: ramp -> acceleration lane edge -> main line ->
+    /// deceleration lane edge -> exit ramp, with SUMO's connections between them.
+    fn ramp_to_exit() -> Vec<SumoRouteEdge> {
+        let mut off = edge("off", 500.0, 600.0, &[-8.0, -4.8, -1.6], &[&[0]]);
+        off.lanes[1].off_route = true;
+        off.lanes[2].off_route = true;
+        vec![
+            edge("ramp", 0.0, 98.0, &[-8.0], &[&[0]]),
+            edge("ao", 100.0, 198.0, &[-8.0, -4.8, -1.6], &[&[], &[0], &[1]]),
+            edge("main", 200.0, 498.0, &[-4.8, -1.6], &[&[0, 1], &[2]]),
+            off,
+            edge("exit", 602.0, 800.0, &[-8.0], &[]),
+        ]
+    }
+
+    #[test]
+    fn the_frame_follows_the_connections_from_ramp_to_exit_without_a_jump() {
+        let road = road_layout(&ramp_to_exit()).unwrap();
+        let bands: Vec<i32> = road.sections.iter().map(|s| s.first_band()).collect();
+        assert_eq!(bands, vec![-1, -1, 0, -1, -1]);
+        // The reference line stays on y = -6.4 from the ramp to the exit: d does not jump.
+        for x in [50.0, 150.0, 300.0, 550.0, 700.0] {
+            let p = road.to_road(x, -8.0, 0.0);
+            assert!((p.d + 1.6).abs() < 1e-9, "x = {x}: {p:?}");
+        }
+        // Each SUMO lane is the band the connections make it.
+        let lane_at = |x: f64, y: f64| {
+            let p = road.to_road(x, y, 0.0);
+            road.lane_of(p.s, p.d)
+        };
+        assert_eq!(lane_at(50.0, -8.0), 0);
+        assert_eq!(lane_at(150.0, -8.0), 0);
+        assert_eq!(lane_at(150.0, -1.6), 2);
+        assert_eq!(lane_at(300.0, -4.8), 0);
+        assert_eq!(lane_at(300.0, -1.6), 1);
+        assert_eq!(lane_at(550.0, -4.8), 1);
+    }
+
+    #[test]
+    fn the_route_says_which_lanes_to_leave_and_by_when() {
+        let road = road_layout(&ramp_to_exit()).unwrap();
+        let s = |x: f64, y: f64| road.to_road(x, y, 0.0).s;
+        // On the acceleration lane: left onto the main line now, right to the exit later.
+        let r = road.route_lanes(s(120.0, -8.0), 0);
+        assert_eq!((r.changes, r.toward), (2, Some(1)));
+        assert_eq!(r.kind, Some(LaneEndKind::AccelerationLane));
+        let main_s = s(300.0, -1.6);
+        // On the main line's left lane: two changes to the right by the exit.
+        let r = road.route_lanes(main_s, 1);
+        assert_eq!((r.changes, r.toward), (2, Some(0)));
+        assert_eq!(r.kind, Some(LaneEndKind::Route));
+        // It ends where the exit ramp's edge begins (the next section starts).
+        assert!(
+            (r.lane_end.unwrap() - (s(602.0, -1.6) - main_s)).abs() < 0.5,
+            "{r:?}"
+        );
+        // In its right lane: one change, but the deceleration lane has not begun yet.
+        let r = road.route_lanes(main_s, 0);
+        assert_eq!((r.changes, r.toward), (1, None));
+        // On the deceleration lane's edge, lane 1: one change right, lane 0 serves.
+        let off_s = s(520.0, -4.8);
+        assert_eq!(road.route_lanes(off_s, 1).toward, Some(0));
+        assert_eq!(road.route_lanes(off_s, 0).changes, 0);
+    }
+
+    #[test]
+    fn an_acceleration_lane_is_told_apart_from_a_lane_drop() {
+        let route = ramp_to_exit();
+        let road = road_layout(&route[..3]).unwrap();
+        let r = road.route_lanes(road.to_road(120.0, -8.0, 0.0).s, 0);
+        assert_eq!((r.changes, r.toward), (1, Some(1)));
+        assert_eq!(r.kind, Some(LaneEndKind::AccelerationLane));
+        assert!((r.lane_end.unwrap() - 80.0).abs() < 2.5, "{r:?}");
+        // A right-hand lane drop on a three-lane road: lane 0 merges into lane 0.
+        let drop = vec![
+            edge("a", 0.0, 298.0, &[-8.0, -4.8, -1.6], &[&[0], &[0], &[1]]),
+            edge("b", 300.0, 600.0, &[-4.8, -1.6], &[]),
+        ];
+        let road = road_layout(&drop).unwrap();
+        assert_eq!(
+            road.sections[1].first_band(),
+            -2,
+            "the left border carries on"
+        );
+        let r = road.route_lanes(100.0, 0);
+        assert_eq!(
+            (r.changes, r.toward, r.kind),
+            (1, Some(1), Some(LaneEndKind::LaneEnds))
+        );
+        // A left-hand lane drop: the reference moves to the lane below the dropped one.
+        let drop = vec![
+            edge("a", 0.0, 298.0, &[-8.0, -4.8, -1.6], &[&[0], &[1], &[1]]),
+            edge("b", 300.0, 600.0, &[-8.0, -4.8], &[]),
+        ];
+        let road = road_layout(&drop).unwrap();
+        let p = road.to_road(450.0, -4.8, 0.0);
+        assert!((p.d - road.to_road(150.0, -4.8, 0.0).d).abs() < 1e-9);
+        let r = road.route_lanes(100.0, 2);
+        assert_eq!(
+            (r.changes, r.toward, r.kind),
+            (1, Some(1), Some(LaneEndKind::LaneEnds))
+        );
     }
 }

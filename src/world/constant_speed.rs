@@ -111,6 +111,7 @@ impl ConstantSpeedWorld {
             road: self.scene.layout.clone(),
             sumo_lane: None,
             collisions,
+            ego_desired_speed: None,
         }
     }
 }
@@ -230,6 +231,85 @@ mod tests {
     fn the_caller_can_stop_the_run() {
         let out = run_medium(ControllerKind::ApfMpc, Some(1.0));
         assert!(matches!(out, Err(LoopError::Stopped)));
+    }
+
+    /// The constant-speed world, failing at its step `at` (0-based).
+    struct FailsAt {
+        inner: ConstantSpeedWorld,
+        steps: usize,
+        at: usize,
+    }
+
+    impl World for FailsAt {
+        type Error = CannotDrive;
+        fn start(&mut self) -> Result<Snapshot, CannotDrive> {
+            self.inner.start()
+        }
+        fn step(&mut self, command: &EgoCommand) -> Result<Option<Snapshot>, CannotDrive> {
+            if self.steps == self.at {
+                return Err(CannotDrive);
+            }
+            self.steps += 1;
+            self.inner.step(command)
+        }
+        fn close(&mut self) {}
+    }
+
+    fn pilot(params: &Params) -> Box<dyn crate::world::EgoDriver> {
+        DriverSpec::Pilot {
+            controller: ControllerKind::CdtApfMpc,
+            fixed_rho: None,
+            lane_rule: Default::default(),
+        }
+        .build(params)
+    }
+
+    #[test]
+    fn a_world_that_fails_at_a_step_ends_the_run_with_its_record_up_to_it() {
+        let params = Params::default();
+        let scene = Scene::paper(PaperCase::Medium, Network::TwoLane, &params);
+        let mut world = FailsAt {
+            inner: ConstantSpeedWorld::new(scene, params.cosim.step_length),
+            steps: 0,
+            at: 30,
+        };
+        let mut driver = pilot(&params);
+        let out = simulate(&mut world, driver.as_mut(), &params, 20.0, &mut |_, _| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(out.end, crate::record::EndReason::Failed);
+        // Thirty good steps and the one that failed, its decision kept.
+        assert_eq!(out.trace.len(), 31);
+        assert!(out.trace[30].decision.is_some());
+        let f = out.failure.expect("the failure is recorded");
+        assert_eq!((f.part, f.step), (crate::record::FailedPart::World, 30));
+        assert!((f.t - 1.5).abs() < 1e-9, "{f:?}");
+        assert!((f.x - out.trace[30].ego.state.x).abs() < 1e-9);
+        assert!(f.command.is_some());
+        assert!(f.to_string().contains("at step 30"), "{f}");
+    }
+
+    #[test]
+    fn the_end_of_the_route_ends_the_run_as_arrived() {
+        let params = Params::default();
+        let mut scene = Scene::paper(PaperCase::Medium, Network::TwoLane, &params);
+        let mut layout = (*scene.layout).clone();
+        let end = scene.ego.x + 100.0;
+        layout.route_end = Some(end);
+        scene.layout = std::sync::Arc::new(layout);
+        let mut world = ConstantSpeedWorld::new(scene, params.cosim.step_length);
+        let mut driver = pilot(&params);
+        let out = simulate(&mut world, driver.as_mut(), &params, 20.0, &mut |_, _| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(out.end, crate::record::EndReason::Arrived);
+        let last = out.trace.last().unwrap();
+        let front = last.ego.road.s + 0.5 * last.ego.length;
+        assert!(front < end && front > end - 2.0, "front {front}, end {end}");
+        let t = out.t_arrived.unwrap();
+        assert!((t - last.t - params.cosim.step_length).abs() < 1e-9, "{t}");
     }
 
     #[test]

@@ -206,7 +206,7 @@ impl EgoDriver for PilotDriver {
         };
         self.others.clear();
         self.others.extend(snapshot.others.iter().map(|o| {
-            let p = layout.to_road(o.x, o.y, o.psi);
+            let p = layout.to_road_seen_from(o.x, o.y, o.psi, pose.s);
             // The pilot reads each one's lane off d itself (numbered as at the ego); `lane`
             // stays SUMO's.
             Vehicle {
@@ -226,6 +226,7 @@ impl EgoDriver for PilotDriver {
                 road,
                 lanes,
                 others: &self.others,
+                desired_speed: snapshot.ego_desired_speed,
             })
             .map_err(|e| e.to_string())?;
         let input = step.control.input;
@@ -362,6 +363,7 @@ mod tests {
                 width: 1.8,
             },
             others: vec![],
+            ego_desired_speed: None,
             road: std::sync::Arc::new(RoadLayout::straight(3.5, 2, -100.0, 2000.0)),
             sumo_lane: None,
             collisions: vec![],

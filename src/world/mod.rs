@@ -14,6 +14,7 @@ pub mod constant_speed;
 pub mod drivers;
 mod simulate;
 
+pub mod journeys;
 pub mod seeded;
 mod spec;
 
@@ -45,6 +46,10 @@ pub struct Snapshot {
     pub sumo_lane: Option<SumoLane>,
     /// Collisions the world detected during the step that led to this state.
     pub collisions: Vec<Collision>,
+    /// The speed the ego's driver wants here (m/s), when the world knows it (SUMO: the
+    /// vehicle's type, speed factor and the lane's limit); None: the ego keeps the speed it
+    /// started with.
+    pub ego_desired_speed: Option<f64>,
 }
 
 /// A collision a world detected.

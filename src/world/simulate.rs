@@ -5,7 +5,10 @@ use super::{EgoCommand, Snapshot, World};
 use crate::geometry::wrap_angle;
 use crate::motion::{EgoState, Input};
 use crate::params::Params;
-use crate::record::{CorridorSample, EgoSample, EndReason, FieldSample, TraceStep};
+use crate::record::{
+    CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample, StepFailure,
+    TraceStep,
+};
 use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -28,22 +31,27 @@ pub struct Outcome {
     /// The road the run drove on: frame, lane layout and lane shapes (network coordinates).
     #[serde(default)]
     pub road: Option<RoadLayout>,
+    /// When the ego arrived at the end of its route (s), if it did.
+    #[serde(default)]
+    pub t_arrived: Option<f64>,
+    /// What failed, at which step and where, when the run failed after its start (the
+    /// trace holds every step up to and including the one that failed).
+    #[serde(default)]
+    pub failure: Option<StepFailure>,
 }
 
-/// Why the loop stopped early.
+/// The run ends as arrived once the ego's front bumper would pass within this distance of
+/// its route's end in the next step (m): SUMO removes a vehicle whose front reaches the
+/// end of its last edge, and a pose placed beyond that end is on no lane.
+const ARRIVAL_MARGIN_M: f64 = 0.5;
+
+/// Why the loop produced no outcome. A failure after the start is not an error of the
+/// loop: the outcome ends as [`EndReason::Failed`] and keeps its trace.
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError<E: std::error::Error> {
-    /// The world failed (SUMO refused a file, crashed, ...).
+    /// The world did not start (SUMO refused a file, the ego never departed, ...).
     #[error(transparent)]
     World(E),
-    /// The driver failed or commanded something unusable.
-    #[error("at t = {t:.2} s the driver failed: {reason}")]
-    Driver {
-        /// Simulation time of the step (s).
-        t: f64,
-        /// What went wrong.
-        reason: String,
-    },
     /// The caller stopped the run (`on_step` returned `Break`).
     #[error("stopped by the caller")]
     Stopped,
@@ -61,6 +69,11 @@ impl<W: World> Drop for Closing<'_, W> {
 /// Run `driver` in `world` for `duration` seconds of simulated time (steps of
 /// `cosim.step_length`). `on_step` sees every record and its 0-based step index as it is
 /// made, and may stop the run. The world is closed whatever the outcome.
+///
+/// The run ends when the duration is simulated, when the ego arrives at its route's end
+/// (the world removed it, or it is about to pass the road's last metre), or when the
+/// driver or the world fails at a step: then the outcome records the failure and keeps
+/// the trace up to it.
 pub fn simulate<W: World>(
     world: &mut W,
     driver: &mut dyn EgoDriver,
@@ -80,19 +93,47 @@ pub fn simulate<W: World>(
         max_sync_error: 0.0,
         sync_violations: 0,
         road: Some(current.road.as_ref().clone()),
+        t_arrived: None,
+        failure: None,
     };
     let mut previous_psi: Option<f64> = None;
     for index in 0..steps {
+        if about_to_arrive(&current, dt) {
+            outcome.end = EndReason::Arrived;
+            outcome.t_arrived = Some(current.t);
+            break;
+        }
         let started = Instant::now();
-        let step = driver
-            .step(&current, dt)
-            .map_err(|reason| LoopError::Driver {
-                t: current.t,
-                reason,
-            })?;
+        let step = match driver.step(&current, dt) {
+            Ok(step) => step,
+            Err(reason) => {
+                outcome.fail(FailedPart::Driver, reason, index, &current, None);
+                return Ok(outcome);
+            }
+        };
         let step_time_us = started.elapsed().as_secs_f64() * 1e6;
-        check_command(&step.command, current.t)?;
-        let next = world.0.step(&step.command).map_err(LoopError::World)?;
+        if let Err(reason) = check_command(&step.command) {
+            outcome.fail(
+                FailedPart::Driver,
+                reason,
+                index,
+                &current,
+                Some(step.command),
+            );
+            return Ok(outcome);
+        }
+        let next = match world.0.step(&step.command) {
+            Ok(next) => next,
+            Err(e) => {
+                // The step's decision is kept: it is what led to the failure.
+                let full = true;
+                let record = record(&current, &step, step_time_us, dt, previous_psi, full);
+                outcome.trace.push(record);
+                let command = Some(step.command);
+                outcome.fail(FailedPart::World, e.to_string(), index, &current, command);
+                return Ok(outcome);
+            }
+        };
 
         // The triangulation every `trace_every` steps, and at each change of the decision
         // (so the instant a lane change starts always has its triangles, as Fig. 8 draws).
@@ -123,7 +164,8 @@ pub fn simulate<W: World>(
         outcome.trace.push(record);
         match next {
             None => {
-                outcome.end = EndReason::EgoLeft;
+                outcome.end = EndReason::Arrived;
+                outcome.t_arrived = Some(current.t + dt);
                 break;
             }
             Some(_) if flow.is_break() => return Err(LoopError::Stopped),
@@ -133,17 +175,58 @@ pub fn simulate<W: World>(
     Ok(outcome)
 }
 
-fn check_command<E: std::error::Error>(command: &EgoCommand, t: f64) -> Result<(), LoopError<E>> {
+impl Outcome {
+    /// End as failed at step `index`, which started from `state`.
+    fn fail(
+        &mut self,
+        part: FailedPart,
+        message: String,
+        index: usize,
+        state: &Snapshot,
+        command: Option<EgoCommand>,
+    ) {
+        let e = &state.ego;
+        let pose = state.road.to_road(e.x, e.y, e.psi);
+        self.end = EndReason::Failed;
+        self.failure = Some(StepFailure {
+            part,
+            message,
+            step: index,
+            t: state.t,
+            x: e.x,
+            y: e.y,
+            s: pose.s,
+            d: pose.d,
+            sumo_lane: state.sumo_lane.as_ref().map(|l| l.id.clone()),
+            command: match command {
+                Some(EgoCommand::Pose { x, y, psi, speed }) => {
+                    Some(CommandedPose { x, y, psi, speed })
+                }
+                _ => None,
+            },
+        });
+    }
+}
+
+/// Whether the ego's front bumper passes its route's end (less the margin) within the
+/// next step at its current speed.
+fn about_to_arrive(state: &Snapshot, dt: f64) -> bool {
+    let Some(end) = state.road.route_end else {
+        return false;
+    };
+    let e = &state.ego;
+    let front = state.road.to_road(e.x, e.y, e.psi).s + 0.5 * e.length;
+    front + e.speed.max(0.0) * dt >= end - ARRIVAL_MARGIN_M
+}
+
+fn check_command(command: &EgoCommand) -> Result<(), String> {
     match *command {
         EgoCommand::Pose { x, y, psi, speed }
             if ![x, y, psi, speed].iter().all(|v| v.is_finite()) || speed < 0.0 =>
         {
-            Err(LoopError::Driver {
-                t,
-                reason: format!(
-                    "it commanded an invalid pose (x {x}, y {y}, psi {psi}, speed {speed})"
-                ),
-            })
+            Err(format!(
+                "it commanded an invalid pose (x {x}, y {y}, psi {psi}, speed {speed})"
+            ))
         }
         _ => Ok(()),
     }
@@ -190,6 +273,7 @@ fn record(
         ego,
         others: state.others.clone(),
         decision: pilot.map(|p| p.decision.clone()),
+        desired_speed: pilot.map(|p| p.desired_speed),
         preceding: pilot.and_then(|p| p.preceding.clone()),
         leader: pilot.and_then(|p| p.leader.clone()),
         follower: pilot.and_then(|p| p.follower.clone()),

@@ -34,6 +34,14 @@ pub enum Scenario {
         /// N, of at most 10 digits.
         seed: u64,
     },
+    /// A journey seed (`seed:merge:N`, `seed:exit:N`, `seed:through:N`): the journey
+    /// [`super::journeys::JourneyTraffic`] draws from N, on the shipped OSM motorway.
+    Journey {
+        /// Which journey.
+        family: super::journeys::JourneyFamily,
+        /// N, of at most 10 digits.
+        seed: u64,
+    },
     /// A user's own SUMO files: their contents, never paths (lcsim names the files it
     /// writes for SUMO itself).
     Custom {
@@ -64,23 +72,47 @@ impl Scenario {
             } => case.name().to_string(),
             Scenario::Paper { case, network } => format!("{}@{}", case.name(), network.name()),
             Scenario::Seeded { seed } => format!("{SEED_PREFIX}{seed}"),
+            Scenario::Journey { family, seed } => {
+                format!("{SEED_PREFIX}{}:{seed}", family.name())
+            }
             Scenario::Custom { .. } => "custom".to_string(),
         }
     }
 
     /// The scenario a name denotes: `paper-medium`, or `paper-medium@three-lane`.
     pub fn from_name(name: &str) -> Result<Self, InvalidRun> {
-        if let Some(n) = name.strip_prefix(SEED_PREFIX) {
+        if let Some(rest) = name.strip_prefix(SEED_PREFIX) {
+            let (family, n) = match rest.split_once(':') {
+                None => (None, rest),
+                Some((family, n)) => match super::journeys::JourneyFamily::from_name(family) {
+                    Some(f) => (Some(f), n),
+                    None => {
+                        return Err(InvalidRun::new(
+                            "scenario",
+                            format!(
+                                "`{name}`: unknown journey `{family}`; journey seeds are \
+                                 seed:merge:N, seed:exit:N and seed:through:N"
+                            ),
+                        ))
+                    }
+                },
+            };
             let digits = !n.is_empty() && n.len() <= 10 && n.bytes().all(|b| b.is_ascii_digit());
             return n
                 .parse::<u64>()
                 .ok()
                 .filter(|_| digits)
-                .map(|seed| Scenario::Seeded { seed })
+                .map(|seed| match family {
+                    None => Scenario::Seeded { seed },
+                    Some(family) => Scenario::Journey { family, seed },
+                })
                 .ok_or_else(|| {
                     InvalidRun::new(
                         "scenario",
-                        format!("`{name}`: a traffic seed is seed:N, N of 1 to 10 digits"),
+                        format!(
+                            "`{name}`: a traffic seed is seed:N (or a journey seed:merge:N, \
+                             seed:exit:N, seed:through:N), N of 1 to 10 digits"
+                        ),
                     )
                 });
         }
