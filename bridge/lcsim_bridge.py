@@ -177,7 +177,8 @@ def _on_departed(vid):
 
 def _route_geometry(ego):
     """The lanes of every edge of the ego's route, in route order: a list of
-    (edge_id, [(lane_id, index, width, [(x, y), ...], [next_index, ...], off_route), ...])
+    (edge_id, [(lane_id, index, width, [(x, y), ...], [next_index, ...], off_route,
+    speed_limit), ...])
     with SUMO's lane centre shapes in network coordinates and, per lane, the indices of the
     lanes of the route's next edge that SUMO connects it to (empty on the last edge, and for
     a lane that does not lead on along the route, such as an acceleration lane), and whether
@@ -203,7 +204,15 @@ def _route_geometry(ego):
                         elsewhere = True
             off_route = elsewhere and not links
             lanes.append(
-                (lane, index, float(libsumo.lane.getWidth(lane)), shape, sorted(links), off_route)
+                (
+                    lane,
+                    index,
+                    float(libsumo.lane.getWidth(lane)),
+                    shape,
+                    sorted(links),
+                    off_route,
+                    float(libsumo.lane.getMaxSpeed(lane)),
+                )
             )
         edges.append((edge, lanes))
     return edges

@@ -24,8 +24,18 @@ use serde::{Deserialize, Serialize};
 /// a vehicle on a ramp that has not joined yet is metres out.
 const LANE_TOLERANCE_M: f64 = 0.5;
 
-/// The ego stops this far before the end of a lane it could not leave (m, front bumper).
-const LANE_END_MARGIN_M: f64 = 1.0;
+/// The ego stops this far before the end of a lane it could not leave (m, front bumper):
+/// room for the front bumper to move over into the next lane when the change starts from
+/// a standstill (tests/journeys.rs saw 1 m overrun: SUMO places a car by its front bumper).
+const LANE_END_MARGIN_M: f64 = 6.0;
+
+/// How long the MPC's speed tracking lags a falling speed cap (s): tests/journeys.rs saw
+/// an ego overrun the end of an acceleration lane by a few decimetres without it.
+const LANE_END_LAG_S: f64 = 0.5;
+
+/// The slowest speed the urgency's time horizon is measured at (m/s): an ego waiting at
+/// the end of an acceleration lane is at its most urgent, not at none.
+const URGENCY_MIN_SPEED_MPS: f64 = 5.0;
 
 /// Which adjacent lanes the ego may change into on a road with several lanes (Remark 5.1:
 /// the decision evaluates both adjacent lanes where they exist).
@@ -68,6 +78,10 @@ pub struct LaneAvailability {
     /// What the route asks of the ego's lane.
     #[serde(default)]
     pub route: RouteLanes,
+    /// A lower speed limit ahead within `decision.lane_end_lookahead`: the distance to it
+    /// (m) and its ratio to the limit here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower_limit_ahead: Option<(f64, f64)>,
 }
 
 impl LaneAvailability {
@@ -88,9 +102,15 @@ impl LaneAvailability {
             let r = layout.route_lanes(s, l);
             !pressing(&r) || r.changes < route.changes.max(1) || route.toward == Some(l)
         };
+        // A lane that brings the ego closer to its route's lanes is open to it even where
+        // it does not go on for a whole lane change (the lane between the main line's left
+        // lane and an exit lane ends at the diverge, but the exit lane begins before).
+        let usable = |l: usize| {
+            route.toward == Some(l) || (layout.lane_continues(s, l, length) && keeps_route(l))
+        };
         LaneAvailability {
-            left: layout.lane_continues(s, lane + 1, length) && keeps_route(lane + 1),
-            right: lane > 0 && layout.lane_continues(s, lane - 1, length) && keeps_route(lane - 1),
+            left: usable(lane + 1),
+            right: lane > 0 && usable(lane - 1),
             own_lane_ends_in: if pressing(&route) {
                 route.lane_end
             } else {
@@ -101,6 +121,7 @@ impl LaneAvailability {
                     .filter(|_| route.changes > 0)
             },
             route,
+            lower_limit_ahead: layout.lower_limit_ahead(s, lookahead),
         }
     }
 }
@@ -200,6 +221,9 @@ pub struct Pilot {
     lane_rule: LaneRule,
     /// Why the lane change under way was started.
     change_reason: TargetReason,
+    /// The right edge of the road at the previous step (m), to follow the road's lane
+    /// numbering from section to section.
+    previous_right_edge: Option<f64>,
     /// The id of the leader of the last lane change: once the ego is behind it in its new
     /// lane it is the ego's target vehicle (Section IV-C: the target is the leader or the
     /// preceding car), whose speed the ego tracks.
@@ -225,6 +249,7 @@ impl Pilot {
             lane_rule,
             change_reason: TargetReason::Overtake,
             changed_behind: None,
+            previous_right_edge: None,
         }
     }
 
@@ -241,6 +266,15 @@ impl Pilot {
         let initial = *self.initial_speed.get_or_insert(ego.vx.max(0.0));
         let desired = obs.desired_speed.map_or(initial, |v| v.max(0.0));
         let lane = road.lane_of(ego.y);
+        // Lanes are numbered from the right edge of each section: where it moves by whole
+        // lanes (an acceleration lane begins or ends), a lane change under way is
+        // renumbered with it.
+        if let Some(previous) = self.previous_right_edge.replace(road.y_min) {
+            let shift = ((previous - road.y_min) / road.lane_width).round() as i32;
+            if shift != 0 {
+                self.decision.renumber_lanes(shift);
+            }
+        }
 
         // The vehicles within perception range become the controller's obstacles.
         let range = self.params.decision.perception_range;
@@ -296,7 +330,15 @@ impl Pilot {
         let leader = target_lane.and_then(|t| nearest(t, true));
         let follower = target_lane.and_then(|t| nearest(t, false));
 
+        // How near the deadline of a change the road or route needs is, per change still
+        // needed, against `decision.urgency_time` at the ego's speed.
+        let urgency = obs.lanes.own_lane_ends_in.map_or(0.0, |d| {
+            let per_change = d / obs.lanes.route.changes.max(1) as f64;
+            let horizon = self.params.decision.urgency_time * ego.vx.max(URGENCY_MIN_SPEED_MPS);
+            (1.0 - per_change / horizon).clamp(0.0, 1.0)
+        });
         let input = DecisionInput {
+            urgency,
             t: obs.t,
             ego_speed: ego.vx.max(0.0),
             ego_lane: lane,
@@ -356,9 +398,32 @@ impl Pilot {
                     Some(gap) => v.min(gap.v_align),
                     None => v,
                 };
-                let v = match obs.lanes.own_lane_ends_in {
+                // A lane that goes on off the route (a missed exit) is driven on, not
+                // stopped in: stopping on a motorway lane is the greater danger.
+                let lane_stops = matches!(
+                    obs.lanes.route.kind,
+                    Some(LaneEndKind::LaneEnds | LaneEndKind::AccelerationLane)
+                ) || obs.lanes.route.changes == 0;
+                // A lower limit ahead (an exit ramp's 80 km/h): be down to the desired speed
+                // there where it begins, braking as SUMO's car-following does.
+                let v = match obs.lanes.lower_limit_ahead {
+                    Some((distance, ratio)) => {
+                        let lag = LANE_END_LAG_S * ego.vx.max(0.0);
+                        let room = (distance - 0.5 * ego_length - lag).max(0.0);
+                        let there = desired * ratio;
+                        v.min(
+                            (there * there + 2.0 * self.params.decision.lane_end_decel * room)
+                                .sqrt(),
+                        )
+                    }
+                    None => v,
+                };
+                let v = match obs.lanes.own_lane_ends_in.filter(|_| lane_stops) {
                     Some(end) => {
-                        let room = (end - 0.5 * ego_length - LANE_END_MARGIN_M).max(0.0);
+                        // The speed tracking lags the cap: leave it the distance it
+                        // covers meanwhile.
+                        let lag = LANE_END_LAG_S * ego.vx.max(0.0);
+                        let room = (end - 0.5 * ego_length - LANE_END_MARGIN_M - lag).max(0.0);
                         v.min((2.0 * self.params.decision.lane_end_decel * room).sqrt())
                     }
                     None => v,

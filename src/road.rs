@@ -469,6 +469,13 @@ pub struct LaneSection {
     /// only to edges the route does not take). Empty: none does.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub off_route: Vec<bool>,
+    /// Per lane, the s at which its centre line ends (m): where a lane that does not lead
+    /// on must be left, before the junction. Empty: at the section's end.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lane_ends: Vec<f64>,
+    /// The section's speed limit (m/s, the fastest of its lanes'), where the world says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_limit: Option<f64>,
 }
 
 impl LaneSection {
@@ -482,6 +489,8 @@ impl LaneSection {
             first_band: None,
             leads_on: Vec::new(),
             off_route: Vec::new(),
+            lane_ends: Vec::new(),
+            speed_limit: None,
         }
     }
 
@@ -651,6 +660,25 @@ impl RoadLayout {
         (k0..self.sections.len() - 1).find(|&k| !self.band_leads_on(k, band))
     }
 
+    /// The s at which `band` stops in section `k` (where [`Self::band_end`] found it
+    /// stopping): the end of its lane's centre line when the section records it (a lane
+    /// with no connection onward has no junction lane to drive into), else the section's
+    /// end.
+    fn band_stop(&self, k: usize, band: i32) -> f64 {
+        let sec = &self.sections[k];
+        let end = self.section_end(k);
+        sec.lane_of_band(band)
+            .filter(|&l| !sec.leads_on(l))
+            .and_then(|l| sec.lane_ends.get(l).copied())
+            .map_or(end, |e| e.min(end))
+    }
+
+    /// Distance from `s` to where the band of `lane` (as numbered at `s`) stops.
+    fn stop_distance(&self, s: f64, lane: usize) -> Option<f64> {
+        let band = self.section_at(s).band_of(lane);
+        self.band_end(s, lane).map(|k| self.band_stop(k, band) - s)
+    }
+
     /// Whether the lane that is lane `lane` at `s` exists, along the route, all the way
     /// over [s, s + length].
     pub fn lane_continues(&self, s: f64, lane: usize, length: f64) -> bool {
@@ -658,8 +686,7 @@ impl RoadLayout {
         if lane >= here.lane_count {
             return false;
         }
-        self.band_end(s, lane)
-            .is_none_or(|k| self.section_end(k) >= s + length)
+        self.stop_distance(s, lane).is_none_or(|d| d >= length)
     }
 
     /// Distance from `s` to where lane `lane` (as numbered at `s`) stops along the route.
@@ -667,7 +694,23 @@ impl RoadLayout {
         if lane >= self.section_at(s).lane_count {
             return Some(0.0);
         }
-        self.band_end(s, lane).map(|k| self.section_end(k) - s)
+        self.stop_distance(s, lane)
+    }
+
+    /// The nearest lower speed limit ahead of `s` within `horizon` along the route: the
+    /// distance to where it begins (m) and its ratio to the limit at `s` (a driver's desired
+    /// speed scales with the limit where the limit binds, as SUMO's speed factor does).
+    pub fn lower_limit_ahead(&self, s: f64, horizon: f64) -> Option<(f64, f64)> {
+        let k0 = self.section_index(s);
+        let here = self.sections[k0].speed_limit?;
+        self.sections[k0 + 1..]
+            .iter()
+            .take_while(|sec| sec.s_start <= s + horizon)
+            .find_map(|sec| {
+                sec.speed_limit
+                    .filter(|&v| v < here - 1e-6)
+                    .map(|v| (sec.s_start - s, v / here))
+            })
     }
 
     /// Distance from `s` to where lane `lane` (as numbered at `s`) ends, if within `horizon`.
@@ -744,7 +787,7 @@ impl RoadLayout {
         RouteLanes {
             changes: if own >= UNREACHABLE { 0 } else { own },
             toward,
-            lane_end: end.map(|k| self.section_end(k) - s),
+            lane_end: self.stop_distance(s, lane),
             kind,
         }
     }

@@ -142,10 +142,56 @@ pub fn follower_braking(
     p.follower_accel * (desired_gap / gap).powi(2)
 }
 
+/// The time headway at the ego's speed that [`follower_braking_to_match`] keeps between
+/// the follower and the ego on top of the follower's minimum gap (s): the least a follower
+/// in SUMO's car-following settles at without braking hard again.
+const MATCH_HEADWAY_S: f64 = 0.5;
+
+/// How long after the decision the follower starts to brake for the ego (s): a car of
+/// SUMO's follows the ego once the ego's front bumper is in its lane, about half a lane
+/// change later; meanwhile the gap closes at the speed difference.
+const FOLLOWER_NOTICE_S: f64 = 1.5;
+
+/// The constant deceleration that brings the follower down to the ego's speed before the
+/// lag gap shrinks below the follower's minimum gap plus [`MATCH_HEADWAY_S`] at the ego's
+/// speed (m/s^2): (v_f - v_e)^2 / (2 (s - s_min)), as SUMO's SSM device computes DRAC,
+/// with s the gap left once the follower notices the ego ([`FOLLOWER_NOTICE_S`]);
+/// 0 when the follower is not closing in, unbounded when the gap is already below s_min.
+/// Unlike the IDM's interaction term it asks only for what avoiding the ego takes, which
+/// is what a change the route needs may demand as its deadline nears.
+pub fn follower_braking_to_match(
+    p: &LaneChangeParams,
+    follower_speed: f64,
+    ego_speed: f64,
+    gap: f64,
+) -> f64 {
+    let s_min = p.follower_min_gap + MATCH_HEADWAY_S * ego_speed.max(0.0);
+    let closing = (follower_speed - ego_speed).max(0.0);
+    let gap = gap - closing * FOLLOWER_NOTICE_S;
+    if gap <= s_min {
+        return f64::INFINITY;
+    }
+    closing * closing / (2.0 * (gap - s_min))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn braking_to_match_is_the_kinematic_deceleration_over_the_spare_gap() {
+        let p = LaneChangeParams::default();
+        // 10 m/s faster, 60 m behind an ego at 20 m/s: s_min = s_0 + 10 m, and 15 m of
+        // the gap are gone before the follower brakes.
+        let spare = 60.0 - 15.0 - (p.follower_min_gap + 10.0);
+        let b = follower_braking_to_match(&p, 30.0, 20.0, 60.0);
+        assert!((b - 100.0 / (2.0 * spare)).abs() < 1e-12, "{b}");
+        assert_eq!(follower_braking_to_match(&p, 18.0, 20.0, 60.0), 0.0);
+        assert!(follower_braking_to_match(&p, 30.0, 20.0, 5.0).is_infinite());
+        // Far below the IDM's estimate for the same fast follower.
+        assert!(b < follower_braking(&p, 30.0, 20.0, 60.0));
+    }
 
     /// Phi against the standard table (Abramowitz & Stegun 26.2): Phi(0) = 0.5,
     /// Phi(1) = 0.841344746, Phi(-1.96) = 0.024997895.

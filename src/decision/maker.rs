@@ -20,7 +20,10 @@
 //!   `abort_follower_decel`) before the ego's centre has crossed the lane line is
 //!   *aborted* back to its lane, with no new lane change for `abort_hold`. A return to
 //!   the preferred lane and a lane that ends need no incentive (they are made for the
-//!   road's rule, not for speed);
+//!   road's rule, not for speed); a change the road or the route needs grows bolder as
+//!   its deadline nears (`urgency`: rho_e raised toward 1 for the gap acceptance and the
+//!   lead headway, the follower's braking judged toward [`follower_braking_to_match`]
+//!   and allowed toward `abort_follower_decel`);
 //! - lane keeping is decided once U >= U_C (gap <= d_C) without an accepted gap, and held
 //!   for the rest of the encounter;
 //! - `LK_safety` is 1 when lane keeping is the decision and it is safe: the ego is not
@@ -29,7 +32,10 @@
 
 use super::dpf::longitudinal_potential;
 use super::fuzzy::{self, Aggressiveness, Level};
-use super::gap::{assess, follower_braking, lead_headway, GapAssessment, GapRejection, GapSide};
+use super::gap::{
+    assess, follower_braking, follower_braking_to_match, lead_headway, GapAssessment, GapRejection,
+    GapSide,
+};
 use super::thresholds::ThresholdGaps;
 use crate::params::Params;
 use serde::{Deserialize, Serialize};
@@ -74,6 +80,12 @@ pub struct DecisionInput {
     pub leader: Option<Neighbour>,
     /// The nearest vehicle behind in the target lane.
     pub follower: Option<Neighbour>,
+    /// How pressing a change the road or the route needs is, in [0, 1]: 0 with time to
+    /// spare, 1 at its deadline (lcsim's addition, see `decision.urgency_time`). The gap
+    /// acceptance then judges as a more aggressive driver would, rho_e raised toward 1 by
+    /// this share; the politeness limits (the new follower's braking) stay as they are.
+    #[serde(default)]
+    pub urgency: f64,
 }
 
 /// Why a lane is the target of a lane change.
@@ -246,6 +258,23 @@ impl DecisionMaker {
         }
     }
 
+    /// The road numbers its lanes anew (where lanes are added or dropped on the right, the
+    /// same lane has another index): lane `i` is now lane `i + shift`. A lane change under
+    /// way keeps its lanes; a lane it left that no longer exists becomes the target lane
+    /// (the ego is past it, in the lane it moved into: the line counts as crossed).
+    pub fn renumber_lanes(&mut self, shift: i32) {
+        if let Phase::ChangingLanes { from, to, since } = self.phase {
+            let moved = |lane: usize| usize::try_from(lane as i64 + i64::from(shift)).ok();
+            if let Some(to) = moved(to) {
+                self.phase = Phase::ChangingLanes {
+                    from: moved(from).unwrap_or(to),
+                    to,
+                    since,
+                };
+            }
+        }
+    }
+
     /// The aggressiveness in use, once known.
     pub fn aggressiveness(&self) -> Option<Aggressiveness> {
         self.aggressiveness
@@ -367,6 +396,14 @@ impl DecisionMaker {
         let past_b = past(u_b);
         let past_c = past(u_c);
 
+        // A change the road or the route needs grows bolder as its deadline nears.
+        let urgency = if input.target_reason == TargetReason::Overtake {
+            0.0
+        } else {
+            input.urgency.clamp(0.0, 1.0)
+        };
+        let rho = rho_e.unwrap_or(0.5);
+        let urgent_rho = rho + (1.0 - rho) * urgency;
         let gap_acceptance = input.target_lane.map(|_| {
             let side = |n: &Option<Neighbour>| {
                 n.as_ref().map(|n| GapSide {
@@ -377,7 +414,7 @@ impl DecisionMaker {
             assess(
                 &p.gap_acceptance,
                 &p.dpf,
-                rho_e.unwrap_or(0.5),
+                urgent_rho,
                 input.ego_speed,
                 side(&input.leader),
                 side(&input.follower),
@@ -389,14 +426,31 @@ impl DecisionMaker {
             .follower
             .as_ref()
             .filter(|_| input.target_lane.is_some())
-            .map(|f| follower_braking(lc, f.speed, input.ego_speed, f.gap));
-        let impolite = lc.politeness && braking.is_some_and(|b| b > lc.follower_decel_safe);
+            .map(|f| {
+                let idm = follower_braking(lc, f.speed, input.ego_speed, f.gap);
+                if urgency <= 0.0 {
+                    return idm;
+                }
+                // An urgent change asks of the follower, in proportion, only the braking
+                // that avoiding the ego takes.
+                let to_match = follower_braking_to_match(lc, f.speed, input.ego_speed, f.gap);
+                if idm.is_finite() && to_match.is_finite() {
+                    idm.min((1.0 - urgency) * idm + urgency * to_match)
+                } else {
+                    idm.min(to_match)
+                }
+            });
+        // The limit rises with urgency from follower_decel_safe to abort_follower_decel
+        // (the braking at which a change under way is given up).
+        let braking_limit = lc.follower_decel_safe
+            + urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+        let impolite = lc.politeness && braking.is_some_and(|b| b > braking_limit);
         let headway = input
             .leader
             .as_ref()
             .filter(|_| input.target_lane.is_some())
             .map(|l| lead_headway(l.gap, l.speed, input.ego_speed, lc.lead_headway_horizon));
-        let required_headway = lc.lead_headway_min * (1.0 - rho_e.unwrap_or(0.5));
+        let required_headway = lc.lead_headway_min * (1.0 - urgent_rho);
         let tailgating = lc.politeness && headway.is_some_and(|h| h < required_headway);
         let gap_rejected_by = gap_acceptance.and_then(|g| {
             if !g.accept {
@@ -436,16 +490,17 @@ impl DecisionMaker {
         let forced = input.target_reason != TargetReason::Overtake && input.target_lane.is_some();
         let lc_intention = match self.phase {
             // The intention lasts until the ego's centre has crossed the lane line.
-            Phase::ChangingLanes { from, .. } => input.ego_lane == from,
+            // (A lane left behind that the road no longer has is `to` itself: crossed.)
+            Phase::ChangingLanes { from, to, .. } => from != to && input.ego_lane == from,
             _ => (past_b && lc_incentive) || forced,
         };
 
         // Abort (lcsim's addition): the gap closed before the ego crossed the lane line.
         let mut aborted = false;
-        if let Phase::ChangingLanes { from, .. } = self.phase {
+        if let Phase::ChangingLanes { from, to, .. } = self.phase {
             let closed = gap_acceptance.is_some_and(|g| g.p_lc < lc.abort_p_lc)
                 || braking.is_some_and(|b| b > lc.abort_follower_decel);
-            if lc.abort && input.ego_lane == from && closed {
+            if lc.abort && from != to && input.ego_lane == from && closed {
                 self.phase = Phase::Cruising;
                 self.aborted_at = Some(input.t);
                 aborted = true;
@@ -528,6 +583,7 @@ fn validate(input: &DecisionInput) -> Result<(), InputError> {
     check("ego_speed", input.ego_speed, true)?;
     check("ego_lateral_offset", input.ego_lateral_offset, false)?;
     check("desired_speed", input.desired_speed, true)?;
+    check("urgency", input.urgency, true)?;
     for (name, n) in [
         ("preceding", &input.preceding),
         ("leader", &input.leader),

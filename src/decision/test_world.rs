@@ -101,6 +101,7 @@ impl DecisionWorld {
             preceding: self.nearest(lane, true),
             leader: target.and_then(|t| self.nearest(t, true)),
             follower: target.and_then(|t| self.nearest(t, false)),
+            urgency: 0.0,
         }
     }
 

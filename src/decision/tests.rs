@@ -293,6 +293,7 @@ mod additions {
             preceding: Some(neighbour("slow", 30.0 - 6.0 * t, 24.0)),
             leader,
             follower,
+            urgency: 0.0,
         }
     }
 

@@ -152,8 +152,11 @@ param_section! {
         lane_end_lookahead: f64 = 300.0, unit = "m", range = ParamRange::above(0.0, 5000.0),
             source = "chosen (lcsim's addition, the paper has no lane drops): about 10 s at motorway speed, the order of distance at which SUMO's LC2013 makes its strategic changes urgent";
         /// Braking the ego plans with to stop at the end of a lane it has not yet left (an acceleration lane with no gap, the last metres before a diverge)
-        lane_end_decel: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
-            source = "chosen (lcsim's addition): below SUMO's default passenger-car decel of 4.5 m/s^2 and under the 4 m/s^2 comfort bound the seed gate checks";
+        lane_end_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
+            source = "chosen (lcsim's addition): SUMO's default passenger-car decel, with which SUMO's own car-following stops a car at the end of its lane; lower values make the ego brake on most of a 95 m acceleration lane, too slow for the main line's gaps (tests/journeys.rs)";
+        /// A change the road or the route needs grows urgent over the last urgency_time (at the ego's speed, at least 5 m/s) per change still needed before its deadline: the gap acceptance then judges with rho_e raised toward 1 in proportion
+        urgency_time: f64 = 8.0, unit = "s", range = ParamRange::above(0.0, 60.0),
+            source = "chosen (lcsim's addition): about the length of a 95 m acceleration lane at ramp speed plus the lane change; SUMO's LC2013 likewise lets urgency lower what it demands of a gap as the lane's end nears";
         /// How fast the ego closes on the middle of the target-lane gap it lines up with before a lane change the route needs: speed offset per metre of distance to it
         gap_align_gain: f64 = 0.25, unit = "1/s", range = ParamRange::above(0.0, 10.0),
             source = "chosen (lcsim's addition): a 4 s time constant, slower than the MPC's speed tracking so the ego does not surge; LC2013 lines up by speeding up or slowing down likewise";

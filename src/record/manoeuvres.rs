@@ -30,6 +30,12 @@ pub const INDUCED_BRAKING_WINDOW_S: f64 = 5.0;
 /// reason, which a braking measure should not count.
 pub const BRAKING_AVERAGE_S: f64 = 0.5;
 
+/// A follower's braking counts as caused by the ego only while it closes in on the ego or
+/// follows it closer than this time headway (s, SUMO's default `tau`): a car that brakes
+/// with the ego well ahead and pulling away brakes for something else (a lower speed limit
+/// ahead, its own leader), as the exit's traffic does for the exit ramp's 80 km/h.
+pub const INDUCED_HEADWAY_S: f64 = 1.0;
+
 /// How a lane change ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -281,7 +287,17 @@ fn record(
             };
             let dt = s1.t - s0.t;
             for id in &behind {
-                let speed = |s: &TraceStep| s.others.iter().find(|o| o.id == *id).map(|o| o.speed);
+                fn other<'t>(s: &'t TraceStep, id: &str) -> Option<&'t crate::geometry::Vehicle> {
+                    s.others.iter().find(|o| o.id == id)
+                }
+                let speed = |s: &TraceStep| other(s, id).map(|o| o.speed);
+                let held_up = other(s0, id).is_some_and(|o| {
+                    o.speed > s0.ego.state.vx
+                        || gap_along_road(s0, o).0 < INDUCED_HEADWAY_S * o.speed
+                });
+                if !held_up {
+                    continue;
+                }
                 if let (Some(v0), Some(v1)) = (speed(s0), speed(s1)) {
                     let decel = (v0 - v1) / dt;
                     if decel > induced.unwrap_or(0.0) {

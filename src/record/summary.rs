@@ -239,6 +239,7 @@ mod tests {
                 desired_speed: 13.0,
                 leader: None,
                 follower: None,
+                urgency: 0.0,
             })
             .unwrap();
         TraceStep {

@@ -19,10 +19,9 @@ pub const BRIDGE_SOURCE: &str = include_str!("../../bridge/lcsim_bridge.py");
 
 type VehicleTuple = (String, f64, f64, f64, f64, i32, f64, f64);
 type CollisionTuple = (String, String, String, f64, f64, f64);
-type RouteTuple = Vec<(
-    String,
-    Vec<(String, usize, f64, Vec<(f64, f64)>, Vec<usize>, bool)>,
-)>;
+/// Per lane: id, index, width, centre line, links to the next edge, off route, speed limit.
+type RouteLaneTuple = (String, usize, f64, Vec<(f64, f64)>, Vec<usize>, bool, f64);
+type RouteTuple = Vec<(String, Vec<RouteLaneTuple>)>;
 
 fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
     let route: RouteTuple = obj.get_item("route")?.extract()?;
@@ -33,13 +32,14 @@ fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
             lanes: lanes
                 .into_iter()
                 .map(
-                    |(id, index, width, shape, links, off_route)| SumoRouteLane {
+                    |(id, index, width, shape, links, off_route, speed_limit)| SumoRouteLane {
                         id,
                         index,
                         width,
                         shape: shape.into_iter().map(|(x, y)| [x, y]).collect(),
                         links,
                         off_route,
+                        speed_limit,
                     },
                 )
                 .collect(),

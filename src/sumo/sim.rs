@@ -84,6 +84,9 @@ pub struct SumoRouteLane {
     /// of a diverge).
     #[serde(default)]
     pub off_route: bool,
+    /// The lane's speed limit (m/s; SUMO's `speed`).
+    #[serde(default)]
+    pub speed_limit: f64,
 }
 
 /// One edge of the ego's route and its lanes.

@@ -93,6 +93,13 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
             } else {
                 edge.lanes.iter().map(|l| l.off_route).collect()
             },
+            lane_ends: Vec::new(),
+            speed_limit: edge
+                .lanes
+                .iter()
+                .map(|l| l.speed_limit)
+                .filter(|v| *v > 0.0)
+                .reduce(f64::max),
         });
         append_joined(&mut points, border.points());
         lanes.extend(edge.lanes.iter().map(|l| LaneShape {
@@ -115,6 +122,16 @@ pub fn road_layout(route: &[SumoRouteEdge]) -> Result<RoadLayout, RoadError> {
         } else {
             reference.project(first[0], first[1]).s
         };
+    }
+    for (edge, sec) in route.iter().zip(sections.iter_mut()) {
+        sec.lane_ends = edge
+            .lanes
+            .iter()
+            .map(|l| {
+                let end = l.shape.last().expect("a lane shape has two points");
+                reference.project(end[0], end[1]).s
+            })
+            .collect();
     }
     Ok(RoadLayout {
         // SUMO's vehicles arrive where their route's last edge ends (arrivalPos's default),
@@ -307,6 +324,7 @@ mod tests {
                     shape: vec![[x0, y], [x1, y]],
                     links: links.get(i).map_or(Vec::new(), |l| l.to_vec()),
                     off_route: false,
+                    speed_limit: 33.33,
                 })
                 .collect(),
         }
@@ -364,9 +382,9 @@ mod tests {
         let r = road.route_lanes(main_s, 1);
         assert_eq!((r.changes, r.toward), (2, Some(0)));
         assert_eq!(r.kind, Some(LaneEndKind::Route));
-        // It ends where the exit ramp's edge begins (the next section starts).
+        // It ends where its lane's centre line ends, before the junction to the exit.
         assert!(
-            (r.lane_end.unwrap() - (s(602.0, -1.6) - main_s)).abs() < 0.5,
+            (r.lane_end.unwrap() - (s(600.0, -1.6) - main_s)).abs() < 0.5,
             "{r:?}"
         );
         // In its right lane: one change, but the deceleration lane has not begun yet.

@@ -47,7 +47,7 @@ pub const ON_RAMP: &str = "200";
 /// The exit ramp edge.
 pub const EXIT_RAMP: &str = "201";
 /// Lengths of the edges cars are placed on (m), from `osm_motorway.net.xml`.
-pub const EDGE_LENGTHS: [(&str, f64); 3] = [("100", 599.5), ("101", 1795.0), ("200", 402.0)];
+pub const EDGE_LENGTHS: [(&str, f64); 3] = [("100", 599.5), ("101", 1795.0), ("200", 401.5)];
 /// Cars are placed at this speed (m/s) for the spacing of their density.
 const PLACEMENT_SPEED: f64 = 30.0;
 /// No car is placed within this distance of the ego in its lane (m).
