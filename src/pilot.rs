@@ -29,6 +29,12 @@ const LANE_TOLERANCE_M: f64 = 0.5;
 /// a standstill (tests/journeys.rs saw 1 m overrun: SUMO places a car by its front bumper).
 const LANE_END_MARGIN_M: f64 = 6.0;
 
+/// How much more a target-lane gap ahead of the ego costs to line up with than one as far
+/// behind (1): speeding up past a car is slower and riskier than dropping behind it, and
+/// without the bias a car exactly alongside leaves the two gaps tied (tests/journeys.rs saw
+/// an ego ride beside the exit lane's car to the diverge).
+const GAP_AHEAD_COST: f64 = 2.0;
+
 /// How long the MPC's speed tracking lags a falling speed cap (s): tests/journeys.rs saw
 /// an ego overrun the end of an acceleration lane by a few decimetres without it.
 const LANE_END_LAG_S: f64 = 0.5;
@@ -356,16 +362,37 @@ impl Pilot {
         }
 
         let id_of = |k: usize| obs.others[self.ids[k]].id.clone();
+        // A lower limit ahead (an exit ramp's 80 km/h), lane change or not: be down to the
+        // desired speed there where it begins, braking gently (`decision.limit_decel`).
+        let limit_cap = match obs.lanes.lower_limit_ahead {
+            Some((distance, ratio)) => {
+                let lag = LANE_END_LAG_S * ego.vx.max(0.0);
+                let room = (distance - 0.5 * ego_length - lag).max(0.0);
+                let there = desired * ratio;
+                (there * there + 2.0 * self.params.decision.limit_decel * room).sqrt()
+            }
+            None => f64::INFINITY,
+        };
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => {
                 self.changed_behind = leader.map(|l| id_of(l.0));
+                // Until the ego is out of its lane, a slower car close ahead in it still
+                // bounds its speed (speeding up to the new leader must not run into it).
+                let still_behind = preceding
+                    .filter(|_| lane == from)
+                    .map(|(k, gap)| (self.obstacles[k].speed, gap))
+                    .filter(|&(v_p, gap)| gap < safe_distance(&self.params.thresholds, ego.vx, v_p))
+                    .map_or(f64::INFINITY, |(v_p, _)| v_p);
                 (
                     Manoeuvre::LaneChange {
                         from_lane: from,
                         to_lane: to,
                         leader: leader.map(|l| l.0),
                     },
-                    leader.map_or(desired, |l| self.obstacles[l.0].speed),
+                    leader
+                        .map_or(desired, |l| self.obstacles[l.0].speed)
+                        .min(limit_cap)
+                        .min(still_behind),
                 )
             }
             phase => {
@@ -404,20 +431,7 @@ impl Pilot {
                     obs.lanes.route.kind,
                     Some(LaneEndKind::LaneEnds | LaneEndKind::AccelerationLane)
                 ) || obs.lanes.route.changes == 0;
-                // A lower limit ahead (an exit ramp's 80 km/h): be down to the desired speed
-                // there where it begins, braking as SUMO's car-following does.
-                let v = match obs.lanes.lower_limit_ahead {
-                    Some((distance, ratio)) => {
-                        let lag = LANE_END_LAG_S * ego.vx.max(0.0);
-                        let room = (distance - 0.5 * ego_length - lag).max(0.0);
-                        let there = desired * ratio;
-                        v.min(
-                            (there * there + 2.0 * self.params.decision.lane_end_decel * room)
-                                .sqrt(),
-                        )
-                    }
-                    None => v,
-                };
+                let v = v.min(limit_cap);
                 let v = match obs.lanes.own_lane_ends_in.filter(|_| lane_stops) {
                     Some(end) => {
                         // The speed tracking lags the cap: leave it the distance it
@@ -613,9 +627,16 @@ impl Pilot {
             };
             let distance = middle - ego.x;
             let v_align = (v_gap + dp.gap_align_gain * distance).clamp(0.0, desired.max(0.0));
-            if best.as_ref().is_none_or(|(d, _)| distance.abs() < *d) {
+            // A gap ahead costs more than one as far behind: falling back behind a car
+            // alongside breaks the tie that would hold the ego beside it at its speed.
+            let cost = if distance > 0.0 {
+                GAP_AHEAD_COST * distance
+            } else {
+                -distance
+            };
+            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
                 best = Some((
-                    distance.abs(),
+                    cost,
                     ChosenGap {
                         follower: follower.map(|f| f.id.clone()),
                         leader: leader.map(|l| l.id.clone()),

@@ -7,6 +7,8 @@ mod batch;
 mod common;
 mod compare;
 mod estimate;
+#[cfg(feature = "sumo")]
+mod journeys;
 mod params_cmd;
 mod plot;
 #[cfg(feature = "sumo")]
@@ -65,6 +67,10 @@ pub enum Command {
     /// collisions, lane changes and their comfort and safety measures per controller.
     #[cfg(feature = "sumo")]
     Report(report::ReportArgs),
+    /// Drive the journey seeds (seed:merge:N, seed:exit:N, seed:through:N on the OSM
+    /// motorway) with lcsim's controller and with SUMO's LC2013; print the table.
+    #[cfg(feature = "sumo")]
+    Journeys(journeys::JourneysArgs),
     /// Run a sweep (the body of `POST /api/sweeps`: scenarios x controllers x
     /// aggressiveness x seeds) here or on a Ray cluster; write the sweep's view as JSON.
     #[cfg(feature = "sumo")]
@@ -92,6 +98,8 @@ pub fn main() -> ExitCode {
         Command::Compare(args) => compare::run(*args),
         #[cfg(feature = "sumo")]
         Command::Report(args) => report::run(args),
+        #[cfg(feature = "sumo")]
+        Command::Journeys(args) => journeys::run(args),
         #[cfg(feature = "sumo")]
         Command::Sweep(args) => sweep::run(args),
         #[cfg(feature = "sumo")]

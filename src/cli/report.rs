@@ -128,7 +128,7 @@ pub struct SeedRange {
 /// The most seeds one report runs.
 const MAX_SEEDS: u64 = 100_000;
 
-fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
+pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
     let bad = || format!("`{text}`: give A..B (B excluded) or A..=B, with A < B");
     let (a, b, inclusive) = if let Some((a, b)) = text.split_once("..=") {
         (a, b, true)

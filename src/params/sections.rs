@@ -154,6 +154,9 @@ param_section! {
         /// Braking the ego plans with to stop at the end of a lane it has not yet left (an acceleration lane with no gap, the last metres before a diverge)
         lane_end_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
             source = "chosen (lcsim's addition): SUMO's default passenger-car decel, with which SUMO's own car-following stops a car at the end of its lane; lower values make the ego brake on most of a 95 m acceleration lane, too slow for the main line's gaps (tests/journeys.rs)";
+        /// Deceleration the ego plans with to be down to a lower speed limit ahead (an exit ramp's) where it begins
+        limit_decel: f64 = 1.5, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
+            source = "chosen (lcsim's addition): a comfortable brake that its followers can match without braking hard themselves; SUMO's car-following brakes later, at its decel of 4.5 m/s^2 (tests/journeys.rs compares the mean speeds)";
         /// A change the road or the route needs grows urgent over the last urgency_time (at the ego's speed, at least 5 m/s) per change still needed before its deadline: the gap acceptance then judges with rho_e raised toward 1 in proportion
         urgency_time: f64 = 8.0, unit = "s", range = ParamRange::above(0.0, 60.0),
             source = "chosen (lcsim's addition): about the length of a 95 m acceleration lane at ramp speed plus the lane change; SUMO's LC2013 likewise lets urgency lower what it demands of a gap as the lane's end nears";

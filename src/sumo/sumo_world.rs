@@ -205,6 +205,8 @@ pub struct SumoWorld<'a> {
     ego_length: f64,
     /// The road along the ego's route, built at the start.
     road: Option<Arc<RoadLayout>>,
+    /// The edges of the ego's route.
+    route_edges: Vec<String>,
 }
 
 impl<'a> SumoWorld<'a> {
@@ -215,6 +217,7 @@ impl<'a> SumoWorld<'a> {
             start,
             ego_length: 0.0,
             road: None,
+            route_edges: Vec::new(),
         }
     }
 
@@ -275,6 +278,7 @@ impl World for SumoWorld<'_> {
             )
         })?;
         self.road = Some(Arc::new(road));
+        self.route_edges = route.iter().map(|e| e.id.clone()).collect();
         self.snapshot(state).ok_or_else(|| {
             CosimError::run(
                 FailureKind::Sumo,
@@ -295,6 +299,25 @@ impl World for SumoWorld<'_> {
             }),
         };
         let state = self.bridge.step(command)?;
+        // lcsim's frame is the route's: an ego lcsim placed on an edge off it (past a
+        // diverge it did not take) has left the road it drives, which ends the run.
+        if let (true, Some(lane)) = (command.is_some(), &state.ego) {
+            let edge = lane
+                .lane_id
+                .rsplit_once('_')
+                .map_or(&*lane.lane_id, |(e, _)| e);
+            if !lane.lane_id.starts_with(':') && !self.route_edges.iter().any(|e| e == edge) {
+                return Err(CosimError::run(
+                    FailureKind::Driver,
+                    format!(
+                        "the ego left its route: it is on lane {}, and edge {edge} is not on \
+                         its route ({})",
+                        lane.lane_id,
+                        self.route_edges.join(" ")
+                    ),
+                ));
+            }
+        }
         Ok(self.snapshot(state))
     }
 

@@ -87,6 +87,16 @@ impl JourneyFamily {
         Self::ALL.into_iter().find(|f| f.name() == name)
     }
 
+    /// The edge whose reaching completes the journey: the main line for a merge, the exit
+    /// ramp for an exit; none for a drive through (completed when it does not fail).
+    pub fn goal_edge(self) -> Option<&'static str> {
+        match self {
+            JourneyFamily::Merge => Some("101"),
+            JourneyFamily::Exit => Some(EXIT_RAMP),
+            JourneyFamily::Through => None,
+        }
+    }
+
     /// Simulated time that covers the journey's manoeuvre with room to spare (s): the
     /// duration the seed report and the tests run it for.
     pub fn duration_s(self) -> f64 {
@@ -303,6 +313,105 @@ impl JourneyTraffic {
     /// SUMO's random seed for this journey: N modulo 2^31.
     pub fn sumo_seed_of(seed: u64) -> u32 {
         super::seeded::SeededTraffic::sumo_seed_of(seed)
+    }
+}
+
+/// One family's figures over journey seeds under one controller: what `lcsim journeys`
+/// tabulates and tests/journeys.rs checks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JourneyFigures {
+    /// The family.
+    pub family: JourneyFamily,
+    /// The controller's name.
+    pub controller: String,
+    /// Runs counted.
+    pub runs: usize,
+    /// Runs that completed the journey (see [`JourneyFamily::goal_edge`]).
+    pub completed: usize,
+    /// Runs that failed at a step (off the road, off the route, ...).
+    pub failed: usize,
+    /// Collisions SUMO reported with the ego, over all runs.
+    pub collisions: usize,
+    /// Lane changes, over all runs.
+    pub lane_changes: usize,
+    /// The smallest TTC of any lane change (s); None if no one was closing in.
+    pub min_ttc_s: Option<f64>,
+    /// The hardest braking of a new follower after any lane change (m/s^2).
+    pub max_induced_braking: f64,
+    /// The largest peak lateral acceleration of any lane change (m/s^2).
+    pub max_lateral_accel: f64,
+}
+
+impl JourneyFigures {
+    /// No runs yet.
+    pub fn new(family: JourneyFamily, controller: &str) -> Self {
+        JourneyFigures {
+            family,
+            controller: controller.to_string(),
+            runs: 0,
+            completed: 0,
+            failed: 0,
+            collisions: 0,
+            lane_changes: 0,
+            min_ttc_s: None,
+            max_induced_braking: 0.0,
+            max_lateral_accel: 0.0,
+        }
+    }
+
+    /// Count one run's trace (SUMO lanes of the ego), how it ended and its collisions.
+    pub fn add(&mut self, trace: &[crate::record::TraceStep], end: crate::record::EndReason) {
+        self.runs += 1;
+        let failed = end == crate::record::EndReason::Failed;
+        self.failed += failed as usize;
+        let reached = |goal: &str| {
+            trace.iter().any(|s| {
+                s.sumo_lane
+                    .as_ref()
+                    .is_some_and(|l| l.id.rsplit_once('_').is_some_and(|(e, _)| e == goal))
+            })
+        };
+        self.completed += match self.family.goal_edge() {
+            Some(goal) => reached(goal),
+            None => !failed,
+        } as usize;
+        let summary = crate::record::summarise(trace);
+        self.collisions += summary.collisions;
+        for lc in &summary.lane_changes {
+            self.lane_changes += 1;
+            if let Some(ttc) = lc.min_ttc_s {
+                self.min_ttc_s = Some(self.min_ttc_s.map_or(ttc, |m| m.min(ttc)));
+            }
+            if let Some(b) = lc.induced_braking {
+                self.max_induced_braking = self.max_induced_braking.max(b);
+            }
+            self.max_lateral_accel = self.max_lateral_accel.max(lc.peak_lateral_accel);
+        }
+    }
+
+    /// The Markdown table of `rows`, one row per family and controller.
+    pub fn markdown(rows: &[JourneyFigures]) -> String {
+        let mut out = String::from(
+            "| journey | controller | runs | completed | failed | collisions | lane changes | min TTC (s) | max follower braking (m/s^2) | max lateral accel. (m/s^2) |\n\
+             | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        );
+        for r in rows {
+            let ttc = r.min_ttc_s.map_or("-".to_string(), |t| format!("{t:.2}"));
+            out.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} |\n",
+                r.family.name(),
+                r.controller,
+                r.runs,
+                r.completed,
+                r.failed,
+                r.collisions,
+                r.lane_changes,
+                ttc,
+                r.max_induced_braking,
+                r.max_lateral_accel,
+            ));
+        }
+        out
     }
 }
 

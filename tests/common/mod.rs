@@ -178,23 +178,34 @@ pub fn bend_road(dir: &Path) -> (String, String) {
     (net, routes + "</routes>\n")
 }
 
-/// Reads SUMO's FCD output (`fcd`) with sumolib and lists, at every timestep, the vehicles
-/// whose rectangle overlaps the ego's (`ego`; every vehicle `length` x `width`, placed by
-/// its front bumper and navigational angle): a separating-axis test written here, not
-/// lcsim's geometry. Returns (time, id) of each overlap.
+/// Reads SUMO's FCD output (`fcd`, streamed with Python's ElementTree: sumolib's reader
+/// takes ten times as long on a motorway's 12 MB) and lists, at every timestep, the
+/// vehicles whose rectangle overlaps the ego's (`ego`; every vehicle `length` x `width`,
+/// placed by its front bumper and navigational angle): a separating-axis test written
+/// here, not lcsim's geometry. Only vehicles whose front bumper is within 50 m of the
+/// ego's are passed on (none farther can touch it). Returns (time, id) of each overlap.
 pub fn fcd_ego_overlaps(fcd: &Path, ego: &str, length: f64, width: f64) -> Vec<(f64, String)> {
     let script = r#"
-import json, sys
-import sumolib
+import json, math, sys
+import xml.etree.ElementTree as ET
 out = []
-for ts in sumolib.xml.parse(sys.argv[1], "timestep"):
-    if ts.hasChild("vehicle"):
-        out.append([float(ts.time), [[v.id, float(v.x), float(v.y), float(v.angle)] for v in ts.vehicle]])
+for _, el in ET.iterparse(sys.argv[1], events=("end",)):
+    if el.tag != "timestep":
+        continue
+    vs = [[v.get("id"), float(v.get("x")), float(v.get("y")), float(v.get("angle"))]
+          for v in el.iter("vehicle")]
+    e = [v for v in vs if v[0] == sys.argv[2]]
+    if e:
+        near = [v for v in vs if math.hypot(v[1] - e[0][1], v[2] - e[0][2]) < 50.0]
+        out.append([float(el.get("time")), near])
+    elif vs:
+        out.append([float(el.get("time")), []])
+    el.clear()
 print(json.dumps(out))
 "#;
     /// (time, [(id, x, y, angle)]) per FCD timestep.
     type FcdStep = (f64, Vec<(String, f64, f64, f64)>);
-    let steps: Vec<FcdStep> = python_json(script, [fcd]);
+    let steps: Vec<FcdStep> = python_json(script, [fcd.as_os_str(), std::ffi::OsStr::new(ego)]);
     assert!(!steps.is_empty(), "{} has no timestep", fcd.display());
     let (hl, hw) = (0.5 * length, 0.5 * width);
     let corners = |x: f64, y: f64, angle: f64| -> [[f64; 2]; 4] {
