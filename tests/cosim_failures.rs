@@ -6,6 +6,7 @@ mod common;
 
 use common::{manifest_dir, pool, spec};
 use lcsim::params::PaperCase;
+use lcsim::record::{EndReason, FailedPart};
 use lcsim::sumo::{CosimError, FailureKind, Pool, PoolConfig, RunEvent};
 use lcsim::world::{DriverSpec, RunSpec, Scenario};
 use std::path::Path;
@@ -238,29 +239,114 @@ fn a_worker_that_cannot_start_python_is_a_clear_spawn_error() {
 }
 
 #[test]
-fn driving_the_ego_off_the_road_is_a_clear_error() {
+fn driving_past_the_end_of_the_route_ends_the_run_as_arrived() {
     let dir = tempfile::tempdir().unwrap();
     let pool = pool(1);
     // 13 m/s for 150 s: past the end of the 1.8 km of road ahead of the ego
-    let err = pool
+    let r = pool
         .run(
             &spec(Scenario::paper(PaperCase::Medium), lane_keeping(), 150.0),
             &dir.path().join("a"),
         )
-        .unwrap_err();
-    let text = err.to_string();
-    assert!(
-        matches!(
-            err,
-            CosimError::Run {
-                kind: FailureKind::Sumo,
-                ..
-            }
-        ),
-        "{text}"
-    );
-    assert!(text.contains("not on any lane"), "{text}");
+        .unwrap();
+    let o = &r.outcome;
+    assert_eq!(o.end, EndReason::Arrived);
+    let t = o.t_arrived.expect("t_arrived");
+    // 1800 m less the ego's half length at 13 m/s: about 138 s.
+    assert!((t - 1797.75 / 13.0).abs() < 1.5, "t_arrived {t}");
+    assert!(o.failure.is_none());
     good_run(&pool, &dir.path().join("b"));
+}
+
+/// The OSM motorway with an ego routed out by the exit, in the left lane 15 m before the
+/// deceleration lane at 30 m/s: two lane changes in the 110 m left are more than any
+/// driver makes (lane keeping makes none), so it drives on past the diverge, off its route.
+fn missed_exit() -> Scenario {
+    let net =
+        std::fs::read_to_string(manifest_dir().join("sumo_networks/osm_motorway.net.xml")).unwrap();
+    let routes = r#"<routes>
+    <vType id="ego_t" length="4.5" width="1.8" speedDev="0" sigma="0"/>
+    <vehicle id="ego" type="ego_t" depart="0" departLane="1" departPos="1780" departSpeed="30">
+        <route edges="101 101-AddedOffRampEdge 201"/>
+    </vehicle>
+</routes>
+"#;
+    Scenario::Custom {
+        net,
+        routes: routes.into(),
+        ego: "ego".into(),
+    }
+}
+
+#[test]
+fn a_run_that_fails_at_a_step_keeps_its_trace_and_says_what_failed_and_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let pool = pool(1);
+    let r = pool
+        .run(
+            &spec(missed_exit(), lane_keeping(), 60.0),
+            &dir.path().join("a"),
+        )
+        .unwrap();
+    let o = &r.outcome;
+    assert_eq!(o.end, EndReason::Failed);
+    let f = o.failure.as_ref().expect("the failure is recorded");
+    assert_eq!(f.part, FailedPart::World);
+    assert!(
+        f.message.contains("left its route") && f.message.contains("102"),
+        "{f}"
+    );
+    // 110 m to the diverge at 30 m/s: the trace holds every step up to it.
+    assert_eq!(o.trace.len(), f.step + 1);
+    assert!(f.t > 2.0 && f.t < 8.0, "{f}");
+    assert!((f.x - o.trace[f.step].ego.state.x).abs() < 1e-9);
+    assert!(
+        f.sumo_lane
+            .as_deref()
+            .is_some_and(|l| l.starts_with(':') || l.starts_with("101-AddedOffRampEdge")),
+        "{f}"
+    );
+    good_run(&pool, &dir.path().join("b"));
+}
+
+#[test]
+fn lcsim_run_writes_the_record_of_a_failed_run_and_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let Scenario::Custom { net, routes, .. } = missed_exit() else {
+        unreachable!()
+    };
+    std::fs::write(dir.path().join("m.net.xml"), net).unwrap();
+    std::fs::write(dir.path().join("m.rou.xml"), routes).unwrap();
+    // The paper's pilot cannot make the two changes in time either: it misses the exit.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .arg("run")
+        .arg("--net")
+        .arg(dir.path().join("m.net.xml"))
+        .arg("--routes")
+        .arg(dir.path().join("m.rou.xml"))
+        .args([
+            "--ego",
+            "ego",
+            "--duration",
+            "60",
+            "--lane-rule",
+            "keep-left",
+            "--out",
+        ])
+        .arg(dir.path().join("run"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let result: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("run/result.json")).unwrap())
+            .unwrap();
+    assert_eq!(result["end"], "failed", "{stderr}");
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("the run failed at step"), "{stderr}");
+    assert!(stderr.contains("left its route"), "{stderr}");
+    let step = result["failure"]["step"].as_u64().unwrap() as usize;
+    assert_eq!(result["trace"].as_array().unwrap().len(), step + 1);
+    assert_eq!(result["summary"]["end"], "failed");
 }
 
 /// Start a long run, SIGSTOP its worker at the first progress event, then `stop` it

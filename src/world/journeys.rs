@@ -122,7 +122,7 @@ pub enum Density {
 
 /// A vehicle placed at t = 0.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlacedVehicle {
+pub struct JourneyVehicle {
     /// SUMO id.
     pub id: String,
     /// The edges it drives, from the one it starts on.
@@ -156,13 +156,13 @@ pub struct JourneyTraffic {
     /// The main line's density.
     pub density: Density,
     /// The ego (id `ego`).
-    pub ego: PlacedVehicle,
+    pub ego: JourneyVehicle,
     /// The ego's initial speed (m/s).
     pub ego_speed: f64,
     /// The ego's speed factor (its desired speed is the lane's limit times it).
     pub ego_speed_factor: f64,
     /// The cars placed at t = 0.
-    pub vehicles: Vec<PlacedVehicle>,
+    pub vehicles: Vec<JourneyVehicle>,
     /// The flows (the main line's lanes, the on-ramp).
     pub flows: Vec<JourneyFlow>,
     /// SUMO's sigma for every car but the ego.
@@ -224,7 +224,7 @@ impl JourneyTraffic {
         let ego_speed_factor = rng.range(0.9, 1.1);
         let (ego, ego_speed) = match family {
             JourneyFamily::Merge => (
-                PlacedVehicle {
+                JourneyVehicle {
                     id: "ego".into(),
                     route: through_from(ON_RAMP),
                     lane: 0,
@@ -233,7 +233,7 @@ impl JourneyTraffic {
                 rng.range(15.0, 19.5),
             ),
             JourneyFamily::Exit => (
-                PlacedVehicle {
+                JourneyVehicle {
                     id: "ego".into(),
                     route: exit_from("101"),
                     lane: 1,
@@ -242,7 +242,7 @@ impl JourneyTraffic {
                 rng.range(24.0, 29.0),
             ),
             JourneyFamily::Through => (
-                PlacedVehicle {
+                JourneyVehicle {
                     id: "ego".into(),
                     route: through_from("100"),
                     lane: rng.int(0, 1),
@@ -263,7 +263,7 @@ impl JourneyTraffic {
                         && ego.lane == lane
                         && (pos - ego.pos).abs() < EGO_CLEARANCE_M);
                     if clear {
-                        vehicles.push(PlacedVehicle {
+                        vehicles.push(JourneyVehicle {
                             id: format!("m{edge}_{lane}_{k}"),
                             route: if exits {
                                 exit_from(edge)
