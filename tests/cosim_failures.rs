@@ -258,16 +258,17 @@ fn driving_past_the_end_of_the_route_ends_the_run_as_arrived() {
     good_run(&pool, &dir.path().join("b"));
 }
 
-/// The OSM motorway with an ego routed out by the exit, in the left lane 15 m before the
-/// deceleration lane at 30 m/s: two lane changes in the 110 m left are more than any
-/// driver makes (lane keeping makes none), so it drives on past the diverge, off its route.
+/// The OSM motorway with an ego routed out by the exit, in the left lane of the
+/// deceleration lane's edge 35 m before the diverge at 30 m/s: two lane changes in 1.2 s
+/// are more than any driver makes (lane keeping makes none), so it drives on past the
+/// diverge, off its route.
 fn missed_exit() -> Scenario {
     let net =
         std::fs::read_to_string(manifest_dir().join("sumo_networks/osm_motorway.net.xml")).unwrap();
     let routes = r#"<routes>
     <vType id="ego_t" length="4.5" width="1.8" speedDev="0" sigma="0"/>
-    <vehicle id="ego" type="ego_t" depart="0" departLane="1" departPos="1780" departSpeed="30">
-        <route edges="101 101-AddedOffRampEdge 201"/>
+    <vehicle id="ego" type="ego_t" depart="0" departLane="2" departPos="60" departSpeed="30">
+        <route edges="101-AddedOffRampEdge 201"/>
     </vehicle>
 </routes>
 "#;
@@ -296,9 +297,9 @@ fn a_run_that_fails_at_a_step_keeps_its_trace_and_says_what_failed_and_where() {
         f.message.contains("left its route") && f.message.contains("102"),
         "{f}"
     );
-    // 110 m to the diverge at 30 m/s: the trace holds every step up to it.
+    // 35 m to the diverge at 30 m/s: the trace holds every step up to it.
     assert_eq!(o.trace.len(), f.step + 1);
-    assert!(f.t > 2.0 && f.t < 8.0, "{f}");
+    assert!(f.t > 0.5 && f.t < 4.0, "{f}");
     assert!((f.x - o.trace[f.step].ego.state.x).abs() < 1e-9);
     assert!(
         f.sumo_lane

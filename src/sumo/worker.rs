@@ -177,6 +177,22 @@ fn run(
             LoopError::World(e) => e,
             other => CosimError::run(FailureKind::Driver, other.to_string()),
         })?;
+    let mut outcome = outcome;
+    // A run that failed because numbers stopped being finite may hold NaN in its trace,
+    // which JSON cannot carry (serde writes null, which no f64 reads back): its record then
+    // keeps the failure without the trace rather than losing both to a protocol error.
+    if outcome.end == crate::record::EndReason::Failed {
+        let readable = serde_json::to_string(&outcome)
+            .ok()
+            .is_some_and(|text| serde_json::from_str::<crate::world::Outcome>(&text).is_ok());
+        if !readable {
+            outcome.trace.clear();
+            if let Some(f) = outcome.failure.as_mut() {
+                f.message
+                    .push_str(" (its trace held non-finite values and was not kept)");
+            }
+        }
+    }
     Ok(SumoOutcome {
         outcome,
         sumo_version: sumo_version.to_string(),
