@@ -267,7 +267,7 @@ fn missed_exit() -> Scenario {
         std::fs::read_to_string(manifest_dir().join("sumo_networks/osm_motorway.net.xml")).unwrap();
     let routes = r#"<routes>
     <vType id="ego_t" length="4.5" width="1.8" speedDev="0" sigma="0"/>
-    <vehicle id="ego" type="ego_t" depart="0" departLane="2" departPos="60" departSpeed="30">
+    <vehicle id="ego" type="ego_t" depart="0" departLane="2" departPos="60" departSpeed="30" insertionChecks="none">
         <route edges="101-AddedOffRampEdge 201"/>
     </vehicle>
 </routes>
