@@ -362,17 +362,27 @@ impl Pilot {
         }
 
         let id_of = |k: usize| obs.others[self.ids[k]].id.clone();
+        // The fastest the ego may go to be at `v_end` by `distance` (m, from its centre)
+        // less `margin`, braking at `decel`. The speed tracking lags the cap: leave it the
+        // distance the ego covers meanwhile.
+        let braking_cap = |distance: f64, margin: f64, v_end: f64, decel: f64| {
+            let lag = LANE_END_LAG_S * ego.vx.max(0.0);
+            let room = (distance - 0.5 * ego_length - margin - lag).max(0.0);
+            (v_end * v_end + 2.0 * decel * room).sqrt()
+        };
         // A lower limit ahead (an exit ramp's 80 km/h), lane change or not: be down to the
         // desired speed there where it begins, braking gently (`decision.limit_decel`).
-        let limit_cap = match obs.lanes.lower_limit_ahead {
-            Some((distance, ratio)) => {
-                let lag = LANE_END_LAG_S * ego.vx.max(0.0);
-                let room = (distance - 0.5 * ego_length - lag).max(0.0);
-                let there = desired * ratio;
-                (there * there + 2.0 * self.params.decision.limit_decel * room).sqrt()
-            }
-            None => f64::INFINITY,
-        };
+        let limit_cap = obs
+            .lanes
+            .lower_limit_ahead
+            .map_or(f64::INFINITY, |(distance, ratio)| {
+                braking_cap(
+                    distance,
+                    0.0,
+                    desired * ratio,
+                    self.params.decision.limit_decel,
+                )
+            });
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => {
                 self.changed_behind = leader.map(|l| id_of(l.0));
@@ -433,13 +443,12 @@ impl Pilot {
                 ) || obs.lanes.route.changes == 0;
                 let v = v.min(limit_cap);
                 let v = match obs.lanes.own_lane_ends_in.filter(|_| lane_stops) {
-                    Some(end) => {
-                        // The speed tracking lags the cap: leave it the distance it
-                        // covers meanwhile.
-                        let lag = LANE_END_LAG_S * ego.vx.max(0.0);
-                        let room = (end - 0.5 * ego_length - LANE_END_MARGIN_M - lag).max(0.0);
-                        v.min((2.0 * self.params.decision.lane_end_decel * room).sqrt())
-                    }
+                    Some(end) => v.min(braking_cap(
+                        end,
+                        LANE_END_MARGIN_M,
+                        0.0,
+                        self.params.decision.lane_end_decel,
+                    )),
                     None => v,
                 };
                 (

@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{fcd_ego_overlaps, manifest_dir, pool, spec};
+use common::{fcd_ego_overlaps, manifest_dir, netconvert_osm, pool, spec};
 use lcsim::params::Params;
 use lcsim::record::{EndReason, TraceStep};
 use lcsim::sumo::{Pool, SumoOutcome};
@@ -28,21 +28,7 @@ fn pilot() -> DriverSpec {
 /// The OSM motorway, made in the test from its OpenStreetMap XML by netconvert with the
 /// options users import a motorway with.
 fn import_osm(dir: &Path) -> String {
-    let net = dir.join("motorway.net.xml");
-    let out = Command::new(manifest_dir().join(".venv/bin/netconvert"))
-        .arg("--osm-files")
-        .arg(manifest_dir().join("sumo_networks/osm_motorway.osm"))
-        .args(["--ramps.guess", "true", "--geometry.remove", "true"])
-        .args(["--junctions.join", "true", "-o"])
-        .arg(&net)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "netconvert: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    std::fs::read_to_string(net).unwrap()
+    netconvert_osm(dir, &manifest_dir().join("sumo_networks/osm_motorway.osm"))
 }
 
 /// What one journey run did, read from SUMO's view of the ego and SUMO's FCD.
@@ -66,9 +52,7 @@ impl Journey {
     }
 }
 
-fn edge_of(lane_id: &str) -> Option<&str> {
-    (!lane_id.starts_with(':')).then(|| lane_id.rsplit_once('_').map_or(lane_id, |(e, _)| e))
-}
+use lcsim::record::edge_of_lane as edge_of;
 
 fn drive(pool: &Pool, scenario: Scenario, driver: DriverSpec, duration_s: f64) -> Journey {
     let dir = tempfile::tempdir().unwrap();

@@ -21,6 +21,6 @@ pub use series::{
 };
 pub use summary::{summarise, StepTimes, Summary};
 pub use trace::{
-    CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample, Progress,
-    StepFailure, SumoLane, TraceStep,
+    edge_of_lane, CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample,
+    Progress, StepFailure, SumoLane, TraceStep,
 };

@@ -40,6 +40,13 @@ impl EgoSample {
     }
 }
 
+/// The edge of SUMO lane `lane_id` (a lane id is `<edge id>_<index>`, and edge ids may
+/// hold `_`), or None for a lane inside a junction (`:`...), which belongs to no edge of a
+/// route.
+pub fn edge_of_lane(lane_id: &str) -> Option<&str> {
+    (!lane_id.starts_with(':')).then(|| lane_id.rsplit_once('_').map_or(lane_id, |(e, _)| e))
+}
+
 /// Where SUMO itself has the ego (the cross-check of lcsim's own lane geometry).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SumoLane {

@@ -302,11 +302,8 @@ impl World for SumoWorld<'_> {
         // lcsim's frame is the route's: an ego lcsim placed on an edge off it (past a
         // diverge it did not take) has left the road it drives, which ends the run.
         if let (true, Some(lane)) = (command.is_some(), &state.ego) {
-            let edge = lane
-                .lane_id
-                .rsplit_once('_')
-                .map_or(&*lane.lane_id, |(e, _)| e);
-            if !lane.lane_id.starts_with(':') && !self.route_edges.iter().any(|e| e == edge) {
+            let edge = crate::record::edge_of_lane(&lane.lane_id);
+            if let Some(edge) = edge.filter(|e| !self.route_edges.iter().any(|r| r == e)) {
                 return Err(CosimError::run(
                     FailureKind::Driver,
                     format!(

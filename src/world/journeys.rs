@@ -368,7 +368,7 @@ impl JourneyFigures {
             trace.iter().any(|s| {
                 s.sumo_lane
                     .as_ref()
-                    .is_some_and(|l| l.id.rsplit_once('_').is_some_and(|(e, _)| e == goal))
+                    .is_some_and(|l| crate::record::edge_of_lane(&l.id) == Some(goal))
             })
         };
         self.completed += match self.family.goal_edge() {

@@ -134,13 +134,42 @@ pub fn netconvert(dir: &Path, name: &str, nodes: &str, edges: &str) -> String {
     let net = dir.join(format!("{name}.net.xml"));
     std::fs::write(&nod, format!("<nodes>\n{nodes}</nodes>\n")).unwrap();
     std::fs::write(&edg, format!("<edges>\n{edges}</edges>\n")).unwrap();
+    run_netconvert(
+        &[
+            "--node-files".as_ref(),
+            nod.as_os_str(),
+            "--edge-files".as_ref(),
+            edg.as_os_str(),
+        ],
+        &net,
+    )
+}
+
+/// netconvert an OpenStreetMap file as users import a motorway (`--ramps.guess`,
+/// `--geometry.remove`, `--junctions.join`) into `dir`; the network's contents.
+pub fn netconvert_osm(dir: &Path, osm: &Path) -> String {
+    let net = dir.join("osm.net.xml");
+    let mut args: Vec<&std::ffi::OsStr> = vec!["--osm-files".as_ref(), osm.as_os_str()];
+    for a in [
+        "--ramps.guess",
+        "true",
+        "--geometry.remove",
+        "true",
+        "--junctions.join",
+        "true",
+    ] {
+        args.push(a.as_ref());
+    }
+    run_netconvert(&args, &net)
+}
+
+/// The venv's netconvert with `args` writing `net`; its contents (the test fails with
+/// netconvert's stderr if it does).
+fn run_netconvert(args: &[&std::ffi::OsStr], net: &Path) -> String {
     let out = std::process::Command::new(venv_python().parent().unwrap().join("netconvert"))
-        .arg("--node-files")
-        .arg(&nod)
-        .arg("--edge-files")
-        .arg(&edg)
+        .args(args)
         .arg("-o")
-        .arg(&net)
+        .arg(net)
         .output()
         .unwrap();
     assert!(
