@@ -1,5 +1,5 @@
 #![cfg(feature = "sumo")]
-//! Issue 12 end to end with the real `sumo` binary: a route file whose vehicle asks for an SSM
+//! Input confinement end to end with the real `sumo` binary: a route file whose vehicle asks for an SSM
 //! device writing outside the run directory. A control run without confinement writes that
 //! file (so the scenario really is an attack); under `restrict_writes_to(run_dir)` it does not
 //! appear, while the run's own outputs inside the run directory are still written. The

@@ -1,5 +1,5 @@
 #![cfg(feature = "sumo")]
-//! Issue 15's done-when test: a real two-node Ray cluster on this machine runs a 200-seed
+//! The scale-out test: a real two-node Ray cluster on this machine runs a 200-seed
 //! regression through the real `lcsim` binary and real SUMO (`--engine ray`), loses its
 //! worker node mid-sweep (raylet SIGKILLed), and still gives, seed by seed, exactly the
 //! local engine's results (all but the timing fields) with every seed present once and
@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-/// Seeds of the sweep (issue 15: at least 200), simulated seconds per run.
+/// Seeds of the sweep (at least 200), simulated seconds per run.
 const SEEDS: &str = "0..200";
 const SEED_COUNT: usize = 200;
 const DURATION: &str = "8";

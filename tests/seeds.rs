@@ -1,6 +1,6 @@
 #![cfg(feature = "sumo")]
 //! Traffic seeds through the real binary: `lcsim report` over 500 seeds in real SUMO, the
-//! README's table kept in step with it, the motorway targets of issue 11 checked on every
+//! README's table kept in step with it, the motorway targets checked on every
 //! lane change, collisions checked on SUMO's FCD output with a test of our own; and a seed
 //! giving the same trace twice and with one worker or two.
 
@@ -140,7 +140,7 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
         }
     }
 
-    // Issue 11's targets, on every CDT-APF-MPC run and lane change of seeds 0..100 (the
+    // The motorway targets, on every CDT-APF-MPC run and lane change of seeds 0..100 (the
     // issue's own set); over seeds 100..500 the misses are listed (the README names them)
     // and their number must match the table's. Zero collisions on all 500.
     let mut lane_changes = 0;
@@ -193,7 +193,7 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
         assert!(overlaps.is_empty(), "seed {seed}: {overlaps:?}");
     }
     eprintln!(
-        "issue 11's targets missed over seeds 100..500:\n  {}",
+        "the motorway targets missed over seeds 100..500:\n  {}",
         misses.join("\n  ")
     );
     let cdt = &r["controllers"][0];

@@ -221,7 +221,7 @@ async fn fixed_aggressiveness_changes_the_outcome() {
 
 #[tokio::test]
 async fn requests_that_used_to_abort_or_fail_late_are_refused_up_front() {
-    // Issue 12: a step length of 1 ns for 600 s reserved 360 TB and aborted the server; a
+    // Measured: a step length of 1 ns for 600 s reserved 360 TB and aborted the server; a
     // seed beyond SUMO's 32 bits was queued and failed later; a progress interval of 1e9 s
     // held a slot with nobody able to cancel it.
     let dir = tempfile::tempdir().unwrap();

@@ -1,5 +1,5 @@
 #![cfg(feature = "sumo")]
-//! Issue 12, the second defence: a worker started with a write directory cannot write
+//! The second defence of users' files: a worker started with a write directory cannot write
 //! outside it even when it is handed a route file the input checks would have refused
 //! (here written into the run directory by hand, bypassing `prepare`).
 

@@ -1,4 +1,4 @@
-//! Keeping users' SUMO files inputs only (issue 12).
+//! Keeping users' SUMO files inputs only.
 //!
 //! A client may send its own route file and network. SUMO treats parts of such files as
 //! instructions to write: a vehicle carrying `<param key="has.ssm.device" value="true"/>` and

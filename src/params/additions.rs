@@ -1,7 +1,7 @@
 //! lcsim's additions to the paper, each switchable off for the paper-literal behaviour
 //! (`params/paper-literal.toml` switches all of them off): comfort limits on the MPC's
 //! plan, and the lane-change incentive, politeness and abort of the decision. The paper
-//! has none of them; issue 11 measured why a motorway needs them (lateral acceleration
+//! has none of them; the traffic-seed runs (`lcsim report`, tests/seeds.rs) measured why a motorway needs them (lateral acceleration
 //! of 9-10 m/s^2 at 29 m/s, lane changes into slower lanes, followers braking at 6 m/s^2).
 
 use super::ParamRange;
@@ -52,7 +52,7 @@ param_section! {
     pub struct LaneChangeParams {
         /// Overtake only into a lane that is faster than the own lane by speed_gain_margin (MOBIL's advantage term, on speeds); false: the paper's intention alone decides
         incentive: bool = true, unit = "1", range = ParamRange::FLAG,
-            source = "chosen: on; without it the ego changed back behind the slower car it had left (issue 11's seeded runs)";
+            source = "chosen: on; without it the ego changed back behind the slower car it had left (measured on the traffic seeds, `lcsim report`)";
         /// How much faster the target lane must be: its leader's speed (or the desired speed on a free lane) against the preceding car's
         speed_gain_margin: f64 = 1.0, unit = "m/s", range = ParamRange::closed(0.0, 20.0),
             source = "chosen: MOBIL's switching threshold (0.1-0.2 m/s^2 of acceleration advantage, Kesting, Treiber and Helbing 2007) held for about 5-10 s of the manoeuvre";
@@ -61,7 +61,7 @@ param_section! {
             source = "chosen: as decision.keep_right_headway";
         /// Reject a gap whose follower would have to brake harder than follower_decel_safe (MOBIL's safety criterion); false: the paper's gap acceptance alone decides
         politeness: bool = true, unit = "1", range = ParamRange::FLAG,
-            source = "chosen: on; without it aggressive egos cut in 5-6 m ahead of followers, which SUMO braked at up to 6 m/s^2 (issue 11)";
+            source = "chosen: on; without it aggressive egos cut in 5-6 m ahead of followers, which SUMO braked at up to 6 m/s^2 (measured on the traffic seeds, `lcsim report`)";
         /// b_safe, the hardest braking the ego may cause the target lane's follower
         follower_decel_safe: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
             source = "chosen: under MOBIL's b_safe = 4 m/s^2 (Kesting et al. 2007), so that SUMO's followers stay below 4 m/s^2";

@@ -67,13 +67,13 @@ param_section! {
             source = "chosen: notes' reference NMPC (R = 1); the field is dimensionless. The one term the two controllers read on different bounds (the channel, the road edges): at 1, the slope of the channel's field cost at the Table II decision instant is about three quarters of the lateral pull's (tests/channel.rs)";
         /// W, weight of the squared lateral error to the target lane centre
         weight_lateral: f64 = 3.0, unit = "1/m^2", range = ParamRange::closed(0.0, 1e6),
-            source = "chosen (issue 10 sweep, README Fig. 10): pulls the ego to the target lane's centre; 3 leaves the lane change's pace to the field (W = 10 made the pull dominate both controllers' fields, so both changed lanes alike); the road edges' field then rests the baseline 0.07 m off centre (the notes' W = 1 left 0.13 m)";
+            source = "chosen (a weight sweep, README Fig. 10): pulls the ego to the target lane's centre; 3 leaves the lane change's pace to the field (W = 10 made the pull dominate both controllers' fields, so both changed lanes alike); the road edges' field then rests the baseline 0.07 m off centre (the notes' W = 1 left 0.13 m)";
         /// H, weight of the squared speed error to v_target
         weight_speed: f64 = 1.0, unit = "s^2/m^2", range = ParamRange::closed(0.0, 1e6),
             source = "chosen: 1 m/s of speed error costs a tenth of 1 m of lateral error, so the lateral manoeuvre leads";
         /// N, weight of the squared yaw acceleration dr/dt
         weight_yaw_accel: f64 = 3.0, unit = "s^4", range = ParamRange::closed(0.0, 1e6),
-            source = "chosen (issue 10 sweep): damps dr/dt (the paper's comfort term); with W = 3 and W_psi = 200, N = 3 kept both controllers' peak lateral acceleration under 4 m/s^2 on Table II, while N = 30 made the baseline's loop unstable (the notes: a large N alone destabilises the 0.5 s horizon)";
+            source = "chosen (a weight sweep, README Fig. 10): damps dr/dt (the paper's comfort term); with W = 3 and W_psi = 200, N = 3 kept both controllers' peak lateral acceleration under 4 m/s^2 on Table II, while N = 30 made the baseline's loop unstable (the notes: a large N alone destabilises the 0.5 s horizon)";
         /// Q for delta_f, weight of the squared steering angle (last term of Eq. (12))
         weight_steer: f64 = 1.0, unit = "1/rad^2", range = ParamRange::above(0.0, 1e6),
             source = "chosen: small against W (3 deg of steer costs about 0.003), it only keeps the QP's Hessian positive definite";
@@ -82,7 +82,7 @@ param_section! {
             source = "chosen: 1 m/s^2 costs as much as 0.3 m/s of speed error, a gentle speed response";
         /// Added (not in Eq. (12)): weight of the squared heading psi (road along +x)
         weight_heading: f64 = 200.0, unit = "1/rad^2", range = ParamRange::closed(0.0, 1e6),
-            source = "chosen (issue 10 sweep): damps the heading a 0.5 s horizon otherwise lets build up (the notes: without it the loop overshoots and oscillates), but also penalises the heading a lane change needs: 500 (the notes' reference NMPC) held both controllers to the same slow pace, below 150 the baseline overshot into collisions at N >= 10";
+            source = "chosen (a weight sweep, README Fig. 10): damps the heading a 0.5 s horizon otherwise lets build up (the notes: without it the loop overshoots and oscillates), but also penalises the heading a lane change needs: 500 (the notes' reference NMPC) held both controllers to the same slow pace, below 150 the baseline overshot into collisions at N >= 10";
         /// SQP (Gauss-Newton) iterations per control step; 1 is the real-time iteration
         sqp_iterations: usize = 1, unit = "1", range = ParamRange::closed(1.0, 20.0),
             source = "chosen: real-time iteration as acados/openpilot; the plan is refined across steps";
@@ -125,7 +125,7 @@ param_section! {
         /// Read the corridor along the horizon in time: its target region moves on with the target (leader/preceding) vehicle and the other vehicles' boxes move at their speeds; false reads the snapshot as fixed in the road
         moving_target: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: the target region is defined relative to a moving vehicle; read as a fixed snapshot, a short gap (Table II: F_p 3 m ahead) puts most of the 0.5 s horizon past F_p and the field then demands an impossible lateral jump";
-        /// The field's bounds are the outline of the triangle branch T_s .. T_f (the channel, piecewise linear); false: the free interval between the obstacles at each x (vertical rays, piecewise constant; the bound before issue 10, kept for comparison)
+        /// The field's bounds are the outline of the triangle branch T_s .. T_f (the channel, piecewise linear); false: the free interval between the obstacles at each x (vertical rays, piecewise constant; the earlier bound, kept for comparison)
         channel: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "paper: Section IV-A, the safe area is the sequence of triangles from the start point to the target region and its boundary is the field's bound (Fig. 8b-d)";
         /// The driving region starts this far behind the ego (so the follower is in the triangulation)

@@ -14,7 +14,7 @@ use crate::params::Params;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
-/// The limits a lane change must keep (issue 11's motorway targets).
+/// The limits a lane change must keep (the motorway targets README "Over 500 traffic seeds" states).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Limits {
     /// Peak lateral acceleration of a run (m/s^2).
