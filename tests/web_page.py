@@ -57,6 +57,13 @@ NO_OVERFLOW_JS = """() => {
 }"""
 
 
+def wait_until(page, expression, timeout=WAIT_MS):
+    """Wait until `expression` holds in the page. Given as an arrow function, Playwright
+    calls it as is; a bare expression would be evaluated by `eval` inside the page, which
+    the server's Content-Security-Policy forbids (no 'unsafe-eval')."""
+    page.wait_for_function(f"() => ({expression})", timeout=timeout)
+
+
 def launch(page, controller):
     before = page.text_content("#live-id")
     page.select_option("#f-scenario", "paper-medium")
@@ -65,7 +72,7 @@ def launch(page, controller):
     page.fill("#f-seed", "0")
     page.click("#launch-button")
     # This run's live view (not the previous run's) says it finished.
-    page.wait_for_function(
+    wait_until(page, 
         f"document.getElementById('live-id').textContent !== {json.dumps(before)}"
         " && document.getElementById('live-status').textContent.startsWith('finished')",
         timeout=WAIT_MS,
@@ -73,7 +80,7 @@ def launch(page, controller):
     status = page.text_content("#live-status")
     run_id = page.text_content("#live-id")
     # The run view opens by itself once the run has succeeded.
-    page.wait_for_function(
+    wait_until(page, 
         f"document.getElementById('run').dataset.loaded === {json.dumps(run_id)}", timeout=WAIT_MS)
     return run_id, status
 
@@ -85,7 +92,16 @@ def main():
         page = browser.new_page(viewport={"width": 1280, "height": 800})
         errors = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(BASE + "/")
+        console_errors = []
+        page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+        # Every breach of the server's Content-Security-Policy, as the browser reports it.
+        page.add_init_script("""
+            window.__cspViolations = [];
+            document.addEventListener("securitypolicyviolation",
+                (e) => window.__cspViolations.push(`${e.violatedDirective} ${e.blockedURI}`));
+        """)
+        response = page.goto(BASE + "/")
+        out["csp"] = response.headers.get("content-security-policy")
         page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
         out["title"] = page.title()
         out["scenarios"] = page.eval_on_selector_all("#f-scenario option", "os => os.map(o => o.value)")
@@ -102,7 +118,7 @@ def main():
 
         # The slider at a chosen step: the replay and Fig. 8 show that step.
         page.eval_on_selector("#slider", "e => { e.value = 60; e.dispatchEvent(new Event('input')); }")
-        page.wait_for_function("document.getElementById('slider-time').textContent === '3.00 s'",
+        wait_until(page, "document.getElementById('slider-time').textContent === '3.00 s'",
                                timeout=WAIT_MS)
         out["slider_step"] = 60
         for fig in ["fig-replay", "fig-8", "fig-9-time", "fig-9-x", "fig-9-speed", "fig-u",
@@ -113,7 +129,7 @@ def main():
         # Play advances the slider; pause stops it.
         page.eval_on_selector("#slider", "e => { e.value = 0; e.dispatchEvent(new Event('input')); }")
         page.click("#play")
-        page.wait_for_function("+document.getElementById('slider').value >= 5", timeout=WAIT_MS)
+        wait_until(page, "+document.getElementById('slider').value >= 5", timeout=WAIT_MS)
         page.click("#play")
         out["play_label"] = page.text_content("#play")
 
@@ -126,7 +142,7 @@ def main():
 
         # Fig. 10: the two runs compared.
         page.click("#runs-refresh")
-        page.wait_for_function(
+        wait_until(page, 
             f"[...document.querySelectorAll('#cmp-b option')].some(o => o.value === {json.dumps(base_id)})",
             timeout=WAIT_MS)
         page.select_option("#cmp-a", run_id)
@@ -158,10 +174,10 @@ def main():
         out["levels_error"] = page.text_content("#levels-error")
         page.click("#sweeps-refresh")
         page.click(f"#sweep-list li[data-id='{LEVELS}']")
-        page.wait_for_function(
+        wait_until(page, 
             f"document.getElementById('sweep-id').textContent === {json.dumps(LEVELS)}", timeout=WAIT_MS)
         page.click("#sweep-levels")
-        page.wait_for_function(
+        wait_until(page, 
             "document.querySelectorAll('#levels-figures .level').length === 3", timeout=WAIT_MS)
         out["levels_error_after"] = page.is_visible("#levels-error")
         levels = page.evaluate(LEVELS_JS)
@@ -176,11 +192,11 @@ def main():
         # The run on a bend: its road and corridor where the recorded road puts them.
         page.click("#runs-refresh")
         page.click(f"#run-list li[data-id='{BEND}']")
-        page.wait_for_function(
+        wait_until(page, 
             f"document.getElementById('run').dataset.loaded === {json.dumps(BEND)}", timeout=WAIT_MS)
         page.eval_on_selector(
             "#slider", f"e => {{ e.value = {int(BEND_STEP)}; e.dispatchEvent(new Event('input')); }}")
-        page.wait_for_function(
+        wait_until(page, 
             f"document.getElementById('slider-time').textContent === {json.dumps(BEND_T)}"
             " && document.querySelector('#fig-8 g.corridor') !== null", timeout=WAIT_MS)
         out["bend-fig-8"] = page.evaluate(SERIES_JS, "fig-8")
@@ -204,6 +220,18 @@ def main():
         page.screenshot(path=shot, full_page=False)
         out["screenshots"].append(shot)
         out["page_errors"] = errors
+        out["console_errors"] = list(console_errors)
+        out["csp_violations"] = page.evaluate("() => window.__cspViolations.slice()")
+        # The policy is in force: a script injected inline does not run, and the browser
+        # reports it (so an empty list above means the page broke no rule).
+        out["inline_script_ran"] = page.evaluate("""() => {
+            const s = document.createElement("script");
+            s.textContent = "window.__inlineRan = true;";
+            document.body.appendChild(s);
+            return window.__inlineRan === true;
+        }""")
+        wait_until(page, "window.__cspViolations.length > 0", timeout=WAIT_MS)
+        out["csp_violations_after_inline"] = page.evaluate("() => window.__cspViolations.length")
         browser.close()
     print(json.dumps(out))
 

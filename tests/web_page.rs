@@ -231,6 +231,23 @@ fn the_page_launches_runs_and_draws_their_figures() {
         eprintln!("screenshot: {shot}");
     }
     assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
+    // The page works under the server's Content-Security-Policy: the browser reports no
+    // breach and logs no error but the one the test provokes (the refused seed's 422).
+    let csp = page["csp"].as_str().expect("the page carries a CSP");
+    assert!(
+        csp.contains("script-src 'self'") && csp.contains("frame-ancestors 'none'"),
+        "{csp}"
+    );
+    assert_eq!(page["csp_violations"], json!([]), "CSP violations");
+    for message in page["console_errors"].as_array().unwrap() {
+        let message = message.as_str().unwrap();
+        assert!(
+            message.contains("status of 422"),
+            "console error: {message}"
+        );
+    }
+    assert_eq!(page["inline_script_ran"], false, "the CSP is not in force");
+    assert!(page["csp_violations_after_inline"].as_u64().unwrap() >= 1);
     assert_eq!(page["title"], "lcsim");
     assert!(page["scenarios"]
         .as_array()

@@ -669,7 +669,7 @@ function flagChart(svg, F, xs, o) {
     ],
   }, o));
   for (const [off, name] of [[0, "LK_safety"], [1, "LC_safety"], [2, "LC_intention"]]) {
-    text(f.svg, f.m.l + 4, f.sy(off + 0.4) + 4, name, { style: "font-size:10px" });
+    text(f.svg, f.m.l + 4, f.sy(off + 0.4) + 4, name, { class: "flag-label" });
   }
   return f;
 }
@@ -1000,6 +1000,8 @@ function wire() {
   });
   $("sweep-levels").addEventListener("click", drawLevelsOfSweep);
   $("sweep-metric").addEventListener("change", drawSweep);
+  // Enter in the token field stays on the page (the policy allows no inline handler).
+  $("token-form").addEventListener("submit", (e) => e.preventDefault());
   const saved = sessionStorage.getItem("lcsim-token");
   if (saved) $("token").value = saved;
   $("token").addEventListener("change", () => {

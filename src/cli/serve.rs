@@ -44,6 +44,12 @@ pub struct ServeArgs {
     /// Bearer token required on every /api route but /api/health.
     #[arg(long, env = "LCSIM_TOKEN", hide_env_values = true, value_name = "T")]
     pub token: Option<String>,
+    /// Another name this server answers to and whose pages may launch and cancel runs
+    /// (`NAME` or `NAME:PORT`; repeatable). On loopback without a token the server answers
+    /// only localhost, 127.0.0.1 and [::1]: any other Host header gets 403, so a web page
+    /// cannot reach it by DNS rebinding.
+    #[arg(long = "allowed-host", value_name = "NAME")]
+    pub allowed_hosts: Vec<String>,
     /// Run the sweeps' runs on this Ray cluster (`HOST:PORT` of its head, `ray://HOST:PORT`
     /// or `auto`; docs/ray.md); single runs stay on this machine. Needs Ray in the venv
     /// (`make setup`).
@@ -95,6 +101,13 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
     config.run_timeout =
         (args.run_timeout > 0.0).then(|| Duration::from_secs_f64(args.run_timeout));
     config.token = args.token.filter(|t| !t.is_empty());
+    lcsim::server::guard::AccessPolicy::new(
+        config.addr.ip(),
+        config.token.clone(),
+        &args.allowed_hosts,
+    )
+    .map_err(|e| CliError::Usage(e.to_string()))?;
+    config.allowed_hosts = args.allowed_hosts;
     if args.keep_runs == Some(0) {
         return Err(CliError::Usage("--keep-runs must be at least 1".into()));
     }

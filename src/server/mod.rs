@@ -9,6 +9,8 @@
 //! - [`api`]: request/response bodies and their validation;
 //! - [`routes`]: handlers, route table, router, OpenAPI document;
 //! - [`error`]: [`ApiError`] and the extractors that produce it;
+//! - [`guard`]: who may use the server (`Host` against DNS rebinding, `Origin` against
+//!   other web pages, the bearer token) and the security headers of every response;
 //! - [`figures`]: what the web page draws (downsampled series, frames of a window, sweeps);
 //! - [`page`]: the web page itself (`web/`, embedded), served at `/`.
 //!
@@ -19,6 +21,7 @@ pub mod api;
 pub mod error;
 pub mod executor;
 pub mod figures;
+pub mod guard;
 pub mod lcsim_executor;
 pub mod manager;
 pub mod page;
@@ -95,7 +98,8 @@ pub async fn serve(config: ServerConfig, executor: Arc<dyn RunExecutor>) -> Resu
     // The one line a script waits for (tests read it to find the port).
     println!("lcsim serving on http://{addr}/api");
     tracing::info!(%addr, db = %config.db.display(), workers = config.workers,
-        queue_limit = config.queue_limit, auth = config.token.is_some(), "listening");
+        queue_limit = config.queue_limit, auth = state.access().token().is_some(),
+        host_check = state.access().checks_host(), "listening");
     let app = router(state.clone());
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown_signal())

@@ -15,9 +15,8 @@ use super::AppState;
 use crate::record::TraceStep;
 use crate::road::RoadLayout;
 use crate::run::RunRequest;
-use axum::extract::{Path, Request, State};
+use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue, Method, StatusCode};
-use axum::middleware::Next;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{delete, get, post, MethodRouter};
@@ -54,7 +53,8 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
 }
 
 /// The router over `state`: the route table, the web page at `/`, JSON 404/405
-/// fallbacks, the body limit, the optional bearer token and request tracing.
+/// fallbacks, the body limit, the access checks (`Host`, `Origin`, bearer token), the
+/// security headers on every response, and request tracing.
 pub fn router(state: AppState) -> Router {
     let mut r = Router::new();
     for (_, path, handler) in route_table() {
@@ -69,9 +69,10 @@ pub fn router(state: AppState) -> Router {
             super::api::MAX_BODY_BYTES,
         ))
         .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            require_token,
+            state.access().clone(),
+            super::guard::check_access,
         ))
+        .layer(axum::middleware::from_fn(super::guard::security_headers))
         .layer(
             tower_http::trace::TraceLayer::new_for_http()
                 .make_span_with(
@@ -98,33 +99,6 @@ async fn method_not_allowed(method: Method, uri: axum::http::Uri) -> ApiError {
         "method_not_allowed",
         format!("{method} is not allowed on {}", uri.path()),
     )
-}
-
-/// When the server has a token, every `/api` route but `/api/health` needs
-/// `Authorization: Bearer <token>`.
-async fn require_token(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    if let Some(token) = state.token() {
-        let path = req.uri().path();
-        if path.starts_with("/api") && path != "/api/health" {
-            let given = req
-                .headers()
-                .get(header::AUTHORIZATION)
-                .and_then(|v| v.to_str().ok())
-                .and_then(|v| v.strip_prefix("Bearer "));
-            if !given.is_some_and(|g| constant_time_eq(g.as_bytes(), token.as_bytes())) {
-                let mut response = ApiError::unauthorized().into_response();
-                response
-                    .headers_mut()
-                    .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
-                return response;
-            }
-        }
-    }
-    next.run(req).await
-}
-
-fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
 }
 
 /// A new random id (16 hex digits) with a prefix.
@@ -923,7 +897,7 @@ impl utoipa::Modify for BearerScheme {
             "bearer",
             SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
         );
-        // `require_token` answers 401 on every operation that needs the token (all but
+        // `guard::check_access` answers 401 on every operation that needs the token (all but
         // those that opt out with `security(())`): say so on each of them.
         let unauthorized = utoipa::openapi::ResponseBuilder::new()
             .description("the server has a token and the request does not carry it")
@@ -934,6 +908,22 @@ impl utoipa::Modify for BearerScheme {
                         utoipa::openapi::schema::Type::String,
                     ))
                     .build(),
+            )
+            .content(
+                "application/json",
+                utoipa::openapi::ContentBuilder::new()
+                    .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
+                    .build(),
+            )
+            .build();
+        // `guard::check_access` answers 403 on every operation: a Host the server does not
+        // answer to (loopback without a token), or a state change from another page.
+        let forbidden = utoipa::openapi::ResponseBuilder::new()
+            .description(
+                "refused before the handler: on loopback without a token the Host header must \
+                 be localhost, 127.0.0.1, [::1] or an --allowed-host (against DNS rebinding), \
+                 and a POST or DELETE that carries an Origin must come from the server's own \
+                 page or an --allowed-host (against other web pages); no CORS headers are sent",
             )
             .content(
                 "application/json",
@@ -953,6 +943,9 @@ impl utoipa::Modify for BearerScheme {
             .into_iter()
             .flatten()
             {
+                op.responses
+                    .responses
+                    .insert("403".into(), forbidden.clone().into());
                 let open = op
                     .security
                     .as_ref()

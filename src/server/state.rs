@@ -1,6 +1,7 @@
 //! The server's configuration, its start-up errors, and the state its handlers share.
 
 use super::executor::RunExecutor;
+use super::guard::AccessPolicy;
 use super::manager::{ManagerConfig, RunManager};
 use super::store::{self, Store};
 use std::net::SocketAddr;
@@ -23,6 +24,9 @@ pub struct ServerConfig {
     pub run_timeout: Option<Duration>,
     /// Bearer token for every `/api` route but `/api/health`.
     pub token: Option<String>,
+    /// More names the server answers to (`--allowed-host`), beside the loopback names, and
+    /// whose pages may change its state (`server::guard`).
+    pub allowed_hosts: Vec<String>,
     /// Retention: keep the newest N finished runs (None: keep every run).
     pub keep_runs: Option<usize>,
 }
@@ -37,6 +41,7 @@ impl ServerConfig {
             queue_limit: 256,
             run_timeout: Some(Duration::from_secs(600)),
             token: None,
+            allowed_hosts: Vec::new(),
             keep_runs: None,
         }
     }
@@ -67,7 +72,7 @@ pub enum ServeError {
 struct Inner {
     manager: Arc<RunManager>,
     store: Store,
-    token: Option<String>,
+    access: AccessPolicy,
 }
 
 /// What the handlers share.
@@ -80,6 +85,12 @@ impl AppState {
     /// Open the store, mark what a previous process left unfinished as `interrupted`, and
     /// start the run manager's slots (needs a tokio runtime).
     pub fn new(executor: Arc<dyn RunExecutor>, config: &ServerConfig) -> Result<Self, ServeError> {
+        let access = AccessPolicy::new(
+            config.addr.ip(),
+            config.token.clone(),
+            &config.allowed_hosts,
+        )
+        .map_err(|e| ServeError::Config(e.to_string()))?;
         if config.queue_limit == 0 {
             return Err(ServeError::Config(
                 "--queue-limit must be at least 1".into(),
@@ -109,7 +120,7 @@ impl AppState {
             inner: Arc::new(Inner {
                 manager,
                 store,
-                token: config.token.clone().filter(|t| !t.is_empty()),
+                access,
             }),
         })
     }
@@ -124,8 +135,8 @@ impl AppState {
         &self.inner.store
     }
 
-    /// The bearer token the `/api` routes require, if any (never empty).
-    pub fn token(&self) -> Option<&str> {
-        self.inner.token.as_deref()
+    /// Who may use the server: `Host`, `Origin`, the bearer token.
+    pub fn access(&self) -> &AccessPolicy {
+        &self.inner.access
     }
 }
