@@ -35,20 +35,6 @@ pub const CONTENT_SECURITY_POLICY: &str = "default-src 'none'; script-src 'self'
 /// `http://[::1]:PORT/`.
 const LOOPBACK_NAMES: [&str; 3] = ["localhost", "127.0.0.1", "::1"];
 
-/// One name the server answers to: a host name or IP literal, and a port if the entry
-/// names one (an entry without a port matches every port).
-#[derive(Debug, Clone, PartialEq, Eq)]
-struct HostEntry {
-    name: String,
-    port: Option<u16>,
-}
-
-impl HostEntry {
-    fn matches(&self, authority: &Authority) -> bool {
-        self.name == authority.name && self.port.is_none_or(|p| Some(p) == authority.port)
-    }
-}
-
 /// `name[:port]` of a `Host` header or an origin, the name lower-cased and IPv6 literals
 /// without their brackets.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -58,6 +44,12 @@ struct Authority {
 }
 
 impl Authority {
+    /// As an entry of the names the server answers to: the same name, and the same port if
+    /// the entry names one (an entry without a port admits every port).
+    fn admits(&self, other: &Authority) -> bool {
+        self.name == other.name && self.port.is_none_or(|p| Some(p) == other.port)
+    }
+
     fn parse(text: &str) -> Option<Authority> {
         let text = text.trim();
         let (name, port) = if let Some(rest) = text.strip_prefix('[') {
@@ -99,9 +91,9 @@ pub struct AccessPolicy {
     check_host: bool,
     /// The names `Host` may carry when checked: loopback names, the address listened on,
     /// `--allowed-host`.
-    answered: Vec<HostEntry>,
+    answered: Vec<Authority>,
     /// `--allowed-host` alone: the other origins whose pages may change state.
-    allowed: Vec<HostEntry>,
+    allowed: Vec<Authority>,
     /// The bearer token of every `/api` route but `/api/health` (never empty).
     token: Option<String>,
 }
@@ -119,20 +111,13 @@ impl AccessPolicy {
         let token = token.filter(|t| !t.is_empty());
         let allowed = allowed_hosts
             .iter()
-            .map(|h| {
-                Authority::parse(h)
-                    .map(|a| HostEntry {
-                        name: a.name,
-                        port: a.port,
-                    })
-                    .ok_or_else(|| BadAllowedHost(h.clone()))
-            })
+            .map(|h| Authority::parse(h).ok_or_else(|| BadAllowedHost(h.clone())))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut answered: Vec<HostEntry> = LOOPBACK_NAMES
+        let mut answered: Vec<Authority> = LOOPBACK_NAMES
             .iter()
             .map(|n| n.to_string())
             .chain(std::iter::once(listen.to_string()))
-            .map(|name| HostEntry { name, port: None })
+            .map(|name| Authority { name, port: None })
             .collect();
         answered.extend(allowed.iter().cloned());
         Ok(AccessPolicy {
@@ -173,7 +158,7 @@ impl AccessPolicy {
             if let Some(authority) = &authority {
                 let known = authority
                     .as_ref()
-                    .is_some_and(|a| self.answered.iter().any(|e| e.matches(a)));
+                    .is_some_and(|a| self.answered.iter().any(|e| e.admits(a)));
                 if !known {
                     return Some(host_not_allowed(host.as_deref().unwrap_or_default()));
                 }
@@ -218,7 +203,7 @@ impl AccessPolicy {
             return false;
         };
         own.is_some_and(|own| *own == authority)
-            || self.allowed.iter().any(|e| e.matches(&authority))
+            || self.allowed.iter().any(|e| e.admits(&authority))
     }
 }
 
@@ -308,8 +293,7 @@ mod tests {
         .unwrap()
     }
 
-    fn request(method: Method, host: Option<&str>, origin: Option<&str>) -> HeaderMap {
-        let _ = method;
+    fn request(host: Option<&str>, origin: Option<&str>) -> HeaderMap {
         let mut h = HeaderMap::new();
         if let Some(host) = host {
             h.insert(header::HOST, HeaderValue::from_str(host).unwrap());
@@ -327,7 +311,7 @@ mod tests {
         host: Option<&str>,
         origin: Option<&str>,
     ) -> Option<String> {
-        let headers = request(method.clone(), host, origin);
+        let headers = request(host, origin);
         p.refusal(&method, path, &headers, None)
             .map(|e| e.code.to_string())
     }
@@ -477,7 +461,7 @@ mod tests {
     fn with_a_token_the_token_guards_and_origins_are_still_checked() {
         let p = policy("127.0.0.1", Some("s3cret"), &[]);
         assert!(!p.checks_host());
-        let mut h = request(Method::GET, Some("evil.example:8080"), None);
+        let mut h = request(Some("evil.example:8080"), None);
         assert_eq!(
             p.refusal(&Method::GET, "/api/runs", &h, None)
                 .map(|e| e.code),

@@ -897,6 +897,12 @@ impl utoipa::Modify for BearerScheme {
             "bearer",
             SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
         );
+        // Both refusals answer an `ErrorBody`.
+        let error_body = || {
+            utoipa::openapi::ContentBuilder::new()
+                .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
+                .build()
+        };
         // `guard::check_access` answers 401 on every operation that needs the token (all but
         // those that opt out with `security(())`): say so on each of them.
         let unauthorized = utoipa::openapi::ResponseBuilder::new()
@@ -909,12 +915,7 @@ impl utoipa::Modify for BearerScheme {
                     ))
                     .build(),
             )
-            .content(
-                "application/json",
-                utoipa::openapi::ContentBuilder::new()
-                    .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
-                    .build(),
-            )
+            .content("application/json", error_body())
             .build();
         // `guard::check_access` answers 403 on every operation: a Host the server does not
         // answer to (loopback without a token), or a state change from another page.
@@ -925,12 +926,7 @@ impl utoipa::Modify for BearerScheme {
                  and a POST or DELETE that carries an Origin must come from the server's own \
                  page or an --allowed-host (against other web pages); no CORS headers are sent",
             )
-            .content(
-                "application/json",
-                utoipa::openapi::ContentBuilder::new()
-                    .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
-                    .build(),
-            )
+            .content("application/json", error_body())
             .build();
         for item in openapi.paths.paths.values_mut() {
             for op in [
