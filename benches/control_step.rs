@@ -35,6 +35,7 @@ fn table_ii() -> MotionScene {
             length: v.length,
             width: v.width,
             speed: v.speed,
+            accel: 0.0,
         })
         .collect();
     MotionScene {
@@ -159,6 +160,7 @@ fn bench_parts(c: &mut Criterion) {
         weight_speed: cfg.mpc.weight_speed,
         road_curvature: 0.0,
         lateral_accel_prev: Some(0.0),
+        floor: &[],
     };
     let guess = vec![Input::default(); cfg.mpc.hc];
     c.bench_function("parts/assemble", |b| {

@@ -6,6 +6,12 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Lateral clearance below which another vehicle counts as in the ego's way (m): SUMO's
+/// SSM device pairs vehicles of one lane; during a lane change the ego is in the way of
+/// the vehicles of both. The lane-change record measures TTC to these vehicles, and the
+/// pilot holds its speed against them until the ego is clear.
+pub const IN_THE_WAY_MARGIN_M: f64 = 0.5;
+
 /// A vehicle as a world reports it (every world, every trace).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Vehicle {

@@ -10,7 +10,7 @@ use crate::decision::{
     thresholds::safe_distance, Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError,
     Neighbour, Phase, TargetReason,
 };
-use crate::geometry::Vehicle;
+use crate::geometry::{Vehicle, IN_THE_WAY_MARGIN_M};
 use crate::motion::{
     ControlOutput, Controller, ControllerKind, EgoState, Fallback, Input, Manoeuvre, MotionConfig,
     Obstacle, Road,
@@ -35,6 +35,20 @@ const LANE_END_MARGIN_M: f64 = 6.0;
 /// an ego ride beside the exit lane's car to the diverge).
 const GAP_AHEAD_COST: f64 = 2.0;
 
+/// How much cheaper than the gap the ego is lining up with another gap must be to take
+/// its place (m of the cost below): without it two gaps of nearly equal cost, one ahead and
+/// one behind, swapped at every step and the ego's acceleration flipped between +5 and -5
+/// m/s^2 beside the car between them until it passed its exit (`lcsim run --scenario
+/// seed:exit:99`).
+const GAP_SWITCH_MARGIN_M: f64 = 10.0;
+
+/// The share of `decision.gap_align_headway`'s margins the gap the ego is lining up with
+/// must keep to stay a candidate (1): a gap about as long as the margins at the ego's speed
+/// (which they depend on) was in at one speed and out at the next, and the ego's
+/// acceleration flipped between +5 and -5 m/s^2 at every step (`lcsim run --scenario
+/// seed:exit:99`).
+const GAP_KEEP_SHARE: f64 = 0.8;
+
 /// How long the MPC's speed tracking lags a falling speed cap (s): tests/journeys.rs saw
 /// an ego overrun the end of an acceleration lane by a few decimetres without it.
 const LANE_END_LAG_S: f64 = 0.5;
@@ -42,6 +56,15 @@ const LANE_END_LAG_S: f64 = 0.5;
 /// The slowest speed the urgency's time horizon is measured at (m/s): an ego waiting at
 /// the end of an acceleration lane is at its most urgent, not at none.
 const URGENCY_MIN_SPEED_MPS: f64 = 5.0;
+
+/// How far below its speed the ego's free-road target is set while it slows to its desired
+/// speed, per m/s^2 of the wanted deceleration (s): about the time the MPC's speed tracking
+/// takes to close a step in its target.
+const CRUISE_EASE_S: f64 = 0.5;
+
+/// A vehicle's acceleration is its change of speed since it was last seen if that was at
+/// most this long ago (s): a few co-simulation periods.
+const ACCEL_MAX_AGE_S: f64 = 0.2;
 
 /// Which adjacent lanes the ego may change into on a road with several lanes (Remark 5.1:
 /// the decision evaluates both adjacent lanes where they exist).
@@ -224,6 +247,10 @@ pub struct Pilot {
     u_prev: Input,
     obstacles: Vec<Obstacle>,
     ids: Vec<usize>,
+    /// Each obstacle's acceleration along its heading (m/s^2), from its speed a period ago.
+    accels: Vec<f64>,
+    /// Every vehicle's (time, speed) when last seen, for `accels`.
+    last_seen: std::collections::HashMap<String, (f64, f64)>,
     lane_rule: LaneRule,
     /// Why the lane change under way was started.
     change_reason: TargetReason,
@@ -234,6 +261,9 @@ pub struct Pilot {
     /// lane it is the ego's target vehicle (Section IV-C: the target is the leader or the
     /// preceding car), whose speed the ego tracks.
     changed_behind: Option<String>,
+    /// The (follower, leader) ids of the gap the ego was lining up with at the previous
+    /// step, which it keeps unless another is clearly better (`GAP_SWITCH_MARGIN_M`).
+    lined_up: Option<(Option<String>, Option<String>)>,
 }
 
 impl Pilot {
@@ -252,10 +282,13 @@ impl Pilot {
             u_prev: Input::default(),
             obstacles: Vec::new(),
             ids: Vec::new(),
+            accels: Vec::new(),
+            last_seen: std::collections::HashMap::new(),
             lane_rule,
             change_reason: TargetReason::Overtake,
             changed_behind: None,
             previous_right_edge: None,
+            lined_up: None,
         }
     }
 
@@ -271,6 +304,14 @@ impl Pilot {
         let (ego_length, _) = self.ego_size();
         let initial = *self.initial_speed.get_or_insert(ego.vx.max(0.0));
         let desired = obs.desired_speed.map_or(initial, |v| v.max(0.0));
+        // The free-road speed target: the desired speed, but down to it from a higher speed
+        // (after following a faster leader) at `decision.limit_decel`, not at the MPC's
+        // full braking, which a follower then has to match.
+        let cruise = if desired < ego.vx {
+            desired.max(ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S)
+        } else {
+            desired
+        };
         let lane = road.lane_of(ego.y);
         // Lanes are numbered from the right edge of each section: where it moves by whole
         // lanes (an acceleration lane begins or ends), a lane change under way is
@@ -286,8 +327,16 @@ impl Pilot {
         let range = self.params.decision.perception_range;
         self.obstacles.clear();
         self.ids.clear();
+        self.accels.clear();
         for (i, o) in obs.others.iter().enumerate() {
             if (o.x - ego.x).abs() <= range && o.x.is_finite() && o.y.is_finite() {
+                // Seen one period ago (not after a gap in sight, whose difference would
+                // be no acceleration): the change of speed over it.
+                let accel = self
+                    .last_seen
+                    .get(&o.id)
+                    .filter(|(t, _)| obs.t > *t && obs.t - *t <= ACCEL_MAX_AGE_S)
+                    .map_or(0.0, |(t, v)| (o.speed - v) / (obs.t - t));
                 self.obstacles.push(Obstacle {
                     x: o.x,
                     y: o.y,
@@ -295,10 +344,15 @@ impl Pilot {
                     length: o.length,
                     width: o.width,
                     speed: o.speed,
+                    accel,
                 });
                 self.ids.push(i);
+                self.accels.push(accel);
             }
         }
+        self.last_seen.clear();
+        self.last_seen
+            .extend(obs.others.iter().map(|o| (o.id.clone(), (obs.t, o.speed))));
 
         // Nearest vehicle ahead of / behind the ego in a lane, by obstacle index.
         let nearest = |lane: usize, ahead: bool| -> Option<(usize, f64)> {
@@ -316,6 +370,7 @@ impl Pilot {
                 id: obs.others[self.ids[k]].id.clone(),
                 gap,
                 speed: self.obstacles[k].speed,
+                accel: self.accels[k],
             })
         };
 
@@ -333,6 +388,10 @@ impl Pilot {
                 (choice.target, choice.reason, Some(choice))
             }
         };
+        self.lined_up = lane_choice
+            .as_ref()
+            .and_then(|c| c.gap.as_ref())
+            .map(|g| (g.follower.clone(), g.leader.clone()));
         let leader = target_lane.and_then(|t| nearest(t, true));
         let follower = target_lane.and_then(|t| nearest(t, false));
 
@@ -383,16 +442,50 @@ impl Pilot {
                     self.params.decision.limit_decel,
                 )
             });
+        // The speed to track behind a slower vehicle `gap` ahead at `v_l`: eased down as
+        // the cruise is, but never faster than the ego can still come down to v_l from
+        // within the gap at the floor's braking, less its standstill gap and time gap
+        // (`mpc.floor_*`). Tracking v_l as a step had the MPC brake at its 5 m/s^2 bound
+        // for a leader 46 m ahead in the exit's deceleration lane, and the ego's new
+        // follower at 6.5 m/s^2 (`lcsim run --scenario seed:exit:25`).
+        let follow = |v_l: f64, gap: f64| {
+            let m = &self.params.mpc;
+            let room = gap - m.floor_standstill_gap - m.floor_time_gap * ego.vx.max(0.0);
+            let v_brake = (v_l.max(0.0).powi(2) + 2.0 * m.floor_decel * room.max(0.0)).sqrt();
+            v_l.max((ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S).min(v_brake))
+        };
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => {
                 self.changed_behind = leader.map(|l| id_of(l.0));
-                // Until the ego is out of its lane, a slower car close ahead in it still
-                // bounds its speed (speeding up to the new leader must not run into it).
-                let still_behind = preceding
-                    .filter(|_| lane == from)
-                    .map(|(k, gap)| (self.obstacles[k].speed, gap))
-                    .filter(|&(v_p, gap)| gap < safe_distance(&self.params.thresholds, ego.vx, v_p))
-                    .map_or(f64::INFINITY, |(v_p, _)| v_p);
+                // Until the ego's body is clear of it sideways, a slower car ahead in its
+                // way (the car ahead in the lane it leaves, or any other it still overlaps
+                // across the road, with the margin the lane-change record's TTC uses)
+                // bounds the speed: no faster than keeps the time to collision with it at
+                // `decision.lane_change_ttc_floor`. Speeding up to the new leader must not
+                // run into the car the ego is leaving, whether or not its centre has
+                // crossed the lane line.
+                let ttc_floor = self.params.decision.lane_change_ttc_floor;
+                let ego_width = self.params.vehicle.width;
+                let still_behind = self
+                    .obstacles
+                    .iter()
+                    .filter(|o| {
+                        o.x > ego.x
+                            && (o.y - ego.y).abs()
+                                < 0.5 * (o.width + ego_width) + IN_THE_WAY_MARGIN_M
+                    })
+                    .map(|o| {
+                        let gap = (o.x - ego.x) - 0.5 * (o.length + ego_length);
+                        // Within the standstill gap SUMO's cars keep, not closer at all: a
+                        // changing ego queued 0.2 m behind a stopped car crept into it
+                        // (seed:exit:99, tests/journeys.rs).
+                        if gap < self.params.lane_change.follower_min_gap {
+                            o.speed
+                        } else {
+                            o.speed + gap / ttc_floor
+                        }
+                    })
+                    .fold(f64::INFINITY, f64::min);
                 (
                     Manoeuvre::LaneChange {
                         from_lane: from,
@@ -400,7 +493,7 @@ impl Pilot {
                         leader: leader.map(|l| l.0),
                     },
                     leader
-                        .map_or(desired, |l| self.obstacles[l.0].speed)
+                        .map_or(cruise, |(k, gap)| follow(self.obstacles[k].speed, gap))
                         .min(limit_cap)
                         .min(still_behind),
                 )
@@ -410,7 +503,7 @@ impl Pilot {
                 // whenever it is nearer than the minimal safe gap of Eq. (2) at the
                 // current speeds (a safety net the paper's constant-speed set-up never
                 // needs); otherwise cruise at the desired speed.
-                let follow = preceding.map(|(k, gap)| (self.obstacles[k].speed, gap));
+                let ahead = preceding.map(|(k, gap)| (self.obstacles[k].speed, gap));
                 // After a lane change the leader it was made behind is the target vehicle
                 // while it stays the car ahead.
                 let behind_leader = preceding
@@ -418,21 +511,27 @@ impl Pilot {
                 if !behind_leader {
                     self.changed_behind = None;
                 }
-                let v = match follow {
-                    Some((v_p, _)) if behind_leader => v_p,
-                    Some((v_p, _)) if phase == Phase::KeepingLane => v_p.min(desired),
+                let v = match ahead {
+                    Some((v_p, gap)) if behind_leader => follow(v_p, gap),
+                    Some((v_p, gap)) if phase == Phase::KeepingLane => follow(v_p, gap).min(cruise),
                     Some((v_p, gap))
                         if gap < safe_distance(&self.params.thresholds, ego.vx, v_p) =>
                     {
-                        v_p.min(desired)
+                        follow(v_p, gap).min(cruise)
                     }
-                    _ => desired,
+                    _ => cruise,
                 };
                 // A change the road or route needs and that has not started: line up with
                 // a gap (faster or slower, never past the car ahead's limit above), and
                 // never drive past the end of the lane.
+                // Slowing down to line up is eased as the cruise is: the MPC tracks a step
+                // in its target speed at its 5 m/s^2 bound, and a follower in the ego's
+                // lane would brake as hard (`lcsim run --scenario seed:exit:99`).
                 let v = match lane_choice.as_ref().and_then(|c| c.gap.as_ref()) {
-                    Some(gap) => v.min(gap.v_align),
+                    Some(gap) => v.min(
+                        gap.v_align
+                            .max(ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S),
+                    ),
                     None => v,
                 };
                 // A lane that goes on off the route (a missed exit) is driven on, not
@@ -593,8 +692,10 @@ impl Pilot {
     /// of the gaps between the lane's vehicles within perception range (and the open ends)
     /// that leave `decision.gap_align_headway` each side of the ego, the one whose middle
     /// is nearest; the ego aims at the gap's speed plus `decision.gap_align_gain` per metre
-    /// it is behind the middle (less when it is ahead), as LC2013 speeds up or slows down
-    /// to reach a gap.
+    /// it is behind the middle (less when it is ahead), by at most
+    /// `decision.gap_align_max_offset`, as LC2013 speeds up or slows down to reach a gap.
+    /// The gap it lined up with at the previous step is kept unless another is clearly
+    /// better (`GAP_SWITCH_MARGIN_M`, `GAP_KEEP_SHARE`).
     fn line_up(&self, obs: &Observation<'_>, target: usize, desired: f64) -> ChosenGap {
         let ego = obs.ego;
         let (ego_length, _) = self.ego_size();
@@ -609,8 +710,6 @@ impl Pilot {
             })
             .collect();
         lane.sort_by(|a, b| a.x.total_cmp(&b.x));
-        let margin = 2.0 + dp.gap_align_headway * v;
-        let need = ego_length + 2.0 * margin;
         // (follower, leader) pairs in order along the lane, the open ends included.
         let mut best: Option<(f64, ChosenGap)> = None;
         for k in 0..=lane.len() {
@@ -618,7 +717,20 @@ impl Pilot {
             let leader = lane.get(k).copied();
             let rear = follower.map_or(f64::NEG_INFINITY, |f| f.x + 0.5 * f.length);
             let front = leader.map_or(f64::INFINITY, |l| l.x - 0.5 * l.length);
-            if front - rear < need {
+            let v_gap = match (follower, leader) {
+                (Some(f), Some(l)) => 0.5 * (f.speed + l.speed),
+                (Some(f), None) => f.speed.max(v),
+                (None, Some(l)) => l.speed.min(v),
+                (None, None) => v,
+            };
+            // The headway is kept at the speed the ego will have in the gap, not at its
+            // own: a margin that moved with the ego's speed put a gap in and out of reach
+            // as the ego sped up and slowed down to line up with it.
+            let margin = 2.0 + dp.gap_align_headway * v_gap;
+            let ids = (follower.map(|f| f.id.clone()), leader.map(|l| l.id.clone()));
+            let kept = self.lined_up.as_ref() == Some(&ids);
+            let share = if kept { GAP_KEEP_SHARE } else { 1.0 };
+            if front - rear < ego_length + 2.0 * share * margin {
                 continue;
             }
             // Where the ego's centre would sit: the middle, or one margin off the open end.
@@ -628,14 +740,10 @@ impl Pilot {
                 (None, Some(_)) => (front - margin - 0.5 * ego_length).min(ego.x),
                 (None, None) => ego.x,
             };
-            let v_gap = match (follower, leader) {
-                (Some(f), Some(l)) => 0.5 * (f.speed + l.speed),
-                (Some(f), None) => f.speed.max(v),
-                (None, Some(l)) => l.speed.min(v),
-                (None, None) => v,
-            };
             let distance = middle - ego.x;
-            let v_align = (v_gap + dp.gap_align_gain * distance).clamp(0.0, desired.max(0.0));
+            let offset = (dp.gap_align_gain * distance)
+                .clamp(-dp.gap_align_max_offset, dp.gap_align_max_offset);
+            let v_align = (v_gap + offset).clamp(0.0, desired.max(0.0));
             // A gap ahead costs more than one as far behind: falling back behind a car
             // alongside breaks the tie that would hold the ego beside it at its speed.
             let cost = if distance > 0.0 {
@@ -643,12 +751,17 @@ impl Pilot {
             } else {
                 -distance
             };
+            let cost = if kept {
+                cost - GAP_SWITCH_MARGIN_M
+            } else {
+                cost
+            };
             if best.as_ref().is_none_or(|(c, _)| cost < *c) {
                 best = Some((
                     cost,
                     ChosenGap {
-                        follower: follower.map(|f| f.id.clone()),
-                        leader: leader.map(|l| l.id.clone()),
+                        follower: ids.0,
+                        leader: ids.1,
                         v_align,
                     },
                 ));

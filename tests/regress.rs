@@ -147,3 +147,90 @@ fn update_writes_a_baseline_that_then_passes() {
     assert_eq!(b["duration_s"], 10.0);
     assert_eq!(run(&[]), 0);
 }
+
+#[test]
+fn a_missed_target_fails_the_gate_whatever_the_baseline_and_replays_in_one_command() {
+    // The committed baseline with a TTC target no lane change meets: every seed's runs are
+    // unchanged, so nothing regresses against it, yet each lane change misses the target.
+    let committed: Value =
+        serde_json::from_slice(&std::fs::read(common::manifest_dir().join(BASELINE)).unwrap())
+            .unwrap();
+    let mut strict = committed.clone();
+    strict["limits"]["min_ttc"] = serde_json::json!(1000.0);
+    // The committed pass rates are those of the default limits; under the strict one only
+    // the seeds without a lane change pass, which the set's pass-rate check would call a
+    // regression of the runs: the strict baseline expects no pass rate.
+    for a in strict["aggregate"].as_array_mut().unwrap() {
+        a["pass_rate"] = serde_json::json!(0.0);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let baseline = dir.path().join("strict.json");
+    std::fs::write(&baseline, serde_json::to_vec(&strict).unwrap()).unwrap();
+
+    let out = dir.path().join("out");
+    assert_eq!(regress(&out, &baseline, &[]), 3);
+    let result: Value =
+        serde_json::from_slice(&std::fs::read(out.join("regress.json")).unwrap()).unwrap();
+    assert!(
+        result["changes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["regression"] == false),
+        "{result}"
+    );
+    let misses = result["misses"].as_array().unwrap();
+    assert!(!misses.is_empty());
+    let md = std::fs::read_to_string(out.join("regress.md")).unwrap();
+    assert!(md.starts_with("FAILED"), "{md}");
+    for m in misses {
+        assert_eq!(
+            m["controller"], "cdt-apf-mpc",
+            "only the held controller: {m}"
+        );
+        assert!(m["what"].as_str().unwrap().contains("min TTC"), "{m}");
+        assert!(md.contains(m["replay"].as_str().unwrap()), "{md}");
+        let page = m["page"].as_str().unwrap();
+        assert!(
+            page.starts_with("http://127.0.0.1:8080/#launch?scenario=seed:"),
+            "{page}"
+        );
+    }
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("target missed"), "{junit}");
+
+    // The replay is the run the gate saw: the same lane changes, the same minimum TTC.
+    let miss = &misses[0];
+    let seed = miss["seed"].as_u64().unwrap();
+    let replay = miss["replay"].as_str().unwrap();
+    let args: Vec<&str> = replay.split_whitespace().collect();
+    assert_eq!(args[0], "lcsim");
+    let status = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .args(&args[1..])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "{replay}");
+    let out_dir = args[args.iter().position(|a| *a == "--out").unwrap() + 1];
+    let replayed: Value = serde_json::from_slice(
+        &std::fs::read(dir.path().join(out_dir).join("result.json")).unwrap(),
+    )
+    .unwrap();
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let gated = report["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["seed"] == seed && r["controller"] == "cdt-apf-mpc")
+        .unwrap();
+    assert_eq!(
+        replayed["summary"]["lane_changes"], gated["summary"]["lane_changes"],
+        "seed {seed}: the replay differs from the gated run"
+    );
+
+    // Holding no controller, the same baseline passes.
+    let free = dir.path().join("free");
+    assert_eq!(regress(&free, &baseline, &["--targets", ""]), 0);
+}

@@ -1,5 +1,5 @@
 #![cfg(feature = "sumo")]
-//! Traffic seeds through the real binary: `lcsim report` over 500 seeds in real SUMO, the
+//! Traffic seeds through the real binary: `lcsim report` over 2000 seeds in real SUMO, the
 //! README's table kept in step with it, the motorway targets checked on every
 //! lane change, collisions checked on SUMO's FCD output with a test of our own; and a seed
 //! giving the same trace twice and with one worker or two.
@@ -43,21 +43,41 @@ fn polyline_lengths(svg: &str) -> Vec<usize> {
         .collect()
 }
 
-const CONTROLLERS: [&str; 4] = ["cdt-apf-mpc", "apf-mpc", "sumo", "sumo-sl2015"];
+const CONTROLLERS: [&str; 2] = ["cdt-apf-mpc", "apf-mpc"];
+const SEEDS: &str = "0..2000";
+
+/// CDT-APF-MPC's completed lane changes over seeds 0..2000 before the look-ahead, the
+/// Krauss-aware politeness and the in-the-way speed cap (`lcsim report --seeds 0..2000
+/// --controllers cdt-apf-mpc` on that code: 1766): the safety must not come from never
+/// changing lanes, so at least 90 % of them must still be made.
+const COMPLETED_BEFORE: usize = 1766;
+
+/// `lcsim run --scenario seed:N` (its FCD output) for the independent collision check.
+fn run_seed(out: &Path, seed: u64) {
+    let status = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .args([
+            "run",
+            "--scenario",
+            &format!("seed:{seed}"),
+            "--duration",
+            "30",
+            "--out",
+        ])
+        .arg(out)
+        .env("LCSIM_PYTHON", common::venv_python())
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "lcsim run seed:{seed}");
+}
 
 #[test]
-fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
+fn two_thousand_seeds_meet_the_motorway_targets_and_match_the_readme() {
     let dir = tempfile::tempdir().unwrap();
     let controllers = CONTROLLERS.join(",");
     let r = report(
         dir.path(),
-        &[
-            "--seeds",
-            "0..500",
-            "--controllers",
-            &controllers,
-            "--keep-runs",
-        ],
+        &["--seeds", SEEDS, "--controllers", &controllers],
     );
 
     // The README's table is this report's (all but the compute times); LCSIM_BLESS=1
@@ -65,12 +85,10 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     let readme_path = common::manifest_dir().join("README.md");
     let readme = std::fs::read_to_string(&readme_path).unwrap();
-    let (start, end) = (
-        "<!-- lcsim report --seeds 0..500 -->",
-        "<!-- end of report -->",
-    );
+    let start = format!("<!-- lcsim report --seeds {SEEDS} -->");
+    let end = "<!-- end of report -->";
     let section = readme
-        .split(start)
+        .split(start.as_str())
         .nth(1)
         .and_then(|s| s.split(end).next())
         .expect("README has the seed report's table");
@@ -83,7 +101,7 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
             deterministic_rows(section),
             deterministic_rows(&md),
             "README's seed table is stale: rerun with LCSIM_BLESS=1 (or paste the output of \
-             `lcsim report --seeds 0..500 --controllers {controllers}`)"
+             `lcsim report --seeds {SEEDS} --controllers {controllers}`)"
         );
     }
 
@@ -140,11 +158,14 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
         }
     }
 
-    // The motorway targets, on every CDT-APF-MPC run and lane change of seeds 0..100 (the
-    // issue's own set); over seeds 100..500 the misses are listed (the README names them)
-    // and their number must match the table's. Zero collisions on all 500.
-    let mut lane_changes = 0;
+    // The motorway targets on every CDT-APF-MPC run and lane change of all 2000 seeds: no
+    // collision, peak lateral acceleration <= 4 m/s^2, no overtaking into a slower lane,
+    // TTC >= 1.5 s, no new follower braking harder than 4 m/s^2; fewer than 3 % of the
+    // lane changes aborted, and at least 90 % as many completed as before.
+    let (mut lane_changes, mut aborted, mut completed) = (0, 0, 0);
     let mut misses: Vec<String> = Vec::new();
+    // The closest encounters, replayed below for the check on SUMO's FCD.
+    let mut closest: Vec<u64> = (0..100).collect();
     for run in r["runs"].as_array().unwrap() {
         if run["controller"] != "cdt-apf-mpc" {
             continue;
@@ -152,63 +173,79 @@ fn five_hundred_seeds_meet_the_motorway_targets_and_match_the_readme() {
         let seed = run["seed"].as_u64().unwrap();
         let s = &run["summary"];
         assert!(s.is_object(), "seed {seed} failed: {}", run["error"]);
-        assert_eq!(s["collisions"], 0, "seed {seed}: SUMO reported a collision");
-        let mut miss = |what: String| {
-            assert!(seed >= 100, "seed {seed}: {what}");
-            misses.push(format!("seed {seed}: {what}"));
-        };
+        if s["collisions"] != 0 {
+            misses.push(format!("seed {seed}: SUMO reported a collision"));
+        }
         let peak = s["max_abs_lat_accel"].as_f64().unwrap();
         if peak > 4.0 {
-            miss(format!("peak lateral acceleration {peak:.2} m/s^2"));
+            misses.push(format!(
+                "seed {seed}: peak lateral acceleration {peak:.2} m/s^2"
+            ));
+        }
+        if s["min_gap_m"].as_f64().is_some_and(|g| g < 2.0) && !closest.contains(&seed) {
+            closest.push(seed);
         }
         for lc in s["lane_changes"].as_array().unwrap() {
             lane_changes += 1;
+            aborted += usize::from(lc["outcome"] == "aborted");
+            completed += usize::from(lc["outcome"] == "completed");
             if lc["reason"] == "overtake" {
                 let gain = lc["speed_gain"].as_f64().unwrap();
                 if gain < 0.0 {
-                    miss(format!("into a slower lane ({gain:.2} m/s)"));
+                    misses.push(format!("seed {seed}: into a slower lane ({gain:.2} m/s)"));
                 }
             }
             if let Some(ttc) = lc["min_ttc_s"].as_f64() {
                 if ttc < 1.5 {
-                    miss(format!("min TTC {ttc:.2} s"));
+                    misses.push(format!("seed {seed}: min TTC {ttc:.2} s"));
+                }
+                if ttc < 2.5 && !closest.contains(&seed) {
+                    closest.push(seed);
                 }
             }
             if let Some(b) = lc["induced_braking"].as_f64() {
                 if b > 4.0 {
-                    miss(format!(
-                        "{} braked at {b:.2} m/s^2",
+                    misses.push(format!(
+                        "seed {seed}: {} braked at {b:.2} m/s^2",
                         lc["induced_braking_by"]
                     ));
                 }
             }
         }
-
-        // Independently of lcsim (and of SUMO's own collision check): the ego's rectangle
-        // in SUMO's FCD output overlaps no one at any step.
-        let fcd = dir
-            .path()
-            .join(format!("runs/cdt-apf-mpc/seed-{seed}/fcd.xml"));
-        let overlaps = common::fcd_ego_overlaps(&fcd, "ego", 4.5, 1.8);
-        assert!(overlaps.is_empty(), "seed {seed}: {overlaps:?}");
     }
-    eprintln!(
-        "the motorway targets missed over seeds 100..500:\n  {}",
+    assert!(
+        misses.is_empty(),
+        "the motorway targets missed:\n  {}",
         misses.join("\n  ")
+    );
+    assert!(
+        lane_changes >= 1000,
+        "the seeds make lane changes: {lane_changes}"
+    );
+    assert!(
+        (aborted as f64) < 0.03 * lane_changes as f64,
+        "{aborted} of {lane_changes} lane changes aborted"
+    );
+    assert!(
+        completed * 10 >= COMPLETED_BEFORE * 9,
+        "{completed} lane changes completed, against {COMPLETED_BEFORE} before"
     );
     let cdt = &r["controllers"][0];
     assert_eq!(cdt["controller"], "cdt-apf-mpc");
-    let counted =
-        cdt["ttc_under_1_5_s"].as_u64().unwrap() + cdt["induced_braking_over_4"].as_u64().unwrap();
-    let listed = misses
-        .iter()
-        .filter(|m| m.contains("TTC") || m.contains("braked"))
-        .count() as u64;
-    assert_eq!(counted, listed, "{misses:?}");
-    assert!(
-        lane_changes >= 50,
-        "the seeds make lane changes: {lane_changes}"
-    );
+    assert_eq!(cdt["ttc_under_1_5_s"], 0);
+    assert_eq!(cdt["induced_braking_over_4"], 0);
+
+    // Independently of lcsim (and of SUMO's own collision check): in SUMO's FCD output the
+    // ego's rectangle overlaps no one at any step, on seeds 0..100 and on every seed with
+    // a lane change under 2.5 s of TTC or a gap under 2 m.
+    eprintln!("FCD checked on {} seeds", closest.len());
+    for seed in closest {
+        let out = dir.path().join(format!("fcd-{seed}"));
+        run_seed(&out, seed);
+        let overlaps = common::fcd_ego_overlaps(&out.join("fcd.xml"), "ego", 4.5, 1.8);
+        assert!(overlaps.is_empty(), "seed {seed}: {overlaps:?}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
 }
 
 /// Every step of a kept run's trace without its compute time (the only field that is the

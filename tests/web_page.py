@@ -232,6 +232,19 @@ def main():
         }""")
         wait_until(page, "window.__cspViolations.length > 0", timeout=WAIT_MS)
         out["csp_violations_after_inline"] = page.evaluate("() => window.__cspViolations.length")
+
+        # A link to a run (as `lcsim regress` writes for a missed target) fills the form and
+        # launches nothing.
+        page.goto(BASE + "/#launch?scenario=seed:7&controller=apf-mpc&world=sumo&duration_s=12")
+        page.reload()
+        page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
+        out["launch_link"] = page.evaluate("""() => ({
+            scenario: document.getElementById("f-scenario").value,
+            controller: document.getElementById("f-controller").value,
+            world: document.getElementById("f-world").value,
+            duration: document.getElementById("f-duration").value,
+            seed: document.getElementById("f-seed").value,
+        })""")
         browser.close()
     print(json.dumps(out))
 

@@ -247,6 +247,29 @@ fn the_page_launches_runs_and_draws_their_figures() {
         );
     }
     assert_eq!(page["inline_script_ran"], false, "the CSP is not in force");
+    assert_eq!(
+        page["launch_link"],
+        json!({"scenario": "seed:7", "controller": "apf-mpc", "world": "sumo",
+               "duration": "12", "seed": "0"}),
+        "a launch link fills the form"
+    );
+    let stored: Value = rt.block_on(async {
+        http.get(format!("{}/api/runs?limit=100", server.base))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap()
+    });
+    assert!(
+        stored["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["request"]["scenario"] != "seed:7"),
+        "a launch link launched a run"
+    );
     assert!(page["csp_violations_after_inline"].as_u64().unwrap() >= 1);
     assert_eq!(page["title"], "lcsim");
     assert!(page["scenarios"]

@@ -1010,9 +1010,38 @@ function wire() {
   });
 }
 
+/** A link to a run, such as the ones `lcsim regress` writes for each missed target
+ * (`#launch?scenario=seed:445&controller=cdt-apf-mpc&world=sumo&duration_s=30`), fills
+ * the launch form with it. It does not launch: a link from anywhere must not start runs;
+ * the user presses Launch. A scenario the list does not name (a traffic seed) is added. */
+function applyLaunchLink() {
+  const prefix = "#launch?";
+  if (!location.hash.startsWith(prefix)) return;
+  const q = new URLSearchParams(location.hash.slice(prefix.length));
+  const scenario = q.get("scenario");
+  if (scenario) {
+    const sel = $("f-scenario");
+    if (![...sel.options].some((o) => o.value === scenario)) {
+      const o = document.createElement("option");
+      o.value = scenario; o.textContent = scenario;
+      sel.appendChild(o);
+    }
+    sel.value = scenario;
+  }
+  for (const [key, id] of [["controller", "f-controller"], ["world", "f-world"]]) {
+    const v = q.get(key);
+    if (v && [...$(id).options].some((o) => o.value === v)) $(id).value = v;
+  }
+  if (q.get("duration_s")) $("f-duration").value = q.get("duration_s");
+  // Seed 0 lets a traffic seed choose SUMO's seed, as `lcsim report` and `lcsim regress` do.
+  $("f-seed").value = q.get("seed") || "0";
+  $("launch-form").scrollIntoView();
+}
+
 async function init() {
   try {
     await loadScenarios();
+    applyLaunchLink();
     showError($("global-error"), null);
   } catch (e) { showError($("global-error"), e); }
   await refreshRuns();

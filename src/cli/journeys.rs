@@ -105,7 +105,7 @@ pub fn run(args: JourneysArgs) -> Result<(), CliError> {
             figures[k]
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
-                .add(&r.trace, r.end);
+                .add(seed, &r.trace, r.end);
             if args.out.is_some() {
                 if let Ok(text) = serde_json::to_vec(r) {
                     let _ = std::fs::write(dir.join("result.json"), text);
@@ -141,6 +141,12 @@ pub fn run(args: JourneysArgs) -> Result<(), CliError> {
         println!("{text}");
     } else {
         print!("{}", JourneyFigures::markdown(&rows));
+    }
+    // What broke a target, lcsim's controller only (SUMO's own runs are the reference).
+    for row in rows.iter().filter(|r| r.controller != "sumo") {
+        for miss in &row.misses {
+            eprintln!("{}: {miss}", row.family.name());
+        }
     }
     Ok(())
 }

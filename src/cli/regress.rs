@@ -4,7 +4,7 @@
 
 use super::common::CliError;
 use super::report::{html_page, run_matrix, write_file, write_report, SeedMatrixArgs};
-use lcsim::record::regress::{compare, Baseline, Limits, Tolerances};
+use lcsim::record::regress::{compare, target_misses, Baseline, Limits, RunOrigin, Tolerances};
 use std::path::PathBuf;
 
 /// `lcsim regress`'s flags.
@@ -18,6 +18,16 @@ pub struct RegressArgs {
     /// Write the baseline from this run instead of comparing (the only way it changes).
     #[arg(long)]
     pub update: bool,
+    /// Controllers held to the targets (no collision, TTC >= 1.5 s, new followers braking
+    /// at most 4 m/s^2, lateral acceleration at most 4 m/s^2) on every seed, whatever the
+    /// baseline says; `--targets ''` holds none.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "cdt-apf-mpc",
+        value_name = "CONTROLLERS"
+    )]
+    pub targets: Vec<String>,
     /// Write regress.json, regress.md and junit.xml (and the seed report) here.
     #[arg(long, value_name = "DIR", default_value = "regress-out")]
     pub out: PathBuf,
@@ -50,6 +60,21 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
             )));
         }
     }
+    // Any controller may be held; one not run this time has no runs to check.
+    let known: Vec<String> = <lcsim::run::ControllerChoice as clap::ValueEnum>::value_variants()
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
+    if let Some(unknown) = args
+        .targets
+        .iter()
+        .find(|t| !t.is_empty() && !known.contains(t))
+    {
+        return Err(CliError::Usage(format!(
+            "--targets {unknown}: not a controller (one of {})",
+            known.join(",")
+        )));
+    }
     let (report, params, wall) = run_matrix(&args.matrix, &args.out, false)?;
     write_report(&args.out, &report)?;
 
@@ -69,7 +94,18 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         );
         return Ok(None);
     };
-    let result = compare(&baseline, &report, &params);
+    let mut result = compare(&baseline, &report, &params);
+    let held: Vec<String> = args
+        .targets
+        .iter()
+        .filter(|t| !t.is_empty())
+        .cloned()
+        .collect();
+    let origin = RunOrigin {
+        duration_s: args.matrix.duration_s,
+        params_file: args.matrix.params.as_ref().map(|p| p.display().to_string()),
+    };
+    result.misses = target_misses(&report, &baseline.limits, &held, &origin);
     write_file(&args.out, "regress.json", &pretty(&result)?)?;
     let md = result.markdown();
     write_file(&args.out, "regress.md", md.as_bytes())?;

@@ -108,6 +108,82 @@ pub enum GapRejection {
     /// Eq. (7) held, but the ego would follow the new leader closer than
     /// `lane_change.lead_headway_min` (1 - rho_e) (lcsim's check, see [`lead_headway`]).
     LeadHeadway,
+    /// Eq. (7) held, but the lead gap closes: the ego could not fall in behind the new
+    /// leader without braking harder than `lane_change.lookahead_ego_decel` or coming
+    /// closer than `lane_change.follower_min_gap` (lcsim's look-ahead, [`lead_gap_ahead`]).
+    LeadClosing,
+}
+
+/// Step of the look-ahead's integration (s): the co-simulation's period.
+const LOOKAHEAD_STEP_S: f64 = 0.05;
+/// The look-ahead ends by this time (s) even if the ego has not matched its leader yet
+/// (then the gap has long closed or never will).
+const LOOKAHEAD_LIMIT_S: f64 = 30.0;
+
+/// The lead gap's future over a lane change, as [`lead_gap_ahead`] predicts it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeadAhead {
+    /// The smallest bumper-to-bumper gap to the leader on the way (m).
+    pub min_gap: f64,
+    /// The ego's speed `horizon` s on (m/s).
+    pub ego_speed: f64,
+    /// The distance the ego covers in those `horizon` s (m).
+    pub ego_travel: f64,
+}
+
+/// The lead gap over a lane change: the leader keeps its present deceleration to a stop
+/// (an accelerating leader is taken at constant speed: its acceleration may end any
+/// moment), the ego brakes at up to `ego_decel` until it is no faster than the leader and
+/// then keeps its speed. Integrated until both hold: `horizon` s have passed and the ego is
+/// no faster than the leader (or [`LOOKAHEAD_LIMIT_S`]). Without a leader the ego keeps its
+/// speed.
+pub fn lead_gap_ahead(
+    leader: Option<(f64, f64, f64)>,
+    ego_speed: f64,
+    ego_decel: f64,
+    horizon: f64,
+) -> LeadAhead {
+    let Some((gap, leader_speed, leader_accel)) = leader else {
+        return LeadAhead {
+            min_gap: f64::INFINITY,
+            ego_speed,
+            ego_travel: ego_speed * horizon,
+        };
+    };
+    let a_l = leader_accel.min(0.0);
+    let (mut g, mut v_l, mut v_e) = (gap, leader_speed.max(0.0), ego_speed.max(0.0));
+    let mut min_gap = g;
+    let (mut t, mut travel) = (0.0, 0.0);
+    let mut at_horizon = None;
+    while t < LOOKAHEAD_LIMIT_S {
+        if t >= horizon - 1e-9 {
+            at_horizon.get_or_insert((v_e, travel));
+            if v_e <= v_l {
+                break;
+            }
+        }
+        let dt = LOOKAHEAD_STEP_S;
+        let v_l_next = (v_l + a_l * dt).max(0.0);
+        let v_e_next = if v_e > v_l_next {
+            (v_e - ego_decel * dt).max(v_l_next)
+        } else {
+            v_e
+        };
+        let ds_e = 0.5 * (v_e + v_e_next) * dt;
+        g += 0.5 * (v_l + v_l_next) * dt - ds_e;
+        if t < horizon - 1e-9 {
+            travel += ds_e;
+        }
+        (v_l, v_e) = (v_l_next, v_e_next);
+        min_gap = min_gap.min(g);
+        t += dt;
+    }
+    let (speed, travel) = at_horizon.unwrap_or((v_e, travel));
+    LeadAhead {
+        min_gap,
+        ego_speed: speed,
+        ego_travel: travel,
+    }
 }
 
 /// The ego's time headway to the new leader `horizon` s after the decision, at constant
@@ -140,6 +216,30 @@ pub fn follower_braking(
         + v * (v - ego_speed) / (2.0 * (p.follower_accel * p.follower_decel).sqrt());
     let desired_gap = p.follower_min_gap + dynamic.max(0.0);
     p.follower_accel * (desired_gap / gap).powi(2)
+}
+
+/// The braking of the target lane's follower once the ego is in front of it, as SUMO's
+/// default car-following model (Krauss) brakes (m/s^2): Krauss drives at most at its safe
+/// speed v_safe = -tau b + sqrt((tau b)^2 + v_e^2 + 2 b s) (the speed from which it stops
+/// behind a leader braking as hard as it can itself; SUMO's `MSCFModel_Krauss`), with tau
+/// the follower's time headway and b its deceleration, and sheds any excess within one
+/// step, at most at b. So where the IDM estimate ([`follower_braking`]) brakes early and
+/// gently, a Krauss follower brakes late and at full deceleration: a car closing at 20 m/s
+/// from 130 m behind brakes at 4.5 m/s^2 when the ego enters its lane, which the IDM puts
+/// at 3 m/s^2 (`lcsim report --seeds 0..2000`, seeds 392, 432, 596).
+pub fn follower_braking_krauss(
+    p: &LaneChangeParams,
+    follower_speed: f64,
+    ego_speed: f64,
+    gap: f64,
+) -> f64 {
+    if gap <= 0.0 {
+        return f64::INFINITY;
+    }
+    let (tau, b) = (p.follower_time_headway, p.follower_decel);
+    let v_e = ego_speed.max(0.0);
+    let v_safe = -tau * b + ((tau * b).powi(2) + v_e * v_e + 2.0 * b * gap).sqrt();
+    ((follower_speed - v_safe) / LOOKAHEAD_STEP_S).clamp(0.0, b)
 }
 
 /// The time headway at the ego's speed that [`follower_braking_to_match`] keeps between
@@ -178,6 +278,53 @@ pub fn follower_braking_to_match(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn the_lead_look_ahead_is_the_kinematics_of_falling_in_behind() {
+        // A leader at constant speed, 8 m/s slower: braking at 3 m/s^2 the ego matches it
+        // after 8/3 s and closes 8^2 / (2 3) = 10.67 m of the gap meanwhile.
+        let a = lead_gap_ahead(Some((30.0, 22.0, 0.0)), 30.0, 3.0, 1.0);
+        assert!((a.min_gap - (30.0 - 64.0 / 6.0)).abs() < 0.05, "{a:?}");
+        // One second on: 30 - 3 = 27 m/s, 28.5 m travelled.
+        assert!(
+            (a.ego_speed - 27.0).abs() < 1e-9 && (a.ego_travel - 28.5).abs() < 1e-9,
+            "{a:?}"
+        );
+        // The same leader braking at 5 m/s^2 outbrakes an ego that may brake at 3: the gap
+        // closes (to 0 and below) whatever its size at the start.
+        let braking = lead_gap_ahead(Some((30.0, 22.0, -5.0)), 30.0, 3.0, 2.5);
+        assert!(braking.min_gap < 0.0, "{braking:?}");
+        // An accelerating leader counts as one at constant speed.
+        let faster = lead_gap_ahead(Some((30.0, 22.0, 2.0)), 30.0, 3.0, 2.5);
+        assert!((faster.min_gap - a.min_gap).abs() < 1e-9);
+        // A faster leader: the gap only grows; no leader: the ego keeps its speed.
+        assert_eq!(
+            lead_gap_ahead(Some((5.0, 25.0, 0.0)), 20.0, 3.0, 2.5).min_gap,
+            5.0
+        );
+        let free = lead_gap_ahead(None, 20.0, 3.0, 2.5);
+        assert_eq!(
+            (free.min_gap, free.ego_speed, free.ego_travel),
+            (f64::INFINITY, 20.0, 50.0)
+        );
+    }
+
+    #[test]
+    fn a_krauss_follower_brakes_at_full_deceleration_or_not_at_all() {
+        let p = LaneChangeParams::default();
+        // 33 m/s, 130 m behind an ego at 12 m/s: v_safe = -4.5 + sqrt(20.25 + 144 + 1170)
+        // = 32.03 m/s, so it brakes at b ...
+        assert_eq!(
+            follower_braking_krauss(&p, 33.0, 12.0, 130.0),
+            p.follower_decel
+        );
+        // ... where the IDM expects less (the case SUMO's followers broke).
+        assert!(follower_braking(&p, 33.0, 12.0, 130.0) < 3.5);
+        // 160 m behind it is safe and keeps its speed; so is a follower slower than the ego.
+        assert_eq!(follower_braking_krauss(&p, 33.0, 12.0, 160.0), 0.0);
+        assert_eq!(follower_braking_krauss(&p, 20.0, 25.0, 5.0), 0.0);
+        assert!(follower_braking_krauss(&p, 20.0, 25.0, 0.0).is_infinite());
+    }
 
     #[test]
     fn braking_to_match_is_the_kinematic_deceleration_over_the_spare_gap() {

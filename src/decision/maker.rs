@@ -33,8 +33,8 @@
 use super::dpf::longitudinal_potential;
 use super::fuzzy::{self, Aggressiveness, Level};
 use super::gap::{
-    assess, follower_braking, follower_braking_to_match, lead_headway, GapAssessment, GapRejection,
-    GapSide,
+    assess, follower_braking, follower_braking_krauss, follower_braking_to_match, lead_gap_ahead,
+    lead_headway, GapAssessment, GapRejection, GapSide,
 };
 use super::thresholds::ThresholdGaps;
 use crate::params::Params;
@@ -50,6 +50,10 @@ pub struct Neighbour {
     pub gap: f64,
     /// Speed along the road (m/s).
     pub speed: f64,
+    /// Acceleration along the road (m/s^2): the change of its speed over the last period
+    /// (0 when it was not seen then). The look-ahead of the gap acceptance uses it.
+    #[serde(default)]
+    pub accel: f64,
 }
 
 /// One step's input.
@@ -422,29 +426,64 @@ impl DecisionMaker {
         });
         // Politeness (lcsim's addition): the new follower's braking.
         let lc = &p.lane_change;
+        // The follower brakes as the harder of the IDM (MOBIL's estimate) and SUMO's Krauss
+        // would make it. An urgent change is judged on the IDM alone, toward what avoiding
+        // the ego takes: Krauss's all-or-nothing 4.5 m/s^2 aborted the changes to an exit
+        // again and again until the exit was missed (seed:exit:99, tests/journeys.rs).
+        let estimate_braking = |v_f: f64, v_e: f64, gap: f64| {
+            let idm = follower_braking(lc, v_f, v_e, gap);
+            if urgency <= 0.0 {
+                return idm.max(follower_braking_krauss(lc, v_f, v_e, gap));
+            }
+            // An urgent change asks of the follower, in proportion, only the braking
+            // that avoiding the ego takes.
+            let to_match = follower_braking_to_match(lc, v_f, v_e, gap);
+            if idm.is_finite() && to_match.is_finite() {
+                idm.min((1.0 - urgency) * idm + urgency * to_match)
+            } else {
+                idm.min(to_match)
+            }
+        };
         let braking = input
             .follower
             .as_ref()
             .filter(|_| input.target_lane.is_some())
-            .map(|f| {
-                let idm = follower_braking(lc, f.speed, input.ego_speed, f.gap);
-                if urgency <= 0.0 {
-                    return idm;
-                }
-                // An urgent change asks of the follower, in proportion, only the braking
-                // that avoiding the ego takes.
-                let to_match = follower_braking_to_match(lc, f.speed, input.ego_speed, f.gap);
-                if idm.is_finite() && to_match.is_finite() {
-                    idm.min((1.0 - urgency) * idm + urgency * to_match)
-                } else {
-                    idm.min(to_match)
-                }
-            });
+            .map(|f| estimate_braking(f.speed, input.ego_speed, f.gap));
         // The limit rises with urgency from follower_decel_safe to abort_follower_decel
         // (the braking at which a change under way is given up).
         let braking_limit = lc.follower_decel_safe
             + urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
-        let impolite = lc.politeness && braking.is_some_and(|b| b > braking_limit);
+        // The look-ahead (lcsim's addition): the gaps as they will be during the change. The
+        // ego may brake harder with urgency, as the follower may.
+        let ahead = (lc.lookahead && input.target_lane.is_some()).then(|| {
+            let ego_decel = lc.lookahead_ego_decel
+                + urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+            let lead = lead_gap_ahead(
+                input.leader.as_ref().map(|l| (l.gap, l.speed, l.accel)),
+                input.ego_speed,
+                ego_decel,
+                lc.lookahead_time,
+            );
+            // The follower keeps accelerating if it is (braking is taken as constant
+            // speed: it may end any moment); the ego is where the lead look-ahead puts it.
+            // Not for an urgent change: there the follower's braking is judged toward what
+            // avoiding the ego takes (`follower_braking_to_match`), and judged 2.5 s on as
+            // well it kept a merging ego waiting at the end of its acceleration lane until
+            // it merged from a standstill (seed:merge:4, tests/journeys.rs).
+            let braking_then = input.follower.as_ref().filter(|_| urgency <= 0.0).map(|f| {
+                let (h, a_f) = (lc.lookahead_time, f.accel.max(0.0));
+                let v_f = f.speed.max(0.0) + a_f * h;
+                let gap = f.gap + lead.ego_travel - (f.speed.max(0.0) * h + 0.5 * a_f * h * h);
+                estimate_braking(v_f, lead.ego_speed, gap)
+            });
+            (lead.min_gap, braking_then)
+        });
+        let closing = ahead.is_some_and(|(min_gap, _)| min_gap < lc.follower_min_gap);
+        let braking_ahead = match (braking, ahead.and_then(|a| a.1)) {
+            (Some(now), Some(then)) => Some(now.max(then)),
+            (now, then) => now.or(then),
+        };
+        let impolite = lc.politeness && braking_ahead.is_some_and(|b| b > braking_limit);
         let headway = input
             .leader
             .as_ref()
@@ -463,6 +502,8 @@ impl DecisionMaker {
                 Some(GapRejection::FollowerBraking)
             } else if tailgating {
                 Some(GapRejection::LeadHeadway)
+            } else if closing {
+                Some(GapRejection::LeadClosing)
             } else {
                 None
             }

@@ -81,6 +81,7 @@ impl DecisionWorld {
                 id: o.id.clone(),
                 gap: (o.x - self.ego_x).abs() - LENGTH,
                 speed: o.speed,
+                accel: 0.0,
             })
             .min_by(|a, b| a.gap.total_cmp(&b.gap))
     }

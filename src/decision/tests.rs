@@ -277,6 +277,7 @@ mod additions {
             id: id.into(),
             gap,
             speed,
+            accel: 0.0,
         }
     }
 
@@ -302,7 +303,55 @@ mod additions {
         p.lane_change.incentive = false;
         p.lane_change.politeness = false;
         p.lane_change.abort = false;
+        p.lane_change.lookahead = false;
         p
+    }
+
+    #[test]
+    fn a_gap_that_will_close_during_the_change_is_refused() {
+        // 14 m behind a leader at 26 m/s: Eq. (7) and the headway floor take it at the
+        // decision (an aggressive ego, 0.47 s) ...
+        let steady = Some(neighbour("left", 14.0, 26.0));
+        let taken = first_change(Params::default(), steady, None);
+        assert!(
+            taken.last().unwrap().lane_change_started(),
+            "{:?}",
+            taken.last()
+        );
+        // ... but not behind the same leader braking at 4 m/s^2: the ego would have to
+        // brake harder than 3 m/s^2 to stay behind it.
+        let braking = Some(Neighbour {
+            accel: -4.0,
+            ..neighbour("left", 14.0, 26.0)
+        });
+        let refused = first_change(Params::default(), braking.clone(), None);
+        let last = refused.last().unwrap();
+        assert!(!last.lane_change_started());
+        assert_eq!(last.gap_rejected_by, Some(GapRejection::LeadClosing));
+        // Without the look-ahead the gap is taken as it is now.
+        let mut now_only = Params::default();
+        now_only.lane_change.lookahead = false;
+        assert!(first_change(now_only, braking, None)
+            .last()
+            .unwrap()
+            .lane_change_started());
+
+        // A follower 45 m behind at 31 m/s is polite enough to pull in front of ...
+        let steady = Some(neighbour("behind", 45.0, 31.0));
+        assert!(first_change(Params::default(), None, steady)
+            .last()
+            .unwrap()
+            .lane_change_started());
+        // ... unless it accelerates at 2 m/s^2: 2.5 s on it is 8 m nearer at 36 m/s.
+        let closing = Some(Neighbour {
+            accel: 2.0,
+            ..neighbour("behind", 45.0, 31.0)
+        });
+        let last = first_change(Params::default(), None, closing)
+            .pop()
+            .unwrap();
+        assert!(!last.lane_change_started());
+        assert_eq!(last.gap_rejected_by, Some(GapRejection::FollowerBraking));
     }
 
     /// Steps until a lane change starts (or 2 s pass): the step's output.

@@ -20,8 +20,9 @@
 use super::corridor::{Corridor, CorridorError, CorridorSettings};
 use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{EgoState, Input};
-use super::mpc::{self, CostSpec, QpStatus};
+use super::mpc::{self, CostSpec, FloorLeader, QpStatus};
 use super::{Manoeuvre, MotionConfig, Obstacle, Road};
+use crate::geometry::IN_THE_WAY_MARGIN_M;
 use serde::{Deserialize, Serialize};
 
 /// Which controller.
@@ -200,13 +201,19 @@ impl Controller {
             },
             ControllerKind::ApfMpc => Some((road.y_min, road.y_max)),
         };
-        // The target region moves with its vehicle (see `corridor.moving_target`).
+        // The target region moves with its vehicle (see `corridor.moving_target`); without
+        // one it lies `corridor.free_lookahead` ahead of the ego and moves with the ego.
+        // Read fixed in the road instead, the snapshot's box of a car ahead in the lane the
+        // ego leaves (driving as fast as the ego) came nearer over the horizon than the car
+        // itself, and the ego braked at 5 m/s^2 as a return to the right lane began
+        // (`lcsim report --seeds 0..2000`: seeds 73, 240, 1643; 1643's follower then
+        // braked at 4.1 m/s^2). The other vehicles' boxes still move at their own speeds.
         let frame_speed = manoeuvre
             .target_vehicle()
             .and_then(|i| obstacles.get(i))
             .map(|o| o.speed * o.psi.cos())
             .filter(|v| v.is_finite())
-            .unwrap_or(0.0);
+            .unwrap_or(ego.vx.max(0.0));
         let bounds = match (&corridor, band) {
             (Some(c), _) if self.cfg.corridor.moving_target => Bounds::CorridorInTime {
                 corridor: c,
@@ -227,7 +234,34 @@ impl Controller {
             ego.y,
             0.0,
         ));
+        // The lane-change floor (`mpc.lane_change_floor`): the vehicles ahead in the target
+        // lane and those the ego's body still overlaps across the road, CDT-APF-MPC only.
+        let floor: Vec<FloorLeader> = match *manoeuvre {
+            Manoeuvre::LaneChange { to_lane, .. }
+                if self.kind == ControllerKind::CdtApfMpc && self.cfg.mpc.lane_change_floor =>
+            {
+                let [lo, hi] = road.lane_band(to_lane.min(road.lane_count.saturating_sub(1)));
+                let ego_width = self.cfg.vehicle.width;
+                obstacles
+                    .iter()
+                    .filter(|o| o.x > ego.x)
+                    .filter(|o| {
+                        (lo..hi).contains(&o.y)
+                            || (o.y - ego.y).abs()
+                                < 0.5 * (o.width + ego_width) + IN_THE_WAY_MARGIN_M
+                    })
+                    .map(|o| FloorLeader {
+                        x_contact: o.x - 0.5 * o.length - 0.5 * self.cfg.vehicle.length,
+                        speed: o.speed * o.psi.cos(),
+                        accel: o.accel.min(0.0),
+                    })
+                    .filter(|l| l.x_contact.is_finite() && l.speed.is_finite())
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
         let cost = CostSpec {
+            floor: &floor,
             bounds,
             y_target,
             v_target: v_goal,

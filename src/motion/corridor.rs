@@ -226,7 +226,12 @@ impl Corridor {
                 let v = obstacles.get(i).ok_or(CorridorError::BadManoeuvre)?;
                 (v.rear() - settings.d_o - 0.5 * vp.length).min(ego.x + cp.max_length)
             }
-            None => ego.x + cp.free_lookahead,
+            None => {
+                ego.x
+                    + cp.free_lookahead
+                        .max(cp.free_lookahead_time * ego.vx)
+                        .min(cp.max_length)
+            }
         };
         if !goal_x.is_finite() {
             return Err(CorridorError::BadManoeuvre);
@@ -1303,6 +1308,7 @@ mod tests {
                 length: 4.5,
                 width: 1.8,
                 speed: 10.0,
+                accel: 0.0,
             },
         ];
         let m = Manoeuvre::LaneKeep {

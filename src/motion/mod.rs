@@ -45,6 +45,9 @@ pub struct Obstacle {
     pub width: f64,
     /// Speed along its heading, m/s.
     pub speed: f64,
+    /// Acceleration along its heading, m/s^2 (0 where unknown): the lane-change floor
+    /// predicts a braking vehicle with it.
+    pub accel: f64,
 }
 
 impl Obstacle {
@@ -57,6 +60,7 @@ impl Obstacle {
             length,
             width,
             speed,
+            accel: 0.0,
         }
     }
 

@@ -64,6 +64,82 @@ pub struct CostSpec<'a> {
     /// a_y under the input applied over the last period (m/s^2): the start of the lateral
     /// jerk limit's differences. `None` leaves the first stage's jerk free.
     pub lateral_accel_prev: Option<f64>,
+    /// The vehicles ahead the lane-change floor keeps its gap to (`mpc.lane_change_floor`;
+    /// empty: no floor).
+    pub floor: &'a [FloorLeader],
+}
+
+/// A vehicle ahead that the lane-change floor keeps a gap to, in the ego's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorLeader {
+    /// Where the ego's centre would touch it at t = 0: its rear bumper's x less half the
+    /// ego's length (m).
+    pub x_contact: f64,
+    /// Its speed along the road (m/s).
+    pub speed: f64,
+    /// Its braking (m/s^2, <= 0), held over the horizon until it stops; a vehicle speeding
+    /// up is taken at constant speed.
+    pub accel: f64,
+}
+
+impl FloorLeader {
+    /// Where the ego's centre would touch it at time `t` (m), and its speed then (m/s).
+    fn at(&self, t: f64) -> (f64, f64) {
+        let a = self.accel.min(0.0);
+        let v = self.speed.max(0.0);
+        // Stopped before t: where it stopped.
+        let t = if a < 0.0 { t.min(v / -a) } else { t };
+        (self.x_contact + v * t + 0.5 * a * t * t, v + a * t)
+    }
+}
+
+/// The floor row's value when there is no vehicle to keep a floor to (m): far inside,
+/// never screened in.
+const FLOOR_INACTIVE: f64 = -1e3;
+
+/// The lane-change floor at a predicted state (time `t`; the vehicles ahead at their
+/// speeds and braking, [`FloorLeader::at`]): how far the gap to the most binding vehicle
+/// falls short of `floor_standstill_gap + floor_time_gap v_x + (v_x -
+/// v)^2 / (2 floor_decel)`, less the shortfall it has at t = 0 already (a gap smaller
+/// than the floor is held, not opened at any braking), and its gradient. Returns (h,
+/// dh/dz); the row is h <= 0.
+fn floor_row(
+    cfg: &MotionConfig,
+    leaders: &[FloorLeader],
+    x0: &EgoState,
+    s: &[f64; NX],
+    sens: &[f64],
+    t: f64,
+) -> (f64, Vec<f64>) {
+    let nz = sens.len() / NX;
+    let m = &cfg.mpc;
+    let shortfall = |x: f64, vx: f64, l: &FloorLeader, t: f64| {
+        let (contact, speed) = l.at(t);
+        let gap = contact - x;
+        let closing = (vx - speed).max(0.0);
+        m.floor_standstill_gap
+            + m.floor_time_gap * vx.max(0.0)
+            + closing * closing / (2.0 * m.floor_decel)
+            - gap
+    };
+    let binding = leaders
+        .iter()
+        .map(|l| {
+            let held = shortfall(x0.x, x0.vx, l, 0.0).max(0.0);
+            (shortfall(s[0], s[3], l, t) - held, l)
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    match binding {
+        None => (FLOOR_INACTIVE, vec![0.0; nz]),
+        Some((h, l)) => {
+            let closing = (s[3] - l.at(t).1).max(0.0);
+            let per_vx = m.floor_time_gap + closing / m.floor_decel;
+            let grad = (0..nz)
+                .map(|c| sens[c] + per_vx * sens[3 * nz + c])
+                .collect();
+            (h, grad)
+        }
+    }
 }
 
 impl CostSpec<'_> {
@@ -340,6 +416,7 @@ pub fn assemble(
     let mut lat_accel: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut yaw_rate: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut approach: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut floor: Vec<(f64, Vec<f64>)> = Vec::new();
     for k in 0..hp {
         let uk = stage_input(&u, k);
         if comfort {
@@ -388,6 +465,8 @@ pub fn assemble(
         if comfort {
             yaw_rate.push((s[5], r_prev_row.clone()));
             approach.push(approach_row(cfg, cost.y_target, &s, &sens));
+            let t = (k + 1) as f64 * cfg.mpc.ts;
+            floor.push(floor_row(cfg, cost.floor, x0, &s, &sens, t));
         }
     }
     let base = 5 * hp;
@@ -418,12 +497,14 @@ pub fn assemble(
     let c = &cfg.comfort;
     // (limit, scale, rows, both signs). Each row is divided by its scale, so the slacks
     // are relative violations and the QP stays well conditioned without Clarabel's
-    // equilibration. The approach rows are one-sided (h <= 0, see `approach_row`).
+    // equilibration. The approach and floor rows are one-sided (h <= 0, see `approach_row`
+    // and `floor_row`); the floor's are in metres.
     let limits = [
         (c.lateral_accel_max, c.lateral_accel_max, &lat_accel, true),
         (c.yaw_rate_max, c.yaw_rate_max, &yaw_rate, true),
         (c.lateral_jerk_max, c.lateral_jerk_max, &jerk, true),
         (0.0, 1.0, &approach, false),
+        (0.0, 1.0, &floor, false),
     ];
     let n_slack = if comfort { limits.len() } else { 0 };
     let n_comfort_rows: usize = limits
@@ -954,13 +1035,14 @@ mod tests {
         let nz = NU * c.mpc.hc;
         let hp = c.mpc.hp;
         // Rows after the 2 nz input bounds: a_y (+-, hp stages), r (+-, hp), jerk (+-, hp - 1,
-        // no previous a_y given), approach (hp, one-sided), then the 4 slack signs.
+        // no previous a_y given), approach (hp, one-sided), the lane-change floor (hp,
+        // one-sided), then the 5 slack signs.
         let row_of = |quantity: usize, k: usize| -> usize {
             let starts = [0, 2 * hp, 4 * hp, 4 * hp + 2 * (hp - 1)];
             let width = if quantity == 3 { 1 } else { 2 };
             2 * nz + starts[quantity] + width * k
         };
-        assert_eq!(qp.a.nrows(), row_of(3, hp) + 4);
+        assert_eq!(qp.a.nrows(), row_of(3, hp) + hp + 5);
         let base = comfort_quantities(&c, 3.5, &x0, &guess);
         let scales = [c.comfort.lateral_accel_max, c.comfort.yaw_rate_max, 1.0];
         for col in 0..nz {
@@ -992,7 +1074,7 @@ mod tests {
         }
         // Each slack column has a -1 in each of its rows and in its sign row.
         assert_eq!(qp.a[(row_of(0, 0), nz)], -1.0);
-        assert_eq!(qp.a[(qp.a.nrows() - 1, nz + 3)], -1.0);
+        assert_eq!(qp.a[(qp.a.nrows() - 1, nz + 4)], -1.0);
         assert_eq!(qp.q[nz], c.comfort.slack_weight_linear);
     }
 
@@ -1007,6 +1089,7 @@ mod tests {
             weight_speed: 1.0,
             road_curvature: 0.0,
             lateral_accel_prev: None,
+            floor: &[],
         }
     }
 
@@ -1289,5 +1372,117 @@ mod tests {
         let sol3 = solve(&c3, &cost, &x0, &guess, &mut ws).unwrap();
         assert!(sol3.sqp_iterations > 1);
         assert!(sol3.cost <= sol.cost + 1e-9);
+    }
+
+    #[test]
+    fn the_floor_row_is_the_linearised_shortfall() {
+        let c = MotionConfig::default();
+        let x0 = EgoState::straight(0.0, 0.0, 20.0);
+        let leaders = [FloorLeader {
+            x_contact: 12.0,
+            speed: 15.0,
+            accel: 0.0,
+        }];
+        let mut cost = road_cost(0.0);
+        cost.floor = &leaders;
+        let guess = vec![Input::new(0.0, 1.0); c.mpc.hc];
+        let nz = NU * c.mpc.hc;
+        // Rebuild one stage's row from a finite difference of the simulated states.
+        let shortfall_at = |inputs: &[Input], k: usize| {
+            let s = simulate(&c, &x0, inputs, 0.0)[k + 1];
+            let row = |x: f64, vx: f64, t: f64| {
+                let gap = 12.0 + 15.0 * t - x;
+                c.mpc.floor_standstill_gap
+                    + c.mpc.floor_time_gap * vx
+                    + (vx - 15.0).max(0.0).powi(2) / (2.0 * c.mpc.floor_decel)
+                    - gap
+            };
+            row(s.x, s.vx, (k + 1) as f64 * c.mpc.ts) - row(x0.x, x0.vx, 0.0).max(0.0)
+        };
+        let (qp, _, _) = assemble(&c, &cost, &x0, &guess);
+        // The floor's rows are the last hp comfort rows before the slack signs.
+        let first_floor = qp.a.nrows() - qp.slack_rows - c.mpc.hp;
+        for k in [0, c.mpc.hp / 2, c.mpc.hp - 1] {
+            let r = first_floor + k;
+            let h = shortfall_at(&guess, k);
+            assert!((qp.b[r] + h).abs() < 1e-9, "stage {k}: b {} h {h}", qp.b[r]);
+            for col in 0..nz {
+                let e = 1e-6;
+                let mut z = DVector::zeros(nz);
+                z[col] = e;
+                let hp_ = shortfall_at(&apply(&guess, &z), k);
+                z[col] = -e;
+                let hm = shortfall_at(&apply(&guess, &z), k);
+                let fd = (hp_ - hm) / (2.0 * e);
+                assert!((qp.a[(r, col)] - fd).abs() < 1e-5, "stage {k} column {col}");
+            }
+        }
+        // No leader: the rows never bind.
+        let (free, _, _) = assemble(&c, &road_cost(0.0), &x0, &guess);
+        assert!((first_floor..first_floor + c.mpc.hp).all(|r| free.b[r] >= -FLOOR_INACTIVE));
+    }
+
+    #[test]
+    fn the_floor_holds_a_plan_that_would_close_in_on_a_slower_leader() {
+        // 20 m/s toward a leader at 12 m/s whose rear is 30 m ahead of the ego's front,
+        // asked for 25 m/s: without the floor the plan speeds up into the floor; with it
+        // every stage keeps the gap over standstill + time gap + braking distance, so the
+        // ego can still come down to the leader's speed at floor_decel after the horizon.
+        let c = MotionConfig::default();
+        let x0 = EgoState::straight(0.0, 0.0, 20.0);
+        let (gap0, v_lead) = (30.0, 12.0);
+        let leaders = [FloorLeader {
+            x_contact: gap0,
+            speed: v_lead,
+            accel: 0.0,
+        }];
+        let floor_at = |vx: f64| {
+            c.mpc.floor_standstill_gap
+                + c.mpc.floor_time_gap * vx
+                + (vx - v_lead).max(0.0).powi(2) / (2.0 * c.mpc.floor_decel)
+        };
+        // Not held from the start: 2 + 0.5 * 20 + 8^2 / 6 = 22.7 m < 30 m.
+        assert!(floor_at(20.0) < gap0);
+        let gaps = |inputs: &[Input]| -> Vec<(f64, f64)> {
+            simulate(&c, &x0, inputs, 0.0)
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, s)| (gap0 + v_lead * k as f64 * c.mpc.ts - (s.x - x0.x), s.vx))
+                .collect()
+        };
+        let mut cost = road_cost(0.0);
+        cost.v_target = 25.0;
+        let guess = vec![Input::default(); c.mpc.hc];
+        let free = solve(&c, &cost, &x0, &guess, &mut QpWorkspace::default()).unwrap();
+        cost.floor = &leaders;
+        let floored = solve(&c, &cost, &x0, &guess, &mut QpWorkspace::default()).unwrap();
+        let broken = |inputs: &[Input]| {
+            gaps(inputs)
+                .iter()
+                .map(|&(gap, vx)| floor_at(vx) - gap)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        assert!(broken(&free.inputs) > 1.0, "{}", broken(&free.inputs));
+        // Within the linearisation's error of one real-time iteration.
+        assert!(broken(&floored.inputs) < 0.5, "{}", broken(&floored.inputs));
+        let last = |inputs: &[Input]| inputs.last().unwrap().a_x;
+        assert!(last(&floored.inputs) < last(&free.inputs) - 1.0);
+    }
+
+    #[test]
+    fn a_braking_leader_is_predicted_to_stop_not_to_reverse() {
+        let l = FloorLeader {
+            x_contact: 10.0,
+            speed: 4.0,
+            accel: -4.0,
+        };
+        let (x, v) = l.at(0.5);
+        assert!((x - (10.0 + 2.0 - 0.5)).abs() < 1e-12 && (v - 2.0).abs() < 1e-12);
+        // Stopped after 1 s, 2 m on: it stays there.
+        assert_eq!(l.at(3.0), (12.0, 0.0));
+        // A vehicle speeding up is held at its speed.
+        let up = FloorLeader { accel: 2.0, ..l };
+        assert_eq!(up.at(1.0), (14.0, 4.0));
     }
 }

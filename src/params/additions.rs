@@ -39,7 +39,7 @@ param_section! {
         /// Quadratic weight on each limit's relative violation (keeps the QP strictly convex in it)
         slack_weight_quadratic: f64 = 10000.0, unit = "1", range = ParamRange::above(0.0, 1e9),
             source = "chosen: the same as the linear weight";
-        /// How many comfort rows (of about 70 at H_p = 10) a screened QP holds when the QP without them breaks a limit: those that bind or break, then the nearest to their limits; the answer is the full QP's whatever the number (see motion::mpc::QpWorkspace), only the time changes
+        /// How many comfort rows (about 80 at H_p = 10, the lane-change floor's included) a screened QP holds when the QP without them breaks a limit: those that bind or break, then the nearest to their limits; the answer is the full QP's whatever the number (see motion::mpc::QpWorkspace), only the time changes
         screened_rows: usize = 16, unit = "1", range = ParamRange::closed(1.0, 1000.0),
             source = "measured (Table II lane change, closed loop, debug build on a loaded machine): p95 of the control step 204 us with 16, 224 with 24, 497 with 8 (more rounds); every row in every QP made the median step 342 us against 57 without the limits";
     }
@@ -83,6 +83,15 @@ param_section! {
         /// See lead_headway_min
         lead_headway_horizon: f64 = 0.0, unit = "s", range = ParamRange::closed(0.0, 10.0),
             source = "chosen: 0, the headway at the decision; with 2 s (the lateral part of a lane change) Table II's aggressive ego, 1 m/s faster than its leader, keeps its lane";
+        /// Judge a gap also by what it will be during the lane change: the ego must be able to fall in behind the new leader braking at no more than lookahead_ego_decel (the leader keeping its present deceleration) without coming closer than follower_min_gap, and the new follower's braking (politeness) is estimated both now and lookahead_time on (the follower keeping its present acceleration, the ego its look-ahead speed); false: the gaps as they are at the decision
+        lookahead: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "chosen: on; at the decision alone the acceptance took lead gaps that were closing at 8 m/s behind a braking leader and ended in collisions on 3 of 2000 traffic seeds (seeds 794, 1324, 1600; `lcsim report --seeds 0..2000`)";
+        /// How far ahead the look-ahead judges the new follower's braking
+        lookahead_time: f64 = 2.5, unit = "s", range = ParamRange::closed(0.0, 10.0),
+            source = "measured: the median lane change lasts 2.45 s (`lcsim report --seeds 0..500`, CDT-APF-MPC)";
+        /// The hardest braking the look-ahead lets the ego plan to fall in behind its new leader
+        lookahead_ego_decel: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: as follower_decel_safe: the ego asks of itself no more braking than of its new follower";
         /// Abort a lane change whose gap closes before the ego's centre has crossed the lane line; false: the paper (no abort)
         abort: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: on; the paper has no abort";

@@ -95,6 +95,18 @@ param_section! {
         /// Deceleration of the safe braking fallback (used when no previous plan exists)
         fallback_decel: f64 = 2.0, unit = "m/s^2", range = ParamRange::above(0.0, 20.0),
             source = "chosen: a firm but comfortable brake, well inside the 5 m/s^2 bound";
+        /// CDT-APF-MPC keeps a floor to every vehicle ahead in the lanes a lane change touches (the target lane, and any lane the ego's body still overlaps a vehicle in): over the horizon the gap to it (bumper to bumper, the vehicle at its speed) stays at least floor_standstill_gap + floor_time_gap v_x + (v_x - v)^2 / (2 floor_decel), or, when it is smaller already, does not shrink below that shortfall; a constraint with the comfort limits' exact penalty (needs comfort.enabled); false: no floor, the paper's MPC. The APF-MPC baseline never has it
+        lane_change_floor: bool = true, unit = "1", range = ParamRange::FLAG,
+            source = "chosen (lcsim's addition): the decision's look-ahead judges a gap at the start; the floor keeps the controller from closing in on a leader that brakes during the change (`lcsim report --seeds 0..2000` had collisions behind braking leaders without either)";
+        /// See lane_change_floor: the time gap at the ego's speed
+        floor_time_gap: f64 = 0.5, unit = "s", range = ParamRange::closed(0.0, 5.0),
+            source = "chosen: under the decision's lead_headway_min (0.6 s at rho_e = 0), so that a gap the decision accepts is not refused by the controller, and SUMO's own minimum (its tau of 1 s) halved";
+        /// See lane_change_floor: the standstill gap
+        floor_standstill_gap: f64 = 2.0, unit = "m", range = ParamRange::closed(0.0, 20.0),
+            source = "chosen: under SUMO's minGap (2.5 m), which its cars keep to the ego";
+        /// See lane_change_floor: the braking with which the ego must be able to come down to the vehicle's speed within the gap
+        floor_decel: f64 = 3.0, unit = "m/s^2", range = ParamRange::above(0.0, 10.0),
+            source = "chosen: as lane_change.lookahead_ego_decel, the braking the decision's look-ahead plans the ego with";
     }
 }
 
@@ -137,9 +149,12 @@ param_section! {
         /// Record the triangulation and the branch in the trace every this many steps (the outline every step)
         trace_every: usize = 10, unit = "1", range = ParamRange::closed(1.0, 10000.0),
             source = "chosen: twice a second at 0.05 s steps is enough to draw Fig. 8b-d and keeps result.json small";
-        /// Target point distance ahead of the ego when there is no leader/preceding vehicle
+        /// Target point distance ahead of the ego when there is no leader/preceding vehicle: at least this, and at least free_lookahead_time at the ego's speed (at most max_length)
         free_lookahead: f64 = 30.0, unit = "m", range = ParamRange::above(0.0, 500.0),
             source = "chosen: about 2 s at 15 m/s, past the horizon so the corridor covers the whole prediction";
+        /// See free_lookahead: the funnel toward a free target lane is this long in time at the ego's speed
+        free_lookahead_time: f64 = 2.0, unit = "s", range = ParamRange::closed(0.0, 60.0),
+            source = "measured: with 30 m alone a return to the right lane at 29 m/s had 1 s to cross the lane, so the field pushed the ego back and the MPC braked at 5 m/s^2 as the change began, the follower's estimated braking jumped past the abort threshold and the change was given up (`lcsim report --seeds 0..300 --keep-runs`: all 29 aborts so, seed 101 among them)";
     }
 }
 

@@ -154,6 +154,9 @@ param_section! {
         /// Braking the ego plans with to stop at the end of a lane it has not yet left (an acceleration lane with no gap, the last metres before a diverge)
         lane_end_decel: f64 = 4.5, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
             source = "chosen (lcsim's addition): SUMO's default passenger-car decel, with which SUMO's own car-following stops a car at the end of its lane; lower values make the ego brake on most of a 95 m acceleration lane, too slow for the main line's gaps (tests/journeys.rs)";
+        /// During a lane change, a slower vehicle ahead that the ego's body still overlaps across the road (within 0.5 m) is closed on no faster than leaves this time to collision
+        lane_change_ttc_floor: f64 = 2.5, unit = "s", range = ParamRange::above(0.0, 20.0),
+            source = "chosen (lcsim's addition): over the 1.5 s the lane-change record's TTC must keep, with room for the MPC's lag in tracking a speed (`lcsim report --seeds 0..2000`: speeding up toward the new leader before the ego had cleared the car it left gave TTCs of 0.83-0.89 s, seeds 367, 445, 1051)";
         /// Deceleration the ego plans with to be down to a lower speed limit ahead (an exit ramp's) where it begins
         limit_decel: f64 = 1.5, unit = "m/s^2", range = ParamRange::above(0.0, 9.0),
             source = "chosen (lcsim's addition): a comfortable brake that its followers can match without braking hard themselves; SUMO's car-following brakes later, at its decel of 4.5 m/s^2 (tests/journeys.rs compares the mean speeds)";
@@ -163,7 +166,10 @@ param_section! {
         /// How fast the ego closes on the middle of the target-lane gap it lines up with before a lane change the route needs: speed offset per metre of distance to it
         gap_align_gain: f64 = 0.25, unit = "1/s", range = ParamRange::above(0.0, 10.0),
             source = "chosen (lcsim's addition): a 4 s time constant, slower than the MPC's speed tracking so the ego does not surge; LC2013 lines up by speeding up or slowing down likewise";
-        /// A target-lane gap is lined up with only if it leaves this time headway (at the ego's speed, plus 2 m) ahead of and behind the ego
+        /// The most the ego's speed differs from the gap's while it lines up with it
+        gap_align_max_offset: f64 = 4.0, unit = "m/s", range = ParamRange::above(0.0, 20.0),
+            source = "chosen (lcsim's addition): an ego 60 m ahead of the middle of a gap behind it otherwise aimed 15 m/s below the gap's speed and braked at the controller's 5 m/s^2 bound (`lcsim run --scenario seed:exit:99`); 4 m/s drops back 30 m in under 10 s, as LC2013 lines up without braking hard";
+        /// A target-lane gap is lined up with only if it leaves this time headway (at the gap's speed, plus 2 m) ahead of and behind the ego
         gap_align_headway: f64 = 1.0, unit = "s", range = ParamRange::above(0.0, 10.0),
             source = "chosen (lcsim's addition): half the 2 s rule; the gap acceptance (Eq. 6-9) and politeness still decide whether the ego enters it";
         /// Under keep-right (keep-left) the preferred lane counts as free when no vehicle in it is ahead within this time headway at the ego's speed, nor slower than the ego

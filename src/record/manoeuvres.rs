@@ -19,6 +19,7 @@
 
 use super::trace::TraceStep;
 use crate::decision::{Phase, TargetReason};
+use crate::geometry::IN_THE_WAY_MARGIN_M;
 use serde::{Deserialize, Serialize};
 
 /// How long after the ego enters a lane a braking of that lane's followers is counted as
@@ -107,10 +108,6 @@ fn gap_along_road(step: &TraceStep, other: &crate::geometry::Vehicle) -> (f64, b
     let along = (other.x - e.state.x) * theta.cos() + (other.y - e.state.y) * theta.sin();
     (along.abs() - 0.5 * (e.length + other.length), along > 0.0)
 }
-
-/// Lateral clearance below which another vehicle counts as in the ego's way (m): the SSM
-/// device pairs vehicles of one lane; during a lane change the ego is in the way of both.
-const IN_THE_WAY_MARGIN_M: f64 = 0.5;
 
 /// Whether `other` is in the ego's way along the road: their lateral separation across the
 /// road is less than half their widths plus [`IN_THE_WAY_MARGIN_M`]. A car the ego passes

@@ -14,7 +14,7 @@ use crate::params::Params;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
-/// The limits a lane change must keep (the motorway targets README "Over 500 traffic seeds" states).
+/// The limits a lane change must keep (the motorway targets README "Over 2000 traffic seeds" states).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Limits {
     /// Peak lateral acceleration of a run (m/s^2).
@@ -247,13 +247,134 @@ pub struct GateResult {
     pub compared: Vec<(u64, String)>,
     /// Parameters that differ from the baseline's (dotted keys).
     pub params_changed: Vec<String>,
+    /// Every run of a held controller that misses a target, whatever its baseline.
+    #[serde(default)]
+    pub misses: Vec<Miss>,
 }
 
 impl GateResult {
-    /// Whether any change is a regression.
+    /// Whether any change is a regression or any held run misses a target.
     pub fn failed(&self) -> bool {
-        self.changes.iter().any(|c| c.regression)
+        self.changes.iter().any(|c| c.regression) || !self.misses.is_empty()
     }
+}
+
+/// A run that misses one of the [`Limits`] (or has a collision, or did not finish), and
+/// how to look at it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Miss {
+    /// The seed.
+    pub seed: u64,
+    /// The controller.
+    pub controller: String,
+    /// What was missed, with the value (`lane change 1 (overtake, t = 5.50 s): min TTC
+    /// 0.89 s < 1.5 s`).
+    pub what: String,
+    /// The command that runs it again and writes its result.json and FCD.
+    pub replay: String,
+    /// The web page's launch form filled in with the same run (`lcsim serve` on its
+    /// default address).
+    pub page: String,
+}
+
+/// How the runs being checked were made: what a replay of one of them needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOrigin {
+    /// Simulated seconds per run.
+    pub duration_s: f64,
+    /// The parameter file the runs used, as given on the command line (none: defaults).
+    pub params_file: Option<String>,
+}
+
+/// The targets on every run of `held` controllers in `report`: a finished run, no
+/// collision, peak lateral acceleration, and per lane change min TTC and induced braking
+/// within `limits`. Independent of any baseline: a miss on a seed the baseline already
+/// missed is still a miss.
+pub fn target_misses(
+    report: &SeedReport,
+    limits: &Limits,
+    held: &[String],
+    origin: &RunOrigin,
+) -> Vec<Miss> {
+    let mut misses = Vec::new();
+    for o in outcomes(report) {
+        if !held.contains(&o.controller) {
+            continue;
+        }
+        let mut found: Vec<String> = Vec::new();
+        if !o.finished {
+            found.push("the run did not finish".into());
+        }
+        if o.collisions > 0 {
+            found.push(format!("{} collision(s)", o.collisions));
+        }
+        if o.peak_lateral_accel > limits.lateral_accel {
+            found.push(format!(
+                "peak lateral acceleration {:.2} m/s^2 > {}",
+                o.peak_lateral_accel, limits.lateral_accel
+            ));
+        }
+        for (i, lc) in o.lane_changes.iter().enumerate() {
+            let which = format!(
+                "lane change {} ({}, t = {:.2} s)",
+                i + 1,
+                lc.reason
+                    .map_or("unknown".into(), |r| serde_json::to_value(r)
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_string))
+                        .unwrap_or_default()),
+                lc.t_start
+            );
+            if let Some(t) = lc.min_ttc_s.filter(|t| *t < limits.min_ttc) {
+                found.push(format!("{which}: min TTC {t:.2} s < {} s", limits.min_ttc));
+            }
+            if let Some(b) = lc.induced_braking.filter(|b| *b > limits.induced_braking) {
+                found.push(format!(
+                    "{which}: {} braked at {b:.2} m/s^2 > {}",
+                    lc.induced_braking_by
+                        .as_deref()
+                        .unwrap_or("the new follower"),
+                    limits.induced_braking
+                ));
+            }
+        }
+        for what in found {
+            misses.push(Miss {
+                seed: o.seed,
+                controller: o.controller.clone(),
+                replay: replay_command(o.seed, &o.controller, origin),
+                page: launch_link(o.seed, &o.controller, origin),
+                what,
+            });
+        }
+    }
+    misses
+}
+
+/// `lcsim run` of one seed-matrix run, writing to `miss-seed-N-CONTROLLER/`.
+fn replay_command(seed: u64, controller: &str, origin: &RunOrigin) -> String {
+    let params = origin
+        .params_file
+        .as_ref()
+        .map_or(String::new(), |f| format!(" --params {f}"));
+    format!(
+        "lcsim run --scenario seed:{seed} --controller {controller} --duration {}{params} --out miss-seed-{seed}-{controller}",
+        origin.duration_s
+    )
+}
+
+/// The web page's launch form with this run filled in (the page reads it from the
+/// address's fragment and waits for Launch). Parameters from a file are not carried: the
+/// page runs the defaults, which the link says.
+fn launch_link(seed: u64, controller: &str, origin: &RunOrigin) -> String {
+    let mut link = format!(
+        "http://127.0.0.1:8080/#launch?scenario=seed:{seed}&controller={controller}&world=sumo&duration_s={}",
+        origin.duration_s
+    );
+    if origin.params_file.is_some() {
+        link.push_str(" (default parameters)");
+    }
+    link
 }
 
 fn fmt(v: Option<f64>) -> String {
@@ -550,6 +671,7 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         changes,
         compared,
         params_changed,
+        misses: Vec::new(),
     }
 }
 
@@ -582,11 +704,12 @@ impl GateResult {
         let regressions = self.changes.iter().filter(|c| c.regression).count();
         let _ = writeln!(
             out,
-            "{}: {} seed runs compared, {} regressions, {} other changes.\n",
+            "{}: {} seed runs compared, {} regressions, {} other changes, {} targets missed.\n",
             if self.failed() { "FAILED" } else { "passed" },
             self.compared.len(),
             regressions,
-            self.changes.len() - regressions
+            self.changes.len() - regressions,
+            self.misses.len()
         );
         if !self.params_changed.is_empty() {
             let _ = writeln!(
@@ -594,6 +717,24 @@ impl GateResult {
                 "Parameters changed since the baseline: {}.\n",
                 self.params_changed.join(", ")
             );
+        }
+        if !self.misses.is_empty() {
+            let _ = writeln!(
+                out,
+                "Targets missed ({}), each with the command that replays it and the web page's \
+                 launch form for it:\n",
+                self.misses.len()
+            );
+            let _ = writeln!(out, "| seed | controller | missed | replay | web page |");
+            let _ = writeln!(out, "| --- | --- | --- | --- | --- |");
+            for m in &self.misses {
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {} | `{}` | {} |",
+                    m.seed, m.controller, m.what, m.replay, m.page
+                );
+            }
+            let _ = writeln!(out);
         }
         if !self.changes.is_empty() {
             let _ = writeln!(
@@ -627,11 +768,18 @@ impl GateResult {
                 .replace('"', "&quot;")
         };
         let mut cases = Vec::new();
-        let failures_of = |seed: Option<u64>, controller: &str| -> Vec<&Change> {
-            self.changes
+        let failures_of = |seed: Option<u64>, controller: &str| -> Vec<String> {
+            let regressions = self
+                .changes
                 .iter()
                 .filter(|c| c.regression && c.seed == seed && c.controller == controller)
-                .collect()
+                .map(|c| format!("{}: expected {}, got {}", c.metric, c.expected, c.actual));
+            let misses = self
+                .misses
+                .iter()
+                .filter(|m| Some(m.seed) == seed && m.controller == controller)
+                .map(|m| format!("target missed: {} (replay: {})", m.what, m.replay));
+            regressions.chain(misses).collect()
         };
         for (seed, controller) in &self.compared {
             cases.push((
@@ -662,10 +810,7 @@ impl GateResult {
             if fails.is_empty() {
                 out.push_str("/>\n");
             } else {
-                let text: Vec<String> = fails
-                    .iter()
-                    .map(|c| format!("{}: expected {}, got {}", c.metric, c.expected, c.actual))
-                    .collect();
+                let text = fails;
                 let _ = write!(
                     out,
                     ">\n      <failure message=\"{}\">{}</failure>\n    </testcase>\n",

@@ -15,7 +15,8 @@
 //! - the main line's density, one of three equally likely: `free` (100-400 vehicles/h per
 //!   lane), `medium` (700-1100), `dense` (1300-1700); cars are placed along `100` and `101`
 //!   at that density at t = 0, and flows of the same rate enter at the start of `100`; 10-30
-//!   % of them take the exit;
+//!   % of them take the exit (but no car placed in the left lane of `101` within 500 m of the
+//!   diverge, which it could not reach);
 //! - the on-ramp's traffic: 0-200 vehicles/h (`merge`) or 100-400 (`exit`, `through`),
 //!   half of it leaving again by the exit;
 //! - SUMO's driver imperfection sigma for every car but the ego: 0 (50 %) or 0.5; the cars'
@@ -52,6 +53,12 @@ pub const EDGE_LENGTHS: [(&str, f64); 3] = [("100", 599.5), ("101", 1795.0), ("2
 const PLACEMENT_SPEED: f64 = 30.0;
 /// No car is placed within this distance of the ego in its lane (m).
 const EGO_CLEARANCE_M: f64 = 15.0;
+/// A car placed in the left lane of `101` closer than this to the diverge goes through,
+/// whatever its draw (m). Two lane changes in SUMO's dense traffic need more road than
+/// that; a car placed nearer with an exit route stops at the end of the left lane and
+/// blocks it for the rest of the run (`lcsim run --scenario seed:exit:99` before this rule:
+/// a car placed 23 m before the diverge stood there from t = 8 s and queued the lane).
+const EXIT_FROM_LEFT_LANE_MIN_M: f64 = 500.0;
 
 /// What a journey asks of the ego.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -258,7 +265,12 @@ impl JourneyTraffic {
                 let mut pos = rng.range(10.0, 10.0 + spacing);
                 let mut k = 0;
                 while pos < length - 10.0 {
-                    let exits = rng.chance(exit_share);
+                    // Drawn for every car so that the rule below moves no other draw.
+                    let drawn_exit = rng.chance(exit_share);
+                    let exits = drawn_exit
+                        && !(*edge == "101"
+                            && lane == 1
+                            && length - pos < EXIT_FROM_LEFT_LANE_MIN_M);
                     let clear = !(ego.route[0] == *edge
                         && ego.lane == lane
                         && (pos - ego.pos).abs() < EGO_CLEARANCE_M);
@@ -340,6 +352,10 @@ pub struct JourneyFigures {
     pub max_induced_braking: f64,
     /// The largest peak lateral acceleration of any lane change (m/s^2).
     pub max_lateral_accel: f64,
+    /// Each run that failed and each lane change that broke a motorway target
+    /// ([`crate::record::regress::Limits`]), with the command that replays it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub misses: Vec<String>,
 }
 
 impl JourneyFigures {
@@ -356,14 +372,33 @@ impl JourneyFigures {
             min_ttc_s: None,
             max_induced_braking: 0.0,
             max_lateral_accel: 0.0,
+            misses: Vec::new(),
         }
     }
 
-    /// Count one run's trace (SUMO lanes of the ego), how it ended and its collisions.
-    pub fn add(&mut self, trace: &[crate::record::TraceStep], end: crate::record::EndReason) {
+    /// Count one run's (journey `seed`'s) trace (SUMO lanes of the ego), how it ended and
+    /// its collisions.
+    pub fn add(
+        &mut self,
+        seed: u64,
+        trace: &[crate::record::TraceStep],
+        end: crate::record::EndReason,
+    ) {
         self.runs += 1;
         let failed = end == crate::record::EndReason::Failed;
         self.failed += failed as usize;
+        let replay = format!(
+            "lcsim run --scenario seed:{}:{seed} --controller {} --duration {}",
+            self.family.name(),
+            self.controller,
+            self.family.duration_s()
+        );
+        if failed {
+            let t = trace.last().map_or(0.0, |s| s.t);
+            self.misses
+                .push(format!("failed at t = {t:.2} s: {replay}"));
+        }
+        let limits = crate::record::regress::Limits::default();
         let reached = |goal: &str| {
             trace.iter().any(|s| {
                 s.sumo_lane
@@ -379,6 +414,25 @@ impl JourneyFigures {
         self.collisions += summary.collisions;
         for lc in &summary.lane_changes {
             self.lane_changes += 1;
+            let mut broken = Vec::new();
+            if let Some(ttc) = lc.min_ttc_s.filter(|t| *t < limits.min_ttc) {
+                broken.push(format!("min TTC {ttc:.2} s"));
+            }
+            if let Some(b) = lc.induced_braking.filter(|b| *b > limits.induced_braking) {
+                broken.push(format!("follower braking {b:.2} m/s^2"));
+            }
+            if lc.peak_lateral_accel > limits.lateral_accel {
+                broken.push(format!("lateral {:.2} m/s^2", lc.peak_lateral_accel));
+            }
+            if !broken.is_empty() {
+                self.misses.push(format!(
+                    "lane change {} -> {} at t = {:.2} s: {}: {replay}",
+                    lc.from_lane,
+                    lc.to_lane,
+                    lc.t_start,
+                    broken.join(", ")
+                ));
+            }
             if let Some(ttc) = lc.min_ttc_s {
                 self.min_ttc_s = Some(self.min_ttc_s.map_or(ttc, |m| m.min(ttc)));
             }
@@ -440,6 +494,25 @@ mod tests {
             edges(&["101", "101-AddedOffRampEdge", "201"])
         );
         assert_eq!(exit.ego.lane, 1);
+    }
+
+    #[test]
+    fn no_car_starts_in_the_left_lane_too_close_to_the_exit_it_must_take() {
+        let length_101 = EDGE_LENGTHS[1].1;
+        let mut exiting_left = 0;
+        for seed in 0..200 {
+            for v in &JourneyTraffic::generate(JourneyFamily::Exit, seed).vehicles {
+                if v.route[0] == "101" && v.lane == 1 && v.route.last().unwrap() == EXIT_RAMP {
+                    exiting_left += 1;
+                    assert!(
+                        length_101 - v.pos >= EXIT_FROM_LEFT_LANE_MIN_M,
+                        "{seed}: {v:?}"
+                    );
+                }
+            }
+        }
+        // The rule narrows the draw, it does not remove left-lane exits.
+        assert!(exiting_left > 100, "{exiting_left}");
     }
 
     #[test]
