@@ -12,6 +12,12 @@ use serde::{Deserialize, Serialize};
 /// pilot holds its speed against them until the ego is clear.
 pub const IN_THE_WAY_MARGIN_M: f64 = 0.5;
 
+/// Whether two vehicles `across` apart across the road (centre to centre, m) are in each
+/// other's way: less than half their widths plus [`IN_THE_WAY_MARGIN_M`].
+pub fn in_the_way_across(across: f64, width: f64, other_width: f64) -> bool {
+    across.abs() < 0.5 * (width + other_width) + IN_THE_WAY_MARGIN_M
+}
+
 /// A vehicle as a world reports it (every world, every trace).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Vehicle {

@@ -10,7 +10,7 @@ use crate::decision::{
     thresholds::safe_distance, Decision, DecisionInput, DecisionMaker, DecisionOutput, InputError,
     Neighbour, Phase, TargetReason,
 };
-use crate::geometry::{Vehicle, IN_THE_WAY_MARGIN_M};
+use crate::geometry::{in_the_way_across, Vehicle};
 use crate::motion::{
     ControlOutput, Controller, ControllerKind, EgoState, Fallback, Input, Manoeuvre, MotionConfig,
     Obstacle, Road,
@@ -247,9 +247,7 @@ pub struct Pilot {
     u_prev: Input,
     obstacles: Vec<Obstacle>,
     ids: Vec<usize>,
-    /// Each obstacle's acceleration along its heading (m/s^2), from its speed a period ago.
-    accels: Vec<f64>,
-    /// Every vehicle's (time, speed) when last seen, for `accels`.
+    /// Every vehicle's (time, speed) when last seen, for the obstacles' accelerations.
     last_seen: std::collections::HashMap<String, (f64, f64)>,
     lane_rule: LaneRule,
     /// Why the lane change under way was started.
@@ -282,7 +280,6 @@ impl Pilot {
             u_prev: Input::default(),
             obstacles: Vec::new(),
             ids: Vec::new(),
-            accels: Vec::new(),
             last_seen: std::collections::HashMap::new(),
             lane_rule,
             change_reason: TargetReason::Overtake,
@@ -307,8 +304,10 @@ impl Pilot {
         // The free-road speed target: the desired speed, but down to it from a higher speed
         // (after following a faster leader) at `decision.limit_decel`, not at the MPC's
         // full braking, which a follower then has to match.
+        // The lowest speed target any slowing down is given (m/s): see `CRUISE_EASE_S`.
+        let eased = ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S;
         let cruise = if desired < ego.vx {
-            desired.max(ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S)
+            desired.max(eased)
         } else {
             desired
         };
@@ -327,7 +326,6 @@ impl Pilot {
         let range = self.params.decision.perception_range;
         self.obstacles.clear();
         self.ids.clear();
-        self.accels.clear();
         for (i, o) in obs.others.iter().enumerate() {
             if (o.x - ego.x).abs() <= range && o.x.is_finite() && o.y.is_finite() {
                 // Seen one period ago (not after a gap in sight, whose difference would
@@ -347,7 +345,6 @@ impl Pilot {
                     accel,
                 });
                 self.ids.push(i);
-                self.accels.push(accel);
             }
         }
         self.last_seen.clear();
@@ -370,7 +367,7 @@ impl Pilot {
                 id: obs.others[self.ids[k]].id.clone(),
                 gap,
                 speed: self.obstacles[k].speed,
-                accel: self.accels[k],
+                accel: self.obstacles[k].accel,
             })
         };
 
@@ -452,7 +449,7 @@ impl Pilot {
             let m = &self.params.mpc;
             let room = gap - m.floor_standstill_gap - m.floor_time_gap * ego.vx.max(0.0);
             let v_brake = (v_l.max(0.0).powi(2) + 2.0 * m.floor_decel * room.max(0.0)).sqrt();
-            v_l.max((ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S).min(v_brake))
+            v_l.max(eased.min(v_brake))
         };
         let (manoeuvre, v_target) = match decision.phase {
             Phase::ChangingLanes { from, to, .. } => {
@@ -469,11 +466,7 @@ impl Pilot {
                 let still_behind = self
                     .obstacles
                     .iter()
-                    .filter(|o| {
-                        o.x > ego.x
-                            && (o.y - ego.y).abs()
-                                < 0.5 * (o.width + ego_width) + IN_THE_WAY_MARGIN_M
-                    })
+                    .filter(|o| o.x > ego.x && in_the_way_across(o.y - ego.y, ego_width, o.width))
                     .map(|o| {
                         let gap = (o.x - ego.x) - 0.5 * (o.length + ego_length);
                         // Within the standstill gap SUMO's cars keep, not closer at all: a
@@ -528,10 +521,7 @@ impl Pilot {
                 // in its target speed at its 5 m/s^2 bound, and a follower in the ego's
                 // lane would brake as hard (`lcsim run --scenario seed:exit:99`).
                 let v = match lane_choice.as_ref().and_then(|c| c.gap.as_ref()) {
-                    Some(gap) => v.min(
-                        gap.v_align
-                            .max(ego.vx - self.params.decision.limit_decel * CRUISE_EASE_S),
-                    ),
+                    Some(gap) => v.min(gap.v_align.max(eased)),
                     None => v,
                 };
                 // A lane that goes on off the route (a missed exit) is driven on, not

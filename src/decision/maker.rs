@@ -451,13 +451,12 @@ impl DecisionMaker {
             .map(|f| estimate_braking(f.speed, input.ego_speed, f.gap));
         // The limit rises with urgency from follower_decel_safe to abort_follower_decel
         // (the braking at which a change under way is given up).
-        let braking_limit = lc.follower_decel_safe
-            + urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+        let urgent_extra = urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+        let braking_limit = lc.follower_decel_safe + urgent_extra;
         // The look-ahead (lcsim's addition): the gaps as they will be during the change. The
         // ego may brake harder with urgency, as the follower may.
         let ahead = (lc.lookahead && input.target_lane.is_some()).then(|| {
-            let ego_decel = lc.lookahead_ego_decel
-                + urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+            let ego_decel = lc.lookahead_ego_decel + urgent_extra;
             let lead = lead_gap_ahead(
                 input.leader.as_ref().map(|l| (l.gap, l.speed, l.accel)),
                 input.ego_speed,

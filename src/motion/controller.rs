@@ -22,7 +22,7 @@ use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{EgoState, Input};
 use super::mpc::{self, CostSpec, FloorLeader, QpStatus};
 use super::{Manoeuvre, MotionConfig, Obstacle, Road};
-use crate::geometry::IN_THE_WAY_MARGIN_M;
+use crate::geometry::in_the_way_across;
 use serde::{Deserialize, Serialize};
 
 /// Which controller.
@@ -247,8 +247,7 @@ impl Controller {
                     .filter(|o| o.x > ego.x)
                     .filter(|o| {
                         (lo..hi).contains(&o.y)
-                            || (o.y - ego.y).abs()
-                                < 0.5 * (o.width + ego_width) + IN_THE_WAY_MARGIN_M
+                            || in_the_way_across(o.y - ego.y, ego_width, o.width)
                     })
                     .map(|o| FloorLeader {
                         x_contact: o.x - 0.5 * o.length - 0.5 * self.cfg.vehicle.length,

@@ -19,7 +19,6 @@
 
 use super::trace::TraceStep;
 use crate::decision::{Phase, TargetReason};
-use crate::geometry::IN_THE_WAY_MARGIN_M;
 use serde::{Deserialize, Serialize};
 
 /// How long after the ego enters a lane a braking of that lane's followers is counted as
@@ -110,13 +109,14 @@ fn gap_along_road(step: &TraceStep, other: &crate::geometry::Vehicle) -> (f64, b
 }
 
 /// Whether `other` is in the ego's way along the road: their lateral separation across the
-/// road is less than half their widths plus [`IN_THE_WAY_MARGIN_M`]. A car the ego passes
+/// road is less than half their widths plus [`crate::geometry::IN_THE_WAY_MARGIN_M`]
+/// ([`crate::geometry::in_the_way_across`]). A car the ego passes
 /// in the next lane is not (its "TTC" would measure nothing).
 fn in_the_way(step: &TraceStep, other: &crate::geometry::Vehicle) -> bool {
     let e = &step.ego;
     let theta = e.state.psi - e.road.psi;
     let across = -(other.x - e.state.x) * theta.sin() + (other.y - e.state.y) * theta.cos();
-    across.abs() < 0.5 * (e.width + other.width) + IN_THE_WAY_MARGIN_M
+    crate::geometry::in_the_way_across(across, e.width, other.width)
 }
 
 /// A step whose lateral offset from the road's reference line moves by more than this
