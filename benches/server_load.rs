@@ -14,11 +14,11 @@ use std::time::{Duration, Instant};
 use support::{arg, percentile};
 
 /// The server's executor with SUMO workers of this crate's `lcsim` binary.
-fn executor(workers: usize) -> std::sync::Arc<dyn lcsim::server::RunExecutor> {
+fn executor(workers: usize) -> std::sync::Arc<dyn lcsim::engine::RunExecutor> {
     let mut pool = lcsim::sumo::PoolConfig::new(env!("CARGO_BIN_EXE_lcsim"), workers.max(1));
     pool.python = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
     let runs = std::env::temp_dir().join(format!("lcsim-bench-runs-{}", std::process::id()));
-    std::sync::Arc::new(lcsim::server::LcsimExecutor::new(
+    std::sync::Arc::new(lcsim::engine::LcsimExecutor::new(
         Some(std::sync::Arc::new(lcsim::sumo::Pool::new(pool))),
         runs,
     ))

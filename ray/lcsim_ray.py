@@ -3,12 +3,12 @@
 lcsim embeds this file and runs it with the venv's Python (`python -c`, so nothing is
 written to disk for it) in one of two modes:
 
-- **matrix** (`lcsim report|regress --engine ray`, src/cli/ray.rs): the first line on
-  stdin is `{"lcsim": PATH, "workers": W, "tasks": [[job, ...], ...]}`, each job a seed-
-  matrix job (`{"seed", "controller", "duration_s", "params"}`, src/cli/batch.rs). Every
+- **matrix** (`lcsim report|regress --engine ray`, src/engine/matrix.rs): the first line
+  on stdin is `{"lcsim": PATH, "workers": W, "tasks": [[job, ...], ...]}`, each job a run
+  job (`{"request", "keep_trace"}`, src/run/job.rs) of a traffic seed `seed:N`. Every
   task's runs come back on stdout, one JSON line per run (a `record::SeedRun`), each
   (seed, controller) at most once whatever Ray retried; the driver exits when all are in.
-- **serve** (`--serve`, the server's sweeps, src/server/ray_executor.rs): the first line
+- **serve** (`--serve`, the server's sweeps, src/engine/ray.rs): the first line
   is `{"lcsim": PATH, "workers": W}`; the driver answers `{"ready": {...}}` with the
   cluster's size, then takes commands, one JSON line each, for as long as stdin is open:
   `{"submit": ID, "jobs": [run job, ...]}` (src/run/job.rs) and `{"cancel": ID}`; for each

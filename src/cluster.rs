@@ -4,8 +4,8 @@
 //! written to disk for it and nothing is left behind when lcsim is killed.
 //!
 //! Two callers, two modes of the same driver: `lcsim report|regress --engine ray` (matrix
-//! mode: a fixed list of tasks, `cli::ray`) and the server's sweeps (serve mode: tasks
-//! submitted as they come, `server::ray_executor`). Jobs and results are JSON here; this
+//! mode: a fixed list of tasks, `engine::matrix`) and the server's sweeps (serve mode: tasks
+//! submitted as they come, `engine::ray`). Jobs and results are JSON here; this
 //! module knows nothing of runs.
 
 use std::path::PathBuf;

@@ -11,6 +11,8 @@
 //! - `sumo` (feature `sumo`): SUMO as a world, through libsumo in worker processes;
 //! - [`run`]: the run request shared by the CLI and the API, and its execution;
 //!   `cluster` (feature `sumo`): the Ray driver, for work sent to a Ray cluster;
+//! - [`engine`]: runs executed, one or many, on this machine or a Ray cluster (seed
+//!   matrices, sweeps, what a cluster node runs);
 //! - `server`: the REST/JSON API over SQLite, and the web page;
 //! - [`plot`]: the paper's figures of a `result.json` as SVG files (`lcsim plot`).
 #![warn(missing_docs)]
@@ -19,6 +21,7 @@
 pub mod cluster;
 pub mod confine;
 pub mod decision;
+pub mod engine;
 pub mod geometry;
 pub mod motion;
 pub mod params;

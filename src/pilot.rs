@@ -92,6 +92,17 @@ pub enum LaneRule {
     Free,
 }
 
+impl LaneRule {
+    /// The rule's name in requests, flags and records (`keep-right`, `keep-left`, `free`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LaneRule::KeepRight => "keep-right",
+            LaneRule::KeepLeft => "keep-left",
+            LaneRule::Free => "free",
+        }
+    }
+}
+
 /// Which adjacent lanes exist where the ego is and go on for a lane change's length, and
 /// whether the ego's own lane ends ahead or leaves the route: what the road's layout tells
 /// the pilot.

@@ -32,6 +32,7 @@ const LAYERS: &[&[&str]] = &[
     &["world"],
     &["sumo"],
     &["run", "cluster"],
+    &["engine"],
     &["server"],
     &["plot"],
     &["cli"],

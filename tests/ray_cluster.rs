@@ -825,7 +825,7 @@ fn the_ray_engine_refuses_missing_flags_and_a_python_without_ray() {
         .stdin
         .take()
         .unwrap()
-        .write_all(br#"[{"seed": 1, "controller": "nobody", "duration_s": 1}]"#)
+        .write_all(br#"[{"request": {"scenario": "seed:1", "world": "sumo", "controller": "nobody"}, "keep_trace": false}]"#)
         .unwrap();
     let out = batch.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(2));

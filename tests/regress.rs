@@ -234,3 +234,104 @@ fn a_missed_target_fails_the_gate_whatever_the_baseline_and_replays_in_one_comma
     let free = dir.path().join("free");
     assert_eq!(regress(&free, &baseline, &["--targets", ""]), 0);
 }
+
+/// `lcsim run` of one traffic seed with `extra`: its result.json.
+fn single_run(out: &Path, seed: u64, extra: &[&str]) -> Value {
+    let status = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .args([
+            "run",
+            "--world",
+            "sumo",
+            "--scenario",
+            &format!("seed:{seed}"),
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    serde_json::from_slice(&std::fs::read(out.join("result.json")).unwrap()).unwrap()
+}
+
+/// A summary without its compute times (the machine's, not the run's).
+fn without_timing(mut summary: Value) -> Value {
+    summary.as_object_mut().unwrap().remove("step_time_us");
+    summary
+}
+
+#[test]
+fn the_lane_rule_reaches_every_run_of_a_report_and_of_the_gate() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    let common_flags = ["--seeds", "0..3", "--duration", "12", "--lane-rule", "free"];
+    let status = Command::new(env!("CARGO_BIN_EXE_lcsim"))
+        .arg("report")
+        .args(common_flags)
+        .arg("--keep-runs")
+        .arg("--out")
+        .arg(&report)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let json: Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["lane_rule"], "free");
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("lane rule free"), "{md}");
+    for seed in 0..3u64 {
+        let kept: Value = serde_json::from_slice(
+            &std::fs::read(report.join(format!("runs/cdt-apf-mpc/seed-{seed}/result.json")))
+                .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(kept["lane_rule"], "free", "seed {seed}");
+        // The matrix's run is the single run with the same settings.
+        let single = single_run(
+            &dir.path().join(format!("single-{seed}")),
+            seed,
+            &["--duration", "12", "--lane-rule", "free"],
+        );
+        assert_eq!(
+            without_timing(kept["summary"].clone()),
+            without_timing(single["summary"].clone()),
+            "seed {seed}: the report's run differs from `lcsim run --lane-rule free`"
+        );
+    }
+
+    // The gate records the rule, holds a run under another rule to its own baseline, and
+    // passes the same rule unchanged.
+    let baseline = dir.path().join("free.json");
+    let gate = |extra: &[&str], out: &str| {
+        Command::new(env!("CARGO_BIN_EXE_lcsim"))
+            .args([
+                "regress",
+                "--seeds",
+                "0..3",
+                "--duration",
+                "12",
+                "--baseline",
+            ])
+            .arg(&baseline)
+            .arg("--out")
+            .arg(dir.path().join(out))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let update = gate(&["--lane-rule", "free", "--update"], "update");
+    assert!(update.status.success());
+    let b: Value = serde_json::from_slice(&std::fs::read(&baseline).unwrap()).unwrap();
+    assert_eq!(b["lane_rule"], "free");
+    let other = gate(&[], "keep-right");
+    assert_eq!(other.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(err.contains("--lane-rule free"), "{err}");
+    let same = gate(&["--lane-rule", "free"], "free");
+    assert_eq!(
+        same.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&same.stdout)
+    );
+}

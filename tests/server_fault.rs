@@ -9,9 +9,9 @@ use server_support as common;
 
 use axum::http::Method;
 use common::*;
+use lcsim::engine::{RunExecutor, RunFailure, ScenarioInfo};
 use lcsim::record::Progress;
 use lcsim::run::{Run, RunOutcome};
-use lcsim::server::{RunExecutor, RunFailure, ScenarioInfo};
 use lcsim::world::InvalidRun;
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -177,7 +177,7 @@ async fn kill_9_during_runs_then_restart() {
 
 /// Stands for an executor whose worker process dies on the first run it gets.
 struct LosesOneWorker {
-    inner: lcsim::server::LcsimExecutor,
+    inner: lcsim::engine::LcsimExecutor,
     calls: AtomicUsize,
 }
 

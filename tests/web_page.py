@@ -235,13 +235,14 @@ def main():
 
         # A link to a run (as `lcsim regress` writes for a missed target) fills the form and
         # launches nothing.
-        page.goto(BASE + "/#launch?scenario=seed:7&controller=apf-mpc&world=sumo&duration_s=12")
+        page.goto(BASE + "/#launch?scenario=seed:7&controller=apf-mpc&world=sumo&duration_s=12&lane_rule=free")
         page.reload()
         page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
         out["launch_link"] = page.evaluate("""() => ({
             scenario: document.getElementById("f-scenario").value,
             controller: document.getElementById("f-controller").value,
             world: document.getElementById("f-world").value,
+            lane_rule: document.getElementById("f-lane-rule").value,
             duration: document.getElementById("f-duration").value,
             seed: document.getElementById("f-seed").value,
         })""")

@@ -250,7 +250,7 @@ fn the_page_launches_runs_and_draws_their_figures() {
     assert_eq!(
         page["launch_link"],
         json!({"scenario": "seed:7", "controller": "apf-mpc", "world": "sumo",
-               "duration": "12", "seed": "0"}),
+               "lane_rule": "free", "duration": "12", "seed": "0"}),
         "a launch link fills the form"
     );
     let stored: Value = rt.block_on(async {

@@ -388,6 +388,7 @@ function formRequest() {
   const body = {
     scenario: $("f-scenario").value,
     controller: $("f-controller").value,
+    lane_rule: $("f-lane-rule").value,
     world: $("f-world").value,
   };
   body.aggressiveness = $("f-agg-fixed").checked ? numberOrText($("f-agg-value").value) : "auto";
@@ -420,6 +421,7 @@ async function launch(ev) {
   } catch (e) {
     showError(err, e);
     const byField = { seed: "f-seed", scenario: "f-scenario", controller: "f-controller",
+    lane_rule: "f-lane-rule",
       world: "f-world", duration_s: "f-duration", aggressiveness: "f-agg-value" };
     if (e.field && byField[e.field]) $(byField[e.field]).setAttribute("aria-invalid", "true");
   }
@@ -1028,7 +1030,8 @@ function applyLaunchLink() {
     }
     sel.value = scenario;
   }
-  for (const [key, id] of [["controller", "f-controller"], ["world", "f-world"]]) {
+  for (const [key, id] of [["controller", "f-controller"], ["world", "f-world"],
+    ["lane_rule", "f-lane-rule"]]) {
     const v = q.get(key);
     if (v && [...$(id).options].some((o) => o.value === v)) $(id).value = v;
   }

@@ -52,6 +52,15 @@ pub enum CliError {
     RunFailed(String),
 }
 
+impl From<lcsim::engine::EngineError> for CliError {
+    fn from(e: lcsim::engine::EngineError) -> Self {
+        match e {
+            lcsim::engine::EngineError::Usage(m) => CliError::Usage(m),
+            lcsim::engine::EngineError::Internal(m) => CliError::Internal(m),
+        }
+    }
+}
+
 /// The exit code of a failed command.
 pub fn exit_code(err: &CliError) -> ExitCode {
     match err {

@@ -3,9 +3,9 @@
 //! controller and by SUMO's own LC2013 on the same route files, side by side: how many
 //! journeys each completed, failures, collisions and the lane changes' safety and comfort.
 
-use super::batch::{for_each_on_threads, worker_pool};
 use super::common::CliError;
 use super::report::SeedRange;
+use lcsim::engine::{for_each_on_threads, worker_pool};
 use lcsim::run::{execute, ControllerChoice, RunError, RunRequest, WorldKind};
 use lcsim::world::journeys::{JourneyFamily, JourneyFigures};
 use std::io::{IsTerminal, Write};

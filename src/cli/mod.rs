@@ -12,8 +12,6 @@ mod journeys;
 mod params_cmd;
 mod plot;
 #[cfg(feature = "sumo")]
-mod ray;
-#[cfg(feature = "sumo")]
 mod regress;
 #[cfg(feature = "sumo")]
 mod report;
@@ -50,7 +48,7 @@ pub enum Command {
     #[cfg(feature = "sumo")]
     #[command(hide = true)]
     Worker,
-    /// Run a JSON list of seed-matrix jobs on this machine's worker pool and print each
+    /// Run a JSON list of jobs (`run::RunJob`) on this machine's worker pool and print each
     /// finished run as a JSON line: what a Ray task runs on a node (docs/ray.md).
     #[cfg(feature = "sumo")]
     #[command(hide = true)]

@@ -59,6 +59,15 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
                 b.duration_s, b.duration_s
             )));
         }
+        if b.lane_rule != args.matrix.lane_rule {
+            return Err(CliError::Usage(format!(
+                "the baseline's runs are under the lane rule {}; run with --lane-rule {} (or \
+                 make a baseline for {} with --update)",
+                b.lane_rule.name(),
+                b.lane_rule.name(),
+                args.matrix.lane_rule.name()
+            )));
+        }
     }
     // Any controller may be held; one not run this time has no runs to check.
     let known: Vec<String> = <lcsim::run::ControllerChoice as clap::ValueEnum>::value_variants()
@@ -103,6 +112,7 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         .collect();
     let origin = RunOrigin {
         duration_s: args.matrix.duration_s,
+        lane_rule: args.matrix.lane_rule,
         params_file: args.matrix.params.as_ref().map(|p| p.display().to_string()),
     };
     result.misses = target_misses(&report, &baseline.limits, &held, &origin);

@@ -1,14 +1,17 @@
 //! `lcsim report --seeds A..B`: every traffic seed under every controller, in SUMO, on the
 //! worker pool; the figures per controller as `report.json` and `report.md`.
 
-use super::batch::{run_jobs, MatrixJob, MatrixProgress};
 use super::common::CliError;
-use super::ray::{run_on_ray, RayOptions};
+use lcsim::engine::matrix::SeedMatrix;
+use lcsim::engine::{Engine, RayTarget};
 use lcsim::params::Params;
+use lcsim::pilot::LaneRule;
 use lcsim::record::SeedReport;
-use lcsim::run::ControllerChoice;
+use lcsim::run::{ControllerChoice, RunRequest, WorldKind};
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
 /// The seed matrix both `lcsim report` and `lcsim regress` run.
 #[derive(Debug, clap::Args)]
@@ -22,6 +25,9 @@ pub struct SeedMatrixArgs {
     /// Simulated seconds per run.
     #[arg(long = "duration", default_value_t = 30.0)]
     pub duration_s: f64,
+    /// Which adjacent lanes the ego may change into (as `lcsim run --lane-rule`).
+    #[arg(long, value_enum, default_value_t)]
+    pub lane_rule: LaneRule,
     #[command(flatten)]
     pub engine: EngineArgs,
     /// A (partial) TOML parameter file over the defaults, for every run (for `regress`:
@@ -53,9 +59,8 @@ pub struct EngineArgs {
 }
 
 impl EngineArgs {
-    /// The flags checked: the Ray cluster's address with `--engine ray`, `None` for the
-    /// local engine.
-    pub fn checked_address(&self) -> Result<Option<String>, CliError> {
+    /// The flags checked, as the engine they name.
+    pub fn engine(&self) -> Result<Engine, CliError> {
         if self.workers == 0 || self.workers > 64 {
             return Err(CliError::Usage("--workers must be in 1..=64".into()));
         }
@@ -73,18 +78,14 @@ impl EngineArgs {
             (MatrixEngine::Local, Some(_)) => Err(CliError::Usage(
                 "--address is for --engine ray (the default engine is local)".into(),
             )),
-            (_, address) => Ok(address.clone()),
-        }
-    }
-
-    /// How the engine ran, for the closing line.
-    pub fn describe(&self) -> String {
-        match self.engine {
-            MatrixEngine::Local => format!("{} workers", self.workers),
-            MatrixEngine::Ray => format!(
-                "Ray, {} runs x {} workers per task",
-                self.runs_per_task, self.workers
-            ),
+            (MatrixEngine::Local, None) => Ok(Engine::Local {
+                workers: self.workers,
+            }),
+            (MatrixEngine::Ray, Some(address)) => Ok(Engine::Ray(RayTarget {
+                address: address.clone(),
+                runs_per_task: self.runs_per_task,
+                workers: self.workers,
+            })),
         }
     }
 }
@@ -159,7 +160,7 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     let (report, _, wall) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
     let md = write_report(&args.out, &report)?;
     print!("{md}");
-    let engine = args.matrix.engine.describe();
+    let engine = args.matrix.engine.engine()?.describe();
     println!(
         "\n{} runs in {wall:.0} s ({:.0} runs/min, {engine}); written {}",
         report.runs.len(),
@@ -243,6 +244,35 @@ impl SeedRange {
     }
 }
 
+impl SeedMatrixArgs {
+    /// The matrix the flags describe, and the parameter set its runs use (the defaults,
+    /// or the file's overrides over them).
+    pub fn matrix(&self) -> Result<(SeedMatrix, Params), CliError> {
+        let loaded = match &self.params {
+            Some(path) => Params::from_toml_file(path)?,
+            None => Params::default(),
+        };
+        let params = match &self.params {
+            Some(_) => {
+                Some(serde_json::to_value(&loaded).map_err(|e| CliError::Internal(e.to_string()))?)
+            }
+            None => None,
+        };
+        let matrix = SeedMatrix {
+            seeds: self.seeds.seeds(),
+            controllers: self.controllers.clone(),
+            base: RunRequest {
+                world: WorldKind::Sumo,
+                duration_s: self.duration_s,
+                lane_rule: self.lane_rule,
+                params,
+                ..RunRequest::default()
+            },
+        };
+        Ok((matrix, loaded))
+    }
+}
+
 /// Run every seed under every controller on the chosen engine, the local engine's run
 /// directories under `out` (kept there with `keep_runs`): the report, the parameters used,
 /// the wall time. Both engines give the same report (all but the timing fields).
@@ -251,95 +281,71 @@ pub(super) fn run_matrix(
     out: &std::path::Path,
     keep_runs: bool,
 ) -> Result<(SeedReport, Params, f64), CliError> {
-    let address = match args.engine.checked_address()? {
-        Some(_) if keep_runs => {
-            return Err(CliError::Usage(
-                "--keep-runs needs --engine local (Ray's runs stay on its nodes)".into(),
-            ))
-        }
-        address => address,
-    };
-    let loaded = match &args.params {
-        Some(path) => Params::from_toml_file(path)?,
-        None => Params::default(),
-    };
-    let params = match &args.params {
-        Some(_) => {
-            Some(serde_json::to_value(&loaded).map_err(|e| CliError::Internal(e.to_string()))?)
-        }
-        None => None,
-    };
-    let seeds: Vec<u64> = args.seeds.seeds();
-    let jobs: Vec<MatrixJob> = seeds
-        .iter()
-        .flat_map(|&seed| {
-            args.controllers
-                .iter()
-                .map(move |&controller| (seed, controller))
-        })
-        .map(|(seed, controller)| MatrixJob {
-            seed,
-            controller,
-            duration_s: args.duration_s,
-            params: params.clone(),
-        })
-        .collect();
+    let engine = args.engine.engine()?;
+    let (matrix, params) = args.matrix()?;
     // Check every request before the first run, so a mistake costs nothing.
-    let runs = jobs
-        .iter()
-        .map(MatrixJob::validate)
-        .collect::<Result<Vec<_>, _>>()?;
+    SeedMatrix::validate(&matrix.jobs())?;
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", out.display())))?;
-
-    let progress = MatrixProgress::new(jobs.len());
-    let mut runs = match address {
-        Some(address) => run_on_ray(
-            &jobs,
-            &RayOptions {
-                address: &address,
-                runs_per_task: args.engine.runs_per_task,
-                workers: args.engine.workers,
-            },
-            &progress,
-        )?,
-        None => {
-            let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-            let kept = out.join("runs");
-            let run_root = if keep_runs {
-                std::fs::create_dir_all(&kept).map_err(|e| {
-                    CliError::Usage(format!("cannot create {}: {e}", kept.display()))
-                })?;
-                kept.canonicalize()
-                    .map_err(|e| CliError::Internal(e.to_string()))?
-            } else {
-                scratch.path().to_path_buf()
-            };
-            let results = Mutex::new(Vec::with_capacity(jobs.len()));
-            run_jobs(
-                &jobs,
-                &runs,
-                args.engine.workers,
-                &run_root,
-                keep_runs,
-                &|run| {
-                    results.lock().expect("no panics hold it").push(run);
-                    progress.tick();
-                },
-            )?;
-            results.into_inner().expect("no panics hold it")
-        }
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let run_root = if keep_runs && matches!(engine, Engine::Local { .. }) {
+        let kept = out.join("runs");
+        std::fs::create_dir_all(&kept)
+            .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", kept.display())))?;
+        kept.canonicalize()
+            .map_err(|e| CliError::Internal(e.to_string()))?
+    } else {
+        scratch.path().to_path_buf()
     };
-    let wall = progress.finish();
-    runs.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
-    let names: Vec<String> = args
-        .controllers
-        .iter()
-        .map(|c| c.name().to_string())
-        .collect();
-    Ok((
-        SeedReport::new(seeds, args.duration_s, &names, runs),
-        loaded,
-        wall,
-    ))
+    let progress = MatrixProgress::new(matrix.seeds.len() * matrix.controllers.len());
+    let report = matrix.run(&engine, &run_root, keep_runs, &|_| progress.tick())?;
+    Ok((report, params, progress.finish()))
+}
+
+/// The progress and ETA lines of a seed matrix on stderr, whichever engine runs it: one
+/// line rewritten in place on a terminal, else a line every 50 runs and at the end.
+pub struct MatrixProgress {
+    total: usize,
+    done: AtomicUsize,
+    started: Instant,
+    terminal: bool,
+}
+
+impl MatrixProgress {
+    /// Progress over `total` runs, starting now.
+    pub fn new(total: usize) -> Self {
+        MatrixProgress {
+            total,
+            done: AtomicUsize::new(0),
+            started: Instant::now(),
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// One more run finished.
+    pub fn tick(&self) {
+        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let eta = elapsed / n as f64 * self.total.saturating_sub(n) as f64;
+        if self.terminal {
+            eprint!(
+                "\r  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left   ",
+                self.total
+            );
+            let _ = std::io::stderr().flush();
+        } else if n % 50 == 0 || n == self.total {
+            eprintln!(
+                "  {n}/{} runs, {elapsed:.0} s, about {eta:.0} s left",
+                self.total
+            );
+        }
+    }
+
+    /// End the in-place line; the wall time since the start (s).
+    pub fn finish(&self) -> f64 {
+        if self.terminal {
+            eprintln!();
+        }
+        self.started.elapsed().as_secs_f64()
+    }
 }

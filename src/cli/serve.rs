@@ -1,7 +1,8 @@
 //! `lcsim serve`: the REST/JSON co-simulation server (see `lcsim::server`).
 
 use super::common::CliError;
-use lcsim::server::{default_executor, serve, RunExecutor, ServeError, ServerConfig};
+use lcsim::engine::RunExecutor;
+use lcsim::server::{default_executor, serve, ServeError, ServerConfig};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -160,15 +161,16 @@ fn ray_executor(
     workers_per_task: usize,
     workers_given: bool,
 ) -> Result<Arc<dyn RunExecutor>, CliError> {
-    use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
+    use lcsim::engine::ray::{RayConfig, RayExecutor};
+    use lcsim::engine::EngineError;
     let local =
         lcsim::server::local_executor(config).map_err(|e| CliError::Internal(e.to_string()))?;
     let mut ray = RayConfig::new(address);
     ray.runs_per_task = runs_per_task;
     ray.workers_per_task = workers_per_task;
     let executor = RayExecutor::connect(ray.clone(), local).map_err(|e| match e {
-        ConnectError::Usage(m) => CliError::Usage(format!("--ray-address: {m}")),
-        ConnectError::Other(m) => CliError::Internal(m),
+        EngineError::Usage(m) => CliError::Usage(format!("--ray-address: {m}")),
+        EngineError::Internal(m) => CliError::Internal(m),
     })?;
     if !workers_given {
         config.workers += executor.cluster_size().runs_in_flight(&ray);

@@ -9,16 +9,15 @@
 //! inside `lcsim batch --runs` on a node), so a run's summary is the one the server would
 //! store for it, whichever engine ran it.
 
-use super::batch::{for_each_on_threads, worker_pool, MatrixProgress};
 use super::common::{read_input, CliError};
-use super::report::EngineArgs;
-use lcsim::run::{Run, RunRequest};
+use super::report::{EngineArgs, MatrixProgress};
+use lcsim::engine::RunFailure;
+use lcsim::run::{Run, RunJob, RunRequest};
 use lcsim::server::api::{SweepRequest, SweepView};
 use lcsim::server::store::{now_ms, RunRow, SweepRecord};
-use lcsim::server::{LcsimExecutor, RunExecutor, RunFailure, RunStatus};
+use lcsim::server::RunStatus;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 /// `lcsim sweep`'s flags.
 #[derive(Debug, clap::Args)]
@@ -34,8 +33,7 @@ pub struct SweepArgs {
 }
 
 pub fn run(args: SweepArgs) -> Result<(), CliError> {
-    let address = args.engine.checked_address()?;
-    let workers = args.engine.workers;
+    let engine = args.engine.engine()?;
     let text = read_input(&args.request, "")?;
     let request: SweepRequest = serde_json::from_slice(&text)
         .map_err(|e| CliError::Usage(format!("{}: {e}", args.request.display())))?;
@@ -54,28 +52,6 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", args.out.display())))?;
 
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
-    let (executor, threads): (Arc<dyn RunExecutor>, usize) = match address {
-        None => {
-            let pool = Arc::new(worker_pool(workers, scratch.path())?);
-            let local = LcsimExecutor::new(Some(pool), scratch.path().to_path_buf());
-            (Arc::new(local), workers)
-        }
-        Some(address) => {
-            use lcsim::server::ray_executor::{ConnectError, RayConfig, RayExecutor};
-            let mut config = RayConfig::new(address);
-            config.runs_per_task = args.engine.runs_per_task;
-            config.workers_per_task = workers;
-            // Every run goes to the cluster; this machine's pool is not used.
-            let local = LcsimExecutor::new(None, scratch.path().to_path_buf());
-            let ray = RayExecutor::connect(config.clone(), local).map_err(|e| match e {
-                ConnectError::Usage(m) => CliError::Usage(format!("--engine ray: {m}")),
-                ConnectError::Other(m) => CliError::Internal(m),
-            })?;
-            let threads = ray.cluster_size().runs_in_flight(&config);
-            (Arc::new(ray), threads)
-        }
-    };
-
     let created = now_ms();
     let progress = MatrixProgress::new(runs.len());
     let rows: Vec<Mutex<Option<RunRow>>> = runs.iter().map(|_| Mutex::new(None)).collect();
@@ -84,45 +60,55 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         std::fs::create_dir_all(&results)
             .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", results.display())))?;
     }
-    let never = AtomicBool::new(false);
+    let jobs: Vec<RunJob> = requests
+        .iter()
+        .map(|r| RunJob {
+            request: r.clone(),
+            keep_trace: request.keep_traces,
+        })
+        .collect();
     let failure = Mutex::new(None);
-    for_each_on_threads(runs.len(), threads, |i| {
-        let (run, req) = (&runs[i], &requests[i]);
-        let started = now_ms();
-        let outcome =
-            executor.execute_sweep_run(run, req, request.keep_traces, &mut |_| {}, &never);
-        let row = match outcome {
-            Ok(outcome) => {
-                if request.keep_traces {
-                    let written = serde_json::to_vec(&outcome.result)
-                        .map_err(|e| e.to_string())
-                        .and_then(|t| {
-                            std::fs::write(results.join(format!("{}.json", row_id(i))), t)
-                                .map_err(|e| e.to_string())
-                        });
-                    if let Err(e) = written {
-                        failure
-                            .lock()
-                            .unwrap_or_else(|p| p.into_inner())
-                            .get_or_insert(e);
+    lcsim::engine::sweep::run_jobs(
+        &engine,
+        &jobs,
+        &runs,
+        scratch.path(),
+        &|i, started, outcome| {
+            let (run, req) = (&runs[i], &requests[i]);
+            let started = epoch_ms(started);
+            let row = match outcome {
+                Ok(outcome) => {
+                    if request.keep_traces {
+                        let written = serde_json::to_vec(&outcome.result)
+                            .map_err(|e| e.to_string())
+                            .and_then(|t| {
+                                std::fs::write(results.join(format!("{}.json", row_id(i))), t)
+                                    .map_err(|e| e.to_string())
+                            });
+                        if let Err(e) = written {
+                            failure
+                                .lock()
+                                .unwrap_or_else(|p| p.into_inner())
+                                .get_or_insert(e);
+                        }
                     }
+                    let failure = outcome.result.failure.as_ref();
+                    let failure = failure.map(|f| format!("the run failed {f}"));
+                    row(
+                        i,
+                        req,
+                        run,
+                        created,
+                        started,
+                        Ok((&outcome.result.summary, failure)),
+                    )
                 }
-                let failure = outcome.result.failure.as_ref();
-                let failure = failure.map(|f| format!("the run failed {f}"));
-                row(
-                    i,
-                    req,
-                    run,
-                    created,
-                    started,
-                    Ok((&outcome.result.summary, failure)),
-                )
-            }
-            Err(e) => row(i, req, run, created, started, Err(e)),
-        };
-        *rows[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(row);
-        progress.tick();
-    });
+                Err(e) => row(i, req, run, created, started, Err(e)),
+            };
+            *rows[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(row);
+            progress.tick();
+        },
+    )?;
     let wall = progress.finish();
     if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(CliError::Usage(format!(
@@ -158,6 +144,12 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         path.display()
     );
     Ok(())
+}
+
+/// Milliseconds since the Unix epoch, as the store keeps times.
+fn epoch_ms(t: std::time::SystemTime) -> i64 {
+    t.duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64)
 }
 
 /// The id of the sweep's i-th run (its place in the expansion).

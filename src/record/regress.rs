@@ -11,6 +11,7 @@
 use super::manoeuvres::LaneChangeRecord;
 use super::report::{SeedReport, Spread};
 use crate::params::Params;
+use crate::pilot::LaneRule;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
@@ -114,6 +115,10 @@ pub struct Baseline {
     pub params: Params,
     /// Simulated seconds per run.
     pub duration_s: f64,
+    /// The lane rule of its runs (`keep-right` in baselines written before it was
+    /// recorded).
+    #[serde(default)]
+    pub lane_rule: LaneRule,
     /// The seeds.
     pub seeds: Vec<u64>,
     /// The controllers.
@@ -207,6 +212,7 @@ impl Baseline {
             lcsim_version: env!("CARGO_PKG_VERSION").to_string(),
             params,
             duration_s: report.duration_s,
+            lane_rule: report.lane_rule,
             seeds: report.seeds.clone(),
             controllers: report
                 .controllers
@@ -282,6 +288,8 @@ pub struct Miss {
 pub struct RunOrigin {
     /// Simulated seconds per run.
     pub duration_s: f64,
+    /// The lane rule of the runs.
+    pub lane_rule: LaneRule,
     /// The parameter file the runs used, as given on the command line (none: defaults).
     pub params_file: Option<String>,
 }
@@ -357,8 +365,12 @@ fn replay_command(seed: u64, controller: &str, origin: &RunOrigin) -> String {
         .params_file
         .as_ref()
         .map_or(String::new(), |f| format!(" --params {f}"));
+    let lane_rule = match origin.lane_rule {
+        LaneRule::KeepRight => String::new(),
+        rule => format!(" --lane-rule {}", rule.name()),
+    };
     format!(
-        "lcsim run --scenario seed:{seed} --controller {controller} --duration {}{params} --out miss-seed-{seed}-{controller}",
+        "lcsim run --scenario seed:{seed} --controller {controller} --duration {}{lane_rule}{params} --out miss-seed-{seed}-{controller}",
         origin.duration_s
     )
 }
@@ -368,8 +380,9 @@ fn replay_command(seed: u64, controller: &str, origin: &RunOrigin) -> String {
 /// page runs the defaults, which the link says.
 fn launch_link(seed: u64, controller: &str, origin: &RunOrigin) -> String {
     let mut link = format!(
-        "http://127.0.0.1:8080/#launch?scenario=seed:{seed}&controller={controller}&world=sumo&duration_s={}",
-        origin.duration_s
+        "http://127.0.0.1:8080/#launch?scenario=seed:{seed}&controller={controller}&world=sumo&duration_s={}&lane_rule={}",
+        origin.duration_s,
+        origin.lane_rule.name()
     );
     if origin.params_file.is_some() {
         link.push_str(" (default parameters)");

@@ -4,6 +4,7 @@
 
 use super::manoeuvres::{LaneChangeOutcome, LaneChangeRecord};
 use super::summary::Summary;
+use crate::pilot::LaneRule;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
@@ -212,6 +213,9 @@ pub struct SeedReport {
     pub seeds: Vec<u64>,
     /// Simulated seconds per run.
     pub duration_s: f64,
+    /// The lane rule of every run (`keep-right` in reports written before it was recorded).
+    #[serde(default)]
+    pub lane_rule: LaneRule,
     /// Per controller, in the order asked for.
     pub controllers: Vec<ControllerReport>,
     /// Every run.
@@ -219,10 +223,11 @@ pub struct SeedReport {
 }
 
 impl SeedReport {
-    /// Aggregate `runs` (of `controllers`, in that order).
+    /// Aggregate `runs` (of `controllers`, in that order), all run under `lane_rule`.
     pub fn new(
         seeds: Vec<u64>,
         duration_s: f64,
+        lane_rule: LaneRule,
         controllers: &[String],
         runs: Vec<SeedRun>,
     ) -> Self {
@@ -233,6 +238,7 @@ impl SeedReport {
         SeedReport {
             seeds,
             duration_s,
+            lane_rule,
             controllers,
             runs,
         }
@@ -245,9 +251,10 @@ impl SeedReport {
         let last = self.seeds.last().copied().unwrap_or(0);
         let _ = writeln!(
             out,
-            "Traffic seeds {first}..={last} ({} seeds), {} s each, SUMO world.\n",
+            "Traffic seeds {first}..={last} ({} seeds), {} s each, SUMO world, lane rule {}.\n",
             self.seeds.len(),
-            self.duration_s
+            self.duration_s,
+            self.lane_rule.name()
         );
         let names: Vec<&str> = self
             .controllers

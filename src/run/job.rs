@@ -1,6 +1,6 @@
 //! One run as a stateless job: what a cluster node needs to execute a run (its request,
 //! nothing of the server's store), and the one line it sends back. The server's sweeps on
-//! Ray (`server::ray_executor`) send [`RunJob`]s; `lcsim batch --runs` on a node executes
+//! Ray (`engine::ray`) send [`RunJob`]s; `lcsim batch --runs` on a node executes
 //! them exactly as the server's local executor does and prints one [`JobLine`] each.
 
 use super::execute::RunOutcome;

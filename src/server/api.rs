@@ -3,6 +3,7 @@
 
 use super::error::ApiError;
 use super::store::{RunRow, RunStatus};
+use crate::pilot::LaneRule;
 use crate::record::Progress;
 use crate::run::{
     aggressiveness_schema, params_schema, scenario_name_schema, seed_schema, AggressivenessChoice,
@@ -48,6 +49,10 @@ pub struct SweepRequest {
     /// Where every run happens.
     #[serde(default)]
     pub world: WorldKind,
+    /// Which adjacent lanes the ego may change into, in every run (as a run's
+    /// `lane_rule`).
+    #[serde(default)]
+    pub lane_rule: LaneRule,
     /// Simulated seconds of every run, in (0, 600]; default 20.
     #[serde(default = "default_duration")]
     #[schema(exclusive_minimum = 0.0, maximum = 600.0, default = 20.0)]
@@ -111,6 +116,19 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
 }
 
 impl SweepRequest {
+    /// What every run of the sweep shares: a run request with the lists' fields left at
+    /// their defaults (a sweep's runs name built-in scenarios or traffic seeds, so they
+    /// carry no files).
+    fn shared(&self) -> RunRequest {
+        RunRequest {
+            world: self.world,
+            lane_rule: self.lane_rule,
+            duration_s: self.duration_s,
+            params: self.params.clone(),
+            ..RunRequest::default()
+        }
+    }
+
     /// The runs of the sweep (each still to be validated).
     pub fn expand(&self) -> Result<Vec<RunRequest>, ApiError> {
         let or = |v: &[ControllerChoice]| {
@@ -154,10 +172,7 @@ impl SweepRequest {
                             controller: *controller,
                             aggressiveness: *rho,
                             seed: *seed,
-                            world: self.world,
-                            duration_s: self.duration_s,
-                            params: self.params.clone(),
-                            ..RunRequest::default()
+                            ..self.shared()
                         });
                     }
                 }

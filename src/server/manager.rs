@@ -7,8 +7,8 @@
 //! a run is its latest progress, not a history.
 
 use super::error::ApiError;
-use super::executor::{RunExecutor, RunFailure};
 use super::store::{Finish, NewRun, RunStatus, Store};
+use crate::engine::{RunExecutor, RunFailure};
 use crate::record::Progress;
 use crate::run::{Run, RunRequest};
 use serde::Serialize;

@@ -1,9 +1,6 @@
 //! The co-simulation server: a REST/JSON API for runs, sweeps and results over a durable
 //! SQLite store, with live progress as server-sent events.
 //!
-//! - [`executor`]: the seam to whatever runs a lane change ([`RunExecutor`]);
-//! - [`lcsim_executor`]: [`LcsimExecutor`], runs in SUMO (worker pool) or the constant-speed world;
-//! - `ray_executor` (feature `sumo`): `RayExecutor`, the sweeps' runs on a Ray cluster;
 //! - [`manager`]: bounded queue, executor slots, cancel, time limit, live progress;
 //! - [`store`]: SQLite in WAL mode (runs, traces, FCD, sweeps);
 //! - [`api`]: request/response bodies and their validation;
@@ -14,31 +11,27 @@
 //! - [`figures`]: what the web page draws (downsampled series, frames of a window, sweeps);
 //! - [`page`]: the web page itself (`web/`, embedded), served at `/`.
 //!
-//! Dependency rule: `server` uses `run` (the request, its execution, through the executor
-//! seam) and `record` (the run record); nothing in the crate depends on `server`.
+//! Runs are executed by the engine ([`crate::engine`]: the [`RunExecutor`] seam, the local
+//! and Ray executors); the server queues them, stores what comes back and shows it.
+//! Nothing in the crate but the command line depends on `server`.
 
 pub mod api;
 pub mod error;
-pub mod executor;
 pub mod figures;
 pub mod guard;
-pub mod lcsim_executor;
 pub mod manager;
 pub mod page;
-#[cfg(feature = "sumo")]
-pub mod ray_executor;
 pub mod routes;
 mod state;
 pub mod store;
 
 pub use error::ApiError;
-pub use executor::{RunExecutor, RunFailure, ScenarioInfo};
-pub use lcsim_executor::LcsimExecutor;
 pub use manager::{ManagerConfig, RunManager, Submission};
 pub use routes::{route_table, router, ApiDoc};
 pub use state::{AppState, ServeError, ServerConfig};
 pub use store::{RunStatus, Store};
 
+use crate::engine::{LcsimExecutor, RunExecutor};
 use std::path::PathBuf;
 use std::sync::Arc;
 

@@ -5,13 +5,13 @@
 
 use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
-use super::executor::ScenarioInfo;
 use super::figures::{
     FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
 };
 use super::manager::{Cancel, FinalEvent, ManagerStats, Submission};
 use super::store::{NewRun, RunRow, RunStatus, SweepRecord, TRACE_CHUNK_BYTES};
 use super::AppState;
+use crate::engine::ScenarioInfo;
 use crate::record::TraceStep;
 use crate::road::RoadLayout;
 use crate::run::RunRequest;

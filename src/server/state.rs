@@ -1,9 +1,9 @@
 //! The server's configuration, its start-up errors, and the state its handlers share.
 
-use super::executor::RunExecutor;
 use super::guard::AccessPolicy;
 use super::manager::{ManagerConfig, RunManager};
 use super::store::{self, Store};
+use crate::engine::RunExecutor;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;

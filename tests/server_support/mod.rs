@@ -5,9 +5,10 @@
 use axum::body::Body;
 use axum::http::{header, Method, Request, StatusCode};
 use axum::Router;
+use lcsim::engine::{LcsimExecutor, RunExecutor, RunFailure, ScenarioInfo};
 use lcsim::record::Progress;
 use lcsim::run::{Run, RunOutcome};
-use lcsim::server::{AppState, LcsimExecutor, RunExecutor, RunFailure, ScenarioInfo, ServerConfig};
+use lcsim::server::{AppState, ServerConfig};
 use lcsim::world::InvalidRun;
 use serde_json::Value;
 use std::io::{BufRead, BufReader};

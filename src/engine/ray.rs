@@ -21,7 +21,8 @@
 //! counts move batch by batch.
 
 use super::executor::{RunExecutor, RunFailure, ScenarioInfo};
-use super::lcsim_executor::LcsimExecutor;
+use super::local::LcsimExecutor;
+use super::EngineError;
 use crate::cluster::{self, ClusterError, Mode};
 use crate::record::Progress;
 use crate::run::{JobLine, Run, RunJob, RunOutcome, RunRequest};
@@ -83,17 +84,6 @@ impl ClusterSize {
     }
 }
 
-/// Why the server could not connect to the cluster.
-#[derive(Debug, Clone, thiserror::Error)]
-pub enum ConnectError {
-    /// The user's to fix: no Ray, a wrong address, no node large enough.
-    #[error("{0}")]
-    Usage(String),
-    /// Anything else.
-    #[error("{0}")]
-    Other(String),
-}
-
 type RunReply = mpsc::Sender<Result<RunOutcome, RunFailure>>;
 
 /// A run waiting for its batch to be sent.
@@ -150,9 +140,9 @@ const CANCEL_POLL: Duration = Duration::from_millis(50);
 impl RayExecutor {
     /// Connect to the cluster (start the driver, wait for it to be ready). `local` runs the
     /// single runs.
-    pub fn connect(config: RayConfig, local: LcsimExecutor) -> Result<Self, ConnectError> {
+    pub fn connect(config: RayConfig, local: LcsimExecutor) -> Result<Self, EngineError> {
         if config.runs_per_task == 0 || config.workers_per_task == 0 {
-            return Err(ConnectError::Usage(
+            return Err(EngineError::Usage(
                 "runs and workers per Ray task must be at least 1".into(),
             ));
         }
@@ -179,7 +169,7 @@ impl RayExecutor {
         std::thread::Builder::new()
             .name("ray-batcher".into())
             .spawn(move || batch_loop(batcher))
-            .map_err(|e| ConnectError::Other(format!("cannot start the Ray batcher: {e}")))?;
+            .map_err(|e| EngineError::Internal(format!("cannot start the Ray batcher: {e}")))?;
         Ok(RayExecutor {
             local,
             shared,
@@ -423,7 +413,7 @@ struct Answer {
 }
 
 /// Start a driver and wait until it is connected; its reader thread delivers the answers.
-fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, ConnectError> {
+fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, EngineError> {
     let config = &shared.config;
     let binary = cluster::node_binary().map_err(setup_error)?;
     let spec = serde_json::json!({
@@ -463,9 +453,9 @@ fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, Conne
             let status = child.wait().ok().and_then(|s| s.code());
             if let Some(tx) = ready.take() {
                 let why = cluster::exit_reason(status, &address)
-                    .map(ConnectError::Usage)
+                    .map(EngineError::Usage)
                     .unwrap_or_else(|| {
-                        ConnectError::Other(format!(
+                        EngineError::Internal(format!(
                             "the Ray driver ended before it connected (exit {status:?})"
                         ))
                     });
@@ -473,11 +463,11 @@ fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, Conne
             }
             driver_ended(&reader_shared, generation, status);
         })
-        .map_err(|e| ConnectError::Other(format!("cannot start the Ray reader: {e}")))?;
+        .map_err(|e| EngineError::Internal(format!("cannot start the Ray reader: {e}")))?;
     match ready_rx.recv_timeout(config.connect_timeout) {
         Ok(Ok(size)) => {
             if size.largest < config.workers_per_task as f64 {
-                return Err(ConnectError::Usage(format!(
+                return Err(EngineError::Usage(format!(
                     "no node of the Ray cluster has {} CPUs",
                     config.workers_per_task
                 )));
@@ -496,7 +486,7 @@ fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, Conne
             // Closing stdin ends the driver; its reader then ends too.
             drop(stdin);
             drop(reader); // detached: it ends with the driver
-            Err(ConnectError::Usage(format!(
+            Err(EngineError::Usage(format!(
                 "the Ray cluster at {} did not answer within {} s",
                 config.address,
                 config.connect_timeout.as_secs()
@@ -505,10 +495,10 @@ fn connect(shared: &Arc<Shared>, state: &mut State) -> Result<ClusterSize, Conne
     }
 }
 
-fn setup_error(e: ClusterError) -> ConnectError {
+fn setup_error(e: ClusterError) -> EngineError {
     match e {
-        ClusterError::Setup(m) => ConnectError::Usage(m),
-        ClusterError::Io(m) => ConnectError::Other(m),
+        ClusterError::Setup(m) => EngineError::Usage(m),
+        ClusterError::Io(m) => EngineError::Internal(m),
     }
 }
 

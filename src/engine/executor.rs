@@ -1,8 +1,8 @@
-//! The seam between the server and whatever really runs a lane change: the
-//! [`RunExecutor`] trait. The server knows nothing of SUMO or the MPC; an executor knows
-//! nothing of HTTP or the store. [`super::LcsimExecutor`] is the one `lcsim serve` uses
-//! (the same [`crate::run::execute`] as `lcsim run`); tests plug in their own to exercise
-//! the queue.
+//! The seam for one run: the [`RunExecutor`] trait, between its callers (the server's
+//! slots, a sweep's threads) and whatever really runs a lane change. The server knows
+//! nothing of SUMO or the MPC; an executor knows nothing of HTTP or the store.
+//! [`super::LcsimExecutor`] is the one `lcsim serve` uses (the same [`crate::run::execute`]
+//! as `lcsim run`); tests plug in their own to exercise the server's queue.
 
 use crate::record::Progress;
 use crate::run::{Run, RunOutcome, RunRequest, WorldKind};

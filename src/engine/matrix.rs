@@ -1,0 +1,374 @@
+//! A seed matrix: every traffic seed (`seed:N`) under every controller, all other settings
+//! those of one base request, run on the local worker pool or on a Ray cluster and
+//! gathered into one [`SeedReport`]. `lcsim report` writes it; `lcsim regress` gates it.
+//!
+//! Each cell is a [`RunJob`] whose request is the base request with the seed's scenario
+//! and the cell's controller, so whatever a single run takes (lane rule, aggressiveness,
+//! parameters, duration, ...) reaches every run of the matrix unchanged. Both engines give
+//! the same report, all but the timing fields: on Ray each task runs `lcsim batch` on its
+//! node (see [`super::batch`]), which executes the same jobs the same way.
+
+use super::{for_each_on_threads, worker_pool, Engine, EngineError, RayTarget};
+use crate::cluster::{self, Mode};
+use crate::record::{SeedReport, SeedRun};
+use crate::run::{execute, ControllerChoice, Run, RunError, RunJob, RunRequest, WorldKind};
+use crate::world::Scenario;
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The traffic seeds, the controllers, and the request every run shares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedMatrix {
+    /// The traffic seeds, in order.
+    pub seeds: Vec<u64>,
+    /// The controllers, in the order the report shows them.
+    pub controllers: Vec<ControllerChoice>,
+    /// Everything else of every run; its `scenario` and `controller` are replaced per
+    /// cell, its `world` is SUMO's (traffic seeds need SUMO traffic).
+    pub base: RunRequest,
+}
+
+impl SeedMatrix {
+    /// The jobs, seed by seed, each seed under every controller in turn.
+    pub fn jobs(&self) -> Vec<RunJob> {
+        self.seeds
+            .iter()
+            .flat_map(|&seed| {
+                self.controllers.iter().map(move |&controller| RunJob {
+                    request: RunRequest {
+                        scenario: Some(Scenario::Seeded { seed }.name()),
+                        controller,
+                        world: WorldKind::Sumo,
+                        ..self.base.clone()
+                    },
+                    keep_trace: false,
+                })
+            })
+            .collect()
+    }
+
+    /// Every job validated, before the first run starts (so a mistake costs nothing).
+    pub fn validate(jobs: &[RunJob]) -> Result<Vec<Run>, EngineError> {
+        jobs.iter()
+            .map(|job| {
+                job.request
+                    .validate()
+                    .map_err(|e| EngineError::Usage(format!("{}: {}", e.field, e.message)))
+            })
+            .collect()
+    }
+
+    /// Run the matrix on `engine`; `on_done` is called once per finished run (from the
+    /// engine's threads, in completion order), e.g. to show progress. The local engine's
+    /// run directories go beneath `run_root`: kept as `run_root/CONTROLLER/seed-N` with
+    /// `keep_runs`, else removed after each run.
+    pub fn run(
+        &self,
+        engine: &Engine,
+        run_root: &Path,
+        keep_runs: bool,
+        on_done: &(dyn Fn(&SeedRun) + Sync),
+    ) -> Result<SeedReport, EngineError> {
+        let jobs = self.jobs();
+        let runs = Self::validate(&jobs)?;
+        let mut finished = match engine {
+            Engine::Local { workers } => {
+                let gathered = Mutex::new(Vec::with_capacity(jobs.len()));
+                run_locally(&jobs, &runs, *workers, run_root, keep_runs, &|run| {
+                    on_done(&run);
+                    gathered.lock().unwrap_or_else(|p| p.into_inner()).push(run);
+                })?;
+                gathered.into_inner().unwrap_or_else(|p| p.into_inner())
+            }
+            Engine::Ray(_) if keep_runs => {
+                return Err(EngineError::Usage(
+                    "--keep-runs needs --engine local (Ray's runs stay on its nodes)".into(),
+                ))
+            }
+            Engine::Ray(target) => run_on_ray(&jobs, target, on_done)?,
+        };
+        finished.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
+        let names: Vec<String> = self
+            .controllers
+            .iter()
+            .map(|c| c.name().to_string())
+            .collect();
+        Ok(SeedReport::new(
+            self.seeds.clone(),
+            self.base.duration_s,
+            self.base.lane_rule,
+            &names,
+            finished,
+        ))
+    }
+}
+
+/// The traffic seed a matrix job runs (`seed:N`).
+pub fn traffic_seed(job: &RunJob) -> Result<u64, EngineError> {
+    let name = job.request.scenario.as_deref().unwrap_or("");
+    match Scenario::from_name(name) {
+        Ok(Scenario::Seeded { seed }) => Ok(seed),
+        _ => Err(EngineError::Usage(format!(
+            "a seed-matrix job runs a traffic seed `seed:N`, not `{name}`"
+        ))),
+    }
+}
+
+/// Execute `jobs` (validated into `runs`, in the same order) on a pool of `workers`
+/// worker processes; `on_done` once per finished run, from the pool's threads.
+pub fn run_locally(
+    jobs: &[RunJob],
+    runs: &[Run],
+    workers: usize,
+    run_root: &Path,
+    keep_runs: bool,
+    on_done: &(dyn Fn(SeedRun) + Sync),
+) -> Result<(), EngineError> {
+    let seeds = jobs
+        .iter()
+        .map(traffic_seed)
+        .collect::<Result<Vec<u64>, _>>()?;
+    let pool = worker_pool(workers, run_root)?;
+    let never = AtomicBool::new(false);
+    for_each_on_threads(jobs.len().min(runs.len()), workers, |i| {
+        let (seed, run) = (seeds[i], &runs[i]);
+        let dir = if keep_runs {
+            run_root
+                .join(run.controller.name())
+                .join(format!("seed-{seed}"))
+        } else {
+            run_root.join(format!("{i}"))
+        };
+        let t0 = Instant::now();
+        let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
+        if keep_runs {
+            // A run that failed at a step keeps its record too.
+            let kept = match &outcome {
+                Ok(o) => Some(o),
+                Err(RunError::Failed(o)) => Some(&**o),
+                Err(_) => None,
+            };
+            if let Some(text) = kept.and_then(|o| serde_json::to_vec(&o.result).ok()) {
+                let _ = std::fs::write(dir.join("result.json"), text);
+            }
+        } else {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        let (summary, error) = match outcome {
+            Ok(o) => (Some(o.result.summary), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        on_done(SeedRun {
+            seed,
+            controller: run.controller.name().to_string(),
+            summary,
+            error,
+            wall_s: t0.elapsed().as_secs_f64(),
+        });
+    });
+    Ok(())
+}
+
+/// Run `jobs` on the cluster: the driver `ray/lcsim_ray.py` in matrix mode, one Ray task
+/// per `runs_per_task` jobs, each `lcsim batch` on some node; the driver streams each
+/// finished run back as a JSON line. This side refuses a run it did not ask for or gets
+/// twice, and fails when one is missing. One `SeedRun` per job, in no particular order.
+///
+/// Cancelling: lcsim holds the driver's stdin; when lcsim ends (Ctrl-C, SIGTERM) it
+/// closes and the driver cancels the cluster's tasks. Nothing is written to disk for the
+/// driver, so a killed lcsim leaves nothing behind.
+fn run_on_ray(
+    jobs: &[RunJob],
+    target: &RayTarget,
+    on_done: &(dyn Fn(&SeedRun) + Sync),
+) -> Result<Vec<SeedRun>, EngineError> {
+    let cluster_error = |e: cluster::ClusterError| match e {
+        cluster::ClusterError::Setup(m) => EngineError::Usage(format!("--engine ray: {m}")),
+        cluster::ClusterError::Io(m) => EngineError::Internal(m),
+    };
+    let tasks: Vec<&[RunJob]> = jobs.chunks(target.runs_per_task.max(1)).collect();
+    let spec = serde_json::json!({
+        "lcsim": cluster::node_binary().map_err(cluster_error)?,
+        "workers": target.workers,
+        "ship": cluster::ship_binary(),
+        "tasks": tasks,
+    });
+    let cluster::Driver {
+        mut child,
+        stdin,
+        stdout,
+    } = cluster::start(&target.address, Mode::Matrix, &spec).map_err(cluster_error)?;
+
+    // Each job's key, and whether its run has arrived.
+    let mut expected: HashMap<(u64, String), bool> = HashMap::new();
+    for job in jobs {
+        let key = (
+            traffic_seed(job)?,
+            job.request.controller.name().to_string(),
+        );
+        expected.insert(key, false);
+    }
+    let mut runs = Vec::with_capacity(jobs.len());
+    let mut problem = None;
+    for line in BufReader::new(stdout).lines() {
+        let line =
+            line.map_err(|e| EngineError::Internal(format!("reading the Ray driver: {e}")))?;
+        let run: SeedRun = match serde_json::from_str(&line) {
+            Ok(run) => run,
+            Err(e) => {
+                problem.get_or_insert(format!("the Ray driver sent `{line}`: {e}"));
+                continue;
+            }
+        };
+        match expected.get_mut(&(run.seed, run.controller.clone())) {
+            Some(seen @ false) => *seen = true,
+            // The driver deduplicates; a second copy here would count a run twice.
+            Some(true) => {
+                problem.get_or_insert(format!(
+                    "seed {} under {} came back twice",
+                    run.seed, run.controller
+                ));
+                continue;
+            }
+            None => {
+                problem.get_or_insert(format!(
+                    "seed {} under {} was not asked for",
+                    run.seed, run.controller
+                ));
+                continue;
+            }
+        }
+        on_done(&run);
+        runs.push(run);
+    }
+    drop(stdin);
+    let status = child
+        .wait()
+        .map_err(|e| EngineError::Internal(format!("waiting for the Ray driver: {e}")))?;
+    match status.code() {
+        Some(0) => {}
+        code => {
+            return Err(match cluster::exit_reason(code, &target.address) {
+                Some(reason) => EngineError::Usage(format!("--engine ray: {reason}")),
+                None => EngineError::Internal(format!(
+                    "the Ray driver failed ({status}) after {} of {} runs",
+                    runs.len(),
+                    jobs.len()
+                )),
+            })
+        }
+    }
+    if let Some(problem) = problem {
+        return Err(EngineError::Internal(problem));
+    }
+    if runs.len() != jobs.len() {
+        return Err(EngineError::Internal(format!(
+            "the Ray cluster returned {} of {} runs",
+            runs.len(),
+            jobs.len()
+        )));
+    }
+    Ok(runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pilot::LaneRule;
+    use crate::run::AggressivenessChoice;
+    use crate::server::api::SweepRequest;
+    use serde_json::{json, Value};
+
+    /// A single run with every field away from its default. Written without `..`, so a
+    /// new field of `RunRequest` does not compile here until it is given a value.
+    fn single_run() -> RunRequest {
+        RunRequest {
+            scenario: Some("seed:12".into()),
+            // A sweep's and a matrix's runs name their scenario; they carry no files.
+            net: None,
+            routes: None,
+            ego: None,
+            world: WorldKind::Sumo,
+            controller: ControllerChoice::ApfMpc,
+            aggressiveness: AggressivenessChoice::Fixed(0.3),
+            lane_rule: LaneRule::Free,
+            seed: 7,
+            duration_s: 12.5,
+            params: Some(json!({"mpc": {"horizon": 12}})),
+        }
+    }
+
+    /// The fields a sweep lists (one value per run) or a matrix varies, and those that
+    /// only a single run can carry.
+    const LISTED: [(&str, &str); 4] = [
+        ("scenario", "scenarios"),
+        ("controller", "controllers"),
+        ("aggressiveness", "aggressiveness"),
+        ("seed", "seeds"),
+    ];
+    const FILES: [&str; 3] = ["net", "routes", "ego"];
+
+    #[test]
+    fn every_setting_of_a_single_run_reaches_the_sweep_and_the_matrix_runs() {
+        let single = single_run();
+        let fields = serde_json::to_value(&single).unwrap();
+        let defaults = serde_json::to_value(RunRequest::default()).unwrap();
+        let fields = fields.as_object().unwrap();
+        for (key, value) in fields {
+            // The world's default is SUMO, the only world a matrix runs; the sweep is
+            // checked under both worlds below.
+            if !FILES.contains(&key.as_str()) && key != "world" {
+                assert_ne!(
+                    value, &defaults[key],
+                    "give `{key}` a value other than its default in single_run()"
+                );
+            }
+        }
+
+        // The sweep: every field copied under its own name (deny_unknown_fields refuses
+        // one the sweep does not have), the listed ones as one-element lists.
+        for world in [WorldKind::Kinematic, WorldKind::Sumo] {
+            let single = RunRequest {
+                world,
+                ..single.clone()
+            };
+            let mut sweep = serde_json::Map::new();
+            for (key, value) in serde_json::to_value(&single).unwrap().as_object().unwrap() {
+                if FILES.contains(&key.as_str()) {
+                    continue;
+                }
+                match LISTED.iter().find(|(single, _)| single == key) {
+                    Some((_, list)) => sweep.insert(list.to_string(), json!([value])),
+                    None => sweep.insert(key.clone(), value.clone()),
+                };
+            }
+            let sweep: SweepRequest = serde_json::from_value(Value::Object(sweep))
+                .unwrap_or_else(|e| panic!("a setting of a single run is not a sweep's: {e}"));
+            let runs = sweep.expand().unwrap();
+            assert_eq!(runs, vec![single], "a sweep's run lost a setting");
+        }
+
+        // The matrix: the base request with the seed's scenario and the cell's controller.
+        let matrix = SeedMatrix {
+            seeds: vec![12],
+            controllers: vec![ControllerChoice::ApfMpc],
+            base: RunRequest {
+                scenario: None,
+                controller: ControllerChoice::default(),
+                ..single.clone()
+            },
+        };
+        let jobs = matrix.jobs();
+        assert_eq!(jobs.len(), 1);
+        assert_eq!(jobs[0].request, single, "a matrix run lost a setting");
+        assert_eq!(traffic_seed(&jobs[0]), Ok(12));
+        // And a job travels to a node and back unchanged.
+        let shipped: RunJob =
+            serde_json::from_str(&serde_json::to_string(&jobs[0]).unwrap()).unwrap();
+        assert_eq!(shipped, jobs[0]);
+    }
+}

@@ -1,0 +1,120 @@
+//! The engine: executes runs, one or many, on this machine or on a Ray cluster, and hands
+//! each outcome to the caller as it finishes. `lcsim report`, `regress`, `sweep`, `batch`
+//! and the server's sweeps are its users; the command line parses arguments and prints,
+//! the server queues and stores, and neither executes a run itself.
+//!
+//! - [`executor`]: the seam for one run ([`RunExecutor`]): what the server's slots and a
+//!   sweep's threads call;
+//! - [`local`]: [`LcsimExecutor`], one run in SUMO (the worker pool) or the constant-speed
+//!   world, exactly as `lcsim run` executes it;
+//! - `ray` (feature `sumo`): [`ray::RayExecutor`], a sweep's runs batched into Ray tasks;
+//! - `matrix` (feature `sumo`): [`matrix::SeedMatrix`], the traffic seeds x controllers of
+//!   `lcsim report` and `lcsim regress`, on the local pool or Ray, as one [`SeedReport`];
+//! - `sweep` (feature `sumo`): [`sweep::run_jobs`], a sweep's runs through the one-run
+//!   seam, on the local executor or the Ray executor;
+//! - `batch` (feature `sumo`): what a cluster node executes (`lcsim batch`): a list of
+//!   [`RunJob`]s, one JSON line per finished run.
+//!
+//! Every run of every path is described by one [`RunJob`] (a full [`RunRequest`] and
+//! whether its trace travels back): whatever a single run takes, a matrix or a sweep run
+//! takes too.
+//!
+//! [`SeedReport`]: crate::record::SeedReport
+//! [`RunJob`]: crate::run::RunJob
+//! [`RunRequest`]: crate::run::RunRequest
+
+#[cfg(feature = "sumo")]
+pub mod batch;
+pub mod executor;
+pub mod local;
+#[cfg(feature = "sumo")]
+pub mod matrix;
+#[cfg(feature = "sumo")]
+pub mod ray;
+#[cfg(feature = "sumo")]
+pub mod sweep;
+
+pub use executor::{RunExecutor, RunFailure, ScenarioInfo};
+pub use local::LcsimExecutor;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Why a set of runs could not be executed (a single run's own failure is part of its
+/// outcome, not this).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The caller's request cannot be executed as given (a run that does not validate,
+    /// a Ray address that answers nothing, an unwritable output directory).
+    #[error("{0}")]
+    Usage(String),
+    /// lcsim's own fault (a worker pool that cannot start, a cluster that lost runs).
+    #[error("{0}")]
+    Internal(String),
+}
+
+/// Where a set of runs executes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Engine {
+    /// This machine's SUMO worker pool.
+    Local {
+        /// Worker processes (simulations at once).
+        workers: usize,
+    },
+    /// A Ray cluster: each task runs `lcsim batch` on some node.
+    Ray(RayTarget),
+}
+
+/// A Ray cluster and how work is cut up for it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RayTarget {
+    /// `HOST:PORT` of the head's GCS, `ray://HOST:PORT`, or `auto`.
+    pub address: String,
+    /// Runs per Ray task.
+    pub runs_per_task: usize,
+    /// Worker processes per task (each task reserves as many CPUs on its node).
+    pub workers: usize,
+}
+
+impl Engine {
+    /// How the engine runs, for a closing line.
+    pub fn describe(&self) -> String {
+        match self {
+            Engine::Local { workers } => format!("{workers} workers"),
+            Engine::Ray(t) => format!(
+                "Ray, {} runs x {} workers per task",
+                t.runs_per_task, t.workers
+            ),
+        }
+    }
+}
+
+/// Call `f` once for each index below `count`, on `threads` threads that each take the
+/// next index as they finish one (so the slow runs do not hold the rest up); returns
+/// when every call has.
+pub fn for_each_on_threads(count: usize, threads: usize, f: impl Fn(usize) + Sync) {
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.clamp(1, count.max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= count {
+                    break;
+                }
+                f(i);
+            });
+        }
+    });
+}
+
+/// A pool of `workers` SUMO worker processes of this binary, writing beneath `write_dir`.
+#[cfg(feature = "sumo")]
+pub fn worker_pool(
+    workers: usize,
+    write_dir: &std::path::Path,
+) -> Result<crate::sumo::Pool, EngineError> {
+    let mut config = crate::sumo::PoolConfig::from_current_exe()
+        .map_err(|e| EngineError::Internal(e.to_string()))?;
+    config.size = workers;
+    config.write_dir = Some(write_dir.to_path_buf());
+    Ok(crate::sumo::Pool::new(config))
+}
