@@ -1,6 +1,7 @@
 //! The shape of src/, checked by parsing every module with `syn`:
 //!
-//! 1. **Layers.** Each top-level module (`src/foo.rs` or `src/foo/`) has a rank in [`LAYERS`];
+//! 1. **Layers.** Each top-level module (`src/foo.rs` or `src/foo/`) has a rank in the layer
+//!    table of ARCHITECTURE.md (read by [`DocTable`]);
 //!    a module may use only modules of a lower rank. Same-rank use is forbidden unless the
 //!    pair is in [`SAME_RANK_ALLOWED`]. The root files (`lib.rs`, `main.rs`) are exempt.
 //! 2. **No circles between files.** Every `crate::`/`super::`/`self::` path (and relative
@@ -8,6 +9,11 @@
 //!    re-exports, and the file graph must have no cycle.
 //! 3. **One definition per type name.** Each `struct`/`enum`/`trait`/`type`/`union` name is
 //!    defined once in src/, so a name in a trace, an error or a log always means one thing.
+//! 4. **What each module may use.** Every use of another top-level module is allowed by its
+//!    row's "may use" cell (`—`, `0–N`, or a list of modules), and every row names a module
+//!    src/ has.
+//! 5. **The whole tree.** The checks read as many `.rs` files as src/ holds, and found the
+//!    paths and definitions in them (a parser that read nothing would pass 1-4).
 //!
 //! Code under `#[cfg(test)]` (items and whole `#[cfg(test)] mod x;` files) is ignored: tests
 //! may reach anywhere. Parsing with syn (not a text scan) means comments, doc comments, string
@@ -21,23 +27,6 @@ use proc_macro2::{Spacing, Span, TokenStream, TokenTree};
 use syn::punctuated::Punctuated;
 use syn::visit::{self, Visit};
 
-/// The layers of src/, lowest first: a module's rank is the index of its row. Edit this table
-/// when the layout changes; a top-level module missing from it fails the layer test.
-const LAYERS: &[&[&str]] = &[
-    &["params", "geometry", "confine"],
-    &["road"],
-    &["decision", "motion"],
-    &["pilot"],
-    &["record"],
-    &["world"],
-    &["sumo"],
-    &["run", "cluster"],
-    &["engine"],
-    &["server"],
-    &["plot"],
-    &["cli"],
-];
-
 /// Same-rank uses that are allowed after all, as `(user, used)`. Modules at one rank are peers
 /// and a sideways import usually means one of them belongs lower, so each pair here would be
 /// an exception with a reason. There is none.
@@ -48,13 +37,75 @@ const SAME_RANK_ALLOWED: &[(&str, &str)] = &[];
 
 #[test]
 fn layers_are_respected() {
-    let problems = check_layers(src_tree(), &Layers::new(LAYERS, SAME_RANK_ALLOWED));
+    let problems = check_layers(src_tree(), &documented_layers().layers());
     assert!(
         problems.is_empty(),
         "\n{} layer violation(s): a module may use only modules of a lower rank \
-         (table LAYERS in tests/architecture.rs):\n{}\n",
+         (the layer table of ARCHITECTURE.md):\n{}\n",
         problems.len(),
         problems.join("\n")
+    );
+}
+
+#[test]
+fn modules_use_only_what_architecture_md_says_they_may() {
+    let table = documented_layers();
+    let mut problems = check_may_use(module_uses(src_tree()), &table);
+    let in_src: BTreeSet<String> = top_level_modules(src_tree()).into_keys().collect();
+    for row in &table.rows {
+        if !in_src.contains(&row.module) {
+            problems.push(format!(
+                "ARCHITECTURE.md lists `{}`, which src/ does not have",
+                row.module
+            ));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "\n{} use(s) beyond the \"may use\" column of ARCHITECTURE.md's layer table:\n{}\n",
+        problems.len(),
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn every_file_of_src_was_read_and_parsed() {
+    fn count_rs(dir: &Path) -> usize {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .map(|p| {
+                if p.is_dir() {
+                    count_rs(&p)
+                } else {
+                    usize::from(p.extension().is_some_and(|e| e == "rs"))
+                }
+            })
+            .sum()
+    }
+    let on_disk = count_rs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"));
+    let tree = src_tree();
+    assert!(
+        on_disk > 50,
+        "src/ has only {on_disk} .rs files: the wrong directory?"
+    );
+    assert_eq!(
+        tree.files.len() + tree.orphans.len(),
+        on_disk,
+        "the checks read {} files (and {} orphans) of the {on_disk} under src/",
+        tree.files.len(),
+        tree.orphans.len()
+    );
+    // Parsed, not just listed: the library's files name each other thousands of times.
+    let refs: usize = tree.files.iter().map(|f| f.refs.len()).sum();
+    let defs: usize = tree.files.iter().map(|f| f.defs.len()).sum();
+    assert!(
+        refs > 1000 && defs > 200,
+        "{refs} paths and {defs} definitions found"
+    );
+    assert!(
+        module_uses(tree).len() > 100,
+        "too few uses between modules found"
     );
 }
 
@@ -803,10 +854,8 @@ impl Layers {
     }
 }
 
-/// Every reference from one top-level module to another of the same or a higher rank, and
-/// every top-level module missing from the table.
-fn check_layers(tree: &Tree, layers: &Layers) -> Vec<String> {
-    let mut problems = BTreeSet::new();
+/// The top-level modules of src/ (not lib.rs, main.rs), each with its file or folder.
+fn top_level_modules(tree: &Tree) -> BTreeMap<String, String> {
     let mut top_level = BTreeMap::new();
     for rel in tree
         .files
@@ -826,21 +875,201 @@ fn check_layers(tree: &Tree, layers: &Layers) -> Vec<String> {
                 .or_insert_with(|| format!("src/{top}"));
         }
     }
-    let mut unknown = BTreeSet::new();
-    for (name, place) in &top_level {
-        if !layers.rank.contains_key(name) {
-            unknown.insert(format!(
-                "top-level module `{name}` ({place}) is not in the layer table: add it to LAYERS in tests/architecture.rs"
+    top_level
+}
+
+/// What a row of ARCHITECTURE.md's layer table lets its module use.
+#[derive(Debug, Clone, PartialEq)]
+enum MayUse {
+    /// `—`: no other module.
+    Nothing,
+    /// `0–N`: any module of rank N or lower.
+    UpTo(usize),
+    /// `a, b`: these modules only.
+    Only(BTreeSet<String>),
+}
+
+/// A row of the layer table.
+#[derive(Debug, Clone, PartialEq)]
+struct DocLayer {
+    rank: usize,
+    module: String,
+    may_use: MayUse,
+}
+
+/// The layer table of ARCHITECTURE.md: `| layer | module | purpose | may use |`.
+struct DocTable {
+    rows: Vec<DocLayer>,
+}
+
+impl DocTable {
+    /// The table's rows from the document's text; an error names the row it cannot read.
+    fn parse(text: &str) -> Result<DocTable, String> {
+        let mut lines = text
+            .lines()
+            .skip_while(|l| !l.starts_with("| layer | module |"));
+        if lines.next().is_none() {
+            return Err("no `| layer | module | purpose | may use |` table".into());
+        }
+        let mut rows = Vec::new();
+        for line in lines.skip(1).take_while(|l| l.starts_with('|')) {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            let [_, rank, module, .., may_use, _] = cells.as_slice() else {
+                return Err(format!("a row of fewer than four cells: {line}"));
+            };
+            let rank = rank
+                .parse()
+                .map_err(|_| format!("layer `{rank}`: {line}"))?;
+            let module = module
+                .split('`')
+                .nth(1)
+                .ok_or_else(|| format!("no `module` in: {line}"))?
+                .to_string();
+            rows.push(DocLayer {
+                rank,
+                module,
+                may_use: Self::may_use(may_use)
+                    .ok_or_else(|| format!("may use `{may_use}`: {line}"))?,
+            });
+        }
+        if rows.is_empty() {
+            return Err("the layer table has no rows".into());
+        }
+        Ok(DocTable { rows })
+    }
+
+    fn may_use(cell: &str) -> Option<MayUse> {
+        if cell == "—" || cell == "-" {
+            return Some(MayUse::Nothing);
+        }
+        if let Some((low, high)) = cell.split_once('–') {
+            return (low.trim() == "0")
+                .then(|| high.trim().parse().ok().map(MayUse::UpTo))
+                .flatten();
+        }
+        let names: BTreeSet<String> = cell
+            .split(',')
+            .map(|n| n.trim().trim_matches('`').to_string())
+            .collect();
+        names
+            .iter()
+            .all(|n| !n.is_empty() && n.chars().all(|c| c.is_ascii_lowercase() || c == '_'))
+            .then_some(MayUse::Only(names))
+    }
+
+    /// The ranks as the layer check takes them.
+    fn layers(&self) -> Layers {
+        let mut by_rank: BTreeMap<usize, Vec<&str>> = BTreeMap::new();
+        for row in &self.rows {
+            by_rank.entry(row.rank).or_default().push(&row.module);
+        }
+        let table: Vec<&[&str]> = by_rank.values().map(Vec::as_slice).collect();
+        Layers::new(&table, SAME_RANK_ALLOWED)
+    }
+}
+
+/// ARCHITECTURE.md's layer table, read once.
+fn documented_layers() -> &'static DocTable {
+    static TABLE: OnceLock<DocTable> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("ARCHITECTURE.md");
+        let text =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        DocTable::parse(&text).unwrap_or_else(|e| panic!("ARCHITECTURE.md: {e}"))
+    })
+}
+
+/// Every use the "may use" column of `table` does not allow.
+fn check_may_use(uses: Vec<ModuleUse>, table: &DocTable) -> Vec<String> {
+    let rank: BTreeMap<&str, usize> = table
+        .rows
+        .iter()
+        .map(|r| (r.module.as_str(), r.rank))
+        .collect();
+    let mut problems = BTreeSet::new();
+    for u in uses {
+        let Some(row) = table.rows.iter().find(|r| r.module == u.from) else {
+            continue; // not in the table: the layer check reports it
+        };
+        let allowed = match &row.may_use {
+            MayUse::Nothing => false,
+            MayUse::UpTo(n) => rank.get(u.to.as_str()).is_some_and(|r| r <= n),
+            MayUse::Only(names) => names.contains(&u.to),
+        };
+        if !allowed {
+            problems.insert(format!(
+                "{}:{} uses {} from {}, whose row says it may use {:?}",
+                u.file, u.line, u.shown, u.from, row.may_use
             ));
         }
     }
+    problems.into_iter().collect()
+}
+
+/// Every reference from one top-level module to another of the same or a higher rank, and
+/// every top-level module missing from the table.
+fn check_layers(tree: &Tree, layers: &Layers) -> Vec<String> {
+    let mut problems = BTreeSet::new();
+    let mut unknown = BTreeSet::new();
+    for (name, place) in &top_level_modules(tree) {
+        if !layers.rank.contains_key(name) {
+            unknown.insert(format!(
+                "top-level module `{name}` ({place}) is not in the layer table: add it to the layer table of ARCHITECTURE.md"
+            ));
+        }
+    }
+    for u in module_uses(tree) {
+        let Some(&from_rank) = layers.rank.get(&u.from) else {
+            continue; // reported above
+        };
+        let Some(&to_rank) = layers.rank.get(&u.to) else {
+            continue; // `to` is a top-level module too: reported once above
+        };
+        let sideways =
+            to_rank == from_rank && !layers.allowed.contains(&(u.from.clone(), u.to.clone()));
+        if to_rank > from_rank || sideways {
+            let why = if sideways {
+                " (same rank: sideways use; allow the pair in SAME_RANK_ALLOWED if it must be)"
+            } else {
+                ""
+            };
+            problems.insert((
+                u.file.clone(),
+                u.line,
+                format!(
+                    "{}:{} uses {} (rank {to_rank}) from {} (rank {from_rank}){why}",
+                    u.file, u.line, u.shown, u.from
+                ),
+            ));
+        }
+    }
+    unknown
+        .into_iter()
+        .chain(problems.into_iter().map(|(_, _, m)| m))
+        .collect()
+}
+
+/// One use of a top-level module by another, where it is written.
+struct ModuleUse {
+    /// The using module (`server`).
+    from: String,
+    /// The used module (`run`).
+    to: String,
+    /// The file and line of the path.
+    file: String,
+    line: usize,
+    /// The path as the report shows it.
+    shown: String,
+}
+
+/// Every use of one top-level module by another in code that is not test-only (lib.rs
+/// and main.rs are exempt: they declare the modules).
+fn module_uses(tree: &Tree) -> Vec<ModuleUse> {
+    let mut uses = Vec::new();
     for file in tree.files.iter().filter(|f| !f.test_only) {
         let Some(from) = file.module.first() else {
             continue;
-        }; // lib.rs and main.rs are exempt
-        let Some(&from_rank) = layers.rank.get(from) else {
-            continue;
-        }; // reported above
+        };
         for r in &file.refs {
             let explicit = matches!(r.segs[0].as_str(), "crate" | "self" | "super")
                 || r.segs[0] == tree.crate_name;
@@ -856,33 +1085,16 @@ fn check_layers(tree: &Tree, layers: &Layers) -> Vec<String> {
             if to == *from {
                 continue;
             }
-            let shown = shown_path(r, &abs, module_len);
-            let Some(&to_rank) = layers.rank.get(&to) else {
-                continue; // `to` is a top-level module too: reported once above
-            };
-            let sideways =
-                to_rank == from_rank && !layers.allowed.contains(&(from.clone(), to.clone()));
-            if to_rank > from_rank || sideways {
-                let why = if sideways {
-                    " (same rank: sideways use; allow the pair in SAME_RANK_ALLOWED if it must be)"
-                } else {
-                    ""
-                };
-                problems.insert((
-                    file.rel.clone(),
-                    r.line,
-                    format!(
-                        "{}:{} uses {shown} (rank {to_rank}) from {from} (rank {from_rank}){why}",
-                        file.rel, r.line
-                    ),
-                ));
-            }
+            uses.push(ModuleUse {
+                from: from.clone(),
+                shown: shown_path(r, &abs, module_len),
+                to,
+                file: file.rel.clone(),
+                line: r.line,
+            });
         }
     }
-    unknown
-        .into_iter()
-        .chain(problems.into_iter().map(|(_, _, m)| m))
-        .collect()
+    uses
 }
 
 /// The top-level module an absolute path leads into, and how many of its segments name
@@ -1250,7 +1462,7 @@ mod checker {
         assert_eq!(
             problems,
             [
-                "top-level module `extra` (src/extra.rs) is not in the layer table: add it to LAYERS in tests/architecture.rs",
+                "top-level module `extra` (src/extra.rs) is not in the layer table: add it to the layer table of ARCHITECTURE.md",
                 "src/a.rs:1 uses crate::b (rank 0) from a (rank 0) (same rank: sideways use; allow the pair in SAME_RANK_ALLOWED if it must be)",
             ]
         );
