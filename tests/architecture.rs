@@ -50,7 +50,7 @@ fn layers_are_respected() {
 #[test]
 fn modules_use_only_what_architecture_md_says_they_may() {
     let table = documented_layers();
-    let mut problems = check_may_use(module_uses(src_tree()), &table);
+    let mut problems = check_may_use(module_uses(src_tree()), table);
     let in_src: BTreeSet<String> = top_level_modules(src_tree()).into_keys().collect();
     for row in &table.rows {
         if !in_src.contains(&row.module) {

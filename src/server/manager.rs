@@ -53,7 +53,7 @@ struct LiveRun {
 
 struct Queued {
     id: String,
-    spec: Arc<Run>,
+    run: Arc<Run>,
     /// Store the trace and FCD export (false: the summary only).
     keep_trace: bool,
     /// A sweep's run: the request it was validated from.
@@ -243,7 +243,7 @@ impl RunManager {
             q.items.push_back(Queued {
                 id: row.id,
                 keep_trace: row.keep_trace,
-                spec: Arc::new(run),
+                run: Arc::new(run),
                 sweep_request: sweep_request.map(Arc::new),
             });
             self.notify.notify_one();
@@ -300,10 +300,7 @@ impl RunManager {
             self.finish(
                 id,
                 RunStatus::Cancelled,
-                None,
-                Some("cancelled while queued".into()),
-                None,
-                None,
+                Finish::error("cancelled while queued"),
             )
             .await?;
             return Ok(Some(Cancel::Cancelled));
@@ -383,21 +380,18 @@ impl RunManager {
                     .finish(
                         &id,
                         RunStatus::Failed,
-                        None,
-                        Some(format!("store error: {e}")),
-                        None,
-                        None,
+                        Finish::error(format!("store error: {e}")),
                     )
                     .await;
                 return;
             }
         }
         live.state.send_modify(|s| s.running = true);
-        tracing::info!(run = %id, slot, scenario = %item.spec.spec.scenario.name(), "run started");
+        tracing::info!(run = %id, slot, scenario = %item.run.spec.scenario.name(), "run started");
 
         let executor = Arc::clone(&self.executor);
         let worker_live = Arc::clone(&live);
-        let spec = Arc::clone(&item.spec);
+        let run = Arc::clone(&item.run);
         let keep_trace = item.keep_trace;
         let sweep_request = item.sweep_request.clone();
         let mut handle = tokio::task::spawn_blocking(move || {
@@ -412,13 +406,13 @@ impl RunManager {
             };
             let result = match &sweep_request {
                 Some(request) => executor.execute_sweep_run(
-                    &spec,
+                    &run,
                     request,
                     keep_trace,
                     &mut report,
                     &worker_live.cancel,
                 ),
-                None => executor.execute(&spec, &mut report, &worker_live.cancel),
+                None => executor.execute(&run, &mut report, &worker_live.cancel),
             };
             // Serialise off the async threads, too; a summaries-only run's trace and FCD
             // are dropped here, never serialised.
@@ -452,14 +446,25 @@ impl RunManager {
             None => handle.await,
         };
 
-        let outcome = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), fcd, None))) => {
-                (RunStatus::Succeeded, Some(summary), None, trace, fcd)
-            }
-            // Failed at a step: stored as failed, with the record up to the failure.
-            Ok(Ok((Ok(summary), Ok(trace), fcd, Some(failure)))) => {
-                tracing::warn!(run = %id, error = %failure, "run failed");
-                (RunStatus::Failed, Some(summary), Some(failure), trace, fcd)
+        let (status, ended) = match joined {
+            Ok(Ok((Ok(summary), Ok(trace), fcd, failure))) => {
+                // Failed at a step: stored as failed, with the record up to the failure.
+                let status = match &failure {
+                    None => RunStatus::Succeeded,
+                    Some(failure) => {
+                        tracing::warn!(run = %id, error = %failure, "run failed");
+                        RunStatus::Failed
+                    }
+                };
+                let (trace, road) = trace.map_or((None, None), |(t, r)| (Some(t), r));
+                let ended = Finish {
+                    summary: Some(summary),
+                    error: failure,
+                    trace,
+                    fcd,
+                    road,
+                };
+                (status, ended)
             }
             Ok(Ok((summary, trace, _, _))) => {
                 let err = summary
@@ -469,88 +474,52 @@ impl RunManager {
                 tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
                 (
                     RunStatus::Failed,
-                    None,
-                    Some("internal error: cannot serialise the run record".into()),
-                    None,
-                    None,
+                    Finish::error("internal error: cannot serialise the run record"),
                 )
             }
             Err(join) => {
                 tracing::error!(run = %id, error = %join, "executor panicked");
                 (
                     RunStatus::Failed,
-                    None,
-                    Some("internal error: the executor panicked".into()),
-                    None,
-                    None,
+                    Finish::error("internal error: the executor panicked"),
                 )
             }
             Ok(Err(RunFailure::Cancelled)) if live.timed_out.load(Ordering::Relaxed) => {
                 let limit = self.config.run_timeout.unwrap_or_default().as_secs_f64();
                 (
                     RunStatus::TimedOut,
-                    None,
-                    Some(format!(
+                    Finish::error(format!(
                         "the run exceeded the server's time limit of {limit} s"
                     )),
-                    None,
-                    None,
                 )
             }
             Ok(Err(RunFailure::Cancelled)) if self.shutting_down.load(Ordering::Relaxed) => (
                 RunStatus::Interrupted,
-                None,
-                Some("server shut down while the run was running".into()),
-                None,
-                None,
+                Finish::error("server shut down while the run was running"),
             ),
             Ok(Err(RunFailure::Cancelled)) => (
                 RunStatus::Cancelled,
-                None,
-                Some("cancelled by the client while running".into()),
-                None,
-                None,
+                Finish::error("cancelled by the client while running"),
             ),
             Ok(Err(e @ (RunFailure::Failed(_) | RunFailure::WorkerLost(_)))) => {
                 tracing::warn!(run = %id, error = %e, "run failed");
-                (RunStatus::Failed, None, Some(e.to_string()), None, None)
+                (RunStatus::Failed, Finish::error(e.to_string()))
             }
         };
-        let (status, summary, error, trace, fcd) = outcome;
         tracing::info!(run = %id, slot, status = status.as_str(), "run finished");
-        if let Err(e) = self.finish(&id, status, summary, error, trace, fcd).await {
+        if let Err(e) = self.finish(&id, status, ended).await {
             tracing::error!(run = %id, error = %e, "cannot record the run's end");
         }
     }
 
     /// Record the end in the store, then tell the followers, then forget the live state
     /// (in that order, so a follower that finds no live state finds the final row).
-    async fn finish(
-        &self,
-        id: &str,
-        status: RunStatus,
-        summary: Option<String>,
-        error: Option<String>,
-        trace: Option<(Vec<u8>, Option<String>)>,
-        fcd: Option<String>,
-    ) -> Result<(), ApiError> {
+    async fn finish(&self, id: &str, status: RunStatus, ended: Finish) -> Result<(), ApiError> {
         let run_id = id.to_string();
-        let (s, e) = (summary.clone(), error.clone());
+        let (summary, error) = (ended.summary.clone(), ended.error.clone());
         let stored = self
             .store
-            .call(move |st| {
-                st.finish(
-                    &run_id,
-                    status,
-                    Finish {
-                        summary: s.as_deref(),
-                        error: e.as_deref(),
-                        trace: trace.as_ref().map(|t| &t.0[..]),
-                        fcd: fcd.as_deref(),
-                        road: trace.as_ref().and_then(|t| t.1.as_deref()),
-                    },
-                )
-            })
+            .call(move |st| st.finish(&run_id, status, &ended))
             .await;
         let live = self.live.lock().ok().and_then(|mut l| l.remove(id));
         if let Some(live) = live {

@@ -124,17 +124,27 @@ pub type SweepCounts = (SweepRecord, u64, u64);
 
 /// What a finished run leaves behind.
 #[derive(Debug, Clone, Default)]
-pub struct Finish<'a> {
+pub struct Finish {
     /// The summary as JSON text, if the run succeeded.
-    pub summary: Option<&'a str>,
+    pub summary: Option<String>,
     /// Why the run did not succeed, if it did not.
-    pub error: Option<&'a str>,
+    pub error: Option<String>,
     /// The trace as JSON (an array of trace steps).
-    pub trace: Option<&'a [u8]>,
+    pub trace: Option<Vec<u8>>,
     /// SUMO's FCD export (XML), if the run made one.
-    pub fcd: Option<&'a str>,
+    pub fcd: Option<String>,
     /// The road the run drove on (`lcsim::road::RoadLayout` as JSON), kept with the trace.
-    pub road: Option<&'a str>,
+    pub road: Option<String>,
+}
+
+impl Finish {
+    /// A run that left nothing but the reason it did not succeed.
+    pub fn error(message: impl Into<String>) -> Self {
+        Finish {
+            error: Some(message.into()),
+            ..Finish::default()
+        }
+    }
 }
 
 /// A failure of the store (SQLite or JSON), with its message.
@@ -435,11 +445,15 @@ impl Store {
 
     /// Record a run's final state with what it left behind, in one transaction. A run
     /// inserted with `keep_trace: false` stores no trace or FCD, whatever `what` holds.
-    pub fn finish(&self, id: &str, status: RunStatus, what: Finish<'_>) -> StoreResult<()> {
+    pub fn finish(&self, id: &str, status: RunStatus, what: &Finish) -> StoreResult<()> {
         let now = now_ms();
         // Compressed before the writer lock is taken, so other writes do not wait on it.
-        let trace = what.trace.map(compress).transpose()?;
-        let fcd = what.fcd.map(|x| compress(x.as_bytes())).transpose()?;
+        let trace = what.trace.as_deref().map(compress).transpose()?;
+        let fcd = what
+            .fcd
+            .as_deref()
+            .map(|x| compress(x.as_bytes()))
+            .transpose()?;
         let keep = self.keep_runs;
         self.write(|c| {
             let tx = c.transaction()?;
@@ -452,7 +466,7 @@ impl Store {
                 .optional()?
                 .unwrap_or(true);
             let (trace, fcd, road) = if keep_trace {
-                (trace, fcd, what.road)
+                (trace, fcd, what.road.as_deref())
             } else {
                 (None, None, None)
             };
@@ -733,9 +747,9 @@ mod tests {
                 .finish(
                     "a",
                     RunStatus::Succeeded,
-                    Finish {
-                        summary: Some("{\"steps\":3}"),
-                        trace: Some(b"[1,2,3]"),
+                    &Finish {
+                        summary: Some("{\"steps\":3}".into()),
+                        trace: Some(b"[1,2,3]".to_vec()),
                         ..Finish::default()
                     },
                 )
@@ -794,12 +808,12 @@ mod tests {
             .finish(
                 "c",
                 RunStatus::Succeeded,
-                Finish {
-                    summary: Some("{}"),
+                &Finish {
+                    summary: Some("{}".into()),
                     error: None,
-                    trace: Some(&trace),
-                    fcd: Some(&fcd),
-                    road: Some("{\"lanes\":[]}"),
+                    trace: Some(trace.clone()),
+                    fcd: Some(fcd.clone()),
+                    road: Some("{\"lanes\":[]}".into()),
                 },
             )
             .unwrap();
@@ -830,12 +844,12 @@ mod tests {
                 .finish(
                     id,
                     RunStatus::Succeeded,
-                    Finish {
-                        summary: Some("{\"steps\":3}"),
+                    &Finish {
+                        summary: Some("{\"steps\":3}".into()),
                         error: None,
-                        trace: Some(&[b'1'; 4096]),
-                        fcd: Some("<fcd-export/>"),
-                        road: Some("{}"),
+                        trace: Some(vec![b'1'; 4096]),
+                        fcd: Some("<fcd-export/>".into()),
+                        road: Some("{}".into()),
                     },
                 )
                 .unwrap();
@@ -898,10 +912,10 @@ mod tests {
                 .finish(
                     id,
                     RunStatus::Succeeded,
-                    Finish {
-                        summary: Some("{}"),
+                    &Finish {
+                        summary: Some("{}".into()),
                         error: None,
-                        trace: Some(b"[]"),
+                        trace: Some(b"[]".to_vec()),
                         fcd: None,
                         road: None,
                     },
