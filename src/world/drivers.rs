@@ -3,6 +3,7 @@
 //! per step; the same drivers run in every world.
 
 use super::{EgoCommand, Snapshot};
+use crate::decision::InputError;
 use crate::geometry::Vehicle;
 use crate::motion::{model, ControllerKind, EgoState, Input};
 use crate::params::Params;
@@ -32,10 +33,34 @@ impl DriverStep {
     }
 }
 
+/// Why a driver could not give a command: the run ends `failed` with this as its reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DriverError {
+    /// The decision core refused what the pilot handed it (a quantity that is not finite
+    /// or out of its range).
+    #[error(transparent)]
+    Decision(#[from] InputError),
+    /// Integrating the ego's model gave a state that is not finite.
+    #[error("the ego's model state became non-finite: {0}")]
+    NonFiniteState(String),
+    /// The command is not a pose a world can take (not finite, or a negative speed).
+    #[error("it commanded an invalid pose (x {x}, y {y}, psi {psi}, speed {speed})")]
+    InvalidCommand {
+        /// m
+        x: f64,
+        /// m
+        y: f64,
+        /// rad
+        psi: f64,
+        /// m/s
+        speed: f64,
+    },
+}
+
 /// An ego driver. Called once per step with the world's state and the step length.
 pub trait EgoDriver {
     /// The command for the next step; an error ends the run with the driver's reason.
-    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String>;
+    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, DriverError>;
 }
 
 /// The drivers a run can use, by name (serialisable: a SUMO run builds its driver in the
@@ -147,7 +172,7 @@ impl DriverSpec {
 struct WorldDriven;
 
 impl EgoDriver for WorldDriven {
-    fn step(&mut self, _: &Snapshot, _: f64) -> Result<DriverStep, String> {
+    fn step(&mut self, _: &Snapshot, _: f64) -> Result<DriverStep, DriverError> {
         Ok(DriverStep::command(EgoCommand::WorldDrives))
     }
 }
@@ -183,7 +208,7 @@ impl PilotDriver {
 }
 
 impl EgoDriver for PilotDriver {
-    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String> {
+    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, DriverError> {
         let layout = snapshot.road.as_ref();
         let e = &snapshot.ego;
         // The plant: the 3-DOF model in network coordinates (exact, no frame involved).
@@ -218,17 +243,14 @@ impl EgoDriver for PilotDriver {
         }));
         let lanes =
             LaneAvailability::at(layout, &self.params, pose.s, road.lane_of(pose.d), e.speed);
-        let step = self
-            .pilot
-            .step(&Observation {
-                t: snapshot.t,
-                ego,
-                road,
-                lanes,
-                others: &self.others,
-                desired_speed: snapshot.ego_desired_speed,
-            })
-            .map_err(|e| e.to_string())?;
+        let step = self.pilot.step(&Observation {
+            t: snapshot.t,
+            ego,
+            road,
+            lanes,
+            others: &self.others,
+            desired_speed: snapshot.ego_desired_speed,
+        })?;
         let input = step.control.input;
         let next = EgoState::from_array(&model::step(
             &self.params.vehicle,
@@ -238,7 +260,7 @@ impl EgoDriver for PilotDriver {
             0.0,
         ));
         if !next.is_finite() {
-            return Err(format!("the ego's model state became non-finite: {next:?}"));
+            return Err(DriverError::NonFiniteState(format!("{next:?}")));
         }
         self.state = Some(next);
         Ok(DriverStep {
@@ -302,7 +324,7 @@ fn pose_on(road: &RoadLayout, s: f64, d: f64, psi: f64, speed: f64) -> EgoComman
 }
 
 impl EgoDriver for LaneKeeping {
-    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String> {
+    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, DriverError> {
         let (st, _) = self.advance(snapshot, dt);
         Ok(DriverStep::command(pose_on(
             &snapshot.road,
@@ -323,7 +345,7 @@ struct ScriptedLaneChange {
 }
 
 impl EgoDriver for ScriptedLaneChange {
-    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, String> {
+    fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, DriverError> {
         use std::f64::consts::PI;
         let (st, elapsed) = self.keep.advance(snapshot, dt);
         // Lateral offset d(u) = D (1 - cos(pi u)) / 2 for u in [0, 1]; its slope gives the yaw.

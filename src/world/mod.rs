@@ -18,7 +18,7 @@ pub mod journeys;
 pub mod seeded;
 mod spec;
 
-pub use drivers::{DriverSpec, EgoDriver};
+pub use drivers::{DriverError, DriverSpec, EgoDriver};
 pub use simulate::{simulate, LoopError, Outcome};
 pub use spec::{
     check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,

@@ -1,6 +1,6 @@
 //! The simulation loop: the one place where a world, a driver and the record meet.
 
-use super::drivers::{DriverStep, EgoDriver};
+use super::drivers::{DriverError, DriverStep, EgoDriver};
 use super::{EgoCommand, Snapshot, World};
 use crate::geometry::wrap_angle;
 use crate::motion::{EgoState, Input};
@@ -107,7 +107,13 @@ pub fn simulate<W: World>(
         let step = match driver.step(&current, dt) {
             Ok(step) => step,
             Err(reason) => {
-                outcome.fail(FailedPart::Driver, reason, index, &current, None);
+                outcome.fail(
+                    FailedPart::Driver,
+                    reason.to_string(),
+                    index,
+                    &current,
+                    None,
+                );
                 return Ok(outcome);
             }
         };
@@ -115,7 +121,7 @@ pub fn simulate<W: World>(
         if let Err(reason) = check_command(&step.command) {
             outcome.fail(
                 FailedPart::Driver,
-                reason,
+                reason.to_string(),
                 index,
                 &current,
                 Some(step.command),
@@ -219,14 +225,12 @@ fn about_to_arrive(state: &Snapshot, dt: f64) -> bool {
     front + e.speed.max(0.0) * dt >= end - ARRIVAL_MARGIN_M
 }
 
-fn check_command(command: &EgoCommand) -> Result<(), String> {
+fn check_command(command: &EgoCommand) -> Result<(), DriverError> {
     match *command {
         EgoCommand::Pose { x, y, psi, speed }
             if ![x, y, psi, speed].iter().all(|v| v.is_finite()) || speed < 0.0 =>
         {
-            Err(format!(
-                "it commanded an invalid pose (x {x}, y {y}, psi {psi}, speed {speed})"
-            ))
+            Err(DriverError::InvalidCommand { x, y, psi, speed })
         }
         _ => Ok(()),
     }
