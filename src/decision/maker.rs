@@ -37,7 +37,7 @@ use super::gap::{
     lead_headway, GapAssessment, GapRejection, GapSide,
 };
 use super::thresholds::ThresholdGaps;
-use crate::params::Params;
+use crate::params::{LaneChangeParams, Params};
 use serde::{Deserialize, Serialize};
 
 /// Another vehicle as the decision core sees it.
@@ -331,20 +331,76 @@ impl DecisionMaker {
     /// Advance one control period.
     pub fn step(&mut self, input: &DecisionInput) -> Result<DecisionOutput, InputError> {
         validate(input)?;
-        let p = &self.params;
+        let completed = self.complete_settled_change(input);
+        self.follow_encounter(input);
+        let rho_e = self.aggressiveness.map(|a| a.rho_e);
+        let field = self.field_reading(input);
+        let urgency = urgency_of(input);
+        let gap = judge_target_gap(&self.params, rho_e, urgency, input);
+        let (speed_gain, lc_incentive) = incentive(&self.params.lane_change, input);
 
-        // A lane change in progress ends once the ego has settled in the target lane.
-        let mut completed = false;
+        // A target the road's rules call for (a return to the preferred lane, a lane that
+        // ends) needs no intention: only the gap acceptance decides (lcsim's addition; the
+        // paper's overtaking keeps its Eq. 1-4 intention).
+        let forced = input.target_reason != TargetReason::Overtake && input.target_lane.is_some();
+        let lc_intention = self.intention(input, field.past_b && lc_incentive, forced);
+        let aborted = self.abort_if_gap_closed(input, &gap);
+        self.transition(input, lc_intention && gap.lc_safety, forced, field.past_c);
+
+        let (decision, drive_lane) = match self.phase {
+            Phase::ChangingLanes { to, .. } => (Decision::LaneChange, to),
+            _ => (Decision::LaneKeep, input.ego_lane),
+        };
+        let lk_safety = decision == Decision::LaneKeep
+            && (!field.closing_in || self.phase == Phase::KeepingLane);
+
+        Ok(DecisionOutput {
+            t: input.t,
+            target_reason: input.target_lane.map(|_| input.target_reason),
+            decision,
+            drive_lane,
+            phase: self.phase,
+            lc_intention,
+            lc_safety: gap.lc_safety,
+            lk_safety,
+            rho_e,
+            level: self.aggressiveness.map(|a| a.level),
+            u: field.u,
+            u_b: field.u_b,
+            u_c: field.u_c,
+            d_pe: input.preceding.as_ref().map(|pre| pre.gap),
+            thresholds: self.encounter.as_ref().map(|e| e.gaps),
+            gap_acceptance: gap.acceptance,
+            lane_change_completed: completed,
+            lc_incentive,
+            speed_gain,
+            follower_braking: gap.follower_braking,
+            lead_headway: gap.lead_headway,
+            gap_rejected_by: gap.rejected_by,
+            lane_change_aborted: aborted,
+        })
+    }
+
+    /// End a lane change in progress once the ego has settled in the target lane; true
+    /// when it did.
+    fn complete_settled_change(&mut self, input: &DecisionInput) -> bool {
         if let Phase::ChangingLanes { to, .. } = self.phase {
-            if input.ego_lane == to && input.ego_lateral_offset.abs() <= p.decision.settle_tolerance
+            if input.ego_lane == to
+                && input.ego_lateral_offset.abs() <= self.params.decision.settle_tolerance
             {
                 self.phase = Phase::Cruising;
                 self.encounter = None;
-                completed = true;
+                return true;
             }
         }
+        false
+    }
 
-        // Start a new encounter when the preceding car appears or changes.
+    /// Start a new encounter when the preceding car appears or changes (estimating rho_e
+    /// at the first), end it when there is none; lane keeping decided for the old
+    /// encounter is released.
+    fn follow_encounter(&mut self, input: &DecisionInput) {
+        let p = &self.params;
         match &input.preceding {
             Some(pre)
                 if self
@@ -379,8 +435,11 @@ impl DecisionMaker {
                 }
             }
         }
+    }
 
-        let rho_e = self.aggressiveness.map(|a| a.rho_e);
+    /// The preceding car's field U (Eq. 3) against the encounter's U_B and U_C (Eq. 4-5).
+    fn field_reading(&self, input: &DecisionInput) -> FieldReading {
+        let p = &self.params;
         let closing = input
             .preceding
             .as_ref()
@@ -397,161 +456,56 @@ impl DecisionMaker {
         let past = |threshold: Option<f64>| {
             closing_in && matches!((u, threshold), (Some(u), Some(t)) if u >= t)
         };
-        let past_b = past(u_b);
-        let past_c = past(u_c);
+        FieldReading {
+            u,
+            u_b,
+            u_c,
+            closing_in,
+            past_b: past(u_b),
+            past_c: past(u_c),
+        }
+    }
 
-        // A change the road or the route needs grows bolder as its deadline nears.
-        let urgency = if input.target_reason == TargetReason::Overtake {
-            0.0
-        } else {
-            input.urgency.clamp(0.0, 1.0)
-        };
-        let rho = rho_e.unwrap_or(0.5);
-        let urgent_rho = rho + (1.0 - rho) * urgency;
-        let gap_acceptance = input.target_lane.map(|_| {
-            let side = |n: &Option<Neighbour>| {
-                n.as_ref().map(|n| GapSide {
-                    gap: n.gap,
-                    speed: n.speed,
-                })
-            };
-            assess(
-                &p.gap_acceptance,
-                &p.dpf,
-                urgent_rho,
-                input.ego_speed,
-                side(&input.leader),
-                side(&input.follower),
-            )
-        });
-        // Politeness (lcsim's addition): the new follower's braking.
-        let lc = &p.lane_change;
-        // The follower brakes as the harder of the IDM (MOBIL's estimate) and SUMO's Krauss
-        // would make it. An urgent change is judged on the IDM alone, toward what avoiding
-        // the ego takes: Krauss's all-or-nothing 4.5 m/s^2 aborted the changes to an exit
-        // again and again until the exit was missed (seed:exit:99, tests/journeys.rs).
-        let estimate_braking = |v_f: f64, v_e: f64, gap: f64| {
-            let idm = follower_braking(lc, v_f, v_e, gap);
-            if urgency <= 0.0 {
-                return idm.max(follower_braking_krauss(lc, v_f, v_e, gap));
-            }
-            // An urgent change asks of the follower, in proportion, only the braking
-            // that avoiding the ego takes.
-            let to_match = follower_braking_to_match(lc, v_f, v_e, gap);
-            if idm.is_finite() && to_match.is_finite() {
-                idm.min((1.0 - urgency) * idm + urgency * to_match)
-            } else {
-                idm.min(to_match)
-            }
-        };
-        let braking = input
-            .follower
-            .as_ref()
-            .filter(|_| input.target_lane.is_some())
-            .map(|f| estimate_braking(f.speed, input.ego_speed, f.gap));
-        // The limit rises with urgency from follower_decel_safe to abort_follower_decel
-        // (the braking at which a change under way is given up).
-        let urgent_extra = urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
-        let braking_limit = lc.follower_decel_safe + urgent_extra;
-        // The look-ahead (lcsim's addition): the gaps as they will be during the change. The
-        // ego may brake harder with urgency, as the follower may.
-        let ahead = (lc.lookahead && input.target_lane.is_some()).then(|| {
-            let ego_decel = lc.lookahead_ego_decel + urgent_extra;
-            let lead = lead_gap_ahead(
-                input.leader.as_ref().map(|l| (l.gap, l.speed, l.accel)),
-                input.ego_speed,
-                ego_decel,
-                lc.lookahead_time,
-            );
-            // The follower keeps accelerating if it is (braking is taken as constant
-            // speed: it may end any moment); the ego is where the lead look-ahead puts it.
-            // Not for an urgent change: there the follower's braking is judged toward what
-            // avoiding the ego takes (`follower_braking_to_match`), and judged 2.5 s on as
-            // well it kept a merging ego waiting at the end of its acceleration lane until
-            // it merged from a standstill (seed:merge:4, tests/journeys.rs).
-            let braking_then = input.follower.as_ref().filter(|_| urgency <= 0.0).map(|f| {
-                let (h, a_f) = (lc.lookahead_time, f.accel.max(0.0));
-                let v_f = f.speed.max(0.0) + a_f * h;
-                let gap = f.gap + lead.ego_travel - (f.speed.max(0.0) * h + 0.5 * a_f * h * h);
-                estimate_braking(v_f, lead.ego_speed, gap)
-            });
-            (lead.min_gap, braking_then)
-        });
-        let closing = ahead.is_some_and(|(min_gap, _)| min_gap < lc.follower_min_gap);
-        let braking_ahead = match (braking, ahead.and_then(|a| a.1)) {
-            (Some(now), Some(then)) => Some(now.max(then)),
-            (now, then) => now.or(then),
-        };
-        let impolite = lc.politeness && braking_ahead.is_some_and(|b| b > braking_limit);
-        let headway = input
-            .leader
-            .as_ref()
-            .filter(|_| input.target_lane.is_some())
-            .map(|l| lead_headway(l.gap, l.speed, input.ego_speed, lc.lead_headway_horizon));
-        let required_headway = lc.lead_headway_min * (1.0 - urgent_rho);
-        let tailgating = lc.politeness && headway.is_some_and(|h| h < required_headway);
-        let gap_rejected_by = gap_acceptance.and_then(|g| {
-            if !g.accept {
-                Some(if g.p_lead <= g.p_lag {
-                    GapRejection::LeadGap
-                } else {
-                    GapRejection::LagGap
-                })
-            } else if impolite {
-                Some(GapRejection::FollowerBraking)
-            } else if tailgating {
-                Some(GapRejection::LeadHeadway)
-            } else if closing {
-                Some(GapRejection::LeadClosing)
-            } else {
-                None
-            }
-        });
-        let lc_safety = gap_acceptance.is_some() && gap_rejected_by.is_none();
-
-        // The incentive (lcsim's addition): each lane's speed is its vehicle ahead's (the
-        // desired speed on a free lane, or past the lookahead), at most the desired speed.
-        let lane_speed = |n: &Option<Neighbour>| {
-            let far = lc.incentive_lookahead_time * input.ego_speed;
-            n.as_ref()
-                .filter(|n| n.gap <= far)
-                .map_or(input.desired_speed, |n| n.speed.min(input.desired_speed))
-        };
-        let speed_gain = input
-            .target_lane
-            .map(|_| lane_speed(&input.leader) - lane_speed(&input.preceding));
-        let lc_incentive = !lc.incentive
-            || input.target_reason != TargetReason::Overtake
-            || speed_gain.is_some_and(|g| g >= lc.speed_gain_margin);
-
-        // A target the road's rules call for (a return to the preferred lane, a lane that
-        // ends) needs no intention: only the gap acceptance decides (lcsim's addition; the
-        // paper's overtaking keeps its Eq. 1-4 intention).
-        let forced = input.target_reason != TargetReason::Overtake && input.target_lane.is_some();
-        let lc_intention = match self.phase {
+    /// LC_intention: during a lane change, until the ego's centre has crossed the lane
+    /// line; otherwise `wanted` (past point B, with the incentive) or `forced` (a target
+    /// the road's rules call for).
+    fn intention(&self, input: &DecisionInput, wanted: bool, forced: bool) -> bool {
+        match self.phase {
             // The intention lasts until the ego's centre has crossed the lane line.
             // (A lane left behind that the road no longer has is `to` itself: crossed.)
             Phase::ChangingLanes { from, to, .. } => from != to && input.ego_lane == from,
-            _ => (past_b && lc_incentive) || forced,
-        };
+            _ => wanted || forced,
+        }
+    }
 
-        // Abort (lcsim's addition): the gap closed before the ego crossed the lane line.
-        let mut aborted = false;
+    /// Abort (lcsim's addition): the gap closed before the ego crossed the lane line.
+    /// True when the lane change in progress was aborted.
+    fn abort_if_gap_closed(&mut self, input: &DecisionInput, gap: &GapJudgement) -> bool {
+        let lc = &self.params.lane_change;
         if let Phase::ChangingLanes { from, to, .. } = self.phase {
-            let closed = gap_acceptance.is_some_and(|g| g.p_lc < lc.abort_p_lc)
-                || braking.is_some_and(|b| b > lc.abort_follower_decel);
+            let closed = gap.acceptance.is_some_and(|g| g.p_lc < lc.abort_p_lc)
+                || gap
+                    .follower_braking
+                    .is_some_and(|b| b > lc.abort_follower_decel);
             if lc.abort && from != to && input.ego_lane == from && closed {
                 self.phase = Phase::Cruising;
                 self.aborted_at = Some(input.t);
-                aborted = true;
+                return true;
             }
         }
-        let holding = self.aborted_at.is_some_and(|t| input.t - t < lc.abort_hold);
+        false
+    }
 
+    /// The state machine's transition out of lane keeping: a lane change when it is
+    /// `wanted` (intention and safety) and no abort holds it back (once lane keeping is
+    /// locked, only a `forced` one); otherwise lane keeping is locked at point C.
+    fn transition(&mut self, input: &DecisionInput, wanted: bool, forced: bool, past_c: bool) {
+        let holding = self
+            .aborted_at
+            .is_some_and(|t| input.t - t < self.params.lane_change.abort_hold);
         match (self.phase, input.target_lane) {
             (Phase::Cruising | Phase::KeepingLane, Some(to))
-                if lc_intention
-                    && lc_safety
+                if wanted
                     && !holding
                     && to != input.ego_lane
                     && (self.phase == Phase::Cruising || forced) =>
@@ -565,40 +519,212 @@ impl DecisionMaker {
             (Phase::Cruising, _) if past_c => self.phase = Phase::KeepingLane,
             _ => {}
         }
-
-        let (decision, drive_lane) = match self.phase {
-            Phase::ChangingLanes { to, .. } => (Decision::LaneChange, to),
-            _ => (Decision::LaneKeep, input.ego_lane),
-        };
-        let lk_safety =
-            decision == Decision::LaneKeep && (!closing_in || self.phase == Phase::KeepingLane);
-
-        Ok(DecisionOutput {
-            t: input.t,
-            target_reason: input.target_lane.map(|_| input.target_reason),
-            decision,
-            drive_lane,
-            phase: self.phase,
-            lc_intention,
-            lc_safety,
-            lk_safety,
-            rho_e,
-            level: self.aggressiveness.map(|a| a.level),
-            u,
-            u_b,
-            u_c,
-            d_pe: input.preceding.as_ref().map(|pre| pre.gap),
-            thresholds: self.encounter.as_ref().map(|e| e.gaps),
-            gap_acceptance,
-            lane_change_completed: completed,
-            lc_incentive,
-            speed_gain,
-            follower_braking: braking,
-            lead_headway: headway,
-            gap_rejected_by,
-            lane_change_aborted: aborted,
-        })
     }
+}
+
+/// The preceding car's field against the current encounter's thresholds.
+struct FieldReading {
+    /// U of Eq. (3); none without a preceding car.
+    u: Option<f64>,
+    /// U_B of Eq. (4).
+    u_b: Option<f64>,
+    /// U_C of Eq. (5).
+    u_c: Option<f64>,
+    /// The ego is faster than the preceding car.
+    closing_in: bool,
+    /// Closing in with U >= U_B.
+    past_b: bool,
+    /// Closing in with U >= U_C.
+    past_c: bool,
+}
+
+/// The target lane's gap as the paper's acceptance and lcsim's checks judge it.
+struct GapJudgement {
+    /// Eq. (6)-(9); none without a target lane.
+    acceptance: Option<GapAssessment>,
+    /// The braking the target lane's follower would need now (m/s^2).
+    follower_braking: Option<f64>,
+    /// The ego's time headway to the target lane's leader (s).
+    lead_headway: Option<f64>,
+    rejected_by: Option<GapRejection>,
+    /// LC_safety.
+    lc_safety: bool,
+}
+
+/// How pressing the target is, in [0, 1]: an overtaking is never urgent.
+fn urgency_of(input: &DecisionInput) -> f64 {
+    // A change the road or the route needs grows bolder as its deadline nears.
+    if input.target_reason == TargetReason::Overtake {
+        0.0
+    } else {
+        input.urgency.clamp(0.0, 1.0)
+    }
+}
+
+/// The target gap: the paper's acceptance at rho_e raised by `urgency`, then lcsim's
+/// politeness (the new follower's braking, the headway to the new leader) and look-ahead.
+fn judge_target_gap(
+    p: &Params,
+    rho_e: Option<f64>,
+    urgency: f64,
+    input: &DecisionInput,
+) -> GapJudgement {
+    let rho = rho_e.unwrap_or(0.5);
+    let urgent_rho = rho + (1.0 - rho) * urgency;
+    let acceptance = input.target_lane.map(|_| {
+        let side = |n: &Option<Neighbour>| {
+            n.as_ref().map(|n| GapSide {
+                gap: n.gap,
+                speed: n.speed,
+            })
+        };
+        assess(
+            &p.gap_acceptance,
+            &p.dpf,
+            urgent_rho,
+            input.ego_speed,
+            side(&input.leader),
+            side(&input.follower),
+        )
+    });
+    // Politeness (lcsim's addition): the new follower's braking.
+    let lc = &p.lane_change;
+    let braking = input
+        .follower
+        .as_ref()
+        .filter(|_| input.target_lane.is_some())
+        .map(|f| estimate_follower_braking(lc, urgency, f.speed, input.ego_speed, f.gap));
+    // The limit rises with urgency from follower_decel_safe to abort_follower_decel
+    // (the braking at which a change under way is given up).
+    let urgent_extra = urgency * (lc.abort_follower_decel - lc.follower_decel_safe).max(0.0);
+    let braking_limit = lc.follower_decel_safe + urgent_extra;
+    let ahead = look_ahead(lc, urgency, urgent_extra, input);
+    let closing = ahead.is_some_and(|(min_gap, _)| min_gap < lc.follower_min_gap);
+    let braking_ahead = match (braking, ahead.and_then(|a| a.1)) {
+        (Some(now), Some(then)) => Some(now.max(then)),
+        (now, then) => now.or(then),
+    };
+    let impolite = lc.politeness && braking_ahead.is_some_and(|b| b > braking_limit);
+    let headway = input
+        .leader
+        .as_ref()
+        .filter(|_| input.target_lane.is_some())
+        .map(|l| lead_headway(l.gap, l.speed, input.ego_speed, lc.lead_headway_horizon));
+    let required_headway = lc.lead_headway_min * (1.0 - urgent_rho);
+    let tailgating = lc.politeness && headway.is_some_and(|h| h < required_headway);
+    let rejected_by = acceptance.and_then(|g| gap_rejection(&g, impolite, tailgating, closing));
+    GapJudgement {
+        acceptance,
+        follower_braking: braking,
+        lead_headway: headway,
+        rejected_by,
+        lc_safety: acceptance.is_some() && rejected_by.is_none(),
+    }
+}
+
+/// The braking the target lane's follower would need (m/s^2), at speed `v_f` with the
+/// ego at `v_e` cutting in `gap` ahead of it.
+fn estimate_follower_braking(
+    lc: &LaneChangeParams,
+    urgency: f64,
+    v_f: f64,
+    v_e: f64,
+    gap: f64,
+) -> f64 {
+    // The follower brakes as the harder of the IDM (MOBIL's estimate) and SUMO's Krauss
+    // would make it. An urgent change is judged on the IDM alone, toward what avoiding
+    // the ego takes: Krauss's all-or-nothing 4.5 m/s^2 aborted the changes to an exit
+    // again and again until the exit was missed (seed:exit:99, tests/journeys.rs).
+    let idm = follower_braking(lc, v_f, v_e, gap);
+    if urgency <= 0.0 {
+        return idm.max(follower_braking_krauss(lc, v_f, v_e, gap));
+    }
+    // An urgent change asks of the follower, in proportion, only the braking
+    // that avoiding the ego takes.
+    let to_match = follower_braking_to_match(lc, v_f, v_e, gap);
+    if idm.is_finite() && to_match.is_finite() {
+        idm.min((1.0 - urgency) * idm + urgency * to_match)
+    } else {
+        idm.min(to_match)
+    }
+}
+
+/// The look-ahead (lcsim's addition): the gaps as they will be during the change, as
+/// (the smallest gap to the new leader, the new follower's braking then); none when it
+/// is off or there is no target lane.
+fn look_ahead(
+    lc: &LaneChangeParams,
+    urgency: f64,
+    urgent_extra: f64,
+    input: &DecisionInput,
+) -> Option<(f64, Option<f64>)> {
+    // The ego may brake harder with urgency, as the follower may.
+    (lc.lookahead && input.target_lane.is_some()).then(|| {
+        let ego_decel = lc.lookahead_ego_decel + urgent_extra;
+        let lead = lead_gap_ahead(
+            input.leader.as_ref().map(|l| (l.gap, l.speed, l.accel)),
+            input.ego_speed,
+            ego_decel,
+            lc.lookahead_time,
+        );
+        // The follower keeps accelerating if it is (braking is taken as constant
+        // speed: it may end any moment); the ego is where the lead look-ahead puts it.
+        // Not for an urgent change: there the follower's braking is judged toward what
+        // avoiding the ego takes (`follower_braking_to_match`), and judged 2.5 s on as
+        // well it kept a merging ego waiting at the end of its acceleration lane until
+        // it merged from a standstill (seed:merge:4, tests/journeys.rs).
+        let braking_then = input.follower.as_ref().filter(|_| urgency <= 0.0).map(|f| {
+            let (h, a_f) = (lc.lookahead_time, f.accel.max(0.0));
+            let v_f = f.speed.max(0.0) + a_f * h;
+            let gap = f.gap + lead.ego_travel - (f.speed.max(0.0) * h + 0.5 * a_f * h * h);
+            estimate_follower_braking(lc, urgency, v_f, lead.ego_speed, gap)
+        });
+        (lead.min_gap, braking_then)
+    })
+}
+
+/// Which check turns the gap down, in the order they are reported: the paper's
+/// acceptance first.
+fn gap_rejection(
+    g: &GapAssessment,
+    impolite: bool,
+    tailgating: bool,
+    closing: bool,
+) -> Option<GapRejection> {
+    if !g.accept {
+        Some(if g.p_lead <= g.p_lag {
+            GapRejection::LeadGap
+        } else {
+            GapRejection::LagGap
+        })
+    } else if impolite {
+        Some(GapRejection::FollowerBraking)
+    } else if tailgating {
+        Some(GapRejection::LeadHeadway)
+    } else if closing {
+        Some(GapRejection::LeadClosing)
+    } else {
+        None
+    }
+}
+
+/// The incentive (lcsim's addition), as (the target lane's speed minus the own lane's,
+/// whether it holds): each lane's speed is its vehicle ahead's (the desired speed on a
+/// free lane, or past the lookahead), at most the desired speed.
+fn incentive(lc: &LaneChangeParams, input: &DecisionInput) -> (Option<f64>, bool) {
+    let lane_speed = |n: &Option<Neighbour>| {
+        let far = lc.incentive_lookahead_time * input.ego_speed;
+        n.as_ref()
+            .filter(|n| n.gap <= far)
+            .map_or(input.desired_speed, |n| n.speed.min(input.desired_speed))
+    };
+    let speed_gain = input
+        .target_lane
+        .map(|_| lane_speed(&input.leader) - lane_speed(&input.preceding));
+    let lc_incentive = !lc.incentive
+        || input.target_reason != TargetReason::Overtake
+        || speed_gain.is_some_and(|g| g >= lc.speed_gain_margin);
+    (speed_gain, lc_incentive)
 }
 
 fn validate(input: &DecisionInput) -> Result<(), InputError> {

@@ -206,188 +206,15 @@ impl Corridor {
         manoeuvre: &Manoeuvre,
         settings: &CorridorSettings<'_>,
     ) -> Result<Corridor, CorridorError> {
-        let cp = settings.corridor;
-        let vp = settings.vehicle;
-        let (lo_lane, hi_lane) = manoeuvre.lane_span();
-        let target_lane = manoeuvre.target_lane();
-        if hi_lane >= road.lane_count {
-            return Err(CorridorError::BadManoeuvre);
-        }
-        if !ego.is_finite() || ego.y <= road.y_min || ego.y >= road.y_max {
-            return Err(CorridorError::StartOffRoad);
-        }
-        // Driving region: the manoeuvre's lanes, widened to hold the ego's centre.
-        let y_lo = road.lane_band(lo_lane)[0].min(ego.y - 0.5).max(road.y_min);
-        let y_hi = road.lane_band(hi_lane)[1].max(ego.y + 0.5).min(road.y_max);
-
-        let goal_y = road.lane_centre(target_lane);
-        let goal_x = match manoeuvre.target_vehicle() {
-            Some(i) => {
-                let v = obstacles.get(i).ok_or(CorridorError::BadManoeuvre)?;
-                (v.rear() - settings.d_o - 0.5 * vp.length).min(ego.x + cp.max_length)
-            }
-            None => {
-                ego.x
-                    + cp.free_lookahead
-                        .max(cp.free_lookahead_time * ego.vx)
-                        .min(cp.max_length)
-            }
-        };
-        if !goal_x.is_finite() {
-            return Err(CorridorError::BadManoeuvre);
-        }
-        let x_lo = ego.x.min(goal_x);
-        let x_hi = ego.x.max(goal_x);
-        // From `region_behind` behind the ego (the follower) to `region_ahead` past the
-        // target point (the leader or preceding car), so all of them are obstacles in it.
-        let dom = [
-            x_lo - cp.region_behind.max(vp.length),
-            x_hi + cp.region_ahead.max(vp.length),
-            y_lo,
-            y_hi,
-        ];
-
-        // Obstacle boxes, grown by the margins and clipped to the region.
-        let mut boxes = Vec::new();
-        let mut moving = Vec::new();
-        for o in obstacles {
-            let b = o.bounding_box();
-            let g = [
-                b[0] - cp.margin_long,
-                b[1] + cp.margin_long,
-                b[2] - cp.margin_lat,
-                b[3] + cp.margin_lat,
-            ];
-            if g.iter().any(|v| !v.is_finite()) {
-                continue;
-            }
-            if inside(&g, ego.x, ego.y) {
-                return Err(CorridorError::StartBlocked);
-            }
-            if inside(&g, goal_x, goal_y) {
-                return Err(CorridorError::TargetBlocked);
-            }
-            let c = [
-                g[0].max(dom[0]),
-                g[1].min(dom[1]),
-                g[2].max(dom[2]),
-                g[3].min(dom[3]),
-            ];
-            if c[1] - c[0] > 1e-6 && c[3] - c[2] > 1e-6 {
-                boxes.push(c);
-            }
-            let vx = o.speed * o.psi.cos();
-            if c[3] - c[2] > 1e-6 && vx.is_finite() {
-                moving.push(MovingBox {
-                    x0: g[0],
-                    x1: g[1],
-                    y0: c[2],
-                    y1: c[3],
-                    vx,
-                });
-            }
-        }
-        // Boxes in a fixed order (by rear edge, then lower edge), so the triangulation does
-        // not depend on the order the world lists the vehicles in.
-        boxes.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[2].total_cmp(&b[2])));
-
-        let free = |x: f64, y: f64| !boxes.iter().any(|b| inside(b, x, y));
-        let start = [ego.x, ego.y];
-        let goal = [goal_x, goal_y];
-        let band = road.lane_band(target_lane);
+        let scene = CorridorScene::new(ego, obstacles, road, manoeuvre, settings)?;
         let mut refused = None;
-        if cp.channel {
-            let hw = 0.5 * vp.width + cp.margin_lat;
-            let (polygon, x_end, target) = funnel(&dom, start, goal, hw, 0.5 * vp.length);
-            let built = triangulate(&polygon, &boxes, settings.refine_max_area)
-                .and_then(|cdt| branch_of(&cdt, start, goal, &free));
-            match built {
-                Ok((face_count, triangles, mesh)) => {
-                    let candidate = Corridor {
-                        start,
-                        goal,
-                        samples: outline(&triangles, start, goal, x_end),
-                        triangles,
-                        ahead: target,
-                        face_count,
-                        band: [y_lo, y_hi],
-                        moving: moving.clone(),
-                        bound: BoundKind::Channel,
-                        mesh,
-                        channel_refused: None,
-                    };
-                    match check_channel(&candidate, &boxes, vp.width + cp.margin_lat) {
-                        Ok(()) => return Ok(candidate),
-                        Err(why) => refused = Some(why),
-                    }
-                }
-                Err(e) => refused = Some(e.to_string()),
+        if settings.corridor.channel {
+            match scene.channel(settings) {
+                Ok(candidate) => return Ok(candidate),
+                Err(why) => refused = Some(why),
             }
         }
-
-        // The free-space bound keeps its own region: from a car length behind the ego to
-        // one past the target point (its behaviour before the channel, for comparison).
-        let dom = [x_lo - vp.length, x_hi + vp.length, y_lo, y_hi];
-        let boxes: Vec<[f64; 4]> = boxes
-            .iter()
-            .map(|b| [b[0].max(dom[0]), b[1].min(dom[1]), b[2], b[3]])
-            .filter(|b| b[1] - b[0] > 1e-6)
-            .collect();
-        let free = |x: f64, y: f64| !boxes.iter().any(|b| inside(b, x, y));
-        let rect = [
-            [dom[0], dom[2]],
-            [dom[1], dom[2]],
-            [dom[1], dom[3]],
-            [dom[0], dom[3]],
-        ];
-        let cdt = triangulate(&rect, &boxes, settings.refine_max_area)?;
-        let (face_count, triangles, mesh) = branch_of(&cdt, start, goal, &free)?;
-        let mut corridor = Corridor {
-            start,
-            goal,
-            triangles,
-            samples: Vec::new(),
-            ahead: [band[0], band[1]],
-            face_count,
-            band: [y_lo, y_hi],
-            moving,
-            bound: BoundKind::FreeSpace,
-            mesh,
-            channel_refused: refused,
-        };
-
-        // The free-space bound: vertical rays against the constraint edges.
-        let segments: Vec<[f64; 4]> = cdt
-            .undirected_edges()
-            .filter(|e| e.is_constraint_edge())
-            .map(|e| {
-                let [a, b] = e.positions();
-                [a.x, a.y, b.x, b.y]
-            })
-            .collect();
-        let count = ((x_hi - x_lo) / cp.sample_spacing).ceil().max(1.0) as usize;
-        let mut samples = Vec::with_capacity(count + 1);
-        for j in 0..=count {
-            let x = x_lo + (x_hi - x_lo) * j as f64 / count as f64;
-            let y_ref = reference_y(start, goal, x);
-            let (y_low, y_up) = ray_interval(&segments, &corridor.triangles, x, y_ref, y_lo, y_hi);
-            if y_up - y_low < vp.width {
-                return Err(CorridorError::TooNarrow {
-                    x,
-                    width: y_up - y_low,
-                });
-            }
-            samples.push(BoundSample { x, y_low, y_up });
-        }
-        // Past the target point: the free interval at F_p within the target lane.
-        let at_goal = if goal_x >= ego.x {
-            samples[samples.len() - 1]
-        } else {
-            samples[0]
-        };
-        corridor.ahead = [at_goal.y_low.max(band[0]), at_goal.y_up.min(band[1])];
-        corridor.samples = samples;
-        Ok(corridor)
+        scene.free_space(settings, refused)
     }
 
     /// The bounds at `x`, `t` seconds into the horizon: the snapshot read in a frame moving
@@ -555,6 +382,287 @@ impl Corridor {
         }
         (low, up)
     }
+}
+
+/// What a corridor is built from: the manoeuvre's start and target points, its driving
+/// region and the other vehicles' grown boxes.
+struct CorridorScene {
+    /// S_p.
+    start: [f64; 2],
+    /// F_p.
+    goal: [f64; 2],
+    /// The manoeuvre's lanes' lateral extent, widened to hold the ego's centre.
+    y_lo: f64,
+    /// See `y_lo`.
+    y_hi: f64,
+    /// The target lane's lateral extent.
+    target_band: [f64; 2],
+    /// From S_p to F_p along x.
+    x_lo: f64,
+    /// See `x_lo`.
+    x_hi: f64,
+    /// The channel's region [x0, x1, y0, y1].
+    dom: [f64; 4],
+    /// The grown boxes clipped to `dom`, in the triangulation's fixed order.
+    boxes: Vec<[f64; 4]>,
+    /// The grown boxes with their speeds.
+    moving: Vec<MovingBox>,
+}
+
+impl CorridorScene {
+    /// The scene of `manoeuvre`, or why it has none: a lane or vehicle that does not
+    /// exist, the ego off the road, the ego or the target point in a vehicle's box.
+    fn new(
+        ego: &EgoState,
+        obstacles: &[Obstacle],
+        road: &Road,
+        manoeuvre: &Manoeuvre,
+        settings: &CorridorSettings<'_>,
+    ) -> Result<Self, CorridorError> {
+        let cp = settings.corridor;
+        let vp = settings.vehicle;
+        let (lo_lane, hi_lane) = manoeuvre.lane_span();
+        let target_lane = manoeuvre.target_lane();
+        if hi_lane >= road.lane_count {
+            return Err(CorridorError::BadManoeuvre);
+        }
+        if !ego.is_finite() || ego.y <= road.y_min || ego.y >= road.y_max {
+            return Err(CorridorError::StartOffRoad);
+        }
+        // Driving region: the manoeuvre's lanes, widened to hold the ego's centre.
+        let y_lo = road.lane_band(lo_lane)[0].min(ego.y - 0.5).max(road.y_min);
+        let y_hi = road.lane_band(hi_lane)[1].max(ego.y + 0.5).min(road.y_max);
+
+        let goal_y = road.lane_centre(target_lane);
+        let goal_x = target_x(ego, obstacles, manoeuvre, settings)?;
+        let x_lo = ego.x.min(goal_x);
+        let x_hi = ego.x.max(goal_x);
+        // From `region_behind` behind the ego (the follower) to `region_ahead` past the
+        // target point (the leader or preceding car), so all of them are obstacles in it.
+        let dom = [
+            x_lo - cp.region_behind.max(vp.length),
+            x_hi + cp.region_ahead.max(vp.length),
+            y_lo,
+            y_hi,
+        ];
+        let start = [ego.x, ego.y];
+        let goal = [goal_x, goal_y];
+        let (boxes, moving) = grown_boxes(obstacles, cp, &dom, start, goal)?;
+        Ok(CorridorScene {
+            start,
+            goal,
+            y_lo,
+            y_hi,
+            target_band: road.lane_band(target_lane),
+            x_lo,
+            x_hi,
+            dom,
+            boxes,
+            moving,
+        })
+    }
+
+    /// The channel: the outline of Algorithm 1's branch through the lane-change funnel,
+    /// or why it is refused.
+    fn channel(&self, settings: &CorridorSettings<'_>) -> Result<Corridor, String> {
+        let cp = settings.corridor;
+        let vp = settings.vehicle;
+        let free = |x: f64, y: f64| !self.boxes.iter().any(|b| inside(b, x, y));
+        let hw = 0.5 * vp.width + cp.margin_lat;
+        let (polygon, x_end, target) =
+            funnel(&self.dom, self.start, self.goal, hw, 0.5 * vp.length);
+        let (face_count, triangles, mesh) =
+            triangulate(&polygon, &self.boxes, settings.refine_max_area)
+                .and_then(|cdt| branch_of(&cdt, self.start, self.goal, &free))
+                .map_err(|e| e.to_string())?;
+        let candidate = Corridor {
+            start: self.start,
+            goal: self.goal,
+            samples: outline(&triangles, self.start, self.goal, x_end),
+            triangles,
+            ahead: target,
+            face_count,
+            band: [self.y_lo, self.y_hi],
+            moving: self.moving.clone(),
+            bound: BoundKind::Channel,
+            mesh,
+            channel_refused: None,
+        };
+        check_channel(&candidate, &self.boxes, vp.width + cp.margin_lat)?;
+        Ok(candidate)
+    }
+
+    /// The free-space bound, with why the channel was `refused` if it was.
+    fn free_space(
+        self,
+        settings: &CorridorSettings<'_>,
+        refused: Option<String>,
+    ) -> Result<Corridor, CorridorError> {
+        let vp = settings.vehicle;
+        // The free-space bound keeps its own region: from a car length behind the ego to
+        // one past the target point (its behaviour before the channel, for comparison).
+        let dom = [
+            self.x_lo - vp.length,
+            self.x_hi + vp.length,
+            self.y_lo,
+            self.y_hi,
+        ];
+        let boxes: Vec<[f64; 4]> = self
+            .boxes
+            .iter()
+            .map(|b| [b[0].max(dom[0]), b[1].min(dom[1]), b[2], b[3]])
+            .filter(|b| b[1] - b[0] > 1e-6)
+            .collect();
+        let free = |x: f64, y: f64| !boxes.iter().any(|b| inside(b, x, y));
+        let rect = [
+            [dom[0], dom[2]],
+            [dom[1], dom[2]],
+            [dom[1], dom[3]],
+            [dom[0], dom[3]],
+        ];
+        let cdt = triangulate(&rect, &boxes, settings.refine_max_area)?;
+        let (face_count, triangles, mesh) = branch_of(&cdt, self.start, self.goal, &free)?;
+        let samples = self.ray_samples(&cdt, &triangles, settings)?;
+        // Past the target point: the free interval at F_p within the target lane.
+        let at_goal = if self.goal[0] >= self.start[0] {
+            samples[samples.len() - 1]
+        } else {
+            samples[0]
+        };
+        let band = self.target_band;
+        Ok(Corridor {
+            start: self.start,
+            goal: self.goal,
+            triangles,
+            samples,
+            ahead: [at_goal.y_low.max(band[0]), at_goal.y_up.min(band[1])],
+            face_count,
+            band: [self.y_lo, self.y_hi],
+            moving: self.moving,
+            bound: BoundKind::FreeSpace,
+            mesh,
+            channel_refused: refused,
+        })
+    }
+
+    /// The free-space bound's samples: vertical rays against the constraint edges, every
+    /// `sample_spacing` from S_p to F_p, each the free interval `triangles` pass through.
+    fn ray_samples(
+        &self,
+        cdt: &Cdt,
+        triangles: &[[[f64; 2]; 3]],
+        settings: &CorridorSettings<'_>,
+    ) -> Result<Vec<BoundSample>, CorridorError> {
+        let segments: Vec<[f64; 4]> = cdt
+            .undirected_edges()
+            .filter(|e| e.is_constraint_edge())
+            .map(|e| {
+                let [a, b] = e.positions();
+                [a.x, a.y, b.x, b.y]
+            })
+            .collect();
+        let (x_lo, x_hi) = (self.x_lo, self.x_hi);
+        let count = ((x_hi - x_lo) / settings.corridor.sample_spacing)
+            .ceil()
+            .max(1.0) as usize;
+        let mut samples = Vec::with_capacity(count + 1);
+        for j in 0..=count {
+            let x = x_lo + (x_hi - x_lo) * j as f64 / count as f64;
+            let y_ref = reference_y(self.start, self.goal, x);
+            let (y_low, y_up) = ray_interval(&segments, triangles, x, y_ref, self.y_lo, self.y_hi);
+            if y_up - y_low < settings.vehicle.width {
+                return Err(CorridorError::TooNarrow {
+                    x,
+                    width: y_up - y_low,
+                });
+            }
+            samples.push(BoundSample { x, y_low, y_up });
+        }
+        Ok(samples)
+    }
+}
+
+/// F_p's x: the ego's front bumper d_o behind the rear of the target vehicle (at most
+/// `max_length` ahead), or the free look-ahead without one.
+fn target_x(
+    ego: &EgoState,
+    obstacles: &[Obstacle],
+    manoeuvre: &Manoeuvre,
+    settings: &CorridorSettings<'_>,
+) -> Result<f64, CorridorError> {
+    let cp = settings.corridor;
+    let vp = settings.vehicle;
+    let goal_x = match manoeuvre.target_vehicle() {
+        Some(i) => {
+            let v = obstacles.get(i).ok_or(CorridorError::BadManoeuvre)?;
+            (v.rear() - settings.d_o - 0.5 * vp.length).min(ego.x + cp.max_length)
+        }
+        None => {
+            ego.x
+                + cp.free_lookahead
+                    .max(cp.free_lookahead_time * ego.vx)
+                    .min(cp.max_length)
+        }
+    };
+    if !goal_x.is_finite() {
+        return Err(CorridorError::BadManoeuvre);
+    }
+    Ok(goal_x)
+}
+
+/// The other vehicles' boxes grown by the margins: clipped to `dom` (for the
+/// triangulation), and with their speeds (clipped only laterally, for reading the
+/// corridor in time). An ego or a target point inside one leaves no corridor.
+fn grown_boxes(
+    obstacles: &[Obstacle],
+    cp: &CorridorParams,
+    dom: &[f64; 4],
+    start: [f64; 2],
+    goal: [f64; 2],
+) -> Result<(Vec<[f64; 4]>, Vec<MovingBox>), CorridorError> {
+    let mut boxes = Vec::new();
+    let mut moving = Vec::new();
+    for o in obstacles {
+        let b = o.bounding_box();
+        let g = [
+            b[0] - cp.margin_long,
+            b[1] + cp.margin_long,
+            b[2] - cp.margin_lat,
+            b[3] + cp.margin_lat,
+        ];
+        if g.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        if inside(&g, start[0], start[1]) {
+            return Err(CorridorError::StartBlocked);
+        }
+        if inside(&g, goal[0], goal[1]) {
+            return Err(CorridorError::TargetBlocked);
+        }
+        let c = [
+            g[0].max(dom[0]),
+            g[1].min(dom[1]),
+            g[2].max(dom[2]),
+            g[3].min(dom[3]),
+        ];
+        if c[1] - c[0] > 1e-6 && c[3] - c[2] > 1e-6 {
+            boxes.push(c);
+        }
+        let vx = o.speed * o.psi.cos();
+        if c[3] - c[2] > 1e-6 && vx.is_finite() {
+            moving.push(MovingBox {
+                x0: g[0],
+                x1: g[1],
+                y0: c[2],
+                y1: c[3],
+                vx,
+            });
+        }
+    }
+    // Boxes in a fixed order (by rear edge, then lower edge), so the triangulation does
+    // not depend on the order the world lists the vehicles in.
+    boxes.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[2].total_cmp(&b[2])));
+    Ok((boxes, moving))
 }
 
 /// Signed distance from (x, y) to a polyline (vertices in increasing x) and its gradient:

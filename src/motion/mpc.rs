@@ -42,6 +42,7 @@
 use super::field::{repulsive_at, Bounds, FieldValue};
 use super::model::{self, EgoState, Input, NU, NX};
 use super::MotionConfig;
+use crate::params::ComfortParams;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -392,177 +393,33 @@ pub fn assemble(
     x0: &EgoState,
     guess: &[Input],
 ) -> (QpData, DMatrix<f64>, DVector<f64>) {
-    let hp = cfg.mpc.hp;
     let hc = guess.len();
     let nz = NU * hc;
     let w = RootWeights::new(cfg, cost);
     let u: Vec<[f64; NU]> = guess.iter().map(|u| u.to_array()).collect();
+    let (mut jac, mut rho, along) = linearise_guess(cfg, cost, x0, &u, &w);
+    input_size_rows(&w, &u, 5 * cfg.mpc.hp, &mut jac, &mut rho);
 
-    // T_k as a selector: stage k's input moves with increments 0..=min(k, hc-1).
-    let last_inc = |k: usize| k.min(hc - 1);
-
-    let nres = 5 * hp + NU * hc;
-    let mut jac = DMatrix::<f64>::zeros(nres, nz);
-    let mut rho = DVector::<f64>::zeros(nres);
-
-    // Sensitivities S_k (NX x nz, row-major), propagated along the guess.
-    let mut sens = vec![0.0; NX * nz];
-    let mut next_sens = vec![0.0; NX * nz];
-    let mut s = x0.to_array();
-    let mut r_prev = x0.r;
-    let mut r_prev_row = vec![0.0; nz];
-    let comfort = cfg.comfort.enabled;
-    // Linearised comfort quantities per stage: (value at z = 0, gradient in z).
-    let mut lat_accel: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut yaw_rate: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut approach: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut floor: Vec<(f64, Vec<f64>)> = Vec::new();
-    for k in 0..hp {
-        let uk = stage_input(&u, k);
-        if comfort {
-            lat_accel.push(lateral_accel_row(cfg, &s, &uk, &sens, last_inc(k)));
-        }
-        let (next, a, b) = model::linearise(&cfg.vehicle, &s, &uk, cfg.mpc.ts, cost.road_curvature);
-        // S_{k+1} = A S_k + B T_k.
-        for i in 0..NX {
-            let row = &mut next_sens[i * nz..(i + 1) * nz];
-            row.fill(0.0);
-            for j in 0..NX {
-                let aij = a[i][j];
-                if aij != 0.0 {
-                    for (r, v) in row.iter_mut().zip(&sens[j * nz..(j + 1) * nz]) {
-                        *r += aij * v;
-                    }
-                }
-            }
-            for inc in 0..=last_inc(k) {
-                for j in 0..NU {
-                    row[NU * inc + j] += b[i][j];
-                }
-            }
-        }
-        std::mem::swap(&mut sens, &mut next_sens);
-        s = next;
-        let sv = |i: usize, c: usize| sens[i * nz + c];
-
-        let row0 = 5 * k;
-        let f = cost.field(cfg, k + 1, s[0], s[1]);
-        rho[row0] = w.field * f.p;
-        rho[row0 + 1] = w.lateral * (s[1] - cost.y_target);
-        rho[row0 + 2] = w.speed * (s[3] - cost.v_target);
-        rho[row0 + 3] = w.yaw * (s[5] - r_prev);
-        rho[row0 + 4] = w.heading * s[2];
-        for c in 0..nz {
-            // r_i depends on x too (the distance to a sloped bound): both derivatives.
-            jac[(row0, c)] = w.field * (f.dx * sv(0, c) + f.dy * sv(1, c));
-            jac[(row0 + 1, c)] = w.lateral * sv(1, c);
-            jac[(row0 + 2, c)] = w.speed * sv(3, c);
-            jac[(row0 + 3, c)] = w.yaw * (sv(5, c) - r_prev_row[c]);
-            jac[(row0 + 4, c)] = w.heading * sv(2, c);
-        }
-        r_prev = s[5];
-        r_prev_row.copy_from_slice(&sens[5 * nz..6 * nz]);
-        if comfort {
-            yaw_rate.push((s[5], r_prev_row.clone()));
-            approach.push(approach_row(cfg, cost.y_target, &s, &sens));
-            let t = (k + 1) as f64 * cfg.mpc.ts;
-            floor.push(floor_row(cfg, cost.floor, x0, &s, &sens, t));
-        }
-    }
-    let base = 5 * hp;
-    for k in 0..hc {
-        rho[base + NU * k] = w.steer * u[k][0];
-        rho[base + NU * k + 1] = w.accel * u[k][1];
-        for inc in 0..=k {
-            jac[(base + NU * k, NU * inc)] = w.steer;
-            jac[(base + NU * k + 1, NU * inc + 1)] = w.accel;
-        }
-    }
-
-    let mut jerk: Vec<(f64, Vec<f64>)> = Vec::new();
-    if let (Some(prev), Some((a0, g0))) = (cost.lateral_accel_prev, lat_accel.first()) {
-        if prev.is_finite() {
-            let grad = g0.iter().map(|g| g / cfg.mpc.ts).collect();
-            jerk.push(((a0 - prev) / cfg.mpc.ts, grad));
-        }
-    }
-    jerk.extend(lat_accel.windows(2).map(|w| {
-        let grad = w[1]
-            .1
-            .iter()
-            .zip(&w[0].1)
-            .map(|(a, b)| (a - b) / cfg.mpc.ts);
-        ((w[1].0 - w[0].0) / cfg.mpc.ts, grad.collect())
-    }));
     let c = &cfg.comfort;
-    // (limit, scale, rows, both signs). Each row is divided by its scale, so the slacks
-    // are relative violations and the QP stays well conditioned without Clarabel's
-    // equilibration. The approach and floor rows are one-sided (h <= 0, see `approach_row`
-    // and `floor_row`); the floor's are in metres.
-    let limits = [
-        (c.lateral_accel_max, c.lateral_accel_max, &lat_accel, true),
-        (c.yaw_rate_max, c.yaw_rate_max, &yaw_rate, true),
-        (c.lateral_jerk_max, c.lateral_jerk_max, &jerk, true),
-        (0.0, 1.0, &approach, false),
-        (0.0, 1.0, &floor, false),
-    ];
+    let comfort = c.enabled;
+    let limits = comfort_limits(c, &along);
     let n_slack = if comfort { limits.len() } else { 0 };
     let n_comfort_rows: usize = limits
         .iter()
-        .map(|(_, _, q, both)| q.len() * if *both { 2 } else { 1 })
+        .map(|l| l.rows.len() * if l.both_signs { 2 } else { 1 })
         .sum::<usize>()
         + n_slack;
     let nvar = nz + n_slack;
+    let (p, q) = gauss_newton_cost(&jac, &rho, n_slack, c);
 
-    let mut p = DMatrix::<f64>::zeros(nvar, nvar);
-    p.view_mut((0, 0), (nz, nz))
-        .copy_from(&(jac.transpose() * &jac));
-    let mut q = DVector::<f64>::zeros(nvar);
-    q.rows_mut(0, nz).copy_from(&(jac.transpose() * &rho));
-    for i in 0..n_slack {
-        p[(nz + i, nz + i)] = c.slack_weight_quadratic;
-        q[nz + i] = c.slack_weight_linear;
-    }
-
-    // Bounds: T_k z <= u_max - ubar_k and -T_k z <= ubar_k - u_min, k < H_c.
-    let (lo, hi) = input_bounds(cfg);
     let mut a = DMatrix::<f64>::zeros(2 * nz + n_comfort_rows, nvar);
     let mut bvec = DVector::<f64>::zeros(2 * nz + n_comfort_rows);
-    for (k, uk) in u.iter().enumerate() {
-        for j in 0..NU {
-            let row = NU * k + j;
-            for inc in 0..=k {
-                a[(row, NU * inc + j)] = 1.0;
-                a[(nz + row, NU * inc + j)] = -1.0;
-            }
-            bvec[row] = hi[j] - uk[j];
-            bvec[nz + row] = uk[j] - lo[j];
-        }
-    }
-    // Comfort: +-(value + grad z) - s <= limit, then -s <= 0.
-    let mut row = 2 * nz;
-    let mut one_stage_earlier = Vec::new();
-    if comfort {
-        for (i, (limit, scale, quantity, both)) in limits.iter().enumerate() {
-            let signs: &[f64] = if *both { &[1.0, -1.0] } else { &[1.0] };
-            for (stage, (value, grad)) in quantity.iter().enumerate() {
-                for sign in signs {
-                    one_stage_earlier.push((stage > 0).then(|| row - signs.len()));
-                    for (col, g) in grad.iter().enumerate() {
-                        a[(row, col)] = sign * g / scale;
-                    }
-                    a[(row, nz + i)] = -1.0;
-                    bvec[row] = (limit - sign * value) / scale;
-                    row += 1;
-                }
-            }
-        }
-        for i in 0..n_slack {
-            a[(row, nz + i)] = -1.0;
-            row += 1;
-        }
-    }
-    debug_assert_eq!(row, a.nrows());
+    input_bound_rows(cfg, &u, &mut a, &mut bvec);
+    let one_stage_earlier = if comfort {
+        comfort_rows(&limits, nz, &mut a, &mut bvec)
+    } else {
+        Vec::new()
+    };
     let cost0 = rho.norm_squared();
     (
         QpData {
@@ -578,6 +435,331 @@ pub fn assemble(
         jac,
         rho,
     )
+}
+
+/// A quantity linearised at one stage: (value at z = 0, gradient in z).
+type LinearisedValue = (f64, Vec<f64>);
+
+/// The comfort quantities along the guess, one entry per stage (empty with the comfort
+/// limits off).
+#[derive(Default)]
+struct ComfortQuantities {
+    lat_accel: Vec<LinearisedValue>,
+    yaw_rate: Vec<LinearisedValue>,
+    jerk: Vec<LinearisedValue>,
+    approach: Vec<LinearisedValue>,
+    floor: Vec<LinearisedValue>,
+}
+
+/// One stage x_{k+1} of the guess (k = 0..H_p-1) with its sensitivities S_{k+1}.
+struct PredictedStage<'a> {
+    k: usize,
+    s: &'a [f64; NX],
+    /// S_{k+1}, NX x nz row-major.
+    sens: &'a [f64],
+    nz: usize,
+}
+
+impl PredictedStage<'_> {
+    /// d x_i / d z_c.
+    fn sv(&self, i: usize, c: usize) -> f64 {
+        self.sens[i * self.nz + c]
+    }
+}
+
+/// Simulate the guess with the nonlinear model, linearising each step to propagate the
+/// sensitivities S_k, and fill the stage residuals (terms 1-5 of the module doc) and
+/// their Jacobian rows; with the comfort limits on, also the comfort quantities along
+/// the way. The Jacobian and residual vector have the input-size rows too, still zero.
+fn linearise_guess(
+    cfg: &MotionConfig,
+    cost: &CostSpec<'_>,
+    x0: &EgoState,
+    u: &[[f64; NU]],
+    w: &RootWeights,
+) -> (DMatrix<f64>, DVector<f64>, ComfortQuantities) {
+    let hp = cfg.mpc.hp;
+    let hc = u.len();
+    let nz = NU * hc;
+    // T_k as a selector: stage k's input moves with increments 0..=min(k, hc-1).
+    let last_inc = |k: usize| k.min(hc - 1);
+
+    let nres = 5 * hp + NU * hc;
+    let mut jac = DMatrix::<f64>::zeros(nres, nz);
+    let mut rho = DVector::<f64>::zeros(nres);
+
+    // Sensitivities S_k (NX x nz, row-major), propagated along the guess.
+    let mut sens = vec![0.0; NX * nz];
+    let mut next_sens = vec![0.0; NX * nz];
+    let mut s = x0.to_array();
+    let mut r_prev = x0.r;
+    let mut r_prev_row = vec![0.0; nz];
+    let comfort = cfg.comfort.enabled;
+    let mut along = ComfortQuantities::default();
+    for k in 0..hp {
+        let uk = stage_input(u, k);
+        if comfort {
+            along
+                .lat_accel
+                .push(lateral_accel_row(cfg, &s, &uk, &sens, last_inc(k)));
+        }
+        let (next, a, b) = model::linearise(&cfg.vehicle, &s, &uk, cfg.mpc.ts, cost.road_curvature);
+        propagate_sensitivities(&a, &b, &sens, &mut next_sens, last_inc(k));
+        std::mem::swap(&mut sens, &mut next_sens);
+        s = next;
+
+        let stage = PredictedStage {
+            k,
+            s: &s,
+            sens: &sens,
+            nz,
+        };
+        field_rows(cfg, cost, w, &stage, &mut jac, &mut rho);
+        tracking_rows(cost, w, &stage, (r_prev, &r_prev_row), &mut jac, &mut rho);
+        r_prev = s[5];
+        r_prev_row.copy_from_slice(&sens[5 * nz..6 * nz]);
+        if comfort {
+            along.yaw_rate.push((s[5], r_prev_row.clone()));
+            along
+                .approach
+                .push(approach_row(cfg, cost.y_target, &s, &sens));
+            let t = (k + 1) as f64 * cfg.mpc.ts;
+            along
+                .floor
+                .push(floor_row(cfg, cost.floor, x0, &s, &sens, t));
+        }
+    }
+    along.jerk = lateral_jerk(cfg, cost.lateral_accel_prev, &along.lat_accel);
+    (jac, rho, along)
+}
+
+/// S_{k+1} = A S_k + B T_k (row-major, NX x nz), stage k's input moving with the
+/// increments 0..=`last_inc`.
+fn propagate_sensitivities(
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    sens: &[f64],
+    next_sens: &mut [f64],
+    last_inc: usize,
+) {
+    let nz = sens.len() / NX;
+    for i in 0..NX {
+        let row = &mut next_sens[i * nz..(i + 1) * nz];
+        row.fill(0.0);
+        for j in 0..NX {
+            let aij = a[i][j];
+            if aij != 0.0 {
+                for (r, v) in row.iter_mut().zip(&sens[j * nz..(j + 1) * nz]) {
+                    *r += aij * v;
+                }
+            }
+        }
+        for inc in 0..=last_inc {
+            for j in 0..NU {
+                row[NU * inc + j] += b[i][j];
+            }
+        }
+    }
+}
+
+/// The field term (1.) of a stage: sqrt(R) P^r and its Jacobian row.
+fn field_rows(
+    cfg: &MotionConfig,
+    cost: &CostSpec<'_>,
+    w: &RootWeights,
+    stage: &PredictedStage<'_>,
+    jac: &mut DMatrix<f64>,
+    rho: &mut DVector<f64>,
+) {
+    let (row0, s) = (5 * stage.k, stage.s);
+    let f = cost.field(cfg, stage.k + 1, s[0], s[1]);
+    rho[row0] = w.field * f.p;
+    for c in 0..stage.nz {
+        // r_i depends on x too (the distance to a sloped bound): both derivatives.
+        jac[(row0, c)] = w.field * (f.dx * stage.sv(0, c) + f.dy * stage.sv(1, c));
+    }
+}
+
+/// The tracking terms (2.-5.) of a stage: lateral position, speed, yaw acceleration
+/// (against the previous stage's yaw rate and its gradient, `r_prev`) and heading, with
+/// their Jacobian rows.
+fn tracking_rows(
+    cost: &CostSpec<'_>,
+    w: &RootWeights,
+    stage: &PredictedStage<'_>,
+    r_prev: (f64, &[f64]),
+    jac: &mut DMatrix<f64>,
+    rho: &mut DVector<f64>,
+) {
+    let (row0, s) = (5 * stage.k, stage.s);
+    let (r_prev, r_prev_row) = r_prev;
+    rho[row0 + 1] = w.lateral * (s[1] - cost.y_target);
+    rho[row0 + 2] = w.speed * (s[3] - cost.v_target);
+    rho[row0 + 3] = w.yaw * (s[5] - r_prev);
+    rho[row0 + 4] = w.heading * s[2];
+    for c in 0..stage.nz {
+        jac[(row0 + 1, c)] = w.lateral * stage.sv(1, c);
+        jac[(row0 + 2, c)] = w.speed * stage.sv(3, c);
+        jac[(row0 + 3, c)] = w.yaw * (stage.sv(5, c) - r_prev_row[c]);
+        jac[(row0 + 4, c)] = w.heading * stage.sv(2, c);
+    }
+}
+
+/// The input-size terms (6.), sqrt(Q_delta) delta_k and sqrt(Q_a) a_x,k, in the rows from
+/// `base` on.
+fn input_size_rows(
+    w: &RootWeights,
+    u: &[[f64; NU]],
+    base: usize,
+    jac: &mut DMatrix<f64>,
+    rho: &mut DVector<f64>,
+) {
+    for k in 0..u.len() {
+        rho[base + NU * k] = w.steer * u[k][0];
+        rho[base + NU * k + 1] = w.accel * u[k][1];
+        for inc in 0..=k {
+            jac[(base + NU * k, NU * inc)] = w.steer;
+            jac[(base + NU * k + 1, NU * inc + 1)] = w.accel;
+        }
+    }
+}
+
+/// The lateral jerk (a_y,k - a_y,k-1) / T_s along the horizon, from `prev` (the a_y of
+/// the last period, when known) on.
+fn lateral_jerk(
+    cfg: &MotionConfig,
+    prev: Option<f64>,
+    lat_accel: &[LinearisedValue],
+) -> Vec<LinearisedValue> {
+    let mut jerk: Vec<LinearisedValue> = Vec::new();
+    if let (Some(prev), Some((a0, g0))) = (prev, lat_accel.first()) {
+        if prev.is_finite() {
+            let grad = g0.iter().map(|g| g / cfg.mpc.ts).collect();
+            jerk.push(((a0 - prev) / cfg.mpc.ts, grad));
+        }
+    }
+    jerk.extend(lat_accel.windows(2).map(|w| {
+        let grad = w[1]
+            .1
+            .iter()
+            .zip(&w[0].1)
+            .map(|(a, b)| (a - b) / cfg.mpc.ts);
+        ((w[1].0 - w[0].0) / cfg.mpc.ts, grad.collect())
+    }));
+    jerk
+}
+
+/// One comfort limit's rows: each stage's `rows` entry kept within `limit`, on both sides
+/// or (`both_signs` false) as h <= `limit`, divided by `scale`.
+struct ComfortLimit<'a> {
+    limit: f64,
+    scale: f64,
+    rows: &'a [LinearisedValue],
+    both_signs: bool,
+}
+
+/// The comfort limits, each with its slack. Each row is divided by its scale, so the
+/// slacks are relative violations and the QP stays well conditioned without Clarabel's
+/// equilibration. The approach and floor rows are one-sided (h <= 0, see `approach_row`
+/// and `floor_row`); the floor's are in metres.
+fn comfort_limits<'a>(c: &ComfortParams, along: &'a ComfortQuantities) -> [ComfortLimit<'a>; 5] {
+    let limit =
+        |limit: f64, scale: f64, rows: &'a [LinearisedValue], both_signs: bool| ComfortLimit {
+            limit,
+            scale,
+            rows,
+            both_signs,
+        };
+    [
+        limit(
+            c.lateral_accel_max,
+            c.lateral_accel_max,
+            &along.lat_accel,
+            true,
+        ),
+        limit(c.yaw_rate_max, c.yaw_rate_max, &along.yaw_rate, true),
+        limit(c.lateral_jerk_max, c.lateral_jerk_max, &along.jerk, true),
+        limit(0.0, 1.0, &along.approach, false),
+        limit(0.0, 1.0, &along.floor, false),
+    ]
+}
+
+/// The QP's cost: P = J'J and q = J'rho over the increments, then each slack's quadratic
+/// and linear weight.
+fn gauss_newton_cost(
+    jac: &DMatrix<f64>,
+    rho: &DVector<f64>,
+    n_slack: usize,
+    c: &ComfortParams,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let nz = jac.ncols();
+    let nvar = nz + n_slack;
+    let mut p = DMatrix::<f64>::zeros(nvar, nvar);
+    p.view_mut((0, 0), (nz, nz))
+        .copy_from(&(jac.transpose() * jac));
+    let mut q = DVector::<f64>::zeros(nvar);
+    q.rows_mut(0, nz).copy_from(&(jac.transpose() * rho));
+    for i in 0..n_slack {
+        p[(nz + i, nz + i)] = c.slack_weight_quadratic;
+        q[nz + i] = c.slack_weight_linear;
+    }
+    (p, q)
+}
+
+/// Bounds: T_k z <= u_max - ubar_k and -T_k z <= ubar_k - u_min, k < H_c (the first 2 nz
+/// rows).
+fn input_bound_rows(
+    cfg: &MotionConfig,
+    u: &[[f64; NU]],
+    a: &mut DMatrix<f64>,
+    b: &mut DVector<f64>,
+) {
+    let nz = NU * u.len();
+    let (lo, hi) = input_bounds(cfg);
+    for (k, uk) in u.iter().enumerate() {
+        for j in 0..NU {
+            let row = NU * k + j;
+            for inc in 0..=k {
+                a[(row, NU * inc + j)] = 1.0;
+                a[(nz + row, NU * inc + j)] = -1.0;
+            }
+            b[row] = hi[j] - uk[j];
+            b[nz + row] = uk[j] - lo[j];
+        }
+    }
+}
+
+/// Comfort: +-(value + grad z) - s <= limit, then -s <= 0, in the rows after the bounds
+/// (limit i's slack is variable nz + i). Returns, for each comfort row, the row of the
+/// same limit one stage earlier.
+fn comfort_rows(
+    limits: &[ComfortLimit<'_>],
+    nz: usize,
+    a: &mut DMatrix<f64>,
+    b: &mut DVector<f64>,
+) -> Vec<Option<usize>> {
+    let mut row = 2 * nz;
+    let mut one_stage_earlier = Vec::new();
+    for (i, l) in limits.iter().enumerate() {
+        let signs: &[f64] = if l.both_signs { &[1.0, -1.0] } else { &[1.0] };
+        for (stage, (value, grad)) in l.rows.iter().enumerate() {
+            for sign in signs {
+                one_stage_earlier.push((stage > 0).then(|| row - signs.len()));
+                for (col, g) in grad.iter().enumerate() {
+                    a[(row, col)] = sign * g / l.scale;
+                }
+                a[(row, nz + i)] = -1.0;
+                b[row] = (l.limit - sign * value) / l.scale;
+                row += 1;
+            }
+        }
+    }
+    for i in 0..limits.len() {
+        a[(row, nz + i)] = -1.0;
+        row += 1;
+    }
+    debug_assert_eq!(row, a.nrows());
+    one_stage_earlier
 }
 
 /// `m` in Clarabel's format. `upper_only`: P's whole upper triangle; otherwise A without
@@ -756,13 +938,7 @@ impl QpWorkspace {
         qp: &QpData,
     ) -> (DVector<f64>, QpStatus, u32, String) {
         let nvar = qp.q.len();
-        let finite =
-            qp.p.iter()
-                .chain(qp.q.iter())
-                .chain(qp.a.iter())
-                .chain(qp.b.iter())
-                .all(|v| v.is_finite());
-        if !finite {
+        if !qp.is_finite() {
             return (
                 DVector::zeros(nvar),
                 QpStatus::Failed,
@@ -774,150 +950,258 @@ impl QpWorkspace {
         let end = qp.a.nrows() - qp.slack_rows;
         let p = dense_to_csc(&qp.p, true, 0);
         let q: Vec<f64> = qp.q.iter().copied().collect();
-        let solve_full = |slot: &mut SolverSlot| {
-            let a = dense_to_csc(&qp.a, false, first);
-            let b: Vec<f64> = qp.b.iter().copied().collect();
-            slot.solve(cfg, &p, &q, &a, &b)
-        };
         if end == first {
-            return solve_full(&mut self.full);
+            return solve_whole(&mut self.full, cfg, qp, &p, &q);
         }
-        // How far a solution passes each comfort row (> 0: broken).
-        let excess = |z: &DVector<f64>, r: usize| {
-            qp.a.row(r)
-                .iter()
-                .zip(z.iter())
-                .map(|(a, x)| a * x)
-                .sum::<f64>()
-                - qp.b[r]
+        let n = nvar - qp.slack_rows;
+        let screen = ScreenedQp {
+            qp,
+            p_inputs: dense_to_csc(&qp.p.view((0, 0), (n, n)).into_owned(), true, 0),
+            p,
+            q,
+            first,
+            end,
+            n,
+            nvar,
+            keep: cfg.comfort.screened_rows,
         };
-        let keep = cfg.comfort.screened_rows;
+        let last_binding = screen.with_earlier_stages(std::mem::take(&mut self.binding));
+        let mut iterations = 0;
+        let mut z = DVector::zeros(nvar);
+        if last_binding.is_empty() {
+            let (z_plain, status, it, text) = self.solve_plain(cfg, &screen);
+            iterations += it;
+            if status != QpStatus::Failed {
+                z = z_plain.resize_vertically(nvar, 0.0);
+                if (first..end).all(|r| screen.excess(&z, r) <= SCREEN_TOLERANCE) {
+                    return (z, status, iterations, text);
+                }
+            }
+        }
+        if let Some((z, status)) =
+            self.solve_screened(cfg, &screen, &z, &last_binding, &mut iterations)
+        {
+            return (z, status, iterations, format!("{status:?}"));
+        }
+        let (z, status, it, text) = solve_whole(&mut self.full, cfg, qp, &screen.p, &screen.q);
+        if status != QpStatus::Failed {
+            self.binding = (first..end)
+                .filter(|&r| screen.excess(&z, r) > -SCREEN_TOLERANCE)
+                .collect();
+        }
+        (z, status, iterations + it, text)
+    }
 
-        // The rows that bound last, and the same limits one stage earlier (where the
-        // horizon's shift moves them).
-        let mut last_binding: Vec<usize> = std::mem::take(&mut self.binding)
+    /// The QP without the comfort rows and their slacks.
+    fn solve_plain(
+        &mut self,
+        cfg: &MotionConfig,
+        screen: &ScreenedQp<'_>,
+    ) -> (DVector<f64>, QpStatus, u32, String) {
+        let (qp, first, n) = (screen.qp, screen.first, screen.n);
+        let a = dense_to_csc(&qp.a.view((0, 0), (first, n)).into_owned(), false, first);
+        let b: Vec<f64> = qp.b.rows(0, first).iter().copied().collect();
+        self.plain
+            .solve(cfg, &screen.p_inputs, &screen.q[..n], &a, &b)
+    }
+
+    /// The screening rounds, starting from `z` (the plain solution, or the guess z = 0)
+    /// and the rows that bound last: the first solution that keeps every comfort row, and
+    /// the rows that bind at it kept for the next step; none after [`SCREEN_ROUNDS`]
+    /// rounds, when more rows bind than fit, or when a solve fails.
+    fn solve_screened(
+        &mut self,
+        cfg: &MotionConfig,
+        screen: &ScreenedQp<'_>,
+        z: &DVector<f64>,
+        last_binding: &[usize],
+        iterations: &mut u32,
+    ) -> Option<(DVector<f64>, QpStatus)> {
+        let mut chosen = screen.next_rows(z, last_binding);
+        for _ in 0..SCREEN_ROUNDS {
+            let rows_now = chosen.take()?;
+            let (z, status) = self.solve_with_rows(cfg, screen, &rows_now, iterations)?;
+            let broken = (screen.first..screen.end).any(|r| {
+                rows_now.binary_search(&r).is_err() && screen.excess(&z, r) > SCREEN_TOLERANCE
+            });
+            let binding: Vec<usize> = rows_now
+                .iter()
+                .copied()
+                .filter(|&r| screen.excess(&z, r) > -SCREEN_TOLERANCE)
+                .collect();
+            if !broken {
+                self.binding = binding;
+                return Some((z, status));
+            }
+            chosen = screen.next_rows(&z, &binding);
+        }
+        None
+    }
+
+    /// One screening round: the QP with the comfort rows `rows_now` only, first as hard
+    /// limits, then with the slacks; none when the latter fails.
+    fn solve_with_rows(
+        &mut self,
+        cfg: &MotionConfig,
+        screen: &ScreenedQp<'_>,
+        rows_now: &[usize],
+        iterations: &mut u32,
+    ) -> Option<(DVector<f64>, QpStatus)> {
+        let (qp, first, n) = (screen.qp, screen.first, screen.n);
+        let rows: Vec<usize> = (0..first).chain(rows_now.iter().copied()).collect();
+        let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
+        // First as hard limits, without the slacks: when that QP is feasible and no
+        // limit's multipliers add up to more than the slacks' linear weight, its
+        // solution with zero slacks meets the soft QP's optimality conditions (the
+        // exact penalty), and it takes a third of the soft QP's iterations (measured).
+        let (z_hard, status, it, _) = {
+            let a = qp.a.select_rows(&rows).columns(0, n).into_owned();
+            let a = dense_to_csc(&a, false, first);
+            self.hard
+                .solve(cfg, &screen.p_inputs, &screen.q[..n], &a, &b)
+        };
+        *iterations += it;
+        if status != QpStatus::Failed && self.hard_limits_within_penalty(cfg, screen, rows_now) {
+            return Some((z_hard.resize_vertically(screen.nvar, 0.0), status));
+        }
+        let rows: Vec<usize> = rows
+            .iter()
+            .copied()
+            .chain(screen.end..qp.a.nrows())
+            .collect();
+        let a = dense_to_csc(&qp.a.select_rows(&rows), false, first);
+        let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
+        let (z, status, it, _) = self.screened.solve(cfg, &screen.p, &screen.q, &a, &b);
+        *iterations += it;
+        (status != QpStatus::Failed).then_some((z, status))
+    }
+
+    /// Whether the hard-limit solve's multipliers, summed per limit over the rows
+    /// `rows_now`, stay within the slacks' linear weight.
+    fn hard_limits_within_penalty(
+        &self,
+        cfg: &MotionConfig,
+        screen: &ScreenedQp<'_>,
+        rows_now: &[usize],
+    ) -> bool {
+        let mut weight = vec![0.0; screen.qp.slack_rows];
+        for (k, &r) in rows_now.iter().enumerate() {
+            if let Some(i) = screen.slack_of(r) {
+                weight[i] += self
+                    .hard
+                    .duals
+                    .get(screen.first + k)
+                    .copied()
+                    .unwrap_or(0.0);
+            }
+        }
+        weight.iter().all(|w| *w <= cfg.comfort.slack_weight_linear)
+    }
+}
+
+/// The whole QP, comfort rows and slacks included.
+fn solve_whole(
+    slot: &mut SolverSlot,
+    cfg: &MotionConfig,
+    qp: &QpData,
+    p: &CscMatrix<f64>,
+    q: &[f64],
+) -> (DVector<f64>, QpStatus, u32, String) {
+    let a = dense_to_csc(&qp.a, false, qp.dense_from_row);
+    let b: Vec<f64> = qp.b.iter().copied().collect();
+    slot.solve(cfg, p, q, &a, &b)
+}
+
+impl QpData {
+    /// Whether every entry of P, q, A and b is finite.
+    fn is_finite(&self) -> bool {
+        self.p
+            .iter()
+            .chain(self.q.iter())
+            .chain(self.a.iter())
+            .chain(self.b.iter())
+            .all(|v| v.is_finite())
+    }
+}
+
+/// A QP with comfort rows, prepared for the screened solves.
+struct ScreenedQp<'a> {
+    qp: &'a QpData,
+    p: CscMatrix<f64>,
+    /// P over the inputs alone (the QP without the slacks).
+    p_inputs: CscMatrix<f64>,
+    q: Vec<f64>,
+    /// The comfort rows are `first..end`; the slacks' signs follow them.
+    first: usize,
+    end: usize,
+    /// The inputs' count (the slacks' columns follow them), and all variables'.
+    n: usize,
+    nvar: usize,
+    /// `comfort.screened_rows`.
+    keep: usize,
+}
+
+impl ScreenedQp<'_> {
+    /// How far `z` passes comfort row `r` (> 0: broken).
+    fn excess(&self, z: &DVector<f64>, r: usize) -> f64 {
+        self.qp
+            .a
+            .row(r)
+            .iter()
+            .zip(z.iter())
+            .map(|(a, x)| a * x)
+            .sum::<f64>()
+            - self.qp.b[r]
+    }
+
+    /// The rows that bound last, and the same limits one stage earlier (where the
+    /// horizon's shift moves them).
+    fn with_earlier_stages(&self, binding: Vec<usize>) -> Vec<usize> {
+        let mut rows: Vec<usize> = binding
             .into_iter()
-            .filter(|r| (first..end).contains(r))
+            .filter(|r| (self.first..self.end).contains(r))
             .flat_map(|r| {
-                let earlier = qp
+                let earlier = self
+                    .qp
                     .comfort_row_one_stage_earlier
-                    .get(r - first)
+                    .get(r - self.first)
                     .copied()
                     .flatten();
                 std::iter::once(r).chain(earlier)
             })
             .collect();
-        last_binding.sort_unstable();
-        last_binding.dedup();
-        let mut iterations = 0;
-        let mut z = DVector::zeros(nvar);
-        // The inputs' part of P (the QP without the slacks).
-        let n = nvar - qp.slack_rows;
-        let p_inputs = dense_to_csc(&qp.p.view((0, 0), (n, n)).into_owned(), true, 0);
-        if last_binding.is_empty() {
-            // Without the comfort rows and their slacks.
-            let (z_plain, status, it, text) = {
-                let p = &p_inputs;
-                let a = dense_to_csc(&qp.a.view((0, 0), (first, n)).into_owned(), false, first);
-                let b: Vec<f64> = qp.b.rows(0, first).iter().copied().collect();
-                self.plain.solve(cfg, p, &q[..n], &a, &b)
-            };
-            iterations += it;
-            if status != QpStatus::Failed {
-                z = z_plain.resize_vertically(nvar, 0.0);
-                if (first..end).all(|r| excess(&z, r) <= SCREEN_TOLERANCE) {
-                    return (z, status, iterations, text);
-                }
-            }
+        rows.sort_unstable();
+        rows.dedup();
+        rows
+    }
+
+    /// The rows to solve with next: those that bind (kept from the last solve) or are
+    /// broken, filled up with the nearest; None when more than fit.
+    fn next_rows(&self, z: &DVector<f64>, binding: &[usize]) -> Option<Vec<usize>> {
+        let (first, end, keep) = (self.first, self.end, self.keep);
+        let mut rows: Vec<usize> = binding
+            .iter()
+            .copied()
+            .chain((first..end).filter(|&r| self.excess(z, r) > SCREEN_TOLERANCE))
+            .collect();
+        rows.sort_unstable();
+        rows.dedup();
+        if rows.len() > keep {
+            return None;
         }
-        // The rows to solve with next: those that bind (kept from the last solve) or are
-        // broken, filled up with the nearest; None when more than fit.
-        let next_rows = |z: &DVector<f64>, binding: &[usize]| -> Option<Vec<usize>> {
-            let mut rows: Vec<usize> = binding
-                .iter()
-                .copied()
-                .chain((first..end).filter(|&r| excess(z, r) > SCREEN_TOLERANCE))
-                .collect();
-            rows.sort_unstable();
-            rows.dedup();
-            if rows.len() > keep {
-                return None;
-            }
-            let mut rest: Vec<(f64, usize)> = (first..end)
-                .filter(|r| rows.binary_search(r).is_err())
-                .map(|r| (excess(z, r), r))
-                .collect();
-            rest.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            rows.extend(rest.iter().take(keep - rows.len()).map(|(_, r)| *r));
-            rows.sort_unstable();
-            Some(rows)
-        };
-        // From the plain solution, or from the guess (z = 0) and the rows that bound last.
-        let mut chosen = next_rows(&z, &last_binding);
-        // Each comfort row's slack (its column's offset after the n inputs).
-        let slack_of = |r: usize| (0..qp.slack_rows).find(|&i| qp.a[(r, n + i)] != 0.0);
-        for _ in 0..SCREEN_ROUNDS {
-            let Some(rows_now) = chosen.take() else {
-                break;
-            };
-            let rows: Vec<usize> = (0..first).chain(rows_now.iter().copied()).collect();
-            let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
-            // First as hard limits, without the slacks: when that QP is feasible and no
-            // limit's multipliers add up to more than the slacks' linear weight, its
-            // solution with zero slacks meets the soft QP's optimality conditions (the
-            // exact penalty), and it takes a third of the soft QP's iterations (measured).
-            let (z_hard, status, it, _) = {
-                let a = qp.a.select_rows(&rows).columns(0, n).into_owned();
-                let a = dense_to_csc(&a, false, first);
-                self.hard.solve(cfg, &p_inputs, &q[..n], &a, &b)
-            };
-            iterations += it;
-            let mut solved = None;
-            if status != QpStatus::Failed {
-                let mut weight = vec![0.0; qp.slack_rows];
-                for (k, &r) in rows_now.iter().enumerate() {
-                    if let Some(i) = slack_of(r) {
-                        weight[i] += self.hard.duals.get(first + k).copied().unwrap_or(0.0);
-                    }
-                }
-                if weight.iter().all(|w| *w <= cfg.comfort.slack_weight_linear) {
-                    solved = Some((z_hard.resize_vertically(nvar, 0.0), status));
-                }
-            }
-            let (z, status) = match solved {
-                Some(found) => found,
-                None => {
-                    let rows: Vec<usize> = rows.iter().copied().chain(end..qp.a.nrows()).collect();
-                    let a = dense_to_csc(&qp.a.select_rows(&rows), false, first);
-                    let b: Vec<f64> = rows.iter().map(|&r| qp.b[r]).collect();
-                    let (z, status, it, _) = self.screened.solve(cfg, &p, &q, &a, &b);
-                    iterations += it;
-                    if status == QpStatus::Failed {
-                        break;
-                    }
-                    (z, status)
-                }
-            };
-            let broken = (first..end)
-                .any(|r| rows_now.binary_search(&r).is_err() && excess(&z, r) > SCREEN_TOLERANCE);
-            let binding: Vec<usize> = rows_now
-                .iter()
-                .copied()
-                .filter(|&r| excess(&z, r) > -SCREEN_TOLERANCE)
-                .collect();
-            if !broken {
-                self.binding = binding;
-                return (z, status, iterations, format!("{status:?}"));
-            }
-            chosen = next_rows(&z, &binding);
-        }
-        let (z, status, it, text) = solve_full(&mut self.full);
-        if status != QpStatus::Failed {
-            self.binding = (first..end)
-                .filter(|&r| excess(&z, r) > -SCREEN_TOLERANCE)
-                .collect();
-        }
-        (z, status, iterations + it, text)
+        let mut rest: Vec<(f64, usize)> = (first..end)
+            .filter(|r| rows.binary_search(r).is_err())
+            .map(|r| (self.excess(z, r), r))
+            .collect();
+        rest.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        rows.extend(rest.iter().take(keep - rows.len()).map(|(_, r)| *r));
+        rows.sort_unstable();
+        Some(rows)
+    }
+
+    /// Comfort row `r`'s slack (its column's offset after the inputs).
+    fn slack_of(&self, r: usize) -> Option<usize> {
+        (0..self.qp.slack_rows).find(|&i| self.qp.a[(r, self.n + i)] != 0.0)
     }
 }
 

@@ -396,166 +396,12 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
             continue;
         };
         compared.push((old.seed, old.controller.clone()));
-        let mut push = |metric: String, expected: String, actual: String, regression: bool| {
-            changes.push(Change {
-                seed: Some(old.seed),
-                controller: old.controller.clone(),
-                metric,
-                expected,
-                actual,
-                regression,
-            })
+        let mut sink = ChangeSink {
+            seed: Some(old.seed),
+            controller: &old.controller,
+            changes: &mut changes,
         };
-        if new.finished != old.finished {
-            push(
-                "finished".into(),
-                old.finished.to_string(),
-                new.finished.to_string(),
-                !new.finished,
-            );
-        }
-        if new.collisions > 0 || new.collisions != old.collisions {
-            push(
-                "collisions".into(),
-                old.collisions.to_string(),
-                new.collisions.to_string(),
-                new.collisions > 0,
-            );
-        }
-        if new.peak_lateral_accel > limits.lateral_accel
-            && old.peak_lateral_accel <= limits.lateral_accel
-        {
-            push(
-                "peak lateral acceleration (limit newly broken)".into(),
-                format!("{:.3}", old.peak_lateral_accel),
-                format!("{:.3}", new.peak_lateral_accel),
-                true,
-            );
-        } else if (new.peak_lateral_accel - old.peak_lateral_accel).abs() > tol.lateral_accel {
-            push(
-                "peak lateral acceleration".into(),
-                format!("{:.3}", old.peak_lateral_accel),
-                format!("{:.3}", new.peak_lateral_accel),
-                new.peak_lateral_accel > old.peak_lateral_accel,
-            );
-        }
-        match (old.min_gap_m, new.min_gap_m) {
-            (Some(a), Some(b)) if (a - b).abs() > tol.gap_m => {
-                push("min gap".into(), fmt(Some(a)), fmt(Some(b)), b < a)
-            }
-            (Some(_), None) | (None, Some(_)) => push(
-                "min gap".into(),
-                fmt(old.min_gap_m),
-                fmt(new.min_gap_m),
-                false,
-            ),
-            _ => {}
-        }
-        let describe = |l: &[LaneChangeRecord]| {
-            l.iter()
-                .map(|c| format!("{:?} {:?}", c.reason, c.outcome))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let same_decisions = old.lane_changes.len() == new.lane_changes.len()
-            && old
-                .lane_changes
-                .iter()
-                .zip(&new.lane_changes)
-                .all(|(a, b)| {
-                    a.reason == b.reason && a.outcome == b.outcome && a.to_lane == b.to_lane
-                });
-        if !same_decisions {
-            push(
-                "lane changes (decisions)".into(),
-                format!("[{}]", describe(&old.lane_changes)),
-                format!("[{}]", describe(&new.lane_changes)),
-                true,
-            );
-            continue;
-        }
-        for (k, (a, b)) in old.lane_changes.iter().zip(&new.lane_changes).enumerate() {
-            let mut each =
-                |name: &str, x: Option<f64>, y: Option<f64>, t: f64, worse: bool| match (x, y) {
-                    (Some(x), Some(y)) if (x - y).abs() > t => push(
-                        format!("lane change {}: {name}", k + 1),
-                        fmt(Some(x)),
-                        fmt(Some(y)),
-                        worse,
-                    ),
-                    (Some(_), None) | (None, Some(_)) => push(
-                        format!("lane change {}: {name}", k + 1),
-                        fmt(x),
-                        fmt(y),
-                        worse,
-                    ),
-                    _ => {}
-                };
-            each(
-                "decided at",
-                Some(a.t_start),
-                Some(b.t_start),
-                tol.time_s,
-                true,
-            );
-            each(
-                "lane line at",
-                a.t_lane_line,
-                b.t_lane_line,
-                tol.time_s,
-                true,
-            );
-            each("ended at", Some(a.t_end), Some(b.t_end), tol.time_s, true);
-            each(
-                "peak lateral acceleration",
-                Some(a.peak_lateral_accel),
-                Some(b.peak_lateral_accel),
-                tol.lateral_accel,
-                b.peak_lateral_accel > a.peak_lateral_accel,
-            );
-            let ttc_tol = a
-                .min_ttc_s
-                .map_or(tol.ttc_s, |t| (t * tol.ttc_fraction).max(tol.ttc_s));
-            let ttc_worse = match (a.min_ttc_s, b.min_ttc_s) {
-                (Some(x), Some(y)) => y < x,
-                (None, Some(_)) => true,
-                _ => false,
-            };
-            each("min TTC", a.min_ttc_s, b.min_ttc_s, ttc_tol, ttc_worse);
-            let braking_worse = b.induced_braking.unwrap_or(0.0) > a.induced_braking.unwrap_or(0.0);
-            each(
-                "induced braking",
-                a.induced_braking,
-                b.induced_braking,
-                tol.braking,
-                braking_worse,
-            );
-            let newly = |old_ok: bool, new_ok: bool| old_ok && !new_ok;
-            if newly(
-                a.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
-                b.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
-            ) {
-                push(
-                    format!("lane change {}: TTC limit newly broken", k + 1),
-                    fmt(a.min_ttc_s),
-                    fmt(b.min_ttc_s),
-                    true,
-                );
-            }
-            if newly(
-                a.induced_braking
-                    .is_none_or(|x| x <= limits.induced_braking),
-                b.induced_braking
-                    .is_none_or(|x| x <= limits.induced_braking),
-            ) {
-                push(
-                    format!("lane change {}: braking limit newly broken", k + 1),
-                    fmt(a.induced_braking),
-                    fmt(b.induced_braking),
-                    true,
-                );
-            }
-        }
+        compare_seed(&mut sink, tol, limits, old, new);
     }
 
     // Level 2: the whole set.
@@ -567,103 +413,13 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         else {
             continue;
         };
-        let mut push = |metric: String, expected: String, actual: String, regression: bool| {
-            changes.push(Change {
-                seed: None,
-                controller: old.controller.clone(),
-                metric,
-                expected,
-                actual,
-                regression,
-            })
+        let mut sink = ChangeSink {
+            seed: None,
+            controller: &old.controller,
+            changes: &mut changes,
         };
-        if new.pass_rate < old.pass_rate - tol.pass_rate_drop {
-            push(
-                "pass rate".into(),
-                format!("{:.3}", old.pass_rate),
-                format!("{:.3}", new.pass_rate),
-                true,
-            );
-        }
-        // (name, old, new, own tolerance, higher is worse, use the low tail)
-        let spreads: [(&str, &Spread, &Spread, f64, bool, bool); 6] = [
-            (
-                "lane change duration",
-                &old.duration_s,
-                &new.duration_s,
-                tol.time_s,
-                true,
-                false,
-            ),
-            (
-                "peak lateral acceleration",
-                &old.peak_lateral_accel,
-                &new.peak_lateral_accel,
-                tol.lateral_accel,
-                true,
-                false,
-            ),
-            (
-                "peak lateral jerk",
-                &old.peak_lateral_jerk,
-                &new.peak_lateral_jerk,
-                1.0,
-                true,
-                false,
-            ),
-            (
-                "min TTC",
-                &old.min_ttc_s,
-                &new.min_ttc_s,
-                tol.ttc_s,
-                false,
-                true,
-            ),
-            (
-                "min time headway",
-                &old.min_time_headway_s,
-                &new.min_time_headway_s,
-                0.1,
-                false,
-                true,
-            ),
-            (
-                "induced braking",
-                &old.induced_braking,
-                &new.induced_braking,
-                tol.braking,
-                true,
-                false,
-            ),
-        ];
-        for (name, a, b, own, higher_worse, low_tail) in spreads {
-            let tail = |s: &Spread| if low_tail { s.p5 } else { s.p95 };
-            for (label, x, y) in [
-                ("median", a.p50, b.p50),
-                (
-                    if low_tail {
-                        "5th percentile"
-                    } else {
-                        "95th percentile"
-                    },
-                    tail(a),
-                    tail(b),
-                ),
-            ] {
-                if let (Some(x), Some(y)) = (x, y) {
-                    let allowed = (x.abs() * tol.spread_fraction).max(own);
-                    if (y - x).abs() > allowed {
-                        let worse = if higher_worse { y > x } else { y < x };
-                        push(
-                            format!("{name}, {label}"),
-                            format!("{x:.3}"),
-                            format!("{y:.3}"),
-                            worse,
-                        );
-                    }
-                }
-            }
-        }
+        compare_pass_rate(&mut sink, tol, old, new);
+        compare_spreads(&mut sink, tol, old, new);
     }
 
     let params_changed = param_differences(&baseline.params, params);
@@ -672,6 +428,388 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         compared,
         params_changed,
         misses: Vec::new(),
+    }
+}
+
+/// Where the changes of one comparison go, labelled with its seed run (`seed`) or its
+/// controller's whole set (`seed` none).
+struct ChangeSink<'a> {
+    seed: Option<u64>,
+    controller: &'a str,
+    changes: &'a mut Vec<Change>,
+}
+
+impl ChangeSink<'_> {
+    fn push(&mut self, metric: String, expected: String, actual: String, regression: bool) {
+        self.changes.push(Change {
+            seed: self.seed,
+            controller: self.controller.to_string(),
+            metric,
+            expected,
+            actual,
+            regression,
+        });
+    }
+}
+
+/// Level 1: one seed run against the baseline's run of the same seed and controller.
+fn compare_seed(
+    sink: &mut ChangeSink<'_>,
+    tol: &Tolerances,
+    limits: &Limits,
+    old: &SeedOutcome,
+    new: &SeedOutcome,
+) {
+    compare_finished(sink, old, new);
+    compare_collisions(sink, old, new);
+    compare_peak_lateral_accel(sink, tol, limits, old, new);
+    compare_min_gap(sink, tol, old, new);
+    // The measures of different lane changes say nothing about each other.
+    if !compare_decisions(sink, old, new) {
+        return;
+    }
+    for (k, (a, b)) in old.lane_changes.iter().zip(&new.lane_changes).enumerate() {
+        compare_lane_change_measures(sink, tol, k, a, b);
+        compare_lane_change_limits(sink, limits, k, a, b);
+    }
+}
+
+/// A run that no longer finishes is a regression; one that now does is reported.
+fn compare_finished(sink: &mut ChangeSink<'_>, old: &SeedOutcome, new: &SeedOutcome) {
+    if new.finished != old.finished {
+        sink.push(
+            "finished".into(),
+            old.finished.to_string(),
+            new.finished.to_string(),
+            !new.finished,
+        );
+    }
+}
+
+/// Any collision is a regression, even one the baseline had too.
+fn compare_collisions(sink: &mut ChangeSink<'_>, old: &SeedOutcome, new: &SeedOutcome) {
+    if new.collisions > 0 || new.collisions != old.collisions {
+        sink.push(
+            "collisions".into(),
+            old.collisions.to_string(),
+            new.collisions.to_string(),
+            new.collisions > 0,
+        );
+    }
+}
+
+/// The run's peak lateral acceleration: a limit newly broken, or a move past the
+/// tolerance.
+fn compare_peak_lateral_accel(
+    sink: &mut ChangeSink<'_>,
+    tol: &Tolerances,
+    limits: &Limits,
+    old: &SeedOutcome,
+    new: &SeedOutcome,
+) {
+    if new.peak_lateral_accel > limits.lateral_accel
+        && old.peak_lateral_accel <= limits.lateral_accel
+    {
+        sink.push(
+            "peak lateral acceleration (limit newly broken)".into(),
+            format!("{:.3}", old.peak_lateral_accel),
+            format!("{:.3}", new.peak_lateral_accel),
+            true,
+        );
+    } else if (new.peak_lateral_accel - old.peak_lateral_accel).abs() > tol.lateral_accel {
+        sink.push(
+            "peak lateral acceleration".into(),
+            format!("{:.3}", old.peak_lateral_accel),
+            format!("{:.3}", new.peak_lateral_accel),
+            new.peak_lateral_accel > old.peak_lateral_accel,
+        );
+    }
+}
+
+/// The run's minimum gap; one that appears or disappears is reported, not a regression.
+fn compare_min_gap(
+    sink: &mut ChangeSink<'_>,
+    tol: &Tolerances,
+    old: &SeedOutcome,
+    new: &SeedOutcome,
+) {
+    match (old.min_gap_m, new.min_gap_m) {
+        (Some(a), Some(b)) if (a - b).abs() > tol.gap_m => {
+            sink.push("min gap".into(), fmt(Some(a)), fmt(Some(b)), b < a)
+        }
+        (Some(_), None) | (None, Some(_)) => sink.push(
+            "min gap".into(),
+            fmt(old.min_gap_m),
+            fmt(new.min_gap_m),
+            false,
+        ),
+        _ => {}
+    }
+}
+
+/// Whether the run made the same lane changes (count, reason, outcome, lane); a
+/// regression if not.
+fn compare_decisions(sink: &mut ChangeSink<'_>, old: &SeedOutcome, new: &SeedOutcome) -> bool {
+    let describe = |l: &[LaneChangeRecord]| {
+        l.iter()
+            .map(|c| format!("{:?} {:?}", c.reason, c.outcome))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let same_decisions = old.lane_changes.len() == new.lane_changes.len()
+        && old
+            .lane_changes
+            .iter()
+            .zip(&new.lane_changes)
+            .all(|(a, b)| a.reason == b.reason && a.outcome == b.outcome && a.to_lane == b.to_lane);
+    if !same_decisions {
+        sink.push(
+            "lane changes (decisions)".into(),
+            format!("[{}]", describe(&old.lane_changes)),
+            format!("[{}]", describe(&new.lane_changes)),
+            true,
+        );
+    }
+    same_decisions
+}
+
+/// A measure either run may lack: a change when both have it and it moved by more than
+/// `tolerance`, or when only one has it.
+fn compare_optional(
+    sink: &mut ChangeSink<'_>,
+    metric: String,
+    x: Option<f64>,
+    y: Option<f64>,
+    tolerance: f64,
+    worse: bool,
+) {
+    match (x, y) {
+        (Some(x), Some(y)) if (x - y).abs() > tolerance => {
+            sink.push(metric, fmt(Some(x)), fmt(Some(y)), worse)
+        }
+        (Some(_), None) | (None, Some(_)) => sink.push(metric, fmt(x), fmt(y), worse),
+        _ => {}
+    }
+}
+
+/// Lane change `k`'s times and measures against the baseline's same lane change.
+fn compare_lane_change_measures(
+    sink: &mut ChangeSink<'_>,
+    tol: &Tolerances,
+    k: usize,
+    a: &LaneChangeRecord,
+    b: &LaneChangeRecord,
+) {
+    let mut each = |name: &str, x: Option<f64>, y: Option<f64>, t: f64, worse: bool| {
+        compare_optional(
+            sink,
+            format!("lane change {}: {name}", k + 1),
+            x,
+            y,
+            t,
+            worse,
+        )
+    };
+    each(
+        "decided at",
+        Some(a.t_start),
+        Some(b.t_start),
+        tol.time_s,
+        true,
+    );
+    each(
+        "lane line at",
+        a.t_lane_line,
+        b.t_lane_line,
+        tol.time_s,
+        true,
+    );
+    each("ended at", Some(a.t_end), Some(b.t_end), tol.time_s, true);
+    each(
+        "peak lateral acceleration",
+        Some(a.peak_lateral_accel),
+        Some(b.peak_lateral_accel),
+        tol.lateral_accel,
+        b.peak_lateral_accel > a.peak_lateral_accel,
+    );
+    let ttc_tol = a
+        .min_ttc_s
+        .map_or(tol.ttc_s, |t| (t * tol.ttc_fraction).max(tol.ttc_s));
+    let ttc_worse = match (a.min_ttc_s, b.min_ttc_s) {
+        (Some(x), Some(y)) => y < x,
+        (None, Some(_)) => true,
+        _ => false,
+    };
+    each("min TTC", a.min_ttc_s, b.min_ttc_s, ttc_tol, ttc_worse);
+    let braking_worse = b.induced_braking.unwrap_or(0.0) > a.induced_braking.unwrap_or(0.0);
+    each(
+        "induced braking",
+        a.induced_braking,
+        b.induced_braking,
+        tol.braking,
+        braking_worse,
+    );
+}
+
+/// Lane change `k`'s TTC and induced braking limits: a limit the baseline kept and the
+/// new run breaks is a regression, however small the move.
+fn compare_lane_change_limits(
+    sink: &mut ChangeSink<'_>,
+    limits: &Limits,
+    k: usize,
+    a: &LaneChangeRecord,
+    b: &LaneChangeRecord,
+) {
+    let newly = |old_ok: bool, new_ok: bool| old_ok && !new_ok;
+    if newly(
+        a.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
+        b.min_ttc_s.is_none_or(|t| t >= limits.min_ttc),
+    ) {
+        sink.push(
+            format!("lane change {}: TTC limit newly broken", k + 1),
+            fmt(a.min_ttc_s),
+            fmt(b.min_ttc_s),
+            true,
+        );
+    }
+    if newly(
+        a.induced_braking
+            .is_none_or(|x| x <= limits.induced_braking),
+        b.induced_braking
+            .is_none_or(|x| x <= limits.induced_braking),
+    ) {
+        sink.push(
+            format!("lane change {}: braking limit newly broken", k + 1),
+            fmt(a.induced_braking),
+            fmt(b.induced_braking),
+            true,
+        );
+    }
+}
+
+/// Level 2: a controller's pass rate may drop by [`Tolerances::pass_rate_drop`].
+fn compare_pass_rate(
+    sink: &mut ChangeSink<'_>,
+    tol: &Tolerances,
+    old: &Aggregate,
+    new: &Aggregate,
+) {
+    if new.pass_rate < old.pass_rate - tol.pass_rate_drop {
+        sink.push(
+            "pass rate".into(),
+            format!("{:.3}", old.pass_rate),
+            format!("{:.3}", new.pass_rate),
+            true,
+        );
+    }
+}
+
+/// One distribution of the set level, and how a move of it is judged.
+struct SpreadMeasure<'a> {
+    name: &'static str,
+    old: &'a Spread,
+    new: &'a Spread,
+    /// The measure's own tolerance (the smallest move that counts).
+    own_tolerance: f64,
+    higher_is_worse: bool,
+    /// Compare the 5th percentile instead of the 95th (where low values are the risk).
+    low_tail: bool,
+}
+
+/// Level 2: every distribution of a controller against the baseline's.
+fn compare_spreads(sink: &mut ChangeSink<'_>, tol: &Tolerances, old: &Aggregate, new: &Aggregate) {
+    let spreads = [
+        SpreadMeasure {
+            name: "lane change duration",
+            old: &old.duration_s,
+            new: &new.duration_s,
+            own_tolerance: tol.time_s,
+            higher_is_worse: true,
+            low_tail: false,
+        },
+        SpreadMeasure {
+            name: "peak lateral acceleration",
+            old: &old.peak_lateral_accel,
+            new: &new.peak_lateral_accel,
+            own_tolerance: tol.lateral_accel,
+            higher_is_worse: true,
+            low_tail: false,
+        },
+        SpreadMeasure {
+            name: "peak lateral jerk",
+            old: &old.peak_lateral_jerk,
+            new: &new.peak_lateral_jerk,
+            own_tolerance: 1.0,
+            higher_is_worse: true,
+            low_tail: false,
+        },
+        SpreadMeasure {
+            name: "min TTC",
+            old: &old.min_ttc_s,
+            new: &new.min_ttc_s,
+            own_tolerance: tol.ttc_s,
+            higher_is_worse: false,
+            low_tail: true,
+        },
+        SpreadMeasure {
+            name: "min time headway",
+            old: &old.min_time_headway_s,
+            new: &new.min_time_headway_s,
+            own_tolerance: 0.1,
+            higher_is_worse: false,
+            low_tail: true,
+        },
+        SpreadMeasure {
+            name: "induced braking",
+            old: &old.induced_braking,
+            new: &new.induced_braking,
+            own_tolerance: tol.braking,
+            higher_is_worse: true,
+            low_tail: false,
+        },
+    ];
+    for measure in &spreads {
+        compare_spread(sink, tol, measure);
+    }
+}
+
+/// One distribution's median and far tail: a move by more than
+/// [`Tolerances::spread_fraction`] of the baseline's value, or the measure's own
+/// tolerance, whichever is larger.
+fn compare_spread(sink: &mut ChangeSink<'_>, tol: &Tolerances, measure: &SpreadMeasure<'_>) {
+    let SpreadMeasure {
+        name,
+        old: a,
+        new: b,
+        own_tolerance: own,
+        higher_is_worse: higher_worse,
+        low_tail,
+    } = *measure;
+    let tail = |s: &Spread| if low_tail { s.p5 } else { s.p95 };
+    for (label, x, y) in [
+        ("median", a.p50, b.p50),
+        (
+            if low_tail {
+                "5th percentile"
+            } else {
+                "95th percentile"
+            },
+            tail(a),
+            tail(b),
+        ),
+    ] {
+        if let (Some(x), Some(y)) = (x, y) {
+            let allowed = (x.abs() * tol.spread_fraction).max(own);
+            if (y - x).abs() > allowed {
+                let worse = if higher_worse { y > x } else { y < x };
+                sink.push(
+                    format!("{name}, {label}"),
+                    format!("{x:.3}"),
+                    format!("{y:.3}"),
+                    worse,
+                );
+            }
+        }
     }
 }
 
