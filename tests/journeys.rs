@@ -10,7 +10,7 @@ mod common;
 
 use common::{fcd_ego_overlaps, manifest_dir, netconvert_osm, pool, spec};
 use lcsim::params::Params;
-use lcsim::record::{EndReason, TraceStep};
+use lcsim::record::{ControllerChoice, EndReason, TraceStep};
 use lcsim::sumo::{Pool, SumoOutcome};
 use lcsim::world::journeys::{Density, JourneyFamily, JourneyFigures, JourneyTraffic};
 use lcsim::world::{DriverSpec, Scenario};
@@ -363,8 +363,8 @@ fn lcsim_completes_as_many_journeys_as_lc2013_and_every_lane_change_is_safe() {
     let pool = pool(2);
     let n = seeds_per_family();
     for family in JourneyFamily::ALL {
-        let mut ours = JourneyFigures::new(family, "cdt-apf-mpc");
-        let mut theirs = JourneyFigures::new(family, "sumo");
+        let mut ours = JourneyFigures::new(family, ControllerChoice::CdtApfMpc);
+        let mut theirs = JourneyFigures::new(family, ControllerChoice::Sumo);
         let mut overlapping = Vec::new();
         for seed in 0..n {
             let scenario = journey(family, seed);
@@ -426,8 +426,8 @@ fn the_readme_journey_table_is_lcsim_journeys_over_100_seeds_against_lc2013() {
     for pair in rows.chunks(2) {
         let (ours, theirs) = (&pair[0], &pair[1]);
         assert_eq!(
-            (ours.controller.as_str(), theirs.controller.as_str()),
-            ("cdt-apf-mpc", "sumo")
+            (ours.controller, theirs.controller),
+            (ControllerChoice::CdtApfMpc, ControllerChoice::Sumo)
         );
         assert_eq!(ours.runs, 100);
         assert_within_bounds(ours, theirs);

@@ -56,8 +56,8 @@ pub struct CompareArgs {
 /// One row of the Fig. 10 table.
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
-    /// The controller's name.
-    pub controller: &'static str,
+    /// The controller.
+    pub controller: ControllerChoice,
     /// When the ego's centre crossed the lane line (s).
     pub lane_line_s: Option<f64>,
     /// When the decision core saw the ego settled in the target lane (s).
@@ -83,7 +83,7 @@ pub struct Row {
 impl Row {
     fn of(controller: ControllerChoice, s: Summary) -> Self {
         Row {
-            controller: controller.name(),
+            controller,
             lane_line_s: s.t_lane_departure,
             settled_s: s.t_lane_change_done,
             peak_yaw_rate: s.max_abs_yaw_rate,

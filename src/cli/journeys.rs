@@ -56,7 +56,7 @@ pub fn run(args: JourneysArgs) -> Result<(), CliError> {
     let pool = worker_pool(args.workers, &root)?;
     let figures: Vec<Mutex<JourneyFigures>> = JourneyFamily::ALL
         .iter()
-        .flat_map(|&f| CONTROLLERS.map(|c| Mutex::new(JourneyFigures::new(f, c.name()))))
+        .flat_map(|&f| CONTROLLERS.map(|c| Mutex::new(JourneyFigures::new(f, c))))
         .collect();
     let done = AtomicUsize::new(0);
     let errors = Mutex::new(Vec::<String>::new());
@@ -143,7 +143,7 @@ pub fn run(args: JourneysArgs) -> Result<(), CliError> {
         print!("{}", JourneyFigures::markdown(&rows));
     }
     // What broke a target, lcsim's controller only (SUMO's own runs are the reference).
-    for row in rows.iter().filter(|r| r.controller != "sumo") {
+    for row in rows.iter().filter(|r| !r.controller.is_sumo()) {
         for miss in &row.misses {
             eprintln!("{}: {miss}", row.family.name());
         }

@@ -4,7 +4,9 @@
 
 use super::common::CliError;
 use super::report::{html_page, run_matrix, write_file, write_report, SeedMatrixArgs};
+use clap::ValueEnum;
 use lcsim::record::regress::{compare, target_misses, Baseline, Limits, RunOrigin, Tolerances};
+use lcsim::record::ControllerChoice;
 use std::path::PathBuf;
 
 /// `lcsim regress`'s flags.
@@ -70,20 +72,7 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         }
     }
     // Any controller may be held; one not run this time has no runs to check.
-    let known: Vec<String> = <lcsim::run::ControllerChoice as clap::ValueEnum>::value_variants()
-        .iter()
-        .map(|c| c.name().to_string())
-        .collect();
-    if let Some(unknown) = args
-        .targets
-        .iter()
-        .find(|t| !t.is_empty() && !known.contains(t))
-    {
-        return Err(CliError::Usage(format!(
-            "--targets {unknown}: not a controller (one of {})",
-            known.join(",")
-        )));
-    }
+    let held = held_controllers(&args.targets)?;
     let (report, params, wall) = run_matrix(&args.matrix, &args.out, false)?;
     write_report(&args.out, &report)?;
 
@@ -104,12 +93,6 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         return Ok(None);
     };
     let mut result = compare(&baseline, &report, &params);
-    let held: Vec<String> = args
-        .targets
-        .iter()
-        .filter(|t| !t.is_empty())
-        .cloned()
-        .collect();
     let origin = RunOrigin {
         duration_s: args.matrix.duration_s,
         lane_rule: args.matrix.lane_rule,
@@ -141,6 +124,26 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
         ));
     }
     Ok(result.failed().then_some(REGRESSION_EXIT))
+}
+
+/// The controllers `--targets` names (`''`: none), each a controller's name.
+fn held_controllers(targets: &[String]) -> Result<Vec<ControllerChoice>, CliError> {
+    targets
+        .iter()
+        .filter(|t| !t.is_empty())
+        .map(|t| {
+            ControllerChoice::from_str(t, false).map_err(|_| {
+                let known: Vec<&str> = ControllerChoice::value_variants()
+                    .iter()
+                    .map(|c| c.name())
+                    .collect();
+                CliError::Usage(format!(
+                    "--targets {t}: not a controller (one of {})",
+                    known.join(",")
+                ))
+            })
+        })
+        .collect()
 }
 
 /// Pretty JSON of `value`.

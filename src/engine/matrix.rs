@@ -91,17 +91,13 @@ impl SeedMatrix {
             }
             Engine::Ray(target) => run_on_ray(&jobs, target, on_done)?,
         };
-        finished.sort_by(|a, b| (a.seed, &a.controller).cmp(&(b.seed, &b.controller)));
-        let names: Vec<String> = self
-            .controllers
-            .iter()
-            .map(|c| c.name().to_string())
-            .collect();
+        // By seed, then by the controller's name (the order reports have always had).
+        finished.sort_by(|a, b| (a.seed, a.controller.name()).cmp(&(b.seed, b.controller.name())));
         Ok(SeedReport::new(
             self.seeds.clone(),
             self.base.duration_s,
             self.base.lane_rule,
-            &names,
+            &self.controllers,
             finished,
         ))
     }
@@ -164,7 +160,7 @@ pub fn run_locally(
         };
         on_done(SeedRun {
             seed,
-            controller: run.controller.name().to_string(),
+            controller: run.controller,
             summary,
             error,
             wall_s: t0.elapsed().as_secs_f64(),
@@ -204,12 +200,9 @@ fn run_on_ray(
     } = cluster::start(&target.address, Mode::Matrix, &spec).map_err(cluster_error)?;
 
     // Each job's key, and whether its run has arrived.
-    let mut expected: HashMap<(u64, String), bool> = HashMap::new();
+    let mut expected: HashMap<(u64, ControllerChoice), bool> = HashMap::new();
     for job in jobs {
-        let key = (
-            traffic_seed(job)?,
-            job.request.controller.name().to_string(),
-        );
+        let key = (traffic_seed(job)?, job.request.controller);
         expected.insert(key, false);
     }
     let mut runs = Vec::with_capacity(jobs.len());
@@ -224,7 +217,7 @@ fn run_on_ray(
                 continue;
             }
         };
-        match expected.get_mut(&(run.seed, run.controller.clone())) {
+        match expected.get_mut(&(run.seed, run.controller)) {
             Some(seen @ false) => *seen = true,
             // The driver deduplicates; a second copy here would count a run twice.
             Some(true) => {

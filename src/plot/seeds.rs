@@ -3,20 +3,19 @@
 //! seeds (one step per lane change, so a reader sees the whole distribution, its tail
 //! included, not only the percentiles the Markdown table gives).
 
-use super::{canvas, chart, extent, legend, out_err, PlotError, BLUE, GREEN, GREY, ORANGE};
-use crate::record::{LaneChangeMeasure, SeedReport};
+use super::{canvas, chart, extent, legend, out_err, PlotError, BLUE, GREEN, ORANGE};
+use crate::record::{ControllerChoice, LaneChangeMeasure, SeedReport};
 use plotters::prelude::*;
 
 const PURPLE: RGBColor = RGBColor(128, 80, 160);
 
 /// The colour a controller is drawn in, the same in every figure.
-fn colour(controller: &str) -> RGBColor {
+fn colour(controller: ControllerChoice) -> RGBColor {
     match controller {
-        "cdt-apf-mpc" => BLUE,
-        "apf-mpc" => ORANGE,
-        "sumo" => GREEN,
-        "sumo-sl2015" => PURPLE,
-        _ => GREY,
+        ControllerChoice::CdtApfMpc => BLUE,
+        ControllerChoice::ApfMpc => ORANGE,
+        ControllerChoice::Sumo => GREEN,
+        ControllerChoice::SumoSl2015 => PURPLE,
     }
 }
 
@@ -38,13 +37,10 @@ pub fn seed_report_svgs(report: &SeedReport) -> Result<Vec<(String, String)>, Pl
     let mut out = Vec::new();
     for measure in LaneChangeMeasure::ALL {
         let (stem, label) = measure.names();
-        let series: Vec<(String, Vec<f64>)> = report
+        let series: Vec<(ControllerChoice, Vec<f64>)> = report
             .controllers
             .iter()
-            .map(|c| {
-                let values = report.measure_values(&c.controller, measure);
-                (c.controller.clone(), values)
-            })
+            .map(|c| (c.controller, report.measure_values(c.controller, measure)))
             .collect();
         let mut buf = String::new();
         {
@@ -65,7 +61,7 @@ pub fn seed_report_svgs(report: &SeedReport) -> Result<Vec<(String, String)>, Pl
                 "fraction of lane changes",
             )?;
             for (controller, values) in &series {
-                let color = colour(controller);
+                let color = colour(*controller);
                 let name = format!("{controller} (n = {})", values.len());
                 if values.is_empty() {
                     continue;

@@ -2,6 +2,7 @@
 //! Pure data and arithmetic: every world produces the same trace type, the summary is
 //! computed from the trace alone, the CLI and the server store it.
 
+mod controller;
 mod fcd;
 pub mod manoeuvres;
 pub mod regress;
@@ -11,6 +12,7 @@ pub mod series;
 pub mod summary;
 pub mod trace;
 
+pub use controller::ControllerChoice;
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use report::{ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};

@@ -8,6 +8,7 @@
 //!
 //! Pure data in, pure data out (`lcsim regress` runs the seeds, reads and writes files).
 
+use super::controller::ControllerChoice;
 use super::manoeuvres::LaneChangeRecord;
 use super::report::{SeedReport, Spread};
 use crate::params::Params;
@@ -79,7 +80,7 @@ pub struct SeedOutcome {
     /// The seed.
     pub seed: u64,
     /// The controller.
-    pub controller: String,
+    pub controller: ControllerChoice,
     /// Whether the run finished.
     pub finished: bool,
     /// Collisions SUMO reported.
@@ -122,7 +123,7 @@ pub struct Baseline {
     /// The seeds.
     pub seeds: Vec<u64>,
     /// The controllers.
-    pub controllers: Vec<String>,
+    pub controllers: Vec<ControllerChoice>,
     /// The limits and tolerances the gate applies.
     pub limits: Limits,
     /// See `limits`.
@@ -137,7 +138,7 @@ pub struct Baseline {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Aggregate {
     /// The controller.
-    pub controller: String,
+    pub controller: ControllerChoice,
     /// Fraction of runs meeting every limit.
     pub pass_rate: f64,
     /// Lane change durations (s).
@@ -161,7 +162,7 @@ pub fn outcomes(report: &SeedReport) -> Vec<SeedOutcome> {
         .iter()
         .map(|r| SeedOutcome {
             seed: r.seed,
-            controller: r.controller.clone(),
+            controller: r.controller,
             finished: r.summary.is_some(),
             collisions: r.summary.as_ref().map_or(0, |s| s.collisions),
             peak_lateral_accel: r.summary.as_ref().map_or(0.0, |s| s.max_abs_lat_accel),
@@ -188,7 +189,7 @@ pub fn aggregates(report: &SeedReport, limits: &Limits) -> Vec<Aggregate> {
                 .collect();
             let passed = mine.iter().filter(|o| o.passes(limits)).count();
             Aggregate {
-                controller: c.controller.clone(),
+                controller: c.controller,
                 pass_rate: if mine.is_empty() {
                     0.0
                 } else {
@@ -214,11 +215,7 @@ impl Baseline {
             duration_s: report.duration_s,
             lane_rule: report.lane_rule,
             seeds: report.seeds.clone(),
-            controllers: report
-                .controllers
-                .iter()
-                .map(|c| c.controller.clone())
-                .collect(),
+            controllers: report.controllers.iter().map(|c| c.controller).collect(),
             aggregate: aggregates(report, &limits),
             outcomes: outcomes(report),
             limits,
@@ -233,7 +230,7 @@ pub struct Change {
     /// The seed, or `None` for a change of the whole set.
     pub seed: Option<u64>,
     /// The controller.
-    pub controller: String,
+    pub controller: ControllerChoice,
     /// What moved (`lane changes`, `lane change 1: t_lane_line`, `pass rate`, ...).
     pub metric: String,
     /// The baseline's value, as text.
@@ -250,7 +247,7 @@ pub struct GateResult {
     /// Every difference, seed by seed, then the set's.
     pub changes: Vec<Change>,
     /// Seed/controller pairs compared.
-    pub compared: Vec<(u64, String)>,
+    pub compared: Vec<(u64, ControllerChoice)>,
     /// Parameters that differ from the baseline's (dotted keys).
     pub params_changed: Vec<String>,
     /// Every run of a held controller that misses a target, whatever its baseline.
@@ -272,7 +269,7 @@ pub struct Miss {
     /// The seed.
     pub seed: u64,
     /// The controller.
-    pub controller: String,
+    pub controller: ControllerChoice,
     /// What was missed, with the value (`lane change 1 (overtake, t = 5.50 s): min TTC
     /// 0.89 s < 1.5 s`).
     pub what: String,
@@ -301,7 +298,7 @@ pub struct RunOrigin {
 pub fn target_misses(
     report: &SeedReport,
     limits: &Limits,
-    held: &[String],
+    held: &[ControllerChoice],
     origin: &RunOrigin,
 ) -> Vec<Miss> {
     let mut misses = Vec::new();
@@ -349,9 +346,9 @@ pub fn target_misses(
         for what in found {
             misses.push(Miss {
                 seed: o.seed,
-                controller: o.controller.clone(),
-                replay: replay_command(o.seed, &o.controller, origin),
-                page: launch_link(o.seed, &o.controller, origin),
+                controller: o.controller,
+                replay: replay_command(o.seed, o.controller, origin),
+                page: launch_link(o.seed, o.controller, origin),
                 what,
             });
         }
@@ -360,7 +357,7 @@ pub fn target_misses(
 }
 
 /// `lcsim run` of one seed-matrix run, writing to `miss-seed-N-CONTROLLER/`.
-fn replay_command(seed: u64, controller: &str, origin: &RunOrigin) -> String {
+fn replay_command(seed: u64, controller: ControllerChoice, origin: &RunOrigin) -> String {
     let params = origin
         .params_file
         .as_ref()
@@ -378,7 +375,7 @@ fn replay_command(seed: u64, controller: &str, origin: &RunOrigin) -> String {
 /// The web page's launch form with this run filled in (the page reads it from the
 /// address's fragment and waits for Launch). Parameters from a file are not carried: the
 /// page runs the defaults, which the link says.
-fn launch_link(seed: u64, controller: &str, origin: &RunOrigin) -> String {
+fn launch_link(seed: u64, controller: ControllerChoice, origin: &RunOrigin) -> String {
     let mut link = format!(
         "http://127.0.0.1:8080/#launch?scenario=seed:{seed}&controller={controller}&world=sumo&duration_s={}&lane_rule={}",
         origin.duration_s,
@@ -408,10 +405,10 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         else {
             continue;
         };
-        compared.push((old.seed, old.controller.clone()));
+        compared.push((old.seed, old.controller));
         let mut sink = ChangeSink {
             seed: Some(old.seed),
-            controller: &old.controller,
+            controller: old.controller,
             changes: &mut changes,
         };
         compare_seed(&mut sink, tol, limits, old, new);
@@ -428,7 +425,7 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
         };
         let mut sink = ChangeSink {
             seed: None,
-            controller: &old.controller,
+            controller: old.controller,
             changes: &mut changes,
         };
         compare_pass_rate(&mut sink, tol, old, new);
@@ -448,7 +445,7 @@ pub fn compare(baseline: &Baseline, report: &SeedReport, params: &Params) -> Gat
 /// controller's whole set (`seed` none).
 struct ChangeSink<'a> {
     seed: Option<u64>,
-    controller: &'a str,
+    controller: ControllerChoice,
     changes: &'a mut Vec<Change>,
 }
 
@@ -456,7 +453,7 @@ impl ChangeSink<'_> {
     fn push(&mut self, metric: String, expected: String, actual: String, regression: bool) {
         self.changes.push(Change {
             seed: self.seed,
-            controller: self.controller.to_string(),
+            controller: self.controller,
             metric,
             expected,
             actual,
@@ -911,7 +908,7 @@ impl GateResult {
 
     /// The result as JUnit XML: one test case per seed and controller, plus one per
     /// controller for the whole set; a regression is a failure with what moved.
-    pub fn junit(&self, controllers: &[String]) -> String {
+    pub fn junit(&self, controllers: &[ControllerChoice]) -> String {
         let esc = |s: &str| {
             s.replace('&', "&amp;")
                 .replace('<', "&lt;")
@@ -919,7 +916,7 @@ impl GateResult {
                 .replace('"', "&quot;")
         };
         let mut cases = Vec::new();
-        let failures_of = |seed: Option<u64>, controller: &str| -> Vec<String> {
+        let failures_of = |seed: Option<u64>, controller: ControllerChoice| -> Vec<String> {
             let regressions = self
                 .changes
                 .iter()
@@ -935,15 +932,15 @@ impl GateResult {
         for (seed, controller) in &self.compared {
             cases.push((
                 format!("seed {seed}"),
-                controller.clone(),
-                failures_of(Some(*seed), controller),
+                *controller,
+                failures_of(Some(*seed), *controller),
             ));
         }
         for controller in controllers {
             cases.push((
                 "all seeds".to_string(),
-                controller.clone(),
-                failures_of(None, controller),
+                *controller,
+                failures_of(None, *controller),
             ));
         }
         let failures = cases.iter().filter(|c| !c.2.is_empty()).count();
@@ -955,7 +952,7 @@ impl GateResult {
             let _ = write!(
                 out,
                 "    <testcase classname=\"lcsim.regress.{}\" name=\"{}\"",
-                esc(&controller),
+                esc(controller.name()),
                 esc(&name)
             );
             if fails.is_empty() {

@@ -2,6 +2,7 @@
 //! changes and the distributions of their comfort and safety measures. Pure arithmetic on
 //! summaries (`lcsim report` runs the seeds and writes this as JSON and Markdown).
 
+use super::controller::ControllerChoice;
 use super::manoeuvres::{LaneChangeOutcome, LaneChangeRecord};
 use super::summary::Summary;
 use crate::pilot::LaneRule;
@@ -13,8 +14,8 @@ use std::fmt::Write as _;
 pub struct SeedRun {
     /// The traffic seed.
     pub seed: u64,
-    /// The controller's name (`cdt-apf-mpc`, `apf-mpc`, `sumo`).
-    pub controller: String,
+    /// Who drove the ego.
+    pub controller: ControllerChoice,
     /// Its summary, or why the run failed.
     pub summary: Option<Summary>,
     /// The failure, if the run did not finish.
@@ -91,7 +92,11 @@ impl LaneChangeMeasure {
 
 impl SeedReport {
     /// The measure over every lane change of `controller`'s runs, in seed order.
-    pub fn measure_values(&self, controller: &str, measure: LaneChangeMeasure) -> Vec<f64> {
+    pub fn measure_values(
+        &self,
+        controller: ControllerChoice,
+        measure: LaneChangeMeasure,
+    ) -> Vec<f64> {
         lane_change_values(
             self.runs
                 .iter()
@@ -157,8 +162,8 @@ impl Spread {
 /// One controller's figures over the seeds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerReport {
-    /// The controller's name.
-    pub controller: String,
+    /// The controller.
+    pub controller: ControllerChoice,
     /// Runs made.
     pub runs: usize,
     /// Runs that failed (no summary).
@@ -228,12 +233,12 @@ impl SeedReport {
         seeds: Vec<u64>,
         duration_s: f64,
         lane_rule: LaneRule,
-        controllers: &[String],
+        controllers: &[ControllerChoice],
         runs: Vec<SeedRun>,
     ) -> Self {
         let controllers = controllers
             .iter()
-            .map(|c| ControllerReport::of(c, runs.iter().filter(|r| &r.controller == c)))
+            .map(|&c| ControllerReport::of(c, runs.iter().filter(|r| r.controller == c)))
             .collect();
         SeedReport {
             seeds,
@@ -259,7 +264,7 @@ impl SeedReport {
         let names: Vec<&str> = self
             .controllers
             .iter()
-            .map(|c| c.controller.as_str())
+            .map(|c| c.controller.name())
             .collect();
         let _ = writeln!(out, "| measure | {} |", names.join(" | "));
         let _ = writeln!(out, "| --- |{}", " --- |".repeat(names.len()));
@@ -381,7 +386,7 @@ impl SeedReport {
 }
 
 impl ControllerReport {
-    fn of<'a>(controller: &str, runs: impl Iterator<Item = &'a SeedRun>) -> Self {
+    fn of<'a>(controller: ControllerChoice, runs: impl Iterator<Item = &'a SeedRun>) -> Self {
         let runs: Vec<&SeedRun> = runs.collect();
         let summaries: Vec<&Summary> = runs.iter().filter_map(|r| r.summary.as_ref()).collect();
         let lcs: Vec<&LaneChangeRecord> = summaries.iter().flat_map(|s| &s.lane_changes).collect();
@@ -396,7 +401,7 @@ impl ControllerReport {
         let p50s: Vec<f64> = summaries.iter().map(|s| s.step_time_us.p50).collect();
         let p99s: Vec<f64> = summaries.iter().map(|s| s.step_time_us.p99).collect();
         ControllerReport {
-            controller: controller.to_string(),
+            controller,
             runs: runs.len(),
             failed: runs.len() - summaries.len(),
             runs_with_collision: collision_seeds.len(),

@@ -12,8 +12,8 @@ pub struct RunResult {
     pub lcsim_version: String,
     /// The scenario's name (`paper-medium`, `custom`, ...).
     pub scenario: String,
-    /// `cdt-apf-mpc`, `apf-mpc` or `sumo`.
-    pub controller: String,
+    /// Who drove the ego.
+    pub controller: super::ControllerChoice,
     /// `sumo` or `kinematic`.
     pub world: String,
     /// The run's seed (SUMO's `--seed`).

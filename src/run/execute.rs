@@ -143,7 +143,7 @@ pub fn execute(
         result: RunResult {
             lcsim_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario: spec.scenario.name(),
-            controller: run.controller.name().to_string(),
+            controller: run.controller,
             world: run.world.name().to_string(),
             seed: spec.seed,
             fixed_rho_e: match spec.driver {

@@ -5,6 +5,7 @@
 use crate::motion::ControllerKind;
 use crate::params::{Params, ParamsError};
 use crate::pilot::LaneRule;
+pub use crate::record::ControllerChoice;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
     check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
@@ -42,47 +43,18 @@ impl WorldKind {
     }
 }
 
-/// Who drives the ego.
-#[derive(
-    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ValueEnum, ToSchema,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControllerChoice {
-    /// The paper's decision making and CDT-APF-MPC.
-    #[default]
-    CdtApfMpc,
-    /// The paper's decision making and the APF-MPC baseline.
-    ApfMpc,
-    /// SUMO's own car-following and LC2013 lane changing (SUMO world only).
-    Sumo,
-    /// SUMO's own car-following and its sublane model SL2015, the whole simulation on
-    /// sublanes (`cosim.sublane_resolution`; SUMO world only).
-    SumoSl2015,
-}
-
-impl ControllerChoice {
-    /// The name a result records (`cdt-apf-mpc`, `apf-mpc`, `sumo`, `sumo-sl2015`).
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerChoice::CdtApfMpc => "cdt-apf-mpc",
-            ControllerChoice::ApfMpc => "apf-mpc",
-            ControllerChoice::Sumo => "sumo",
-            ControllerChoice::SumoSl2015 => "sumo-sl2015",
-        }
-    }
-
-    fn driver(self, fixed_rho: Option<f64>, lane_rule: LaneRule) -> DriverSpec {
-        let pilot = |controller| DriverSpec::Pilot {
-            controller,
-            fixed_rho,
-            lane_rule,
-        };
-        match self {
-            ControllerChoice::CdtApfMpc => pilot(ControllerKind::CdtApfMpc),
-            ControllerChoice::ApfMpc => pilot(ControllerKind::ApfMpc),
-            ControllerChoice::Sumo => DriverSpec::Sumo,
-            ControllerChoice::SumoSl2015 => DriverSpec::SumoSublane,
-        }
+/// The driver of a validated run: lcsim's pilot with its controller, or SUMO's own model.
+fn driver(controller: ControllerChoice, fixed_rho: Option<f64>, lane_rule: LaneRule) -> DriverSpec {
+    let pilot = |controller| DriverSpec::Pilot {
+        controller,
+        fixed_rho,
+        lane_rule,
+    };
+    match controller {
+        ControllerChoice::CdtApfMpc => pilot(ControllerKind::CdtApfMpc),
+        ControllerChoice::ApfMpc => pilot(ControllerKind::ApfMpc),
+        ControllerChoice::Sumo => DriverSpec::Sumo,
+        ControllerChoice::SumoSl2015 => DriverSpec::SumoSublane,
     }
 }
 
@@ -623,7 +595,7 @@ impl RunRequest {
         };
         let spec = RunSpec {
             scenario,
-            driver: self.controller.driver(fixed_rho, self.lane_rule),
+            driver: driver(self.controller, fixed_rho, self.lane_rule),
             seed,
             duration_s: self.duration_s,
             params,

@@ -334,8 +334,8 @@ impl JourneyTraffic {
 pub struct JourneyFigures {
     /// The family.
     pub family: JourneyFamily,
-    /// The controller's name.
-    pub controller: String,
+    /// Who drove the ego.
+    pub controller: crate::record::ControllerChoice,
     /// Runs counted.
     pub runs: usize,
     /// Runs that completed the journey (see [`JourneyFamily::goal_edge`]).
@@ -360,10 +360,10 @@ pub struct JourneyFigures {
 
 impl JourneyFigures {
     /// No runs yet.
-    pub fn new(family: JourneyFamily, controller: &str) -> Self {
+    pub fn new(family: JourneyFamily, controller: crate::record::ControllerChoice) -> Self {
         JourneyFigures {
             family,
-            controller: controller.to_string(),
+            controller,
             runs: 0,
             completed: 0,
             failed: 0,
