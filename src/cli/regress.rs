@@ -3,10 +3,10 @@
 //! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
 
 use super::common::CliError;
-use super::report::{html_page, run_matrix, write_file, write_report, SeedMatrixArgs};
+use super::report::{run_matrix, SeedMatrixArgs};
 use clap::ValueEnum;
 use lcsim::record::regress::{compare, target_misses, Baseline, Limits, RunOrigin, Tolerances};
-use lcsim::record::ControllerChoice;
+use lcsim::record::{html_page, ControllerChoice};
 use std::path::PathBuf;
 
 /// `lcsim regress`'s flags.
@@ -73,8 +73,7 @@ pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
     }
     // Any controller may be held; one not run this time has no runs to check.
     let held = held_controllers(&args.targets)?;
-    let (report, params, wall) = run_matrix(&args.matrix, &args.out, false)?;
-    write_report(&args.out, &report)?;
+    let (report, params, wall, _) = run_matrix(&args.matrix, &args.out, false)?;
 
     let Some(baseline) = baseline else {
         let b = Baseline::of(&report, params, Limits::default(), Tolerances::default());
@@ -144,6 +143,13 @@ fn held_controllers(targets: &[String]) -> Result<Vec<ControllerChoice>, CliErro
             })
         })
         .collect()
+}
+
+/// Write `bytes` to DIR/name.
+fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes)
+        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Pretty JSON of `value`.

@@ -157,8 +157,7 @@ pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
 }
 
 pub fn run(args: ReportArgs) -> Result<(), CliError> {
-    let (report, _, wall) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
-    let md = write_report(&args.out, &report)?;
+    let (report, _, wall, md) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
     print!("{md}");
     let engine = args.matrix.engine.engine()?.describe();
     println!(
@@ -172,7 +171,7 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
 
 /// Write the report as DIR/report.json, DIR/report.md and its figures as DIR/plots/*.svg
 /// (linked from the Markdown); returns the Markdown.
-pub(super) fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result<String, CliError> {
+fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result<String, CliError> {
     let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
     write_file(dir, "report.json", &json)?;
     let plots = dir.join("plots");
@@ -192,46 +191,16 @@ pub(super) fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result
         report.seeds.first().copied().unwrap_or(0),
         report.seeds.last().copied().unwrap_or(0)
     );
-    write_file(dir, "report.html", html_page(&title, &md).as_bytes())?;
+    write_file(
+        dir,
+        "report.html",
+        lcsim::record::html_page(&title, &md).as_bytes(),
+    )?;
     Ok(md)
 }
 
-/// A self-contained web page of `markdown` (its tables and its figures, which it links by
-/// relative path): what a CI system publishes as an artifact, or a browser opens from disk.
-pub(super) fn html_page(title: &str, markdown: &str) -> String {
-    use pulldown_cmark::{html, Options, Parser};
-    let mut body = String::new();
-    html::push_html(&mut body, Parser::new_ext(markdown, Options::ENABLE_TABLES));
-    let title = title
-        .replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;");
-    format!(
-        r#"<!doctype html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>{title}</title>
-<style>
-body {{ font: 15px/1.45 system-ui, sans-serif; margin: 1.5rem auto; max-width: 80rem; padding: 0 1rem; color: #1d2430; }}
-table {{ border-collapse: collapse; margin: 1rem 0; display: block; overflow-x: auto; }}
-th, td {{ border: 1px solid #c9ced6; padding: 0.3rem 0.6rem; text-align: left; vertical-align: top; }}
-th {{ background: #eef1f5; }}
-tr:nth-child(even) td {{ background: #f7f8fa; }}
-img {{ max-width: 100%; height: auto; display: block; margin: 0.5rem 0 1rem; }}
-</style>
-</head>
-<body>
-<h1>{title}</h1>
-{body}</body>
-</html>
-"#
-    )
-}
-
 /// Write `bytes` to DIR/name.
-pub(super) fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
+fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
     let path = dir.join(name);
     std::fs::write(&path, bytes)
         .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
@@ -274,13 +243,14 @@ impl SeedMatrixArgs {
 }
 
 /// Run every seed under every controller on the chosen engine, the local engine's run
-/// directories under `out` (kept there with `keep_runs`): the report, the parameters used,
-/// the wall time. Both engines give the same report (all but the timing fields).
+/// directories under `out` (kept there with `keep_runs`), and write the report there
+/// (see [`write_report`]): the report, the parameters used, the wall time, the report's
+/// Markdown. Both engines give the same report (all but the timing fields).
 pub(super) fn run_matrix(
     args: &SeedMatrixArgs,
     out: &std::path::Path,
     keep_runs: bool,
-) -> Result<(SeedReport, Params, f64), CliError> {
+) -> Result<(SeedReport, Params, f64, String), CliError> {
     let engine = args.engine.engine()?;
     let (matrix, params) = args.matrix()?;
     // Check every request before the first run, so a mistake costs nothing.
@@ -299,7 +269,9 @@ pub(super) fn run_matrix(
     };
     let progress = MatrixProgress::new(matrix.seeds.len() * matrix.controllers.len());
     let report = matrix.run(&engine, &run_root, keep_runs, &|_| progress.tick())?;
-    Ok((report, params, progress.finish()))
+    let wall = progress.finish();
+    let md = write_report(out, &report)?;
+    Ok((report, params, wall, md))
 }
 
 /// The progress and ETA lines of a seed matrix on stderr, whichever engine runs it: one

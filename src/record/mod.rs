@@ -15,7 +15,7 @@ pub mod trace;
 pub use controller::ControllerChoice;
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
-pub use report::{ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};
+pub use report::{html_page, ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};
 pub use result::RunResult;
 pub use series::{
     corridor_in_network, downsample_indices, field_value, plan_in_network, NetworkCorridor,
