@@ -12,6 +12,8 @@
 //!   `lcsim report` and `lcsim regress`, on the local pool or Ray, as one [`SeedReport`];
 //! - `sweep` (feature `sumo`): [`sweep::run_jobs`], a sweep's runs through the one-run
 //!   seam, on the local executor or the Ray executor;
+//! - `journeys` (feature `sumo`): [`journeys::run_journeys`], the journey seeds under
+//!   lcsim's controller and LC2013 (`lcsim journeys`);
 //! - `batch` (feature `sumo`): what a cluster node executes (`lcsim batch`): a list of
 //!   [`RunJob`]s, one JSON line per finished run.
 //!
@@ -26,6 +28,8 @@
 #[cfg(feature = "sumo")]
 pub mod batch;
 pub mod executor;
+#[cfg(feature = "sumo")]
+pub mod journeys;
 pub mod local;
 #[cfg(feature = "sumo")]
 pub mod matrix;
