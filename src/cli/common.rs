@@ -93,6 +93,14 @@ pub fn check_quantity(
     }
 }
 
+/// Write `bytes` to DIR/name (an unwritable output is the user's to fix).
+#[cfg(feature = "sumo")]
+pub fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes)
+        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
+}
+
 /// Serialise `value` as pretty JSON on stdout.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), CliError> {
     let text =

@@ -2,7 +2,7 @@
 //! gate (see `lcsim::record::regress`). Exit 0 when nothing regressed, 3 when something
 //! did (1 and 2 keep their meanings: lcsim's fault, the user's mistake).
 
-use super::common::CliError;
+use super::common::{write_file, CliError};
 use super::report::{run_matrix, SeedMatrixArgs};
 use clap::ValueEnum;
 use lcsim::record::regress::{compare, target_misses, Baseline, Limits, RunOrigin, Tolerances};
@@ -143,13 +143,6 @@ fn held_controllers(targets: &[String]) -> Result<Vec<ControllerChoice>, CliErro
             })
         })
         .collect()
-}
-
-/// Write `bytes` to DIR/name.
-fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes)
-        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Pretty JSON of `value`.

@@ -1,7 +1,7 @@
 //! `lcsim report --seeds A..B`: every traffic seed under every controller, in SUMO, on the
 //! worker pool; the figures per controller as `report.json` and `report.md`.
 
-use super::common::CliError;
+use super::common::{write_file, CliError};
 use lcsim::engine::matrix::SeedMatrix;
 use lcsim::engine::{Engine, RayTarget};
 use lcsim::params::Params;
@@ -199,13 +199,6 @@ fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result<String, Cl
     Ok(md)
 }
 
-/// Write `bytes` to DIR/name.
-fn write_file(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<(), CliError> {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes)
-        .map_err(|e| CliError::Usage(format!("cannot write {}: {e}", path.display())))
-}
-
 impl SeedRange {
     /// The seeds, in order.
     pub fn seeds(&self) -> Vec<u64> {
@@ -254,7 +247,7 @@ pub(super) fn run_matrix(
     let engine = args.engine.engine()?;
     let (matrix, params) = args.matrix()?;
     // Check every request before the first run, so a mistake costs nothing.
-    SeedMatrix::validate(&matrix.jobs())?;
+    let plan = matrix.plan()?;
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", out.display())))?;
     let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
@@ -268,7 +261,7 @@ pub(super) fn run_matrix(
         scratch.path().to_path_buf()
     };
     let progress = MatrixProgress::new(matrix.seeds.len() * matrix.controllers.len());
-    let report = matrix.run(&engine, &run_root, keep_runs, &|_| progress.tick())?;
+    let report = matrix.run(&plan, &engine, &run_root, keep_runs, &|_| progress.tick())?;
     let wall = progress.finish();
     let md = write_report(out, &report)?;
     Ok((report, params, wall, md))

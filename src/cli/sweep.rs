@@ -14,7 +14,7 @@ use super::report::{EngineArgs, MatrixProgress};
 use lcsim::engine::RunFailure;
 use lcsim::run::{Run, RunJob, RunRequest};
 use lcsim::server::api::{SweepRequest, SweepView};
-use lcsim::server::store::{now_ms, RunRow, SweepRecord};
+use lcsim::server::store::{epoch_ms, now_ms, RunRow, SweepRecord};
 use lcsim::server::RunStatus;
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -144,12 +144,6 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         path.display()
     );
     Ok(())
-}
-
-/// Milliseconds since the Unix epoch, as the store keeps times.
-fn epoch_ms(t: std::time::SystemTime) -> i64 {
-    t.duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_millis() as i64)
 }
 
 /// The id of the sweep's i-th run (its place in the expansion).

@@ -10,7 +10,8 @@
 
 use super::matrix::run_locally;
 use super::{
-    for_each_on_threads, worker_pool, EngineError, LcsimExecutor, RunExecutor, RunFailure,
+    for_each_on_threads, validate_jobs, worker_pool, EngineError, LcsimExecutor, RunExecutor,
+    RunFailure,
 };
 use crate::run::{JobLine, Run, RunJob};
 use std::path::Path;
@@ -39,15 +40,8 @@ pub fn parse_jobs(text: &[u8]) -> Result<(Vec<RunJob>, Vec<Run>), EngineError> {
             "at most {MAX_BATCH_JOBS} jobs per batch"
         )));
     }
-    let runs = jobs
-        .iter()
-        .enumerate()
-        .map(|(i, job)| {
-            job.request
-                .validate()
-                .map_err(|e| EngineError::Usage(format!("job {i}: {}: {}", e.field, e.message)))
-        })
-        .collect::<Result<Vec<Run>, _>>()?;
+    let runs = validate_jobs(&jobs)
+        .map_err(|(i, e)| EngineError::Usage(format!("job {i}: {}: {}", e.field, e.message)))?;
     Ok((jobs, runs))
 }
 

@@ -3,9 +3,11 @@
 //! local worker pool: one [`JourneyFigures`] per family and controller, what `lcsim
 //! journeys` tabulates.
 
-use super::{for_each_on_threads, worker_pool, EngineError};
+use super::{
+    for_each_on_threads, keep_or_remove, recorded_result, validate_jobs, worker_pool, EngineError,
+};
 use crate::record::ControllerChoice;
-use crate::run::{execute, RunError, RunJob, RunRequest, WorldKind};
+use crate::run::{execute, RunJob, RunRequest, WorldKind};
 use crate::world::journeys::{JourneyFamily, JourneyFigures};
 use crate::world::Scenario;
 use std::path::Path;
@@ -27,11 +29,11 @@ pub fn run_journeys(
     keep_results: bool,
     on_done: &(dyn Fn() + Sync),
 ) -> Result<Vec<JourneyFigures>, EngineError> {
-    let mut cells = Vec::new();
+    let (mut cells, mut jobs) = (Vec::new(), Vec::new());
     for family in JourneyFamily::ALL {
         for controller in JOURNEY_CONTROLLERS {
             for &seed in seeds {
-                let job = RunJob {
+                jobs.push(RunJob {
                     request: RunRequest {
                         scenario: Some(Scenario::Journey { family, seed }.name()),
                         world: WorldKind::Sumo,
@@ -40,19 +42,13 @@ pub fn run_journeys(
                         ..RunRequest::default()
                     },
                     keep_trace: true,
-                };
-                cells.push((family, controller, seed, job));
+                });
+                cells.push((family, controller, seed));
             }
         }
     }
-    let runs = cells
-        .iter()
-        .map(|(.., job)| {
-            job.request
-                .validate()
-                .map_err(|e| EngineError::Usage(format!("{}: {}", e.field, e.message)))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let runs = validate_jobs(&jobs)
+        .map_err(|(_, e)| EngineError::Usage(format!("{}: {}", e.field, e.message)))?;
     let pool = worker_pool(workers, root)?;
     let figures: Vec<Mutex<JourneyFigures>> = JourneyFamily::ALL
         .iter()
@@ -61,21 +57,17 @@ pub fn run_journeys(
     let errors = Mutex::new(Vec::<String>::new());
     let never = AtomicBool::new(false);
     for_each_on_threads(cells.len(), workers, |i| {
-        let (family, controller, seed, _) = &cells[i];
+        let (family, controller, seed) = &cells[i];
         let dir = root
             .join(family.name())
             .join(controller.name())
             .join(format!("seed-{seed}"));
         let outcome = execute(&runs[i], Some(&pool), &dir, &mut |_| {}, &never);
-        let result = match &outcome {
-            Ok(o) => Some(&o.result),
-            Err(RunError::Failed(o)) => Some(&o.result),
-            Err(e) => {
-                let mut errors = errors.lock().unwrap_or_else(|p| p.into_inner());
-                errors.push(format!("{}:{seed} ({controller}): {e}", family.name()));
-                None
-            }
-        };
+        let result = recorded_result(&outcome);
+        if let (None, Err(e)) = (result, &outcome) {
+            let mut errors = errors.lock().unwrap_or_else(|p| p.into_inner());
+            errors.push(format!("{}:{seed} ({controller}): {e}", family.name()));
+        }
         if let Some(r) = result {
             // The cells are family-major, controller-minor, as `figures` is.
             let k = i / seeds.len().max(1);
@@ -83,13 +75,7 @@ pub fn run_journeys(
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .add(*seed, &r.trace, r.end);
-            if keep_results {
-                if let Ok(text) = serde_json::to_vec(r) {
-                    let _ = std::fs::write(dir.join("result.json"), text);
-                }
-            } else {
-                let _ = std::fs::remove_dir_all(&dir);
-            }
+            keep_or_remove(&dir, Some(r), keep_results);
         }
         on_done();
     });

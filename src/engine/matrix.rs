@@ -8,10 +8,13 @@
 //! the same report, all but the timing fields: on Ray each task runs `lcsim batch` on its
 //! node (see [`super::batch`]), which executes the same jobs the same way.
 
-use super::{for_each_on_threads, worker_pool, Engine, EngineError, RayTarget};
+use super::{
+    for_each_on_threads, keep_or_remove, recorded_result, validate_jobs, worker_pool, Engine,
+    EngineError, RayTarget,
+};
 use crate::cluster::{self, Mode};
 use crate::record::{SeedReport, SeedRun};
-use crate::run::{execute, ControllerChoice, Run, RunError, RunJob, RunRequest, WorldKind};
+use crate::run::{execute, ControllerChoice, Run, RunJob, RunRequest, WorldKind};
 use crate::world::Scenario;
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -19,6 +22,14 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 use std::time::Instant;
+
+/// A matrix's jobs and the runs they validated into, in the same order: checked before
+/// anything is created or started ([`SeedMatrix::plan`]), run by [`SeedMatrix::run`].
+#[derive(Debug, Clone)]
+pub struct MatrixPlan {
+    jobs: Vec<RunJob>,
+    runs: Vec<Run>,
+}
 
 /// The traffic seeds, the controllers, and the request every run shares.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,33 +63,30 @@ impl SeedMatrix {
     }
 
     /// Every job validated, before the first run starts (so a mistake costs nothing).
-    pub fn validate(jobs: &[RunJob]) -> Result<Vec<Run>, EngineError> {
-        jobs.iter()
-            .map(|job| {
-                job.request
-                    .validate()
-                    .map_err(|e| EngineError::Usage(format!("{}: {}", e.field, e.message)))
-            })
-            .collect()
+    pub fn plan(&self) -> Result<MatrixPlan, EngineError> {
+        let jobs = self.jobs();
+        let runs = validate_jobs(&jobs)
+            .map_err(|(_, e)| EngineError::Usage(format!("{}: {}", e.field, e.message)))?;
+        Ok(MatrixPlan { jobs, runs })
     }
 
-    /// Run the matrix on `engine`; `on_done` is called once per finished run (from the
+    /// Run the matrix (`plan`, from [`Self::plan`]) on `engine`; `on_done` is called once per finished run (from the
     /// engine's threads, in completion order), e.g. to show progress. The local engine's
     /// run directories go beneath `run_root`: kept as `run_root/CONTROLLER/seed-N` with
     /// `keep_runs`, else removed after each run.
     pub fn run(
         &self,
+        plan: &MatrixPlan,
         engine: &Engine,
         run_root: &Path,
         keep_runs: bool,
         on_done: &(dyn Fn(&SeedRun) + Sync),
     ) -> Result<SeedReport, EngineError> {
-        let jobs = self.jobs();
-        let runs = Self::validate(&jobs)?;
+        let MatrixPlan { jobs, runs } = plan;
         let mut finished = match engine {
             Engine::Local { workers } => {
                 let gathered = Mutex::new(Vec::with_capacity(jobs.len()));
-                run_locally(&jobs, &runs, *workers, run_root, keep_runs, &|run| {
+                run_locally(jobs, runs, *workers, run_root, keep_runs, &|run| {
                     on_done(&run);
                     gathered.lock().unwrap_or_else(|p| p.into_inner()).push(run);
                 })?;
@@ -89,7 +97,7 @@ impl SeedMatrix {
                     "--keep-runs needs --engine local (Ray's runs stay on its nodes)".into(),
                 ))
             }
-            Engine::Ray(target) => run_on_ray(&jobs, target, on_done)?,
+            Engine::Ray(target) => run_on_ray(jobs, target, on_done)?,
         };
         // By seed, then by the controller's name (the order reports have always had).
         finished.sort_by(|a, b| (a.seed, a.controller.name()).cmp(&(b.seed, b.controller.name())));
@@ -141,19 +149,8 @@ pub fn run_locally(
         };
         let t0 = Instant::now();
         let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
-        if keep_runs {
-            // A run that failed at a step keeps its record too.
-            let kept = match &outcome {
-                Ok(o) => Some(o),
-                Err(RunError::Failed(o)) => Some(&**o),
-                Err(_) => None,
-            };
-            if let Some(text) = kept.and_then(|o| serde_json::to_vec(&o.result).ok()) {
-                let _ = std::fs::write(dir.join("result.json"), text);
-            }
-        } else {
-            let _ = std::fs::remove_dir_all(&dir);
-        }
+        // A run that failed at a step keeps its record too.
+        keep_or_remove(&dir, recorded_result(&outcome), keep_runs);
         let (summary, error) = match outcome {
             Ok(o) => (Some(o.result.summary), None),
             Err(e) => (None, Some(e.to_string())),

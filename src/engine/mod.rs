@@ -41,6 +41,8 @@ pub mod sweep;
 pub use executor::{RunExecutor, RunFailure, ScenarioInfo};
 pub use local::LcsimExecutor;
 
+use crate::record::RunResult;
+use crate::run::{Run, RunError, RunJob, RunOutcome};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Why a set of runs could not be executed (a single run's own failure is part of its
@@ -89,6 +91,35 @@ impl Engine {
                 t.runs_per_task, t.workers
             ),
         }
+    }
+}
+
+/// Every job validated, in order; the first refusal with the job's place in the list.
+pub fn validate_jobs(jobs: &[RunJob]) -> Result<Vec<Run>, (usize, crate::world::InvalidRun)> {
+    jobs.iter()
+        .enumerate()
+        .map(|(i, job)| job.request.validate().map_err(|e| (i, e)))
+        .collect()
+}
+
+/// The record a run left: a finished run's, or that of a run that failed at a step (its
+/// record up to the failure); `None` when it never ran.
+pub fn recorded_result(outcome: &Result<RunOutcome, RunError>) -> Option<&RunResult> {
+    match outcome {
+        Ok(o) => Some(&o.result),
+        Err(RunError::Failed(o)) => Some(&o.result),
+        Err(_) => None,
+    }
+}
+
+/// After a run in `dir`: keep its `result.json` there (`keep`), or remove the directory.
+pub fn keep_or_remove(dir: &std::path::Path, result: Option<&RunResult>, keep: bool) {
+    if keep {
+        if let Some(text) = result.and_then(|r| serde_json::to_vec(r).ok()) {
+            let _ = std::fs::write(dir.join("result.json"), text);
+        }
+    } else {
+        let _ = std::fs::remove_dir_all(dir);
     }
 }
 
