@@ -16,6 +16,10 @@ pub enum FileKind {
     Routes,
     /// A SUMO network (`.net.xml`, root element `<net>`, as netconvert writes it).
     Net,
+    /// A SUMO configuration (`.sumocfg`, root element `<configuration>`).
+    Config,
+    /// A SUMO additional file (`.add.xml`, root element `<additional>`).
+    Additional,
 }
 
 impl fmt::Display for FileKind {
@@ -23,6 +27,8 @@ impl fmt::Display for FileKind {
         f.write_str(match self {
             Self::Routes => "route file",
             Self::Net => "net file",
+            Self::Config => "configuration",
+            Self::Additional => "additional file",
         })
     }
 }

@@ -27,12 +27,16 @@
 //! In a network, params are accepted on edges, lanes, junctions and connections only — not on
 //! traffic lights, where an actuated program's `file` param names a detector output.
 
+mod additional;
 mod check;
+mod config;
 mod net;
 mod routes;
 mod sandbox;
 
+pub use additional::{check_additional, redirect_outputs, OutputAttr};
 pub use check::{FileKind, InputRejected};
+pub use config::{check_scenario_path, check_sumocfg, ScenarioConfig};
 pub use sandbox::{
     landlock_abi, restrict_writes_to, ConfineError, LandlockAbsence, WriteConfinement,
 };
