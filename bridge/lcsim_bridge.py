@@ -70,8 +70,10 @@ def start(config):
     every other vehicle keeps its departure speed and lane), traffic_lane_changes (False:
     the other vehicles keep their lanes; SUMO's car-following still drives them).
 
-    Runs the first simulation step, which inserts the vehicles departing at t = 0, and
-    returns the state after it (same dict as step()).
+    Runs the first simulation step, which inserts the vehicles departing at the begin, and
+    then steps on (the warm-up: traffic fills the road, SUMO drives everyone) until the ego
+    has departed, for at most config["max_warmup"] simulated seconds. Returns the state
+    after the ego's insertion step (same dict as step()).
     """
     global _state
     if _state is not None:
@@ -85,16 +87,11 @@ def start(config):
     )
     libsumo.simulationStep()
     ego = _state.ego_id
-    if ego in _vehicle.getIDList():
-        _state.speed_factor = _vehicle.getSpeedFactor(ego)
+    begin = _simulation.getTime() - _state.step_length
+    if ego not in _vehicle.getIDList():
+        _warm_up(ego, begin, float(config["max_warmup"]))
+    _state.speed_factor = _vehicle.getSpeedFactor(ego)
     snapshot = _snapshot()
-    if ego not in _state.dims:
-        present = sorted(_state.dims)
-        close()
-        raise BridgeError(
-            "unknown ego id %r: no such vehicle departed at the first step "
-            "(vehicles present: %s)" % (ego, ", ".join(present) or "none")
-        )
     snapshot["route"] = _route_geometry(ego)
     if _state.ego_external:
         _vehicle.setSpeedMode(ego, 0)
@@ -105,6 +102,32 @@ def start(config):
         _vehicle.setSpeedFactor(ego, _EXTERNAL_SPEED_FACTOR)
         _state.speed_factor_raised = True
     return snapshot
+
+
+def _warm_up(ego, begin, max_warmup):
+    """Step SUMO (driving every vehicle) until `ego` departs; BridgeError if it has not
+    departed `max_warmup` s after `begin`, or cannot depart any more (SUMO expects no
+    further vehicle)."""
+    present = sorted(_vehicle.getIDList())
+    while True:
+        now = _simulation.getTime() - _state.step_length
+        waited = now - begin
+        if _simulation.getMinExpectedNumber() == 0 or waited >= max_warmup:
+            shown = ", ".join(present[:10]) + (" ..." if len(present) > 10 else "")
+            why = (
+                "SUMO expects no further vehicle"
+                if _simulation.getMinExpectedNumber() == 0
+                else "the warm-up limit cosim.max_warmup is %g s" % max_warmup
+            )
+            close()
+            raise BridgeError(
+                "unknown ego id %r: no such vehicle had departed %.2f s after the begin "
+                "(%g s), and %s; check its id and its depart time (vehicles present at "
+                "the begin: %s)" % (ego, waited, begin, why, shown or "none")
+            )
+        libsumo.simulationStep()
+        if ego in _simulation.getDepartedIDList():
+            return
 
 
 def step(cmd):

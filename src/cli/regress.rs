@@ -39,6 +39,14 @@ pub struct RegressArgs {
 pub const REGRESSION_EXIT: u8 = 3;
 
 pub fn run(args: RegressArgs) -> Result<Option<u8>, CliError> {
+    if args.matrix.sumocfg.is_some() {
+        // A baseline names its runs by traffic seed, and a replay command is `seed:N`.
+        return Err(CliError::Usage(
+            "--sumocfg: the gate runs the traffic seeds; `lcsim report --sumocfg` reports a \
+             scenario's seed family"
+                .into(),
+        ));
+    }
     let baseline = if args.update {
         None
     } else {

@@ -34,6 +34,13 @@ pub struct SeedMatrixArgs {
     /// the change under test).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
+    /// Your own SUMO scenario as the seed family instead of the traffic seeds: seed N runs
+    /// this `.sumocfg` (and the files it names) under SUMO's seed N. Needs `--ego`.
+    #[arg(long, value_name = "FILE", requires = "ego")]
+    pub sumocfg: Option<PathBuf>,
+    /// The ego's id in the scenario of `--sumocfg`.
+    #[arg(long, requires = "sumocfg")]
+    pub ego: Option<String>,
 }
 
 /// Where runs execute: the flags `report`, `regress` and `sweep` share.
@@ -220,6 +227,13 @@ impl SeedMatrixArgs {
             }
             None => None,
         };
+        let sumocfg = match &self.sumocfg {
+            Some(path) => Some(
+                lcsim::run::read_scenario_files(&path.to_string_lossy())
+                    .map_err(|e| CliError::Usage(format!("--sumocfg: {e}")))?,
+            ),
+            None => None,
+        };
         let matrix = SeedMatrix {
             seeds: self.seeds.seeds(),
             controllers: self.controllers.clone(),
@@ -228,6 +242,8 @@ impl SeedMatrixArgs {
                 duration_s: self.duration_s,
                 lane_rule: self.lane_rule,
                 params,
+                sumocfg,
+                ego: self.ego.clone(),
                 ..RunRequest::default()
             },
         };

@@ -44,17 +44,27 @@ pub struct SeedMatrix {
 }
 
 impl SeedMatrix {
-    /// The jobs, seed by seed, each seed under every controller in turn.
+    /// The jobs, seed by seed, each seed under every controller in turn. A base request
+    /// with a user's scenario (`sumocfg`) makes its own seed family: seed N is that
+    /// scenario under SUMO's seed N; otherwise seed N is the traffic seed `seed:N`.
     pub fn jobs(&self) -> Vec<RunJob> {
         self.seeds
             .iter()
             .flat_map(|&seed| {
                 self.controllers.iter().map(move |&controller| RunJob {
-                    request: RunRequest {
-                        scenario: Some(Scenario::Seeded { seed }.name()),
-                        controller,
-                        world: WorldKind::Sumo,
-                        ..self.base.clone()
+                    request: match self.base.sumocfg {
+                        Some(_) => RunRequest {
+                            seed,
+                            controller,
+                            world: WorldKind::Sumo,
+                            ..self.base.clone()
+                        },
+                        None => RunRequest {
+                            scenario: Some(Scenario::Seeded { seed }.name()),
+                            controller,
+                            world: WorldKind::Sumo,
+                            ..self.base.clone()
+                        },
                     },
                     keep_trace: false,
                 })
@@ -111,8 +121,12 @@ impl SeedMatrix {
     }
 }
 
-/// The traffic seed a matrix job runs (`seed:N`).
+/// The seed a matrix job runs: N of the traffic seed `seed:N`, or SUMO's seed for a
+/// user's scenario.
 pub fn traffic_seed(job: &RunJob) -> Result<u64, EngineError> {
+    if job.request.sumocfg.is_some() {
+        return Ok(job.request.seed);
+    }
     let name = job.request.scenario.as_deref().unwrap_or("");
     match Scenario::from_name(name) {
         Ok(Scenario::Seeded { seed }) => Ok(seed),
@@ -281,6 +295,7 @@ mod tests {
             // A sweep's and a matrix's runs name their scenario; they carry no files.
             net: None,
             routes: None,
+            sumocfg: None,
             ego: None,
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,
@@ -300,7 +315,7 @@ mod tests {
         ("aggressiveness", "aggressiveness"),
         ("seed", "seeds"),
     ];
-    const FILES: [&str; 3] = ["net", "routes", "ego"];
+    const FILES: [&str; 4] = ["net", "routes", "sumocfg", "ego"];
 
     #[test]
     fn every_setting_of_a_single_run_reaches_the_sweep_and_the_matrix_runs() {

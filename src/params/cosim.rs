@@ -27,6 +27,9 @@ param_section! {
         /// Simulated time between two progress events a worker sends during a run
         progress_interval: f64 = 1.0, unit = "s", range = ParamRange::closed(0.001, 60.0),
             source = "chosen: one message per simulated second costs nothing next to 20 steps and is enough for a live progress bar";
+        /// Longest warm-up: simulated time SUMO runs on its own, from the scenario's begin, waiting for the ego to depart before lcsim takes it over (the run's clock and duration start at the takeover)
+        max_warmup: f64 = 3600.0, unit = "s", range = ParamRange::closed(0.0, 86400.0),
+            source = "chosen: one hour of SUMO's time, room for a peak period's build-up, so that an ego that never departs (a depart time past the scenario, a road too full to insert it) fails in bounded time";
         /// SUMO's lateral resolution (--lateral-resolution) for the runs of the sumo-sl2015 reference, whose whole simulation is on sublanes; the other controllers' runs have none
         sublane_resolution: f64 = 0.8, unit = "m", range = ParamRange::closed(0.1, 3.75),
             source = "chosen: under half a car's width (1.8 m), so that a car covers at least two sublanes and SL2015 can place it between lane centres; finer costs SUMO time without changing a motorway lane change";

@@ -30,6 +30,15 @@ pub struct RunResult {
     /// What failed, at which step and where, for a run that ended as `failed`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<StepFailure>,
+    /// SUMO's time when lcsim took the ego over, at its departure (s): the trace's `t`
+    /// counts from here. Absent where the run's clock is the world's own (it begins at 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub takeover_time_s: Option<f64>,
+    /// The files SUMO wrote for the scenario's additional files (detectors, edge data),
+    /// by name; kept with the run (`outputs/` of its directory, the API's
+    /// `/api/runs/{id}/outputs/{name}`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<String>,
     /// The exact parameter set the run used.
     pub params: Params,
     /// The road the run drove on: its frame, lane layout and every lane's shape (network

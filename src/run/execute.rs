@@ -27,6 +27,20 @@ pub struct RunOutcome {
     pub result: RunResult,
     /// SUMO's FCD output (SUMO world with `cosim.fcd_output`).
     pub fcd_xml: Option<String>,
+    /// What SUMO wrote for the scenario's additional files (detectors, edge data), by
+    /// name, in name order.
+    #[serde(default)]
+    pub outputs: Vec<ScenarioOutput>,
+}
+
+/// One file SUMO wrote for a scenario's additional files (a detector's or an edge data's
+/// output), read from the run directory's `outputs/`.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ScenarioOutput {
+    /// Its file name.
+    pub name: String,
+    /// Its text (SUMO's XML).
+    pub xml: String,
 }
 
 /// Why a run did not finish.
@@ -76,7 +90,7 @@ pub fn execute(
 ) -> Result<RunOutcome, RunError> {
     let spec = &run.spec;
     spec.check()?;
-    let (outcome, sumo_version, fcd_xml): (Outcome, _, _) = match run.world {
+    let (outcome, sumo_version, fcd_xml, outputs): (Outcome, _, _, Vec<ScenarioOutput>) = match run.world {
         WorldKind::Kinematic => {
             let Scenario::Paper { case, network } = spec.scenario else {
                 return Err(InvalidRun::new(
@@ -100,7 +114,7 @@ pub fn execute(
                     LoopError::Stopped => RunError::Cancelled,
                     LoopError::World(e) => RunError::Driver(e.to_string()),
                 })?;
-            (outcome, None, None)
+            (outcome, None, None, Vec::new())
         }
         #[cfg(not(feature = "sumo"))]
         WorldKind::Sumo => {
@@ -132,7 +146,12 @@ pub fn execute(
                 })?),
                 None => None,
             };
-            (result.outcome, Some(result.sumo_version), fcd_xml)
+            let outputs = crate::sumo::scenario::read_outputs(&result.run_dir)
+                .map_err(RunError::Sumo)?
+                .into_iter()
+                .map(|(name, xml)| ScenarioOutput { name, xml })
+                .collect();
+            (result.outcome, Some(result.sumo_version), fcd_xml, outputs)
         }
     };
     let mut summary = summarise(&outcome.trace);
@@ -157,12 +176,15 @@ pub fn execute(
             sumo_version,
             end: outcome.end,
             failure: outcome.failure,
+            takeover_time_s: outcome.takeover_time,
+            outputs: outputs.iter().map(|o| o.name.clone()).collect(),
             params: spec.params.clone(),
             summary,
             road: outcome.road,
             trace: outcome.trace,
         },
         fcd_xml,
+        outputs,
     };
     if failed {
         Err(RunError::Failed(Box::new(out)))

@@ -8,7 +8,7 @@ use crate::pilot::LaneRule;
 pub use crate::record::ControllerChoice;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
-    check_id, DriverSpec, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
+    check_id, DriverSpec, ScenarioFiles, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
 };
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
@@ -307,8 +307,8 @@ pub fn params_cross_field_note() -> &'static str {
 }
 
 /// What a [`RunRequest`] must hold beyond its fields' own schemas, as the request schema's
-/// `allOf` (added by the server's OpenAPI document): exactly one of `scenario` or
-/// `net` + `routes` + `ego`; your own files need the SUMO world; SUMO's own controller
+/// `allOf` (added by the server's OpenAPI document): exactly one of `scenario`,
+/// `net` + `routes` + `ego`, or `sumocfg` + `ego`; your own files need the SUMO world; SUMO's own controller
 /// needs the SUMO world. These are the cross-field checks of [`RunRequest::validate`], so
 /// the document does not call valid what the server refuses.
 pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
@@ -324,22 +324,37 @@ pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
         .required("scenario")
         .property("net", null())
         .property("routes", null())
+        .property("sumocfg", null())
         .property("ego", null());
+    let ego = || {
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .pattern(Some(format!("^[A-Za-z0-9_.-]{{1,{MAX_ID_LEN}}}$")))
+    };
+    let configuration = ObjectBuilder::new()
+        .property("scenario", null())
+        .property("net", null())
+        .property("routes", null())
+        .property("sumocfg", ObjectBuilder::new().schema_type(Type::Object))
+        .property("ego", ego())
+        .property("world", only_sumo())
+        .required("sumocfg")
+        .required("ego");
     let own_files = ObjectBuilder::new()
         .property("scenario", null())
+        .property("sumocfg", null())
         .property("net", ObjectBuilder::new().schema_type(Type::String))
         .property("routes", ObjectBuilder::new().schema_type(Type::String))
-        .property(
-            "ego",
-            ObjectBuilder::new()
-                .schema_type(Type::String)
-                .pattern(Some(format!("^[A-Za-z0-9_.-]{{1,{MAX_ID_LEN}}}$"))),
-        )
+        .property("ego", ego())
         .property("world", only_sumo())
         .required("net")
         .required("routes")
         .required("ego");
-    let which = OneOfBuilder::new().item(built_in).item(own_files).build();
+    let which = OneOfBuilder::new()
+        .item(built_in)
+        .item(own_files)
+        .item(configuration)
+        .build();
     let controller = AnyOfBuilder::new()
         .item(ObjectBuilder::new().property("world", only_sumo()))
         .item(
@@ -373,6 +388,58 @@ fn read_sumo_file(path: &str) -> Result<String, String> {
     std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))
 }
 
+/// A `.sumocfg` named on the command line and every file it names, read relative to it.
+pub fn read_scenario_files(path: &str) -> Result<ScenarioFiles, String> {
+    let config = read_sumo_file(path)?;
+    let names = crate::confine::check_sumocfg(&config).map_err(|e| format!("{path}: {e}"))?;
+    let folder = std::path::Path::new(path)
+        .parent()
+        .unwrap_or(std::path::Path::new(""));
+    let mut files = std::collections::BTreeMap::new();
+    let all = std::iter::once(&names.net_file)
+        .chain(&names.route_files)
+        .chain(&names.additional_files);
+    for name in all {
+        crate::confine::check_scenario_path(name).map_err(|e| format!("{path}: {e}"))?;
+        let file = folder.join(name);
+        let text = read_sumo_file(&file.to_string_lossy())
+            .map_err(|e| format!("{e} (named by {path})"))?;
+        files.insert(name.clone(), text);
+    }
+    Ok(ScenarioFiles { config, files })
+}
+
+/// The schema of [`RunRequest::sumocfg`]: the configuration's text and every file it
+/// names, or null.
+pub fn scenario_files_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, OneOfBuilder, Type};
+    let files = ObjectBuilder::new()
+        .schema_type(Type::Object)
+        .description(Some(
+            "A SUMO scenario: the .sumocfg's text (`config`) and every file it names \
+             (`files`), keyed by the name the configuration uses",
+        ))
+        .property("config", ObjectBuilder::new().schema_type(Type::String))
+        .property(
+            "files",
+            ObjectBuilder::new()
+                .schema_type(Type::Object)
+                .additional_properties(Some(AdditionalProperties::RefOr(
+                    utoipa::openapi::RefOr::T(
+                        ObjectBuilder::new().schema_type(Type::String).into(),
+                    ),
+                ))),
+        )
+        .required("config")
+        .required("files")
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+    OneOfBuilder::new()
+        .item(files)
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .build()
+        .into()
+}
+
 /// A TOML parameter file named on the command line, as the JSON object the API takes.
 pub fn read_params_file(path: &str) -> Result<Value, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
@@ -396,8 +463,18 @@ pub struct RunRequest {
     /// Your own SUMO route file (`.rou.xml`), as `net`.
     #[arg(long, value_name = "FILE", value_parser = read_sumo_file, requires = "net")]
     pub routes: Option<String>,
-    /// The ego vehicle's id in `routes` (`[A-Za-z0-9_.-]+`).
-    #[arg(long, requires = "net")]
+    /// A SUMO scenario as a configuration: in the API `{"config": <the .sumocfg's text>,
+    /// "files": {<name as the configuration writes it>: <contents>, ...}}` with every net,
+    /// route and additional file it names; on the command line the `.sumocfg` (its files
+    /// are read relative to it). Needs `ego`. Its `begin` and `end` hold, and the ego is
+    /// taken over when it departs.
+    #[arg(long, value_name = "FILE", value_parser = read_scenario_files, requires = "ego",
+          conflicts_with_all = ["scenario", "net", "routes"])]
+    #[schema(schema_with = scenario_files_schema)]
+    pub sumocfg: Option<ScenarioFiles>,
+    /// The ego vehicle's id in `routes` or in the scenario of `sumocfg` (`[A-Za-z0-9_.-]+`;
+    /// a flow's vehicle is `FLOW.N`).
+    #[arg(long)]
     pub ego: Option<String>,
     /// Where the run happens.
     #[arg(long, value_enum, default_value_t)]
@@ -442,6 +519,7 @@ impl Default for RunRequest {
             scenario: None,
             net: None,
             routes: None,
+            sumocfg: None,
             ego: None,
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
@@ -549,6 +627,13 @@ impl RunRequest {
                      world = \"sumo\"",
                 ))
             }
+            (WorldKind::Kinematic, _, Scenario::Config { .. }) => {
+                return Err(InvalidRun::new(
+                    ScenarioFiles::FIELD,
+                    "the kinematic world runs the built-in scenarios only; a SUMO scenario \
+                     needs world = \"sumo\"",
+                ))
+            }
             (WorldKind::Kinematic, _, Scenario::Custom { .. }) => {
                 return Err(InvalidRun::new(
                     "net",
@@ -609,6 +694,22 @@ impl RunRequest {
     }
 
     fn scenario(&self) -> Result<Scenario, InvalidRun> {
+        if let Some(files) = &self.sumocfg {
+            if self.scenario.is_some() || self.net.is_some() || self.routes.is_some() {
+                return Err(InvalidRun::new(
+                    ScenarioFiles::FIELD,
+                    "give `sumocfg` alone: not with `scenario`, `net` or `routes`",
+                ));
+            }
+            let Some(ego) = &self.ego else {
+                return Err(InvalidRun::new("ego", "`sumocfg` needs `ego`"));
+            };
+            // The step length is checked against the run's parameters in RunSpec::check.
+            return Ok(Scenario::Config {
+                files: files.clone(),
+                ego: ego.clone(),
+            });
+        }
         match (&self.scenario, &self.net, &self.routes, &self.ego) {
             (Some(name), None, None, None) if name.starts_with(SEED_PREFIX) => {
                 Scenario::from_name(name)
@@ -639,7 +740,7 @@ impl RunRequest {
             )),
             (None, None, _, _) => Err(InvalidRun::new(
                 "scenario",
-                "`scenario` is required (or `net` + `routes` + `ego`)",
+                "`scenario` is required (or `net` + `routes` + `ego`, or `sumocfg` + `ego`)",
             )),
             (None, Some(_), None, _) => {
                 Err(InvalidRun::new("routes", "`net` needs `routes` and `ego`"))
@@ -660,6 +761,9 @@ impl RunRequest {
                     let len = s.len();
                     m.insert(key.to_string(), Value::String(format!("<{len} bytes>")));
                 }
+            }
+            if let (Some(files), Some(slot)) = (&self.sumocfg, m.get_mut(ScenarioFiles::FIELD)) {
+                *slot = files.sizes();
             }
         }
         v

@@ -32,9 +32,18 @@ fn default_duration() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
-    /// Named scenarios (see `GET /api/scenarios`), at least one.
+    /// Named scenarios (see `GET /api/scenarios`), at least one; or none with `sumocfg`.
+    #[serde(default)]
     #[schema(schema_with = scenarios_schema, example = json!(["paper-medium", "paper-high"]))]
     pub scenarios: Vec<String>,
+    /// A SUMO scenario (as a run's `sumocfg`) every run of the sweep runs, instead of
+    /// `scenarios`; needs `ego`.
+    #[serde(default)]
+    #[schema(schema_with = crate::run::scenario_files_schema)]
+    pub sumocfg: Option<crate::world::ScenarioFiles>,
+    /// The ego's id in `sumocfg`'s scenario.
+    #[serde(default)]
+    pub ego: Option<String>,
     /// Default `["cdt-apf-mpc"]`.
     #[serde(default)]
     pub controllers: Vec<ControllerChoice>,
@@ -98,9 +107,11 @@ fn seeds_schema() -> utoipa::openapi::schema::Array {
 /// cannot state; the server answers 422.
 pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
     use utoipa::openapi::schema::{AnyOfBuilder, ArrayBuilder, ObjectBuilder, Type};
-    let only_sumo = ObjectBuilder::new()
-        .schema_type(Type::String)
-        .enum_values(Some([WorldKind::Sumo.name()]));
+    let only_sumo = || {
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some([WorldKind::Sumo.name()]))
+    };
     let pilots =
         ArrayBuilder::new().items(ObjectBuilder::new().schema_type(Type::String).enum_values(
             Some([
@@ -108,17 +119,30 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
                 ControllerChoice::ApfMpc.name(),
             ]),
         ));
-    vec![AnyOfBuilder::new()
-        .item(ObjectBuilder::new().property("world", only_sumo))
-        .item(ObjectBuilder::new().property("controllers", pilots))
-        .build()
-        .into()]
+    let which = AnyOfBuilder::new()
+        .item(ObjectBuilder::new().required("scenarios"))
+        .item(
+            ObjectBuilder::new()
+                .property("sumocfg", ObjectBuilder::new().schema_type(Type::Object))
+                .property("world", only_sumo())
+                .required("sumocfg")
+                .required("ego"),
+        )
+        .build();
+    vec![
+        which.into(),
+        AnyOfBuilder::new()
+            .item(ObjectBuilder::new().property("world", only_sumo()))
+            .item(ObjectBuilder::new().property("controllers", pilots))
+            .build()
+            .into(),
+    ]
 }
 
 impl SweepRequest {
     /// What every run of the sweep shares: a run request with the lists' fields left at
-    /// their defaults (a sweep's runs name built-in scenarios or traffic seeds, so they
-    /// carry no files).
+    /// their defaults (a sweep's runs name built-in scenarios or traffic seeds, or share
+    /// one SUMO scenario; they carry no net and route file of their own).
     fn shared(&self) -> RunRequest {
         RunRequest {
             world: self.world,
@@ -149,13 +173,23 @@ impl SweepRequest {
         } else {
             self.seeds.clone()
         };
-        if self.scenarios.is_empty() {
-            return Err(ApiError::invalid(
-                "scenarios",
-                "`scenarios` must not be empty",
-            ));
-        }
-        let n = self.scenarios.len() * controllers.len() * aggressiveness.len() * seeds.len();
+        let scenarios: Vec<Option<String>> = match (&self.sumocfg, self.scenarios.is_empty()) {
+            (None, true) => {
+                return Err(ApiError::invalid(
+                    "scenarios",
+                    "`scenarios` must not be empty (or give `sumocfg` and `ego`)",
+                ))
+            }
+            (None, false) => self.scenarios.iter().cloned().map(Some).collect(),
+            (Some(_), true) => vec![None],
+            (Some(_), false) => {
+                return Err(ApiError::invalid(
+                    "scenarios",
+                    "give `scenarios` or `sumocfg`, not both",
+                ))
+            }
+        };
+        let n = scenarios.len() * controllers.len() * aggressiveness.len() * seeds.len();
         if n > MAX_SWEEP_RUNS {
             return Err(ApiError::invalid(
                 "scenarios",
@@ -163,12 +197,14 @@ impl SweepRequest {
             ));
         }
         let mut runs = Vec::with_capacity(n);
-        for scenario in &self.scenarios {
+        for scenario in &scenarios {
             for controller in &controllers {
                 for rho in &aggressiveness {
                     for seed in &seeds {
                         runs.push(RunRequest {
-                            scenario: Some(scenario.clone()),
+                            scenario: scenario.clone(),
+                            sumocfg: self.sumocfg.clone(),
+                            ego: self.ego.clone(),
                             controller: *controller,
                             aggressiveness: *rho,
                             seed: *seed,

@@ -431,7 +431,9 @@ impl RunManager {
                     .failure
                     .as_ref()
                     .map(|f| format!("the run failed {f}"));
-                (summary, trace, out.fcd_xml.filter(|_| keep_trace), failure)
+                let outputs: Vec<(String, String)> =
+                    out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
+                (summary, trace, (out.fcd_xml.filter(|_| keep_trace), outputs), failure)
             })
         });
         let joined = match self.config.run_timeout {
@@ -447,7 +449,7 @@ impl RunManager {
         };
 
         let (status, ended) = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), fcd, failure))) => {
+            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs), failure))) => {
                 // Failed at a step: stored as failed, with the record up to the failure.
                 let status = match &failure {
                     None => RunStatus::Succeeded,
@@ -463,6 +465,7 @@ impl RunManager {
                     trace,
                     fcd,
                     road,
+                    outputs,
                 };
                 (status, ended)
             }

@@ -44,6 +44,8 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
         (Method::GET, "/api/runs/{id}/series", get(get_series)),
         (Method::GET, "/api/runs/{id}/frames", get(get_frames)),
         (Method::GET, "/api/runs/{id}/fcd", get(get_fcd)),
+        (Method::GET, "/api/runs/{id}/outputs", get(list_outputs)),
+        (Method::GET, "/api/runs/{id}/outputs/{name}", get(get_output)),
         (Method::GET, "/api/runs/{id}/events", get(run_events)),
         (Method::POST, "/api/sweeps", post(create_sweep)),
         (Method::GET, "/api/sweeps", get(list_sweeps)),
@@ -501,6 +503,82 @@ async fn get_frames(
     Ok(Json(q.view(id, &trace, road.as_ref())?))
 }
 
+/// One file SUMO wrote for a run's scenario (a detector's or an edge data's output).
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct OutputEntry {
+    /// Its name (`GET /api/runs/{id}/outputs/{name}`).
+    pub name: String,
+    /// Its size (bytes).
+    pub bytes: u64,
+}
+
+/// The outputs a run's scenario asked SUMO for.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct OutputList {
+    /// By name; empty when the scenario's additional files ask for none.
+    pub outputs: Vec<OutputEntry>,
+}
+
+/// The files SUMO wrote for a run's scenario (detectors, edge data), redirected by lcsim
+/// into the run's own directory and kept with the run.
+#[utoipa::path(get, path = "/api/runs/{id}/outputs", tag = "runs",
+    params(("id" = String, Path, description = "run id")),
+    responses(
+        (status = 200, description = "the run's scenario outputs", body = OutputList),
+        (status = 404, description = "no such run: `not_found`", body = ErrorBody)))]
+async fn list_outputs(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<OutputList>, ApiError> {
+    let row = load_run(&state, id).await?;
+    let lookup = row.id.clone();
+    let outputs = state
+        .store()
+        .call(move |s| s.outputs(&lookup))
+        .await
+        .map_err(|e| ApiError::internal("listing a run's outputs", e))?;
+    Ok(Json(OutputList {
+        outputs: outputs
+            .into_iter()
+            .map(|(name, bytes)| OutputEntry { name, bytes })
+            .collect(),
+    }))
+}
+
+/// One file SUMO wrote for a run's scenario, as SUMO wrote it.
+#[utoipa::path(get, path = "/api/runs/{id}/outputs/{name}", tag = "runs",
+    params(("id" = String, Path, description = "run id"),
+           ("name" = String, Path, description = "the output's name, as `/outputs` lists it")),
+    responses(
+        (status = 200, description = "SUMO's XML output", content_type = "application/xml", body = String),
+        (status = 404, description = "no such run, or no output of that name: `not_found`", body = ErrorBody)))]
+async fn get_output(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    let row = load_run(&state, id).await?;
+    let (lookup, wanted) = (row.id.clone(), name.clone());
+    let xml = state
+        .store()
+        .call(move |s| s.output(&lookup, &wanted))
+        .await
+        .map_err(|e| ApiError::internal("reading a run's output", e))?;
+    match xml {
+        Some(xml) => Ok((
+            [(
+                header::CONTENT_TYPE,
+                HeaderValue::from_static("application/xml"),
+            )],
+            xml,
+        )
+            .into_response()),
+        None => Err(ApiError::not_found(format!(
+            "run `{}` has no output `{name}`",
+            row.id
+        ))),
+    }
+}
+
 /// A run's SUMO floating-car data (FCD) export.
 #[utoipa::path(get, path = "/api/runs/{id}/fcd", tag = "runs",
     params(("id" = String, Path, description = "run id")),
@@ -684,7 +762,10 @@ async fn create_sweep(
     }
     let id = new_id("s");
     let ids: Vec<String> = runs.iter().map(|s| s.row.id.clone()).collect();
-    let stored = serde_json::to_value(&request).unwrap_or_default();
+    let mut stored = serde_json::to_value(&request).unwrap_or_default();
+    if let (Some(files), Some(slot)) = (&request.sumocfg, stored.get_mut("sumocfg")) {
+        *slot = files.sizes();
+    }
     state
         .manager()
         .submit(runs, Some((id.clone(), stored)))
@@ -961,7 +1042,7 @@ impl utoipa::Modify for BearerScheme {
 #[openapi(
     info(title = "lcsim", description = "Co-simulation server for safe and personalised autonomous lane changes"),
     paths(health, openapi_json, list_scenarios, create_run, list_runs, get_run, cancel_run,
-          get_trace, get_series, get_frames, get_fcd, run_events, create_sweep, list_sweeps,
+          get_trace, get_series, get_frames, get_fcd, list_outputs, get_output, run_events, create_sweep, list_sweeps,
           get_sweep, cancel_sweep),
     components(schemas(EventStreamEvent)),
     modifiers(&BearerScheme, &CrossFieldRules),

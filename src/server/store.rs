@@ -135,6 +135,9 @@ pub struct Finish {
     pub fcd: Option<String>,
     /// The road the run drove on (`lcsim::road::RoadLayout` as JSON), kept with the trace.
     pub road: Option<String>,
+    /// The files SUMO wrote for the scenario's additional files (name, XML): kept with
+    /// every run, summaries-only ones included (they are the scenario's own measurements).
+    pub outputs: Vec<(String, String)>,
 }
 
 impl Finish {
@@ -206,6 +209,13 @@ CREATE TABLE IF NOT EXISTS fcd (
     run_id   TEXT PRIMARY KEY REFERENCES runs(id),
     xml      BLOB NOT NULL,
     encoding TEXT NOT NULL DEFAULT 'xml'
+);
+CREATE TABLE IF NOT EXISTS outputs (
+    run_id   TEXT NOT NULL REFERENCES runs(id),
+    name     TEXT NOT NULL,
+    encoding TEXT NOT NULL,
+    body     BLOB NOT NULL,
+    PRIMARY KEY (run_id, name)
 );
 CREATE TABLE IF NOT EXISTS sweeps (
     id         TEXT PRIMARY KEY,
@@ -458,6 +468,11 @@ impl Store {
             .as_deref()
             .map(|x| compress(x.as_bytes()))
             .transpose()?;
+        let outputs = what
+            .outputs
+            .iter()
+            .map(|(name, xml)| Ok((name, compress(xml.as_bytes())?)))
+            .collect::<StoreResult<Vec<_>>>()?;
         let keep = self.keep_runs;
         self.write(|c| {
             let tx = c.transaction()?;
@@ -491,12 +506,19 @@ impl Store {
                     params![id, xml],
                 )?;
             }
+            for (name, body) in &outputs {
+                tx.execute(
+                    "INSERT OR REPLACE INTO outputs (run_id, name, encoding, body)
+                     VALUES (?1, ?2, 'xml+zstd', ?3)",
+                    params![id, name, body],
+                )?;
+            }
             if let Some(keep) = keep {
                 // The newest `keep` finished runs stay; older finished ones go, with their
                 // traces and FCD (rowid order is creation order).
                 let old = "SELECT id FROM runs WHERE status NOT IN ('queued', 'running')
                            ORDER BY rowid DESC LIMIT -1 OFFSET ?1";
-                for table in ["traces", "fcd"] {
+                for table in ["traces", "fcd", "outputs"] {
                     tx.execute(
                         &format!("DELETE FROM {table} WHERE run_id IN ({old})"),
                         params![keep as i64],
@@ -616,6 +638,42 @@ impl Store {
             .map(|(body, encoding)| {
                 let bytes = decode_body(body, &encoding)?;
                 String::from_utf8(bytes).map_err(|e| StoreError(format!("FCD is not UTF-8: {e}")))
+            })
+            .transpose()
+    }
+
+    /// The names and sizes (bytes, uncompressed) of a run's scenario outputs, by name.
+    pub fn outputs(&self, id: &str) -> StoreResult<Vec<(String, u64)>> {
+        let stored: Vec<(String, Vec<u8>, String)> = self.read(|c| {
+            let mut stmt = c.prepare(
+                "SELECT name, body, encoding FROM outputs WHERE run_id = ?1 ORDER BY name",
+            )?;
+            let rows = stmt
+                .query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(rows)
+        })?;
+        stored
+            .into_iter()
+            .map(|(name, body, encoding)| Ok((name, decode_body(body, &encoding)?.len() as u64)))
+            .collect()
+    }
+
+    /// One of a run's scenario outputs (XML), if it has one of that name.
+    pub fn output(&self, id: &str, name: &str) -> StoreResult<Option<String>> {
+        let stored: Option<(Vec<u8>, String)> = self.read(|c| {
+            Ok(c.query_row(
+                "SELECT body, encoding FROM outputs WHERE run_id = ?1 AND name = ?2",
+                params![id, name],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .optional()?)
+        })?;
+        stored
+            .map(|(body, encoding)| {
+                let bytes = decode_body(body, &encoding)?;
+                String::from_utf8(bytes)
+                    .map_err(|e| StoreError(format!("an output is not UTF-8: {e}")))
             })
             .transpose()
     }
@@ -808,6 +866,7 @@ mod tests {
         )
         .unwrap();
         let fcd = "<fcd-export>\n".to_string() + &"  <timestep time=\"0.00\"/>\n".repeat(2000);
+        let loops = "<detector>\n".to_string() + &"  <interval begin=\"0\"/>\n".repeat(100);
         store
             .finish(
                 "c",
@@ -818,11 +877,18 @@ mod tests {
                     trace: Some(trace.clone()),
                     fcd: Some(fcd.clone()),
                     road: Some("{\"lanes\":[]}".into()),
+                    outputs: vec![("0-loops.xml".into(), loops.clone())],
                 },
             )
             .unwrap();
         assert_eq!(store.trace("c").unwrap().unwrap(), trace);
         assert_eq!(store.fcd("c").unwrap().unwrap(), fcd);
+        assert_eq!(
+            store.outputs("c").unwrap(),
+            vec![("0-loops.xml".to_string(), loops.len() as u64)]
+        );
+        assert_eq!(store.output("c", "0-loops.xml").unwrap(), Some(loops));
+        assert_eq!(store.output("c", "other.xml").unwrap(), None);
         assert_eq!(
             store.road("c").unwrap(),
             Some(serde_json::json!({"lanes": []}))
@@ -854,6 +920,7 @@ mod tests {
                         trace: Some(vec![b'1'; 4096]),
                         fcd: Some("<fcd-export/>".into()),
                         road: Some("{}".into()),
+                        outputs: Vec::new(),
                     },
                 )
                 .unwrap();
@@ -922,6 +989,7 @@ mod tests {
                         trace: Some(b"[]".to_vec()),
                         fcd: None,
                         road: None,
+                        outputs: Vec::new(),
                     },
                 )
                 .unwrap();

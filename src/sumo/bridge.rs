@@ -148,7 +148,9 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
 }
 
 impl Bridge {
-    /// Start the simulation and run the insertion step; the ego must exist afterwards.
+    /// Start the simulation and step it until the ego has departed (the warm-up, at most
+    /// `start.max_warmup` s). Returns the state after the ego's insertion and the lanes of
+    /// its route.
     /// Returns the state and the lanes of the ego's route.
     pub fn start(
         &mut self,
@@ -174,6 +176,7 @@ impl Bridge {
                 config.set_item("ego_external", start.ego_external)?;
                 config.set_item("hold_traffic_speed", start.hold_traffic_speed)?;
                 config.set_item("traffic_lane_changes", start.traffic_lane_changes)?;
+                config.set_item("max_warmup", start.max_warmup)?;
                 Ok(())
             };
             conv().map_err(|e| py_error(FailureKind::Python, "building the bridge config", e))?;

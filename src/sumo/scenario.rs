@@ -10,7 +10,11 @@ use super::{CosimError, FailureKind};
 use crate::params::{Network, PaperCase, ScenarioParams};
 use crate::world::journeys::JourneyTraffic;
 use crate::world::seeded::SeededTraffic;
-use crate::world::{DriverSpec, RunSpec, Scenario, MAX_DURATION_S};
+use crate::confine;
+use crate::world::{
+    CheckedScenario, DriverSpec, FileRole, RunSpec, Scenario, ScenarioFiles, MAX_DURATION_S,
+};
+use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -106,16 +110,29 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
             write(&route_path, routes)?;
             ego.clone()
         }
+        Scenario::Config { .. } => String::new(),
     };
     let sumocfg = run_dir.join(SUMOCFG_FILE);
     let cosim = &spec.params.cosim;
+    let lateral_resolution =
+        matches!(spec.driver, DriverSpec::SumoSublane).then_some(cosim.sublane_resolution);
+    let (ego_id, inputs) = match &spec.scenario {
+        Scenario::Config { files, ego } => {
+            let checked = files
+                .check(ego, cosim.step_length)
+                .map_err(|e| config_error(e.to_string()))?;
+            (ego.clone(), write_scenario(files, &checked, &run_dir)?)
+        }
+        _ => (ego_id, SumoInputs::lcsim_written()),
+    };
     write(
         &sumocfg,
-        &sumocfg_xml(
+        &sumocfg_for(
+            &inputs,
             spec.seed,
             cosim.step_length,
             cosim.fcd_output,
-            matches!(spec.driver, DriverSpec::SumoSublane).then_some(cosim.sublane_resolution),
+            lateral_resolution,
         ),
     )?;
     Ok(PreparedRun {
@@ -125,6 +142,8 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
             ego_external: !matches!(spec.driver, DriverSpec::Sumo | DriverSpec::SumoSublane),
             hold_traffic_speed: cosim.hold_traffic_speed,
             traffic_lane_changes: cosim.traffic_lane_changes,
+            max_warmup: cosim.max_warmup,
+            end: inputs.end,
         },
         fcd_path: cosim.fcd_output.then(|| run_dir.join(FCD_FILE)),
         spec: spec.clone(),
@@ -132,9 +151,176 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
     })
 }
 
+/// `value` escaped for a double-quoted XML attribute.
+fn xml_attr(value: &str) -> String {
+    value
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('"', "&quot;")
+}
+
 fn write(path: &Path, text: &str) -> Result<(), CosimError> {
     std::fs::write(path, text).map_err(|e| io_error("cannot write", path, e))
 }
+
+/// The folder of a run directory that holds a user's scenario files, under the names its
+/// configuration gives them.
+pub const SCENARIO_DIR: &str = "scenario";
+/// The folder of a run directory where SUMO writes the outputs a user's additional files
+/// ask for (detectors, edge data).
+pub const OUTPUTS_DIR: &str = "outputs";
+
+/// What a run's `.sumocfg` loads and how its time runs: lcsim's own files, or a user's
+/// scenario copied into [`SCENARIO_DIR`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SumoInputs {
+    /// The network, relative to the run directory.
+    pub net: String,
+    /// The route files, in order.
+    pub routes: Vec<String>,
+    /// The additional files, in order.
+    pub additional: Vec<String>,
+    /// SUMO's `begin` (s).
+    pub begin: f64,
+    /// SUMO's `end` (s), if the scenario has one.
+    pub end: Option<f64>,
+    /// Options of the user's configuration passed on unchanged.
+    pub passed: Vec<(String, String)>,
+}
+
+impl SumoInputs {
+    /// The files lcsim writes for a built-in scenario or a net + route file.
+    pub fn lcsim_written() -> Self {
+        SumoInputs {
+            net: NET_FILE.into(),
+            routes: vec![ROUTE_FILE.into()],
+            additional: Vec::new(),
+            begin: 0.0,
+            end: None,
+            passed: Vec::new(),
+        }
+    }
+}
+
+/// Copy a checked scenario into `run_dir/scenario/`, each file under the name its
+/// configuration uses, the additional files with every output they name redirected into
+/// `run_dir/outputs/` (a plain file name each; the same name for the same value, as
+/// several detectors may share one file).
+fn write_scenario(
+    files: &ScenarioFiles,
+    checked: &CheckedScenario,
+    run_dir: &Path,
+) -> Result<SumoInputs, CosimError> {
+    let scenario_dir = run_dir.join(SCENARIO_DIR);
+    let outputs_dir = run_dir.join(OUTPUTS_DIR);
+    std::fs::create_dir_all(&outputs_dir)
+        .map_err(|e| io_error("cannot create", &outputs_dir, e))?;
+    let mut output_names: BTreeMap<String, String> = BTreeMap::new();
+    let in_scenario = |name: &str| format!("{SCENARIO_DIR}/{name}");
+    for (name, role) in checked.named_files() {
+        let path = scenario_dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| io_error("cannot create", parent, e))?;
+        }
+        let text = &files.files[name];
+        match (role, checked.outputs.get(name)) {
+            (FileRole::Additional, Some(outputs)) if !outputs.is_empty() => {
+                // SUMO resolves an additional file's relative paths against the file's own
+                // folder: climb back to the run directory from where it lies.
+                let up = "../".repeat(1 + name.matches('/').count());
+                let redirected = confine::redirect_outputs(text, outputs, &mut |attr| {
+                    let taken = output_names.len();
+                    let file = output_names
+                        .entry(attr.value.clone())
+                        .or_insert_with(|| output_file_name(&attr.value, taken));
+                    format!("{up}{OUTPUTS_DIR}/{file}")
+                });
+                write(&path, &redirected)?
+            }
+            _ => write(&path, text)?,
+        }
+    }
+    let config = &checked.config;
+    Ok(SumoInputs {
+        net: in_scenario(&config.net_file),
+        routes: config.route_files.iter().map(|f| in_scenario(f)).collect(),
+        additional: config.additional_files.iter().map(|f| in_scenario(f)).collect(),
+        begin: config.begin_s.unwrap_or(0.0),
+        end: config.end_s,
+        passed: config.passed.clone(),
+    })
+}
+
+/// The file an output attribute's value is written to inside [`OUTPUTS_DIR`]: its last
+/// path component, reduced to `[A-Za-z0-9_.-]`, numbered by `index` when that leaves
+/// nothing usable or could collide with another value's name.
+fn output_file_name(value: &str, index: usize) -> String {
+    let last = value.rsplit(['/', '\\']).next().unwrap_or("");
+    let clean: String = last
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let clean = clean.trim_start_matches('.');
+    if clean.is_empty() {
+        format!("output-{index}.xml")
+    } else {
+        format!("{index}-{clean}")
+    }
+}
+
+/// The outputs SUMO wrote into a run directory's [`OUTPUTS_DIR`] (name and text), in name
+/// order; none when the scenario asked for none.
+pub fn read_outputs(run_dir: &Path) -> Result<Vec<(String, String)>, CosimError> {
+    let dir = run_dir.join(OUTPUTS_DIR);
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| io_error("cannot list", &dir, e))?;
+        let path = entry.path();
+        if path.is_file() {
+            let text = std::fs::read_to_string(&path).map_err(|e| io_error("cannot read", &path, e))?;
+            out.push((entry.file_name().to_string_lossy().into_owned(), text));
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// The `.sumocfg` of a run on lcsim's own files (see [`sumocfg_for`]).
+pub fn sumocfg_xml(
+    seed: u32,
+    step_length: f64,
+    fcd_output: bool,
+    lateral_resolution: Option<f64>,
+) -> String {
+    sumocfg_for(
+        &SumoInputs::lcsim_written(),
+        seed,
+        step_length,
+        fcd_output,
+        lateral_resolution,
+    )
+}
+
+/// Options the `.sumocfg` of every run sets; a user's configuration cannot change them.
+pub const LCSIM_SETS: &[&str] = &[
+    "collision.action",
+    "collision.check-junctions",
+    "collision.mingap-factor",
+    "time-to-teleport",
+    "threads",
+    "seed",
+    "no-step-log",
+    "duration-log.disable",
+];
 
 /// The `.sumocfg` of a run. Relative file names resolve against the run directory.
 ///
@@ -144,8 +330,11 @@ fn write(path: &Path, text: &str) -> Result<(), CosimError> {
 ///   minGap, 2.5 m, a collision);
 /// - no teleports (`time-to-teleport -1`), so a jammed vehicle stays where it is;
 /// - one thread and an explicit seed, so that a run is reproducible;
-/// - with `lateral_resolution` (m), SUMO's sublane model for the whole simulation.
-pub fn sumocfg_xml(
+/// - with `lateral_resolution` (m), SUMO's sublane model for the whole simulation;
+/// - the inputs, `begin` and `end` are those of `inputs`, and its passed options follow
+///   lcsim's own, except those lcsim sets itself ([`LCSIM_SETS`]).
+pub fn sumocfg_for(
+    inputs: &SumoInputs,
     seed: u32,
     step_length: f64,
     fcd_output: bool,
@@ -159,16 +348,43 @@ pub fn sumocfg_xml(
     let sublanes = lateral_resolution.map_or(String::new(), |r| {
         format!("\n        <lateral-resolution value=\"{r:.3}\"/>")
     });
+    let mut files = format!(
+        "<net-file value=\"{}\"/>\n        <route-files value=\"{}\"/>",
+        xml_attr(&inputs.net),
+        xml_attr(&inputs.routes.join(","))
+    );
+    if !inputs.additional.is_empty() {
+        let _ = write!(
+            files,
+            "\n        <additional-files value=\"{}\"/>",
+            xml_attr(&inputs.additional.join(","))
+        );
+    }
+    let begin = inputs.begin;
+    let end = inputs.end.map_or(String::new(), |e| {
+        format!("\n        <end value=\"{e}\"/>")
+    });
+    let mut passed = String::new();
+    for (name, value) in &inputs.passed {
+        let sublane_set = lateral_resolution.is_some() && name == "lateral-resolution";
+        if sublane_set || LCSIM_SETS.contains(&name.as_str()) {
+            continue;
+        }
+        let _ = write!(
+            passed,
+            "\n        <{name} value=\"{}\"/>",
+            xml_attr(value)
+        );
+    }
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <!-- Written by lcsim for one run; SUMO is started with `-c` on this file only. -->
 <configuration>
     <input>
-        <net-file value="{NET_FILE}"/>
-        <route-files value="{ROUTE_FILE}"/>
+        {files}
     </input>
     <time>
-        <begin value="0"/>
+        <begin value="{begin}"/>{end}
         <step-length value="{step_length}"/>
     </time>
     <processing>
@@ -176,7 +392,7 @@ pub fn sumocfg_xml(
         <collision.check-junctions value="true"/>
         <collision.mingap-factor value="0"/>
         <time-to-teleport value="-1"/>
-        <threads value="1"/>{sublanes}
+        <threads value="1"/>{sublanes}{passed}
     </processing>
     <random_number>
         <seed value="{seed}"/>

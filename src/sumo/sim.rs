@@ -20,6 +20,11 @@ pub struct SimStart {
     pub hold_traffic_speed: bool,
     /// Let SUMO change lanes for the other vehicles (ignored when their speed is held).
     pub traffic_lane_changes: bool,
+    /// Longest warm-up: simulated time SUMO runs on its own waiting for the ego to depart
+    /// (s).
+    pub max_warmup: f64,
+    /// SUMO's `end` (s), where the scenario has one: the run ends there at the latest.
+    pub end: Option<f64>,
 }
 
 /// The ego command in SUMO's frame (front bumper, navigational angle).

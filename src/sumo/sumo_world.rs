@@ -207,6 +207,9 @@ pub struct SumoWorld<'a> {
     road: Option<Arc<RoadLayout>>,
     /// The edges of the ego's route.
     route_edges: Vec<String>,
+    /// SUMO's time when the ego departed and lcsim took it over (s): the run's clock
+    /// starts there, so snapshots count from it.
+    takeover: f64,
 }
 
 impl<'a> SumoWorld<'a> {
@@ -218,10 +221,15 @@ impl<'a> SumoWorld<'a> {
             ego_length: 0.0,
             road: None,
             route_edges: Vec::new(),
+            takeover: 0.0,
         }
     }
 
-    fn snapshot(&mut self, state: SimState) -> Option<Snapshot> {
+    fn snapshot(&mut self, mut state: SimState) -> Option<Snapshot> {
+        state.t -= self.takeover;
+        for c in &mut state.collisions {
+            c.t -= self.takeover;
+        }
         let lane = state.ego?;
         let mut ego = None;
         let mut others = Vec::with_capacity(state.vehicles.len());
@@ -271,6 +279,7 @@ impl World for SumoWorld<'_> {
 
     fn start(&mut self) -> Result<Snapshot, CosimError> {
         let (state, route) = self.bridge.start(&self.start)?;
+        self.takeover = state.t;
         let road = road_layout(&route).map_err(|e| {
             CosimError::run(
                 FailureKind::Config,
@@ -320,6 +329,14 @@ impl World for SumoWorld<'_> {
 
     fn close(&mut self) {
         self.bridge.close();
+    }
+
+    fn takeover_time(&self) -> Option<f64> {
+        Some(self.takeover)
+    }
+
+    fn time_left(&self) -> Option<f64> {
+        self.start.end.map(|end| end - self.takeover)
     }
 }
 

@@ -10,6 +10,7 @@
 //! Everything here is in network coordinates, lcsim's vehicle frame (see [`crate::geometry`]);
 //! the drivers convert into the road's own frame ([`crate::road`]) themselves.
 
+pub mod config_scenario;
 pub mod constant_speed;
 pub mod drivers;
 mod simulate;
@@ -18,6 +19,7 @@ pub mod journeys;
 pub mod seeded;
 mod spec;
 
+pub use config_scenario::{CheckedScenario, FileRole, ScenarioFiles};
 pub use drivers::{DriverError, DriverSpec, EgoDriver};
 pub use simulate::{simulate, LoopError, Outcome};
 pub use spec::{
@@ -114,4 +116,17 @@ pub trait World {
 
     /// End the simulation (SUMO writes its outputs). Idempotent.
     fn close(&mut self);
+
+    /// The world's own time at which the run's clock started (s): where a world ran on
+    /// its own before the ego appeared (SUMO's warm-up), the trace's `t` counts from here.
+    /// None: the run's clock is the world's.
+    fn takeover_time(&self) -> Option<f64> {
+        None
+    }
+
+    /// How long the world can run after its start (s), where it ends on its own (a SUMO
+    /// scenario's `end`): the run ends there at the latest. None: as long as asked.
+    fn time_left(&self) -> Option<f64> {
+        None
+    }
 }

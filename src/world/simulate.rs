@@ -38,6 +38,10 @@ pub struct Outcome {
     /// trace holds every step up to and including the one that failed).
     #[serde(default)]
     pub failure: Option<StepFailure>,
+    /// The world's time when the run's clock started (s; SUMO's time at the ego's
+    /// departure, after the warm-up), where the world has its own clock.
+    #[serde(default)]
+    pub takeover_time: Option<f64>,
 }
 
 /// The run ends as arrived once the ego's front bumper would pass within this distance of
@@ -83,8 +87,11 @@ pub fn simulate<W: World>(
 ) -> Result<Outcome, LoopError<W::Error>> {
     let world = Closing(world);
     let dt = params.cosim.step_length;
-    let steps = crate::record::Progress::total_steps(duration, dt);
+    let mut steps = crate::record::Progress::total_steps(duration, dt);
     let mut current = world.0.start().map_err(LoopError::World)?;
+    if let Some(left) = world.0.time_left() {
+        steps = steps.min(crate::record::Progress::total_steps(left.max(0.0), dt));
+    }
     let mut outcome = Outcome {
         // Grown as the run goes: a run the ego leaves early never holds the full reservation.
         trace: Vec::with_capacity(steps.min(4096)),
@@ -95,6 +102,7 @@ pub fn simulate<W: World>(
         road: Some(current.road.as_ref().clone()),
         t_arrived: None,
         failure: None,
+        takeover_time: world.0.takeover_time(),
     };
     let mut previous_psi: Option<f64> = None;
     for index in 0..steps {

@@ -52,6 +52,14 @@ pub enum Scenario {
         /// The ego vehicle's id in `routes`.
         ego: String,
     },
+    /// A user's SUMO scenario: a `.sumocfg` and the files it names, by content. Its
+    /// `begin` and `end` hold; the ego is taken over when it departs.
+    Config {
+        /// The configuration and its files.
+        files: super::ScenarioFiles,
+        /// The ego vehicle's id in the route or additional files.
+        ego: String,
+    },
 }
 
 impl Scenario {
@@ -76,6 +84,7 @@ impl Scenario {
                 format!("{SEED_PREFIX}{}:{seed}", family.name())
             }
             Scenario::Custom { .. } => "custom".to_string(),
+            Scenario::Config { .. } => "sumocfg".to_string(),
         }
     }
 
@@ -254,6 +263,9 @@ impl RunSpec {
             crate::confine::check_net(net).map_err(|e| InvalidRun::new("net", e.to_string()))?;
             crate::confine::check_routes(routes)
                 .map_err(|e| InvalidRun::new("routes", e.to_string()))?;
+        }
+        if let Scenario::Config { files, ego } = &self.scenario {
+            files.check(ego, self.params.cosim.step_length)?;
         }
         self.driver.check().map_err(|m| {
             let field = match self.driver {
