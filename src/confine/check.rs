@@ -1,4 +1,4 @@
-//! The allowlist walk shared by the route-file and net-file checkers.
+//! The allowlist walk shared by the route-file, net-file and additional-file checkers.
 //!
 //! A [`Schema`] lists, per file kind, every element that may appear, under which parents, and
 //! with which attributes. Anything not listed is refused: SUMO keeps adding features, some of
@@ -110,7 +110,7 @@ pub(crate) struct Schema {
     pub value_forms: &'static [ValueForm],
 }
 
-const XSI: &str = "http://www.w3.org/2001/XMLSchema-instance";
+pub(crate) const XSI: &str = "http://www.w3.org/2001/XMLSchema-instance";
 
 /// Longest `<param>` key accepted; SUMO's own keys are far shorter, and a bound keeps
 /// messages readable.
@@ -123,48 +123,93 @@ impl Schema {
 
     /// Checks `xml` against this allowlist.
     pub(crate) fn check(&self, xml: &str) -> Result<(), InputRejected> {
-        // roxmltree refuses a DOCTYPE (and so any ENTITY declaration, internal or external)
-        // unless allow_dtd is set; it is spelled out here so that a change of default cannot
-        // let entity expansion or external entities in.
-        let options = ParsingOptions {
-            allow_dtd: false,
-            ..ParsingOptions::default()
-        };
-        let doc = Document::parse_with_options(xml, options).map_err(|e| {
-            let mut line = e.pos().row;
-            let reason = match e {
-                roxmltree::Error::DtdDetected => {
-                    // roxmltree reports the start of the prolog; the user wants the DOCTYPE.
-                    if let Some(at) = xml.find("<!DOCTYPE") {
-                        line = 1 + xml[..at].matches('\n').count() as u32;
-                    }
-                    "document type declarations (<!DOCTYPE>, <!ENTITY>) are not accepted; \
-                     remove the DOCTYPE"
-                        .to_string()
-                }
-                other => format!("it is not well-formed XML ({other})"),
-            };
-            self.reject_doc(line, reason)
-        })?;
-        let walk = Walk {
-            schema: self,
-            doc: &doc,
-        };
+        self.check_doc(&parse(self.kind, xml)?)
+    }
+
+    /// Checks a document [`parse`] returned, for checkers that read it again afterwards.
+    pub(crate) fn check_doc(&self, doc: &Document) -> Result<(), InputRejected> {
+        let walk = Walk { schema: self, doc };
         let root = doc.root_element();
         for node in doc.root().children() {
             walk.check_misc(node)?;
         }
         walk.check_element(root, None)
     }
+}
 
-    fn reject_doc(&self, line: u32, reason: String) -> InputRejected {
+/// Parses a user's file of the given kind, refusing DOCTYPE/ENTITY declarations; malformed
+/// XML is reported with the 1-based line of the parse error.
+pub(crate) fn parse(kind: FileKind, xml: &str) -> Result<Document<'_>, InputRejected> {
+    // roxmltree refuses a DOCTYPE (and so any ENTITY declaration, internal or external)
+    // unless allow_dtd is set; it is spelled out here so that a change of default cannot
+    // let entity expansion or external entities in.
+    let options = ParsingOptions {
+        allow_dtd: false,
+        ..ParsingOptions::default()
+    };
+    Document::parse_with_options(xml, options).map_err(|e| {
+        let mut line = e.pos().row;
+        let reason = match e {
+            roxmltree::Error::DtdDetected => {
+                // roxmltree reports the start of the prolog; the user wants the DOCTYPE.
+                if let Some(at) = xml.find("<!DOCTYPE") {
+                    line = 1 + xml[..at].matches('\n').count() as u32;
+                }
+                "document type declarations (<!DOCTYPE>, <!ENTITY>) are not accepted; \
+                 remove the DOCTYPE"
+                    .to_string()
+            }
+            other => format!("it is not well-formed XML ({other})"),
+        };
         InputRejected {
-            kind: self.kind,
+            kind,
             line,
             element: None,
             attribute: None,
             param_key: None,
             reason,
+        }
+    })
+}
+
+/// Non-element nodes: comments and whitespace are fine; processing instructions and text
+/// content are not part of any SUMO file (`root` names the element text outside any other
+/// would belong to).
+pub(crate) fn check_misc(
+    kind: FileKind,
+    doc: &Document,
+    root: &str,
+    node: Node,
+) -> Result<(), InputRejected> {
+    let refuse = |element: Option<&str>, reason: String| InputRejected {
+        kind,
+        line: doc.text_pos_at(node.range().start).row,
+        element: element.map(str::to_string),
+        attribute: None,
+        param_key: None,
+        reason,
+    };
+    match node.node_type() {
+        NodeType::Comment | NodeType::Element | NodeType::Root => Ok(()),
+        NodeType::Text => {
+            let text = node.text().unwrap_or("");
+            if text.trim().is_empty() {
+                Ok(())
+            } else {
+                let parent = node.parent_element().map(|p| p.tag_name().name());
+                Err(refuse(
+                    Some(parent.unwrap_or(root)),
+                    "SUMO files carry their data in attributes, not in text; remove the text"
+                        .to_string(),
+                ))
+            }
+        }
+        NodeType::PI => {
+            let target = node.pi().map(|p| p.target).unwrap_or("?");
+            Err(refuse(
+                None,
+                format!("processing instructions (<?{target} ...?>) are not accepted; remove it"),
+            ))
         }
     }
 }
@@ -213,41 +258,8 @@ impl Walk<'_, '_, '_> {
         self.reject(pos, element, Some(attribute), None, reason)
     }
 
-    /// Non-element nodes: comments and whitespace are fine; processing instructions and
-    /// text content are not part of any SUMO file.
     fn check_misc(&self, node: Node) -> Result<(), InputRejected> {
-        match node.node_type() {
-            NodeType::Comment | NodeType::Element | NodeType::Root => Ok(()),
-            NodeType::Text => {
-                let text = node.text().unwrap_or("");
-                if text.trim().is_empty() {
-                    Ok(())
-                } else {
-                    let parent = node.parent_element().map(|p| p.tag_name().name());
-                    Err(self.reject(
-                        node.range().start,
-                        parent.unwrap_or(self.schema.root),
-                        None,
-                        None,
-                        "SUMO files carry their data in attributes, not in text; remove the text"
-                            .to_string(),
-                    ))
-                }
-            }
-            NodeType::PI => {
-                let target = node.pi().map(|p| p.target).unwrap_or("?");
-                Err(InputRejected {
-                    kind: self.schema.kind,
-                    line: self.line(node.range().start),
-                    element: None,
-                    attribute: None,
-                    param_key: None,
-                    reason: format!(
-                        "processing instructions (<?{target} ...?>) are not accepted; remove it"
-                    ),
-                })
-            }
-        }
+        check_misc(self.schema.kind, self.doc, self.schema.root, node)
     }
 
     fn check_element(&self, node: Node, parent: Option<&str>) -> Result<(), InputRejected> {
@@ -518,7 +530,7 @@ pub(crate) fn looks_like_path(value: &str) -> bool {
 
 /// `xsi:noNamespaceSchemaLocation` as SUMO's tools write it: one of SUMO's own schemas, which
 /// SUMO resolves to its local copy under `SUMO_HOME/data/xsd`.
-fn is_sumo_schema_url(v: &str) -> bool {
+pub(crate) fn is_sumo_schema_url(v: &str) -> bool {
     let rest = v
         .strip_prefix("http://sumo.dlr.de/xsd/")
         .or_else(|| v.strip_prefix("https://sumo.dlr.de/xsd/"));

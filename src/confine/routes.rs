@@ -55,9 +55,9 @@ macro_rules! depart_arrive {
     };
 }
 
-const VEHICLE_ATTRS: &[&str] = &concat_arrays!(["id", "route"], depart_arrive!());
+pub(super) const VEHICLE_ATTRS: &[&str] = &concat_arrays!(["id", "route"], depart_arrive!());
 
-const FLOW_ATTRS: &[&str] = &concat_arrays!(
+pub(super) const FLOW_ATTRS: &[&str] = &concat_arrays!(
     [
         "id",
         "route",
@@ -74,9 +74,9 @@ const FLOW_ATTRS: &[&str] = &concat_arrays!(
     depart_arrive!()
 );
 
-const TRIP_ATTRS: &[&str] = &concat_arrays!(["id", "from", "to"], depart_arrive!());
+pub(super) const TRIP_ATTRS: &[&str] = &concat_arrays!(["id", "from", "to"], depart_arrive!());
 
-const VTYPE_ATTRS: &[&str] = &[
+pub(super) const VTYPE_ATTRS: &[&str] = &[
     // Identity, size, class and looks.
     "id",
     "length",
@@ -199,9 +199,10 @@ const VTYPE_ATTRS: &[&str] = &[
     "speedFactorPremature",
 ];
 
-const ROUTE_ATTRS: &[&str] = &["id", "edges", "color", "probability", "repeat", "cycleTime"];
+pub(super) const ROUTE_ATTRS: &[&str] =
+    &["id", "edges", "color", "probability", "repeat", "cycleTime"];
 
-const STOP_ATTRS: &[&str] = &[
+pub(super) const STOP_ATTRS: &[&str] = &[
     "lane",
     "edge",
     "startPos",
@@ -217,72 +218,86 @@ const STOP_ATTRS: &[&str] = &[
     "index",
 ];
 
-const ELEMENTS: &[Element] = &[
-    Element {
-        name: "routes",
-        parents: &[],
-        attrs: &[],
-    },
-    Element {
-        name: "vType",
-        parents: &["routes", "vTypeDistribution"],
-        attrs: VTYPE_ATTRS,
-    },
-    Element {
-        name: "vTypeDistribution",
-        parents: &["routes"],
-        attrs: &["id", "vTypes", "probabilities", "deterministic"],
-    },
-    Element {
-        name: "route",
-        parents: &["routes", "vehicle", "flow", "routeDistribution"],
-        attrs: ROUTE_ATTRS,
-    },
-    Element {
-        name: "routeDistribution",
-        parents: &["routes", "vehicle", "flow"],
-        attrs: &["id", "routes", "probabilities", "last"],
-    },
-    Element {
-        name: "vehicle",
-        parents: &["routes"],
-        attrs: VEHICLE_ATTRS,
-    },
-    Element {
-        name: "flow",
-        parents: &["routes", "interval"],
-        attrs: FLOW_ATTRS,
-    },
-    Element {
-        name: "trip",
-        parents: &["routes"],
-        attrs: TRIP_ATTRS,
-    },
-    Element {
-        name: "interval",
-        parents: &["routes"],
-        attrs: &["begin", "end"],
-    },
-    Element {
-        name: "stop",
-        parents: &["vehicle", "flow", "trip", "route"],
-        attrs: STOP_ATTRS,
-    },
-    Element {
-        name: "param",
-        parents: &["vType", "vehicle", "flow", "trip", "route"],
-        attrs: &["key", "value"],
-    },
-];
+/// The demand elements of a route file, with `$root` as the file's root element: route files
+/// (`<routes>`) and additional files (`<additional>`) accept the same vehicle types, routes,
+/// vehicles, flows and trips. `$param_parent`s are further elements (of the file kind using
+/// the macro) that may carry `<param>`s; `$extra` are that kind's own elements.
+macro_rules! demand_elements {
+    ($root:literal, [$($param_parent:literal),* $(,)?], [$($extra:expr),* $(,)?] $(,)?) => {
+        [
+            Element {
+                name: $root,
+                parents: &[],
+                attrs: &[],
+            },
+            Element {
+                name: "vType",
+                parents: &[$root, "vTypeDistribution"],
+                attrs: super::routes::VTYPE_ATTRS,
+            },
+            Element {
+                name: "vTypeDistribution",
+                parents: &[$root],
+                attrs: &["id", "vTypes", "probabilities", "deterministic"],
+            },
+            Element {
+                name: "route",
+                parents: &[$root, "vehicle", "flow", "routeDistribution"],
+                attrs: super::routes::ROUTE_ATTRS,
+            },
+            Element {
+                name: "routeDistribution",
+                parents: &[$root, "vehicle", "flow"],
+                attrs: &["id", "routes", "probabilities", "last"],
+            },
+            Element {
+                name: "vehicle",
+                parents: &[$root],
+                attrs: super::routes::VEHICLE_ATTRS,
+            },
+            Element {
+                name: "flow",
+                parents: &[$root, "interval"],
+                attrs: super::routes::FLOW_ATTRS,
+            },
+            Element {
+                name: "trip",
+                parents: &[$root],
+                attrs: super::routes::TRIP_ATTRS,
+            },
+            Element {
+                name: "interval",
+                parents: &[$root],
+                attrs: &["begin", "end"],
+            },
+            Element {
+                name: "stop",
+                parents: &["vehicle", "flow", "trip", "route"],
+                attrs: super::routes::STOP_ATTRS,
+            },
+            Element {
+                name: "param",
+                parents: &["vType", "vehicle", "flow", "trip", "route" $(, $param_parent)*],
+                attrs: &["key", "value"],
+            },
+            $($extra,)*
+        ]
+    };
+}
+pub(super) use demand_elements;
 
-const PEOPLE: &str = "persons and containers are not part of a lcsim scenario (it simulates \
+const ELEMENTS: &[Element] = &demand_elements!("routes", [], []);
+
+pub(super) const PEOPLE: &str =
+    "persons and containers are not part of a lcsim scenario (it simulates \
                       vehicles on a motorway); remove it";
 
+/// Why `<include>` is refused, in every file kind.
+pub(super) const INCLUDE: &str =
+    "<include> makes SUMO read another file; put its content into this file instead";
+
 const REFUSED: &[(&str, &str)] = &[
-    (
-        "include",
-        "<include> makes SUMO read another file; put its content into this file instead",
-    ),
+    ("include", INCLUDE),
     ("person", PEOPLE),
     ("personFlow", PEOPLE),
     ("container", PEOPLE),
@@ -291,7 +306,7 @@ const REFUSED: &[(&str, &str)] = &[
 
 /// `HBEFA3/PC_G_EU4`, `PHEMlight/PC_G_EU4`, `Energy/unknown`, `Zero`: a model name and a
 /// class name from SUMO's built-in tables, never a path.
-fn is_emission_class(v: &str) -> bool {
+pub(super) fn is_emission_class(v: &str) -> bool {
     let ok = |s: &str| {
         !s.is_empty()
             && s.chars()

@@ -432,3 +432,483 @@ fn malformed_xml_and_wrong_roots_are_refused() {
     assert_eq!(e.element.as_deref(), Some("net"));
     assert!(e.reason.contains("<routes> as its root"), "{e}");
 }
+
+// ---- configurations ----
+
+fn refused_cfg(xml: &str) -> InputRejected {
+    match check_sumocfg(xml) {
+        Ok(cfg) => panic!("accepted: {cfg:?}\n{xml}"),
+        Err(e) => e,
+    }
+}
+
+/// A configuration as netedit and osmWebWizard write it, with `body` added to its
+/// `<processing>` section.
+fn sumocfg_with(processing: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+
+<!-- generated on 2025-03-12 10:41:07 by Eclipse SUMO netedit Version 1.22.0
+-->
+
+<configuration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/sumoConfiguration.xsd">
+
+    <input>
+        <net-file value="motorway.net.xml"/>
+        <route-files value="demand/cars.rou.xml,demand/trucks.rou.xml"/>
+        <additional-files value="vtypes.add.xml, detectors.add.xml"/>
+    </input>
+
+    <time>
+        <begin value="25200"/>
+        <end value="07:30:00"/>
+        <step-length value="0.1"/>
+    </time>
+
+    <processing>
+        <ignore-route-errors value="true"/>
+        <time-to-teleport value="-1"/>
+        <lanechange.duration value="3"/>
+        {processing}
+    </processing>
+
+    <routing>
+        <routing-algorithm value="dijkstra"/>
+    </routing>
+
+    <report>
+        <verbose value="true"/>
+        <duration-log.statistics value="true"/>
+        <no-step-log value="true"/>
+    </report>
+
+    <random_number>
+        <seed value="42"/>
+    </random_number>
+
+    <gui_only>
+        <gui-settings-file value="/home/me/settings.xml"/>
+        <start value="true"/>
+    </gui_only>
+
+</configuration>
+"#
+    )
+}
+
+#[test]
+fn a_typical_configuration_is_read() {
+    let cfg = check_sumocfg(&sumocfg_with("")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        cfg,
+        ScenarioConfig {
+            net_file: "motorway.net.xml".into(),
+            route_files: vec!["demand/cars.rou.xml".into(), "demand/trucks.rou.xml".into()],
+            additional_files: vec!["vtypes.add.xml".into(), "detectors.add.xml".into()],
+            begin_s: Some(25200.0),
+            end_s: Some(27000.0),
+            step_length_s: Some(0.1),
+            seed: Some(42),
+            passed: vec![
+                ("ignore-route-errors".into(), "true".into()),
+                ("lanechange.duration".into(), "3".into()),
+                ("routing-algorithm".into(), "dijkstra".into()),
+                ("verbose".into(), "true".into()),
+                ("duration-log.statistics".into(), "true".into()),
+                ("no-step-log".into(), "true".into()),
+            ],
+            replaced: vec!["time-to-teleport".into()],
+        }
+    );
+
+    // Options directly under the root, the older root name, time forms, space-separated
+    // lists, and no optional settings.
+    let cfg = check_sumocfg(
+        "<sumoConfiguration>\n  <net-file value=\"net.net.xml\"/>\n  \
+         <route-files value=\" a.rou.xml  100#1-AddedOnRampEdge.rou.xml ,,\"/>\n  \
+         <begin value=\"07:00:00\"/>\n  <end value=\"1:00:00:00.5\"/>\n  \
+         <threads value=\"4\"/>\n</sumoConfiguration>",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(cfg.net_file, "net.net.xml");
+    assert_eq!(
+        cfg.route_files,
+        ["a.rou.xml", "100#1-AddedOnRampEdge.rou.xml"]
+    );
+    assert!(cfg.additional_files.is_empty());
+    assert_eq!(cfg.begin_s, Some(25200.0));
+    assert_eq!(cfg.end_s, Some(86400.5));
+    assert_eq!((cfg.step_length_s, cfg.seed), (None, None));
+    assert_eq!(cfg.replaced, ["threads"]);
+    assert!(cfg.passed.is_empty());
+}
+
+#[test]
+fn configuration_outputs_and_devices_are_refused_by_name() {
+    for (body, option) in [
+        (
+            "<output><fcd-output value=\"/tmp/x\"/></output>",
+            "fcd-output",
+        ),
+        ("<output><precision value=\"3\"/></output>", "precision"),
+        ("<tripinfo-output value=\"trips.xml\"/>", "tripinfo-output"),
+        ("<fcd-output.geo value=\"true\"/>", "fcd-output.geo"),
+        ("<summary-output value=\"s.xml\"/>", "summary-output"),
+        ("<save-state.times value=\"100\"/>", "save-state.times"),
+        ("<log value=\"sumo.log\"/>", "log"),
+        ("<error-log value=\"err.txt\"/>", "error-log"),
+    ] {
+        // An <output> section at the root, as SUMO writes it; other options in <processing>.
+        let xml = if body.starts_with("<output>") {
+            sumocfg_with("").replace("    <report>", &format!("    {body}\n    <report>"))
+        } else {
+            sumocfg_with(body)
+        };
+        let e = refused_cfg(&xml);
+        assert_eq!(e.kind, FileKind::Config);
+        assert_eq!(e.element.as_deref(), Some(option), "{e}");
+        assert!(e.reason.contains("run directory"), "{e}");
+        assert!(e.to_string().contains(&format!("<{option}>")), "{e}");
+    }
+    let e = refused_cfg(&sumocfg_with("<device.ssm.probability value=\"1\"/>"));
+    assert_eq!(e.element.as_deref(), Some("device.ssm.probability"));
+    assert!(e.reason.contains("devices"), "{e}");
+    assert_eq!(e.line, 24, "{e}");
+}
+
+#[test]
+fn configuration_files_must_stay_in_the_scenario() {
+    for bad in ["../x.rou.xml", "/etc/x.rou.xml"] {
+        let xml = sumocfg_with("").replace("demand/trucks.rou.xml", bad);
+        let e = refused_cfg(&xml);
+        assert_eq!(e.element.as_deref(), Some("route-files"), "{e}");
+        assert_eq!(e.attribute.as_deref(), Some("value"), "{e}");
+        assert!(e.reason.contains(bad), "{e}");
+        assert_eq!(e.line, 10, "{e}");
+    }
+    let e = refused_cfg(&sumocfg_with("").replace("motorway.net.xml", "C:\\nets\\m.net.xml"));
+    assert_eq!(e.element.as_deref(), Some("net-file"), "{e}");
+
+    // Other files SUMO would read.
+    for (body, option) in [
+        ("<load-state value=\"state.xml\"/>", "load-state"),
+        ("<weight-files value=\"w.xml\"/>", "weight-files"),
+        ("<phemlight-path value=\"/opt/phem\"/>", "phemlight-path"),
+        (
+            "<configuration-file value=\"other.sumocfg\"/>",
+            "configuration-file",
+        ),
+        ("<junction-taz value=\"true\"/>", "junction-taz"),
+        ("<remote-port value=\"8813\"/>", "remote-port"),
+        ("<random value=\"true\"/>", "random"),
+    ] {
+        let e = refused_cfg(&sumocfg_with(body));
+        assert_eq!(e.element.as_deref(), Some(option), "{e}");
+    }
+    // A gui-only option outside <gui_only>.
+    let e = refused_cfg(&sumocfg_with("<gui-settings-file value=\"gui.xml\"/>"));
+    assert_eq!(e.element.as_deref(), Some("gui-settings-file"), "{e}");
+    assert!(e.reason.contains("read or write a file"), "{e}");
+}
+
+#[test]
+fn configuration_refusals_name_what_is_wrong() {
+    // No network.
+    let e = refused_cfg(
+        "<configuration>\n<input>\n<route-files value=\"a.rou.xml\"/>\n</input>\n\
+         </configuration>",
+    );
+    assert_eq!((e.element.as_deref(), e.line), (Some("configuration"), 1));
+    assert!(e.reason.contains("net-file"), "{e}");
+
+    // DOCTYPE; text; wrong root; foreign schema location.
+    let e = refused_cfg(
+        "<?xml version=\"1.0\"?>\n<!DOCTYPE configuration [<!ENTITY n \"x.net.xml\">]>\n\
+         <configuration><net-file value=\"&n;\"/></configuration>",
+    );
+    assert_eq!((e.element.as_deref(), e.line), (None, 2), "{e}");
+    assert!(e.reason.contains("DOCTYPE"), "{e}");
+    let e = refused_cfg("<configuration><net-file>net.net.xml</net-file></configuration>");
+    assert_eq!(e.element.as_deref(), Some("net-file"), "{e}");
+    let e = refused_cfg(&read("sumo_networks/paper-low.rou.xml"));
+    assert!(e.reason.contains("<configuration> as its root"), "{e}");
+    let e = refused_cfg(&sumocfg_with("").replace(
+        "http://sumo.dlr.de/xsd/sumoConfiguration.xsd",
+        "file:///tmp/x.xsd",
+    ));
+    assert_eq!(
+        e.attribute.as_deref(),
+        Some("xsi:noNamespaceSchemaLocation")
+    );
+
+    // Unknown option; a passed option whose value looks like a path.
+    let e = refused_cfg(&sumocfg_with("<astar.all-distances value=\"d.xml\"/>"));
+    assert_eq!(e.element.as_deref(), Some("astar.all-distances"));
+    assert!(e.reason.contains("not an option lcsim accepts"), "{e}");
+    assert!(e.reason.contains("max-depart-delay"), "{e}");
+    let e = refused_cfg(&sumocfg_with("<scale value=\"/tmp/x\"/>"));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref()),
+        (Some("scale"), Some("value"))
+    );
+
+    // The option's form.
+    let e = refused_cfg(&sumocfg_with("<scale v=\"2\"/>"));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref()),
+        (Some("scale"), Some("v"))
+    );
+    let e = refused_cfg(&sumocfg_with("<scale/>"));
+    assert!(e.reason.contains("no value"), "{e}");
+    let e = refused_cfg(&sumocfg_with("<scale value=\"2\"/><scale value=\"3\"/>"));
+    assert!(e.reason.contains("twice"), "{e}");
+
+    // Times and seeds.
+    for (option, value) in [
+        ("begin", "-5"),
+        ("end", "inf"),
+        ("end", "NaN"),
+        ("begin", "7h"),
+        ("begin", "07:61:00"),
+        ("step-length", "0"),
+        ("seed", "-1"),
+        ("seed", "2147483648"),
+        ("seed", "1.5"),
+    ] {
+        let xml = format!(
+            "<configuration><net-file value=\"n.net.xml\"/><{option} value=\"{value}\"/>\
+             </configuration>"
+        );
+        let e = refused_cfg(&xml);
+        assert_eq!(e.element.as_deref(), Some(option), "{value}: {e}");
+        assert!(e.reason.contains(value), "{e}");
+    }
+    let cfg = check_sumocfg(
+        "<configuration><net-file value=\"n.net.xml\"/><seed value=\"2147483647\"/>\
+         <step-length value=\"0.05\"/></configuration>",
+    )
+    .unwrap();
+    assert_eq!(
+        (cfg.seed, cfg.step_length_s),
+        (Some(2147483647), Some(0.05))
+    );
+}
+
+#[test]
+fn scenario_paths() {
+    for ok in [
+        "net.net.xml",
+        "demand/cars.rou.xml",
+        "vtypes.add.xml",
+        "100#1-AddedOnRampEdge.rou.xml",
+        "a/b/c/d/e/f/g/h.xml",
+        "osm.passenger.trips.xml",
+        ".hidden.rou.xml",
+    ] {
+        check_scenario_path(ok).unwrap_or_else(|e| panic!("{ok}: {e}"));
+    }
+    for (bad, says) in [
+        ("", "empty"),
+        ("/etc/x.rou.xml", "absolute"),
+        ("C:\\x.rou.xml", "Windows"),
+        ("c:x", "Windows"),
+        ("\\\\server\\x", "absolute"),
+        ("~/x.xml", "home"),
+        ("../x.rou.xml", "leaves the scenario's folder"),
+        ("demand/../../x.xml", "leaves the scenario's folder"),
+        ("./x.xml", "`.`"),
+        ("a//b.xml", "empty folder"),
+        ("a\\b.xml", "backslash"),
+        ("demand/", "folder"),
+        ("http://example.org/x.xml", "URL"),
+        ("file:x.xml", "URL"),
+        ("a b.xml", "' '"),
+        ("a;b.xml", "';'"),
+        ("x$(id).xml", "'$'"),
+        ("-x.xml", "option"),
+        ("a/b/c/d/e/f/g/h/i.xml", "levels"),
+    ] {
+        let e = check_scenario_path(bad).expect_err(bad);
+        assert!(e.contains(says), "{bad}: {e}");
+        if !bad.is_empty() {
+            assert!(e.contains(&format!("`{bad}`")), "{bad}: {e}");
+        }
+    }
+    assert!(check_scenario_path(&"a".repeat(201)).is_err());
+    assert!(check_scenario_path(&"a".repeat(200)).is_ok());
+}
+
+// ---- additional files ----
+
+fn refused_add(xml: &str) -> InputRejected {
+    match check_additional(xml) {
+        Ok(out) => panic!("accepted ({out:?}):\n{xml}"),
+        Err(e) => e,
+    }
+}
+
+const ADDITIONAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<additional xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/additional_file.xsd">
+    <vTypeDistribution id="mix">
+        <vType id="car" accel="2.6" decel="4.5" sigma="0.5" length="4.5" maxSpeed="36.1" probability="0.8"/>
+        <vType id="truck" vClass="truck" length="12" maxSpeed="25" probability="0.2"
+               emissionClass="HBEFA3/HDV_D_EU4"/>
+    </vTypeDistribution>
+    <route id="main" edges="e0 e1 e2"/>
+    <flow id="bg" type="mix" route="main" begin="0" end="3600" vehsPerHour="1800"/>
+    <inductionLoop id="e1_0" lane="e1_0" pos="100" period="60" file="e1.xml"/>
+    <e1Detector id='e1_1' lane='e1_1' pos='100' freq='60' file='out/e1 &amp; more.xml' friendlyPos='true'/>
+    <instantInductionLoop id="i0" lane="e2_0" pos="10" file="/tmp/instant.xml"/>
+    <laneAreaDetector id="e2_0" lane="e1_0" pos="0" endPos="200" period="60" file="e2.xml" jamThreshold="10"/>
+    <edgeData id="ed" period="300" file="edgedata.xml" excludeEmpty="true" type="performance"/>
+    <laneData id="ld" file="lanedata.xml" withInternal="false"/>
+    <variableSpeedSign id="vss" lanes="e1_0 e1_1">
+        <step time="0" speed="33.3"/>
+        <step time="600" speed="22.2"/>
+    </variableSpeedSign>
+    <tlLogic id="j1" type="static" programID="lcsim" offset="0">
+        <phase duration="31" state="GGrr"/>
+        <phase duration="4" state="yyrr"/>
+        <param key="note" value="fixed time"/>
+    </tlLogic>
+</additional>
+"#;
+
+#[test]
+fn an_additional_file_returns_its_outputs() {
+    let outputs = check_additional(ADDITIONAL).unwrap_or_else(|e| panic!("{e}"));
+    let seen: Vec<(&str, Option<&str>, &str)> = outputs
+        .iter()
+        .map(|o| (o.element.as_str(), o.id.as_deref(), o.value.as_str()))
+        .collect();
+    assert_eq!(
+        seen,
+        [
+            ("inductionLoop", Some("e1_0"), "e1.xml"),
+            ("e1Detector", Some("e1_1"), "out/e1 & more.xml"),
+            ("instantInductionLoop", Some("i0"), "/tmp/instant.xml"),
+            ("laneAreaDetector", Some("e2_0"), "e2.xml"),
+            ("edgeData", Some("ed"), "edgedata.xml"),
+            ("laneData", Some("ld"), "lanedata.xml"),
+        ]
+    );
+    // The range is the raw text between the quotes.
+    assert_eq!(&ADDITIONAL[outputs[0].range.clone()], "e1.xml");
+    assert_eq!(
+        &ADDITIONAL[outputs[1].range.clone()],
+        "out/e1 &amp; more.xml"
+    );
+
+    // Redirected: the values replaced (escaped), every other byte kept.
+    let mut n = 0;
+    let out = redirect_outputs(ADDITIONAL, &outputs, &mut |o| {
+        n += 1;
+        format!(
+            "run/{}\"&'<{}.xml",
+            o.element,
+            o.id.as_deref().unwrap_or("")
+        )
+    });
+    assert_eq!(n, outputs.len());
+    let mut expected = ADDITIONAL.to_string();
+    for o in outputs.iter().rev() {
+        let id = o.id.as_deref().unwrap_or("");
+        expected.replace_range(
+            o.range.clone(),
+            &format!("run/{}&quot;&amp;&apos;&lt;{id}.xml", o.element),
+        );
+    }
+    assert_eq!(out, expected);
+    let again = check_additional(&out).unwrap_or_else(|e| panic!("{e}\n{out}"));
+    assert_eq!(again.len(), outputs.len());
+    assert_eq!(again[1].value, "run/e1Detector\"&'<e1_1.xml");
+    assert_eq!(again[1].id, outputs[1].id);
+    // Nothing to redirect: unchanged.
+    assert_eq!(
+        redirect_outputs(ADDITIONAL, &[], &mut |_| unreachable!()),
+        ADDITIONAL
+    );
+}
+
+#[test]
+fn additional_refusals_name_what_is_wrong() {
+    let with =
+        |extra: &str| ADDITIONAL.replace("</additional>", &format!("{extra}\n</additional>"));
+    let last_line = ADDITIONAL.lines().count() as u32;
+
+    let e = refused_add(&with(
+        "<edgeData id=\"x\" file=\"x.xml\" edgesFile=\"edges.txt\"/>",
+    ));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref(), e.line),
+        (Some("edgeData"), Some("edgesFile"), last_line)
+    );
+    assert!(e.reason.contains("another file"), "{e}");
+
+    let e = refused_add(&with("<include href=\"more.add.xml\"/>"));
+    assert_eq!(e.element.as_deref(), Some("include"), "{e}");
+    assert!(e.reason.contains("another file"), "{e}");
+
+    let e = refused_add(&with(
+        "<rerouter id=\"r\" edges=\"e1\"><interval begin=\"0\" end=\"10\"/></rerouter>",
+    ));
+    assert_eq!(e.element.as_deref(), Some("rerouter"), "{e}");
+    assert!(e.reason.contains("not supported by lcsim yet"), "{e}");
+
+    for el in [
+        "busStop",
+        "calibrator",
+        "routeProbe",
+        "vaporizer",
+        "e3Detector",
+        "poly",
+    ] {
+        let e = refused_add(&with(&format!("<{el} id=\"x\"/>")));
+        assert_eq!(e.element.as_deref(), Some(el), "{e}");
+        assert!(!e.reason.contains("not one of the elements"), "{e}");
+    }
+    let e = refused_add(&with("<WAUT id=\"w\" refTime=\"0\" startProg=\"p\"/>"));
+    assert!(e.reason.contains("not one of the elements"), "{e}");
+
+    // Device params on a vType, as in route files.
+    let e = refused_add(&ADDITIONAL.replace(
+        "probability=\"0.8\"/>",
+        "probability=\"0.8\"><param key=\"has.ssm.device\" value=\"true\"/></vType>",
+    ));
+    assert_eq!(e.param_key.as_deref(), Some("has.ssm.device"), "{e}");
+    assert_eq!(e.kind, FileKind::Additional);
+    assert_eq!(e.line, 4, "{e}");
+
+    // Files a speed sign or a mean data reads, an empty output, a foreign mean data type.
+    let e = refused_add(&ADDITIONAL.replace(
+        "lanes=\"e1_0 e1_1\">",
+        "lanes=\"e1_0 e1_1\" file=\"steps.xml\">",
+    ));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref()),
+        (Some("variableSpeedSign"), Some("file"))
+    );
+    let e = refused_add(&ADDITIONAL.replace("file=\"e2.xml\"", "file=\"\""));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref()),
+        (Some("laneAreaDetector"), Some("file"))
+    );
+    let e = refused_add(&ADDITIONAL.replace("type=\"performance\"", "type=\"custom\""));
+    assert_eq!(e.attribute.as_deref(), Some("type"), "{e}");
+
+    // Actuated traffic lights; path-like values outside `file`.
+    let e = refused_add(&ADDITIONAL.replace("type=\"static\"", "type=\"actuated\""));
+    assert_eq!(
+        (e.element.as_deref(), e.attribute.as_deref()),
+        (Some("tlLogic"), Some("type"))
+    );
+    assert!(e.reason.contains("detector"), "{e}");
+    let e = refused_add(&ADDITIONAL.replace("lane=\"e2_0\"", "lane=\"../e2_0\""));
+    assert_eq!(e.attribute.as_deref(), Some("lane"), "{e}");
+
+    // DOCTYPE; wrong root.
+    let e = refused_add("<!DOCTYPE additional>\n<additional/>");
+    assert!(e.reason.contains("DOCTYPE"), "{e}");
+    let e = refused_add(&read("sumo_networks/paper-low.rou.xml"));
+    assert!(e.reason.contains("<additional> as its root"), "{e}");
+}
