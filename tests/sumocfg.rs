@@ -301,7 +301,9 @@ async fn the_api_runs_a_scenario_and_serves_its_outputs() {
     let run = server_support::http_wait_final(&client, &server.base, &id).await;
     assert_eq!(run["status"], "succeeded", "{run}");
     // The stored request keeps the sizes, not the files.
-    let stored = run["request"]["sumocfg"]["files"]["ego.rou.xml"].as_str().unwrap();
+    let stored = run["request"]["sumocfg"]["files"]["ego.rou.xml"]
+        .as_str()
+        .unwrap();
     assert!(stored.ends_with("bytes>"), "{stored}");
     let list: Value = client
         .get(format!("{}/api/runs/{id}/outputs", server.base))
@@ -348,25 +350,36 @@ async fn the_api_runs_a_scenario_and_serves_its_outputs() {
     )
     .await;
     assert_eq!(status, 422, "{body}");
-    assert_eq!(body["field"], "sumocfg", "{body}");
-    assert!(body["message"].as_str().unwrap().contains("fcd-output"), "{body}");
-    let (status, body) = refused(
-        sumocfg(ROUTE_FILES, "").replace("0.05", "0.1"),
-        json!({}),
-    )
-    .await;
+    assert_eq!(body["error"]["field"], "sumocfg", "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("fcd-output"),
+        "{body}"
+    );
+    let (status, body) = refused(sumocfg(ROUTE_FILES, "").replace("0.05", "0.1"), json!({})).await;
     assert_eq!(status, 422, "{body}");
-    assert!(body["message"].as_str().unwrap().contains("step"), "{body}");
+    assert!(
+        body["error"]["message"].as_str().unwrap().contains("step"),
+        "{body}"
+    );
     let (status, body) = refused(
         sumocfg(ROUTE_FILES, ""),
         json!({"stray.rou.xml": "<routes/>"}),
     )
     .await;
     assert_eq!(status, 422, "{body}");
-    assert!(body["message"].as_str().unwrap().contains("stray.rou.xml"), "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("stray.rou.xml"),
+        "{body}"
+    );
     let (status, body) = post(json!({"sumocfg": api_scenario(scenario.path(), &sumocfg(ROUTE_FILES, "")), "ego": "nobody"})).await;
     assert_eq!(status, 422, "{body}");
-    assert_eq!(body["field"], "ego", "{body}");
+    assert_eq!(body["error"]["field"], "ego", "{body}");
 }
 
 #[test]

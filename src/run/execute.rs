@@ -90,7 +90,9 @@ pub fn execute(
 ) -> Result<RunOutcome, RunError> {
     let spec = &run.spec;
     spec.check()?;
-    let (outcome, sumo_version, fcd_xml, outputs): (Outcome, _, _, Vec<ScenarioOutput>) = match run.world {
+    let (outcome, sumo_version, fcd_xml, outputs): (Outcome, _, _, Vec<ScenarioOutput>) = match run
+        .world
+    {
         WorldKind::Kinematic => {
             let Scenario::Paper { case, network } = spec.scenario else {
                 return Err(InvalidRun::new(

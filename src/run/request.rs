@@ -8,7 +8,8 @@ use crate::pilot::LaneRule;
 pub use crate::record::ControllerChoice;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
-    check_id, DriverSpec, ScenarioFiles, InvalidRun, RunSpec, Scenario, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
+    check_id, DriverSpec, InvalidRun, RunSpec, Scenario, ScenarioFiles, MAX_ID_LEN, MAX_SEED,
+    SEED_PREFIX,
 };
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};

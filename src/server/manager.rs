@@ -433,7 +433,12 @@ impl RunManager {
                     .map(|f| format!("the run failed {f}"));
                 let outputs: Vec<(String, String)> =
                     out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
-                (summary, trace, (out.fcd_xml.filter(|_| keep_trace), outputs), failure)
+                (
+                    summary,
+                    trace,
+                    (out.fcd_xml.filter(|_| keep_trace), outputs),
+                    failure,
+                )
             })
         });
         let joined = match self.config.run_timeout {

@@ -45,7 +45,11 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
         (Method::GET, "/api/runs/{id}/frames", get(get_frames)),
         (Method::GET, "/api/runs/{id}/fcd", get(get_fcd)),
         (Method::GET, "/api/runs/{id}/outputs", get(list_outputs)),
-        (Method::GET, "/api/runs/{id}/outputs/{name}", get(get_output)),
+        (
+            Method::GET,
+            "/api/runs/{id}/outputs/{name}",
+            get(get_output),
+        ),
         (Method::GET, "/api/runs/{id}/events", get(run_events)),
         (Method::POST, "/api/sweeps", post(create_sweep)),
         (Method::GET, "/api/sweeps", get(list_sweeps)),

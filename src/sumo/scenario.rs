@@ -7,15 +7,15 @@
 
 use super::sim::SimStart;
 use super::{CosimError, FailureKind};
+use crate::confine;
 use crate::params::{Network, PaperCase, ScenarioParams};
 use crate::world::journeys::JourneyTraffic;
 use crate::world::seeded::SeededTraffic;
-use crate::confine;
 use crate::world::{
     CheckedScenario, DriverSpec, FileRole, RunSpec, Scenario, ScenarioFiles, MAX_DURATION_S,
 };
-use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -229,11 +229,11 @@ fn write_scenario(
                 // folder: climb back to the run directory from where it lies.
                 let up = "../".repeat(1 + name.matches('/').count());
                 let redirected = confine::redirect_outputs(text, outputs, &mut |attr| {
-                    let taken = output_names.len();
-                    let file = output_names
-                        .entry(attr.value.clone())
-                        .or_insert_with(|| output_file_name(&attr.value, taken));
-                    format!("{up}{OUTPUTS_DIR}/{file}")
+                    if !output_names.contains_key(&attr.value) {
+                        let file = output_file_name(&attr.value, &output_names);
+                        output_names.insert(attr.value.clone(), file);
+                    }
+                    format!("{up}{OUTPUTS_DIR}/{}", output_names[&attr.value])
                 });
                 write(&path, &redirected)?
             }
@@ -244,7 +244,11 @@ fn write_scenario(
     Ok(SumoInputs {
         net: in_scenario(&config.net_file),
         routes: config.route_files.iter().map(|f| in_scenario(f)).collect(),
-        additional: config.additional_files.iter().map(|f| in_scenario(f)).collect(),
+        additional: config
+            .additional_files
+            .iter()
+            .map(|f| in_scenario(f))
+            .collect(),
         begin: config.begin_s.unwrap_or(0.0),
         end: config.end_s,
         passed: config.passed.clone(),
@@ -252,9 +256,9 @@ fn write_scenario(
 }
 
 /// The file an output attribute's value is written to inside [`OUTPUTS_DIR`]: its last
-/// path component, reduced to `[A-Za-z0-9_.-]`, numbered by `index` when that leaves
-/// nothing usable or could collide with another value's name.
-fn output_file_name(value: &str, index: usize) -> String {
+/// path component reduced to `[A-Za-z0-9_.-]`, numbered when another value already has
+/// that name (`taken`: the names given so far, by value) or nothing usable is left.
+fn output_file_name(value: &str, taken: &BTreeMap<String, String>) -> String {
     let last = value.rsplit(['/', '\\']).next().unwrap_or("");
     let clean: String = last
         .chars()
@@ -267,11 +271,16 @@ fn output_file_name(value: &str, index: usize) -> String {
         })
         .collect();
     let clean = clean.trim_start_matches('.');
-    if clean.is_empty() {
-        format!("output-{index}.xml")
+    let free = |name: &String| !taken.values().any(|f| f == name);
+    let first = if clean.is_empty() {
+        "output.xml".to_string()
     } else {
-        format!("{index}-{clean}")
-    }
+        clean.to_string()
+    };
+    std::iter::once(first.clone())
+        .chain((1..).map(|k| format!("{k}-{first}")))
+        .find(free)
+        .expect("an unbounded sequence of names has a free one")
 }
 
 /// The outputs SUMO wrote into a run directory's [`OUTPUTS_DIR`] (name and text), in name
@@ -286,7 +295,8 @@ pub fn read_outputs(run_dir: &Path) -> Result<Vec<(String, String)>, CosimError>
         let entry = entry.map_err(|e| io_error("cannot list", &dir, e))?;
         let path = entry.path();
         if path.is_file() {
-            let text = std::fs::read_to_string(&path).map_err(|e| io_error("cannot read", &path, e))?;
+            let text =
+                std::fs::read_to_string(&path).map_err(|e| io_error("cannot read", &path, e))?;
             out.push((entry.file_name().to_string_lossy().into_owned(), text));
         }
     }
@@ -361,20 +371,16 @@ pub fn sumocfg_for(
         );
     }
     let begin = inputs.begin;
-    let end = inputs.end.map_or(String::new(), |e| {
-        format!("\n        <end value=\"{e}\"/>")
-    });
+    let end = inputs
+        .end
+        .map_or(String::new(), |e| format!("\n        <end value=\"{e}\"/>"));
     let mut passed = String::new();
     for (name, value) in &inputs.passed {
         let sublane_set = lateral_resolution.is_some() && name == "lateral-resolution";
         if sublane_set || LCSIM_SETS.contains(&name.as_str()) {
             continue;
         }
-        let _ = write!(
-            passed,
-            "\n        <{name} value=\"{}\"/>",
-            xml_attr(value)
-        );
+        let _ = write!(passed, "\n        <{name} value=\"{}\"/>", xml_attr(value));
     }
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -595,6 +601,22 @@ pub fn journey_routes(traffic: &JourneyTraffic, p: &ScenarioParams) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_output_value_gets_its_own_plain_file_name() {
+        let mut taken = BTreeMap::new();
+        let mut name = |value: &str| {
+            let file = output_file_name(value, &taken);
+            taken.insert(value.to_string(), file.clone());
+            file
+        };
+        assert_eq!(name("loops.xml"), "loops.xml");
+        assert_eq!(name("/tmp/x/loops.xml"), "1-loops.xml");
+        assert_eq!(name("1-loops.xml"), "1-1-loops.xml");
+        assert_eq!(name("C:\\out\\edge data.xml"), "edge_data.xml");
+        assert_eq!(name("../"), "output.xml");
+        assert_eq!(name(".."), "1-output.xml");
+    }
 
     #[test]
     fn committed_route_files_match_the_code() {

@@ -147,7 +147,10 @@ impl ScenarioFiles {
                 FileRole::Net => confine::check_net(text).map_err(at)?,
                 FileRole::Routes => confine::check_routes(text).map_err(at)?,
                 FileRole::Additional => {
-                    outputs.insert(name.to_string(), confine::check_additional(text).map_err(at)?);
+                    outputs.insert(
+                        name.to_string(),
+                        confine::check_additional(text).map_err(at)?,
+                    );
                 }
             }
             if *role != FileRole::Net {
@@ -187,7 +190,8 @@ impl ScenarioFiles {
 /// Whether `xml` (already checked) defines a vehicle `id`, or a flow whose vehicles SUMO
 /// names `id` (`FLOW.N`).
 fn names_vehicle(xml: &str, id: &str) -> bool {
-    let quoted = |s: &str| xml.contains(&format!("id=\"{s}\"")) || xml.contains(&format!("id='{s}'"));
+    let quoted =
+        |s: &str| xml.contains(&format!("id=\"{s}\"")) || xml.contains(&format!("id='{s}'"));
     if quoted(id) {
         return true;
     }
