@@ -102,11 +102,12 @@ fn seeds_schema() -> utoipa::openapi::schema::Array {
 }
 
 /// What a [`SweepRequest`] must hold beyond its fields' own schemas, as its schema's
-/// `allOf`: SUMO's own controller needs the SUMO world (the check every run of the sweep
+/// `allOf`: `scenarios` or `sumocfg` + `ego` (a SUMO scenario, in the SUMO world), not
+/// both; SUMO's own controller needs the SUMO world (the check every run of the sweep
 /// gets). The product of the lists is bounded by [`MAX_SWEEP_RUNS`], which a schema
 /// cannot state; the server answers 422.
 pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
-    use utoipa::openapi::schema::{AnyOfBuilder, ArrayBuilder, ObjectBuilder, Type};
+    use utoipa::openapi::schema::{AnyOfBuilder, ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
     let only_sumo = || {
         ObjectBuilder::new()
             .schema_type(Type::String)
@@ -119,10 +120,17 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
                 ControllerChoice::ApfMpc.name(),
             ]),
         ));
-    let which = AnyOfBuilder::new()
-        .item(ObjectBuilder::new().required("scenarios"))
+    let null = || ObjectBuilder::new().schema_type(Type::Null);
+    let which = OneOfBuilder::new()
         .item(
             ObjectBuilder::new()
+                .property("sumocfg", null())
+                .property("ego", null())
+                .required("scenarios"),
+        )
+        .item(
+            ObjectBuilder::new()
+                .property("scenarios", ArrayBuilder::new().max_items(Some(0)))
                 .property("sumocfg", ObjectBuilder::new().schema_type(Type::Object))
                 .property("world", only_sumo())
                 .required("sumocfg")
@@ -173,22 +181,27 @@ impl SweepRequest {
         } else {
             self.seeds.clone()
         };
-        let scenarios: Vec<Option<String>> = match (&self.sumocfg, self.scenarios.is_empty()) {
-            (None, true) => {
-                return Err(ApiError::invalid(
-                    "scenarios",
-                    "`scenarios` must not be empty (or give `sumocfg` and `ego`)",
-                ))
-            }
-            (None, false) => self.scenarios.iter().cloned().map(Some).collect(),
-            (Some(_), true) => vec![None],
-            (Some(_), false) => {
-                return Err(ApiError::invalid(
-                    "scenarios",
-                    "give `scenarios` or `sumocfg`, not both",
-                ))
-            }
-        };
+        let scenarios: Vec<Option<String>> =
+            match (&self.sumocfg, self.scenarios.is_empty()) {
+                (None, true) => {
+                    return Err(ApiError::invalid(
+                        "scenarios",
+                        "`scenarios` must not be empty (or give `sumocfg` and `ego`)",
+                    ))
+                }
+                (None, false) if self.ego.is_some() => return Err(ApiError::invalid(
+                    "ego",
+                    "`ego` names the ego of `sumocfg`'s scenario; the named scenarios have theirs",
+                )),
+                (None, false) => self.scenarios.iter().cloned().map(Some).collect(),
+                (Some(_), true) => vec![None],
+                (Some(_), false) => {
+                    return Err(ApiError::invalid(
+                        "scenarios",
+                        "give `scenarios` or `sumocfg`, not both",
+                    ))
+                }
+            };
         let n = scenarios.len() * controllers.len() * aggressiveness.len() * seeds.len();
         if n > MAX_SWEEP_RUNS {
             return Err(ApiError::invalid(
