@@ -415,3 +415,86 @@ fn a_scenario_is_a_seed_family_for_the_report() {
     // SUMO's seed is what varies: the two runs see different traffic.
     assert_ne!(runs[0]["summary"], runs[1]["summary"]);
 }
+
+/// The departure times of the background flow's vehicles, from the run's FCD output.
+fn departures(run: &Path) -> Vec<f64> {
+    let fcd = std::fs::read_to_string(run.join("fcd.xml")).unwrap();
+    let mut first: BTreeMap<u32, f64> = BTreeMap::new();
+    let mut time = 0.0;
+    for line in fcd.lines() {
+        let line = line.trim();
+        if line.starts_with("<timestep") {
+            time = attr(line, "time");
+        } else if let Some(rest) = line.strip_prefix("<vehicle id=\"bg.") {
+            let n: u32 = rest.split('"').next().unwrap().parse().unwrap();
+            first.entry(n).or_insert(time);
+        }
+    }
+    first.into_values().collect()
+}
+
+/// Standard deviation of the times between consecutive departures (s).
+fn headway_spread(departures: &[f64]) -> f64 {
+    let h: Vec<f64> = departures.windows(2).map(|w| w[1] - w[0]).collect();
+    let mean = h.iter().sum::<f64>() / h.len() as f64;
+    (h.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / h.len() as f64).sqrt()
+}
+
+#[test]
+fn a_flow_can_depart_at_random_so_that_the_seed_varies_it() {
+    let scenario = tempfile::tempdir().unwrap();
+    let cfg = scenario_folder(scenario.path());
+    let work = tempfile::tempdir().unwrap();
+    let run = |seed: &str, random: bool| {
+        let out = work.path().join(format!("{seed}-{random}"));
+        let mut args = vec![
+            "run",
+            "--sumocfg",
+            cfg.to_str().unwrap(),
+            "--ego",
+            "ego",
+            "--seed",
+            seed,
+            "--duration",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if random {
+            args.extend(["--random-departures", "bg"]);
+        }
+        let o = lcsim(&args, work.path());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    // 1500 veh/h: one car every 2.4 s, whatever the seed.
+    let even = departures(&run("1", false));
+    assert!(even.len() > 20, "{even:?}");
+    assert!(headway_spread(&even) < 0.5, "{even:?}");
+    // At random: the same rate, Poisson headways, a different draw per seed.
+    let one = run("1", true);
+    let flows = std::fs::read_to_string(one.join("scenario/demand/background.rou.xml")).unwrap();
+    assert!(flows.contains("period=\"exp(0.416666667)\""), "{flows}");
+    let (a, b) = (departures(&one), departures(&run("2", true)));
+    assert!(headway_spread(&a) > 1.0, "{a:?}");
+    assert_ne!(a, b);
+    // An id that is not a flow of the scenario is refused, naming the field.
+    let o = lcsim(
+        &[
+            "run",
+            "--sumocfg",
+            cfg.to_str().unwrap(),
+            "--ego",
+            "ego",
+            "--random-departures",
+            "nope",
+        ],
+        work.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--random-departures") && err.contains("\"nope\""),
+        "{err}"
+    );
+}

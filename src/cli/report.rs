@@ -41,6 +41,15 @@ pub struct SeedMatrixArgs {
     /// The ego's id in the scenario of `--sumocfg`.
     #[arg(long, requires = "sumocfg")]
     pub ego: Option<String>,
+    /// Flows of the `--sumocfg` scenario whose departures SUMO draws at random (Poisson at
+    /// the flow's rate), so that each seed also varies when they depart.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "FLOW,...",
+        requires = "sumocfg"
+    )]
+    pub random_departures: Vec<String>,
 }
 
 /// Where runs execute: the flags `report`, `regress` and `sweep` share.
@@ -244,6 +253,7 @@ impl SeedMatrixArgs {
                 params,
                 sumocfg,
                 ego: self.ego.clone(),
+                random_departures: self.random_departures.clone(),
                 ..RunRequest::default()
             },
         };

@@ -441,7 +441,7 @@ impl Reader<'_, '_> {
             Err(self.reject(value_attr.range().start, name, Some("value"), reason))
         };
         let time = |what: &str| {
-            parse_time(value).map_err(|why| {
+            parse_sumo_time(value).map_err(|why| {
                 self.reject(
                     value_attr.range().start,
                     name,
@@ -534,7 +534,7 @@ fn parse_seed(v: &str) -> Option<u32> {
 /// `HH:MM:SS` / `D:HH:MM:SS` with optional fractional seconds (`07:00:00` = 25200). Negative
 /// and non-finite values are refused: SUMO's `-1` ("no end") is what lcsim does when the
 /// option is left out.
-fn parse_time(v: &str) -> Result<f64, String> {
+pub fn parse_sumo_time(v: &str) -> Result<f64, String> {
     let v = v.trim();
     let number = |s: &str| -> Option<f64> {
         // Digits with at most one decimal point: no signs, exponents, "inf" or "nan".

@@ -36,7 +36,7 @@ mod sandbox;
 
 pub use additional::{check_additional, redirect_outputs, OutputAttr};
 pub use check::{FileKind, InputRejected};
-pub use config::{check_scenario_path, check_sumocfg, ScenarioConfig};
+pub use config::{check_scenario_path, check_sumocfg, parse_sumo_time, ScenarioConfig};
 pub use sandbox::{
     landlock_abi, restrict_writes_to, ConfineError, LandlockAbsence, WriteConfinement,
 };

@@ -297,6 +297,7 @@ mod tests {
             routes: None,
             sumocfg: None,
             ego: None,
+            random_departures: vec!["main".into()],
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,
             aggressiveness: AggressivenessChoice::Fixed(0.3),

@@ -315,6 +315,7 @@ pub fn params_cross_field_note() -> &'static str {
 pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
     use utoipa::openapi::schema::{AnyOfBuilder, ObjectBuilder, OneOfBuilder, Type};
     let null = || ObjectBuilder::new().schema_type(Type::Null);
+    let none = || utoipa::openapi::schema::ArrayBuilder::new().max_items(Some(0));
     let only_sumo = || {
         ObjectBuilder::new()
             .schema_type(Type::String)
@@ -326,6 +327,7 @@ pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
         .property("net", null())
         .property("routes", null())
         .property("sumocfg", null())
+        .property("random_departures", none())
         .property("ego", null());
     let ego = || {
         ObjectBuilder::new()
@@ -344,6 +346,7 @@ pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
     let own_files = ObjectBuilder::new()
         .property("scenario", null())
         .property("sumocfg", null())
+        .property("random_departures", none())
         .property("net", ObjectBuilder::new().schema_type(Type::String))
         .property("routes", ObjectBuilder::new().schema_type(Type::String))
         .property("ego", ego())
@@ -477,6 +480,16 @@ pub struct RunRequest {
     /// a flow's vehicle is `FLOW.N`).
     #[arg(long)]
     pub ego: Option<String>,
+    /// Flows of `sumocfg`'s scenario (by id) whose departures SUMO draws at random, Poisson
+    /// at the flow's own rate, instead of evenly spaced: SUMO's seed then varies them.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "FLOW,...",
+        requires = "sumocfg"
+    )]
+    #[serde(default)]
+    pub random_departures: Vec<String>,
     /// Where the run happens.
     #[arg(long, value_enum, default_value_t)]
     #[serde(default)]
@@ -522,6 +535,7 @@ impl Default for RunRequest {
             routes: None,
             sumocfg: None,
             ego: None,
+            random_departures: Vec::new(),
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
             aggressiveness: AggressivenessChoice::Auto,
@@ -705,11 +719,21 @@ impl RunRequest {
             let Some(ego) = &self.ego else {
                 return Err(InvalidRun::new("ego", "`sumocfg` needs `ego`"));
             };
+            for id in &self.random_departures {
+                check_id("random_departures", id)?;
+            }
             // The step length is checked against the run's parameters in RunSpec::check.
             return Ok(Scenario::Config {
                 files: files.clone(),
                 ego: ego.clone(),
+                random_departures: self.random_departures.clone(),
             });
+        }
+        if !self.random_departures.is_empty() {
+            return Err(InvalidRun::new(
+                "random_departures",
+                "`random_departures` names flows of a `sumocfg` scenario",
+            ));
         }
         match (&self.scenario, &self.net, &self.routes, &self.ego) {
             (Some(name), None, None, None) if name.starts_with(SEED_PREFIX) => {

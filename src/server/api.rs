@@ -44,6 +44,10 @@ pub struct SweepRequest {
     /// The ego's id in `sumocfg`'s scenario.
     #[serde(default)]
     pub ego: Option<String>,
+    /// Flows of `sumocfg`'s scenario departing at random in every run (as a run's
+    /// `random_departures`).
+    #[serde(default)]
+    pub random_departures: Vec<String>,
     /// Default `["cdt-apf-mpc"]`.
     #[serde(default)]
     pub controllers: Vec<ControllerChoice>,
@@ -126,6 +130,7 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
             ObjectBuilder::new()
                 .property("sumocfg", null())
                 .property("ego", null())
+                .property("random_departures", ArrayBuilder::new().max_items(Some(0)))
                 .required("scenarios"),
         )
         .item(
@@ -218,6 +223,7 @@ impl SweepRequest {
                             scenario: scenario.clone(),
                             sumocfg: self.sumocfg.clone(),
                             ego: self.ego.clone(),
+                            random_departures: self.random_departures.clone(),
                             controller: *controller,
                             aggressiveness: *rho,
                             seed: *seed,

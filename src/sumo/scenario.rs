@@ -9,6 +9,7 @@ use super::sim::SimStart;
 use super::{CosimError, FailureKind};
 use crate::confine;
 use crate::params::{Network, PaperCase, ScenarioParams};
+use crate::world::config_scenario::with_random_departures;
 use crate::world::journeys::JourneyTraffic;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
@@ -117,11 +118,16 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
     let lateral_resolution =
         matches!(spec.driver, DriverSpec::SumoSublane).then_some(cosim.sublane_resolution);
     let (ego_id, inputs) = match &spec.scenario {
-        Scenario::Config { files, ego } => {
+        Scenario::Config {
+            files,
+            ego,
+            random_departures,
+        } => {
             let checked = files
-                .check(ego, cosim.step_length)
+                .check(ego, cosim.step_length, random_departures)
                 .map_err(|e| config_error(e.to_string()))?;
-            (ego.clone(), write_scenario(files, &checked, &run_dir)?)
+            let inputs = write_scenario(files, &checked, random_departures, &run_dir)?;
+            (ego.clone(), inputs)
         }
         _ => (ego_id, SumoInputs::lcsim_written()),
     };
@@ -205,10 +211,12 @@ impl SumoInputs {
 /// Copy a checked scenario into `run_dir/scenario/`, each file under the name its
 /// configuration uses, the additional files with every output they name redirected into
 /// `run_dir/outputs/` (a plain file name each; the same name for the same value, as
-/// several detectors may share one file).
+/// several detectors may share one file), and the flows of `random_departures` departing
+/// at random.
 fn write_scenario(
     files: &ScenarioFiles,
     checked: &CheckedScenario,
+    random_departures: &[String],
     run_dir: &Path,
 ) -> Result<SumoInputs, CosimError> {
     let scenario_dir = run_dir.join(SCENARIO_DIR);
@@ -222,23 +230,29 @@ fn write_scenario(
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|e| io_error("cannot create", parent, e))?;
         }
-        let text = &files.files[name];
-        match (role, checked.outputs.get(name)) {
+        let original = files.files[name].as_str();
+        // Outputs first: their ranges are those of the checked text.
+        let mut text = match (role, checked.outputs.get(name)) {
             (FileRole::Additional, Some(outputs)) if !outputs.is_empty() => {
                 // SUMO resolves an additional file's relative paths against the file's own
                 // folder: climb back to the run directory from where it lies.
                 let up = "../".repeat(1 + name.matches('/').count());
-                let redirected = confine::redirect_outputs(text, outputs, &mut |attr| {
+                confine::redirect_outputs(original, outputs, &mut |attr| {
                     if !output_names.contains_key(&attr.value) {
                         let file = output_file_name(&attr.value, &output_names);
                         output_names.insert(attr.value.clone(), file);
                     }
                     format!("{up}{OUTPUTS_DIR}/{}", output_names[&attr.value])
-                });
-                write(&path, &redirected)?
+                })
             }
-            _ => write(&path, text)?,
+            _ => original.to_string(),
+        };
+        if role != FileRole::Net && !random_departures.is_empty() {
+            text = with_random_departures(&text, random_departures)
+                .map_err(|e| config_error(format!("`{name}`: {e}")))?
+                .0;
         }
+        write(&path, &text)?;
     }
     let config = &checked.config;
     Ok(SumoInputs {

@@ -93,8 +93,14 @@ impl ScenarioFiles {
 
     /// Every check of a scenario, naming the file at fault: `ego` must be a vehicle (or a
     /// flow's vehicle `FLOW.N`) of its route or additional files, and a `step-length` in
-    /// the configuration must be lcsim's co-simulation step `step_length` (s).
-    pub fn check(&self, ego: &str, step_length: f64) -> Result<CheckedScenario, InvalidRun> {
+    /// the configuration must be lcsim's co-simulation step `step_length` (s), and each of
+    /// `random_departures` a flow of the route or additional files whose rate is known.
+    pub fn check(
+        &self,
+        ego: &str,
+        step_length: f64,
+        random_departures: &[String],
+    ) -> Result<CheckedScenario, InvalidRun> {
         let field = Self::FIELD;
         let invalid = |m: String| InvalidRun::new(field, m);
         let total: usize = self.config.len() + self.files.values().map(String::len).sum::<usize>();
@@ -130,6 +136,7 @@ impl ScenarioFiles {
         }
         let mut outputs = BTreeMap::new();
         let mut has_ego = false;
+        let mut random_found: Vec<String> = Vec::new();
         for (name, role) in &names {
             let text = self.files.get(*name).ok_or_else(|| {
                 invalid(format!(
@@ -155,9 +162,25 @@ impl ScenarioFiles {
             }
             if *role != FileRole::Net {
                 has_ego |= names_vehicle(text, ego);
+                if !random_departures.is_empty() {
+                    let (_, found) =
+                        with_random_departures(text, random_departures).map_err(|m| {
+                            InvalidRun::new("random_departures", format!("`{name}`: {m}"))
+                        })?;
+                    random_found.extend(found);
+                }
             }
         }
         check_id("ego", ego)?;
+        if let Some(missing) = random_departures
+            .iter()
+            .find(|id| !random_found.contains(id))
+        {
+            return Err(InvalidRun::new(
+                "random_departures",
+                format!("no flow \"{missing}\" in the scenario's route or additional files"),
+            ));
+        }
         if !has_ego {
             return Err(InvalidRun::new(
                 "ego",
@@ -187,6 +210,80 @@ impl ScenarioFiles {
     }
 }
 
+/// `xml` (already checked) with every flow named in `ids` departing at random: its
+/// evenly spaced departures (`vehsPerHour`, a numeric `period`, or `number` between
+/// `begin` and `end`) replaced by SUMO's Poisson departures at the same rate,
+/// `period="exp(RATE)"` (RATE in vehicles per second), so that SUMO's seed varies them.
+/// Returns the text and the ids of the flows it changed. A flow whose departures are
+/// random already (`probability`, `period="exp(...)"`) is counted as changed and left
+/// as it is; one whose rate cannot be told (`number` without `end`) is an error.
+pub fn with_random_departures(xml: &str, ids: &[String]) -> Result<(String, Vec<String>), String> {
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: false,
+        ..roxmltree::ParsingOptions::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(xml, options).map_err(|e| e.to_string())?;
+    let mut edits: Vec<(std::ops::Range<usize>, String)> = Vec::new();
+    let mut found = Vec::new();
+    for flow in doc
+        .descendants()
+        .filter(|n| n.has_tag_name("flow"))
+        .filter(|n| {
+            n.attribute("id")
+                .is_some_and(|id| ids.iter().any(|i| i == id))
+        })
+    {
+        let id = flow.attribute("id").unwrap_or_default().to_string();
+        let attr = |name: &str| flow.attributes().find(|a| a.name() == name);
+        let number = |name: &str| -> Result<Option<f64>, String> {
+            attr(name)
+                .map(|a| {
+                    crate::confine::parse_sumo_time(a.value()).map_err(|e| {
+                        format!(
+                            "flow \"{id}\": {name}=\"{}\" is not a number ({e})",
+                            a.value()
+                        )
+                    })
+                })
+                .transpose()
+        };
+        let random_already = attr("probability").is_some()
+            || attr("period").is_some_and(|a| a.value().trim_start().starts_with("exp("));
+        if !random_already {
+            let (replaced, rate) = if let Some(a) = attr("vehsPerHour") {
+                (a.range(), number("vehsPerHour")?.unwrap_or(0.0) / 3600.0)
+            } else if let Some(a) = attr("period") {
+                let period = number("period")?.unwrap_or(0.0);
+                (a.range(), if period > 0.0 { 1.0 / period } else { 0.0 })
+            } else if let Some(a) = attr("number") {
+                let (begin, end) = (number("begin")?.unwrap_or(0.0), number("end")?);
+                let Some(end) = end.filter(|e| *e > begin) else {
+                    return Err(format!(
+                        "flow \"{id}\" gives `number` without an `end` after its `begin`: \
+                         its rate is not known, so its departures cannot be drawn at random"
+                    ));
+                };
+                (a.range(), number("number")?.unwrap_or(0.0) / (end - begin))
+            } else {
+                return Err(format!(
+                    "flow \"{id}\" has no vehsPerHour, period, number or probability"
+                ));
+            };
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(format!("flow \"{id}\" has no positive rate"));
+            }
+            edits.push((replaced, format!("period=\"exp({rate:.9})\"")));
+        }
+        found.push(id);
+    }
+    let mut out = xml.to_string();
+    edits.sort_by_key(|(r, _)| std::cmp::Reverse(r.start));
+    for (range, text) in edits {
+        out.replace_range(range, &text);
+    }
+    Ok((out, found))
+}
+
 /// Whether `xml` (already checked) defines a vehicle `id`, or a flow whose vehicles SUMO
 /// names `id` (`FLOW.N`).
 fn names_vehicle(xml: &str, id: &str) -> bool {
@@ -212,5 +309,44 @@ mod tests {
         assert!(names_vehicle(xml, "main.3"));
         assert!(!names_vehicle(xml, "main."));
         assert!(!names_vehicle(xml, "other"));
+    }
+}
+
+#[cfg(test)]
+mod random_departure_tests {
+    use super::*;
+
+    #[test]
+    fn even_departures_become_poisson_ones_at_the_same_rate() {
+        let xml = r#"<routes>
+    <flow id="a" route="r" begin="0" end="100" vehsPerHour="1800"/>
+    <flow id="b" route="r" begin="10" end="60" number="25" departLane="random"/>
+    <flow id="c" route="r" begin="0" end="100" period="4"/>
+    <flow id="d" route="r" begin="0" end="100" probability="0.2"/>
+    <flow id="e" route="r" begin="0" end="100" vehsPerHour="900"/>
+</routes>"#;
+        let ids: Vec<String> = ["a", "b", "c", "d"].map(String::from).to_vec();
+        let (out, found) = with_random_departures(xml, &ids).unwrap();
+        assert_eq!(found, ids);
+        assert!(
+            out.contains(
+                r#"<flow id="a" route="r" begin="0" end="100" period="exp(0.500000000)"/>"#
+            ),
+            "{out}"
+        );
+        assert!(
+            out.contains(r#"begin="10" end="60" period="exp(0.500000000)" departLane="random""#),
+            "{out}"
+        );
+        assert!(out.contains(r#"period="exp(0.250000000)""#), "{out}");
+        assert!(out.contains(r#"probability="0.2""#), "{out}");
+        // A flow not named keeps its even departures.
+        assert!(out.contains(r#"vehsPerHour="900""#), "{out}");
+        let err = with_random_departures(
+            r#"<routes><flow id="n" route="r" begin="0" number="5"/></routes>"#,
+            &["n".to_string()],
+        )
+        .unwrap_err();
+        assert!(err.contains("end"), "{err}");
     }
 }

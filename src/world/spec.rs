@@ -59,6 +59,10 @@ pub enum Scenario {
         files: super::ScenarioFiles,
         /// The ego vehicle's id in the route or additional files.
         ego: String,
+        /// Flows whose departures SUMO draws at random (Poisson, at the flow's rate), so
+        /// that SUMO's seed varies them ([`super::config_scenario::with_random_departures`]).
+        #[serde(default)]
+        random_departures: Vec<String>,
     },
 }
 
@@ -264,8 +268,13 @@ impl RunSpec {
             crate::confine::check_routes(routes)
                 .map_err(|e| InvalidRun::new("routes", e.to_string()))?;
         }
-        if let Scenario::Config { files, ego } = &self.scenario {
-            files.check(ego, self.params.cosim.step_length)?;
+        if let Scenario::Config {
+            files,
+            ego,
+            random_departures,
+        } = &self.scenario
+        {
+            files.check(ego, self.params.cosim.step_length, random_departures)?;
         }
         self.driver.check().map_err(|m| {
             let field = match self.driver {
