@@ -5,7 +5,7 @@
 //! allowlists, each name inside the configuration's folder, every named file given and
 //! nothing else, the sizes, the step length, and the ego's id.
 
-use super::spec::{check_id, InvalidRun};
+use super::invalid::{check_id, InvalidRun};
 use crate::confine::{self, OutputAttr, ScenarioConfig};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

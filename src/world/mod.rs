@@ -15,6 +15,7 @@ pub mod constant_speed;
 pub mod drivers;
 mod simulate;
 
+mod invalid;
 pub mod journeys;
 pub mod seeded;
 mod spec;

@@ -3,6 +3,7 @@
 //! [`RunSpec`]; both worlds run a `RunSpec`.
 
 use super::drivers::DriverSpec;
+pub use super::invalid::{check_id, InvalidRun, MAX_ID_LEN};
 use super::simulate::{simulate, LoopError, Outcome};
 use super::World;
 use crate::params::{Network, PaperCase, Params};
@@ -14,8 +15,6 @@ use std::ops::ControlFlow;
 pub const MAX_DURATION_S: f64 = 600.0;
 /// Largest seed: SUMO's `--seed` is a signed 32-bit integer.
 pub const MAX_SEED: u32 = i32::MAX as u32;
-/// Longest id (the ego's id in a user's route file).
-pub const MAX_ID_LEN: usize = 128;
 
 /// What is simulated.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -170,44 +169,6 @@ pub struct RunSpec {
     pub duration_s: f64,
     /// The exact parameter set.
     pub params: Params,
-}
-
-/// A run that cannot be run, naming the request field at fault (`duration_s`,
-/// `params.mpc.ts`, `ego`, ...). The CLI prints it and exits 2; the server answers 422.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct InvalidRun {
-    /// The field at fault, as the request names it.
-    pub field: String,
-    /// What is wrong with it.
-    pub message: String,
-}
-
-impl InvalidRun {
-    /// An error naming `field`.
-    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        InvalidRun {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
-
-/// An id SUMO and lcsim can both carry without quoting: `[A-Za-z0-9_.-]+`.
-pub fn check_id(field: &str, value: &str) -> Result<(), InvalidRun> {
-    let ok = !value.is_empty()
-        && value.len() <= MAX_ID_LEN
-        && value
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
-    if ok {
-        Ok(())
-    } else {
-        Err(InvalidRun::new(
-            field,
-            format!("`{field}` must match [A-Za-z0-9_.-]+ (at most {MAX_ID_LEN} characters)"),
-        ))
-    }
 }
 
 impl RunSpec {
