@@ -38,8 +38,12 @@ class BridgeError(Exception):
 
 
 class _State:
-    def __init__(self, ego_id, ego_external, hold_traffic_speed, traffic_lane_changes):
+    def __init__(self, ego_id, ego_external, hold_traffic_speed, traffic_lane_changes, fleet):
         self.ego_id = ego_id
+        # The other vehicles lcsim drives (the fleet), taken over as each departs.
+        self.fleet = set(fleet)
+        self.joined = []  # (id, route geometry) of fleet egos taken over in this step
+        self.fleet_speed_factor = {}  # fleet ego id -> its own speed factor
         self.ego_external = ego_external
         self.hold_traffic_speed = hold_traffic_speed
         self.traffic_lane_changes = traffic_lane_changes and not hold_traffic_speed
@@ -50,7 +54,7 @@ class _State:
         # The ego's own speed factor, read before an external ego's is raised (see start()).
         self.speed_factor = None
         self.speed_factor_raised = False
-        self.desired_by_lane = {}  # lane id -> the ego's desired speed there (m/s)
+        self.desired_by_lane = {}  # (vehicle id, lane id) -> its desired speed there (m/s)
 
 
 _state = None
@@ -84,6 +88,7 @@ def start(config):
         bool(config["ego_external"]),
         bool(config["hold_traffic_speed"]),
         bool(config["traffic_lane_changes"]),
+        [str(v) for v in config.get("fleet", [])],
     )
     libsumo.simulationStep()
     ego = _state.ego_id
@@ -130,29 +135,37 @@ def _warm_up(ego, begin, max_warmup):
             return
 
 
-def step(cmd):
-    """Apply the ego command, advance SUMO by one step, and return the new state.
+def step(cmd, fleet_cmds=()):
+    """Apply the ego's and the fleet's commands, advance SUMO by one step, and return the
+    new state.
 
     cmd is None (SUMO drives the ego, or the ego is not commanded this step) or a tuple
-    (x_front, y_front, angle_deg, speed) in SUMO's frame. The pose is applied with
-    moveToXY(keepRoute=2), which places the ego exactly; the speed is set too so that SUMO
-    (and the other vehicles' car-following) see the commanded speed.
+    (x_front, y_front, angle_deg, speed) in SUMO's frame; fleet_cmds a list of
+    (vehicle_id, x_front, y_front, angle_deg, speed) for the fleet egos lcsim moves this
+    step. A pose is applied with moveToXY(keepRoute=2), which places the vehicle exactly;
+    the speed is set too so that SUMO (and the other vehicles' car-following) see it.
     """
     if _state is None:
         raise BridgeError("step() before start()")
     if cmd is not None and not _state.ego_gone:
         x, y, angle, speed = cmd
-        ego = _state.ego_id
-        _vehicle.setSpeed(ego, speed)
-        try:
-            _vehicle.moveToXY(ego, "", -1, x, y, angle, 2)
-        except libsumo.TraCIException as e:
-            raise BridgeError(
-                "cannot place the ego at front bumper (%.2f, %.2f), angle %.1f deg: the pose "
-                "is not on any lane of the network (SUMO: %s)" % (x, y, angle, e)
-            ) from None
+        _place(_state.ego_id, x, y, angle, speed)
+    for vid, x, y, angle, speed in fleet_cmds:
+        _place(vid, x, y, angle, speed)
     libsumo.simulationStep()
     return _snapshot()
+
+
+def _place(vid, x, y, angle, speed):
+    _vehicle.setSpeed(vid, speed)
+    try:
+        _vehicle.moveToXY(vid, "", -1, x, y, angle, 2)
+    except libsumo.TraCIException as e:
+        raise BridgeError(
+            "cannot place %s %r at front bumper (%.2f, %.2f), angle %.1f deg: the pose "
+            "is not on any lane of the network (SUMO: %s)"
+            % ("the ego" if vid == _state.ego_id else "fleet ego", vid, x, y, angle, e)
+        ) from None
 
 
 def close():
@@ -188,8 +201,17 @@ def _on_departed(vid):
     st = _state
     dims = (_vehicle.getLength(vid), _vehicle.getWidth(vid))
     st.dims[vid] = dims
-    _vehicle.subscribe(vid, _EGO_VARS if vid == st.ego_id else _VARS)
-    if vid != st.ego_id:
+    driven = vid == st.ego_id or vid in st.fleet
+    _vehicle.subscribe(vid, _EGO_VARS if driven else _VARS)
+    if vid in st.fleet:
+        # A fleet ego is taken over as it departs, as the ego is (see start()).
+        st.fleet_speed_factor[vid] = _vehicle.getSpeedFactor(vid)
+        if st.ego_external:
+            _vehicle.setSpeedMode(vid, 0)
+            _vehicle.setLaneChangeMode(vid, 0)
+            _vehicle.setSpeedFactor(vid, _EXTERNAL_SPEED_FACTOR)
+        st.joined.append((vid, _route_geometry(vid)))
+    elif vid != st.ego_id:
         if st.hold_traffic_speed:
             _vehicle.setSpeedMode(vid, 0)
             _vehicle.setSpeed(vid, _vehicle.getSpeed(vid))
@@ -249,24 +271,27 @@ def _lane_width(lane_id):
     return width
 
 
-def _desired_speed(lane_id):
-    """The speed the ego's driver wants on lane `lane_id` (m/s), as SUMO computes it for the
-    vehicle: min(type maxSpeed, speedFactor * min(lane speed limit, desiredMaxSpeed))
-    (vehicle.getAllowedSpeed, checked against those attributes by tests/journeys.rs).
+def _desired_speed(vid, lane_id):
+    """The speed the driver of `vid` (the ego or a fleet ego) wants on lane `lane_id` (m/s),
+    as SUMO computes it for the vehicle: min(type maxSpeed, speedFactor * min(lane speed
+    limit, desiredMaxSpeed)) (vehicle.getAllowedSpeed, checked against those attributes by
+    tests/journeys.rs).
 
     An external ego's speed factor is raised (start()), so SUMO's value is read with the
-    vehicle's own factor restored for the call, once per lane."""
+    vehicle's own factor restored for the call, once per vehicle and lane."""
     st = _state
-    v = st.desired_by_lane.get(lane_id)
+    v = st.desired_by_lane.get((vid, lane_id))
     if v is None:
-        ego = st.ego_id
-        raised = st.speed_factor_raised
+        if vid == st.ego_id:
+            own, raised = st.speed_factor, st.speed_factor_raised
+        else:
+            own, raised = st.fleet_speed_factor.get(vid), st.ego_external
         if raised:
-            _vehicle.setSpeedFactor(ego, st.speed_factor)
-        v = float(_vehicle.getAllowedSpeed(ego))
+            _vehicle.setSpeedFactor(vid, own)
+        v = float(_vehicle.getAllowedSpeed(vid))
         if raised:
-            _vehicle.setSpeedFactor(ego, _EXTERNAL_SPEED_FACTOR)
-        st.desired_by_lane[lane_id] = v
+            _vehicle.setSpeedFactor(vid, _EXTERNAL_SPEED_FACTOR)
+        st.desired_by_lane[(vid, lane_id)] = v
     return v
 
 
@@ -276,8 +301,10 @@ def _snapshot():
     results = _vehicle.getAllSubscriptionResults()
     vehicles = []
     ego = None
+    fleet = []
     for vid in _vehicle.getIDList():
         r = results.get(vid)
+        driven = vid == ego_id or vid in st.fleet
         if r is None:
             # inserted during this step: its subscription answers from the next step on
             length, width = _on_departed(vid)
@@ -285,7 +312,7 @@ def _snapshot():
             angle = _vehicle.getAngle(vid)
             speed = _vehicle.getSpeed(vid)
             lane = _vehicle.getLaneIndex(vid)
-            if vid == ego_id:
+            if driven:
                 lane_id = _vehicle.getLaneID(vid)
                 lateral = _vehicle.getLateralLanePosition(vid)
         else:
@@ -294,24 +321,30 @@ def _snapshot():
             angle = r[_ANGLE]
             speed = r[_SPEED]
             lane = r[_LANE]
-            if vid == ego_id:
+            if driven:
                 lane_id = r[_LANE_ID]
                 lateral = r[_LAT]
         vehicles.append((vid, x, y, angle, speed, lane, length, width))
-        if vid == ego_id:
+        if driven:
             if not lane_id:
-                # keepRoute=2 lets moveToXY put the ego anywhere, also off the road.
+                # keepRoute=2 lets moveToXY put a vehicle anywhere, also off the road.
                 raise BridgeError(
-                    "the ego is not on any lane: it was placed off the road, with its front "
-                    "bumper at (%.2f, %.2f)" % (x, y)
+                    "%s is not on any lane: it was placed off the road, with its front "
+                    "bumper at (%.2f, %.2f)"
+                    % ("the ego" if vid == ego_id else "fleet ego %r" % vid, x, y)
                 )
-            ego = (lane_id, _lane_width(lane_id), lateral, _desired_speed(lane_id))
+            seen = (lane_id, _lane_width(lane_id), lateral, _desired_speed(vid, lane_id))
+            if vid == ego_id:
+                ego = seen
+            else:
+                fleet.append((vid,) + seen)
     if ego is None:
         st.ego_gone = True
     collisions = [
         (c.collider, c.victim, c.type, c.colliderSpeed, c.victimSpeed, c.pos)
         for c in _simulation.getCollisions()
     ]
+    joined, st.joined = st.joined, []
     # The state after a step is that of the step's start time plus one step: SUMO's clock
     # (getTime) already points at the next step. We label it as SUMO's outputs (FCD) do, so
     # the insertion state of a vehicle departing at t = 0 is at t = 0.
@@ -319,5 +352,7 @@ def _snapshot():
         "time": _simulation.getTime() - st.step_length,
         "vehicles": vehicles,
         "ego": ego,
+        "fleet": fleet,
+        "joined": joined,
         "collisions": collisions,
     }

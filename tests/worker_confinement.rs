@@ -61,6 +61,7 @@ fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_
             traffic_lane_changes: false,
             max_warmup: 0.0,
             end: None,
+            fleet: Vec::new(),
         },
         run_dir: run_dir.clone(),
         fcd_path: Some(run_dir.join(FCD_FILE)),

@@ -34,6 +34,22 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         return print_json(&outcome.result.summary);
     }
     print_summary(&run, &outcome.result.summary);
+    for f in &outcome.result.fleet {
+        let s = &f.summary;
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "  fleet     {}: {:?}, departure {} s, collisions {}, min TTC {} s, rho_e {}{}",
+            f.id,
+            s.decision,
+            opt(s.t_lane_departure),
+            s.collisions,
+            opt(s.min_ttc_s),
+            opt(s.rho_e),
+            f.failure
+                .as_ref()
+                .map_or(String::new(), |e| format!(" (its driver failed {e})"))
+        );
+    }
     if let Some(dir) = &args.out {
         println!("  written   {}", dir.join("result.json").display());
     }

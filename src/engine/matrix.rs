@@ -297,6 +297,7 @@ mod tests {
             routes: None,
             sumocfg: None,
             ego: None,
+            egos: vec!["ego2".into()],
             random_departures: vec!["main".into()],
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,

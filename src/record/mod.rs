@@ -16,7 +16,7 @@ pub use controller::ControllerChoice;
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use report::{html_page, ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};
-pub use result::RunResult;
+pub use result::{FleetRecord, RunResult};
 pub use series::{
     corridor_in_network, downsample_indices, field_value, plan_in_network, NetworkCorridor,
     SERIES_FIELDS,

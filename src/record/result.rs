@@ -39,6 +39,10 @@ pub struct RunResult {
     /// `/api/runs/{id}/outputs/{name}`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outputs: Vec<String>,
+    /// The other egos lcsim drove (the run's `egos`), each with its own record from its
+    /// departure, in the order they were taken over.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fleet: Vec<FleetRecord>,
     /// The exact parameter set the run used.
     pub params: Params,
     /// The road the run drove on: its frame, lane layout and every lane's shape (network
@@ -48,5 +52,21 @@ pub struct RunResult {
     /// The figures the run is judged by, computed from `trace`.
     pub summary: Summary,
     /// One entry per step.
+    pub trace: Vec<TraceStep>,
+}
+
+/// One fleet ego's record: its summary and trace from its takeover, as the ego's.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FleetRecord {
+    /// Its vehicle id.
+    pub id: String,
+    /// Why its record ended.
+    pub end: EndReason,
+    /// What its driver refused, when it failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+    /// Its figures, as the ego's summary.
+    pub summary: Summary,
+    /// One record per step it was driven.
     pub trace: Vec<TraceStep>,
 }

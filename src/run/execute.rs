@@ -180,6 +180,22 @@ pub fn execute(
             failure: outcome.failure,
             takeover_time_s: outcome.takeover_time,
             outputs: outputs.iter().map(|o| o.name.clone()).collect(),
+            fleet: outcome
+                .fleet
+                .into_iter()
+                .map(|f| {
+                    let mut summary = summarise(&f.trace);
+                    summary.t_arrived = f.t_arrived;
+                    summary.end = Some(f.end);
+                    crate::record::FleetRecord {
+                        id: f.id,
+                        end: f.end,
+                        failure: f.failure,
+                        summary,
+                        trace: f.trace,
+                    }
+                })
+                .collect(),
             params: spec.params.clone(),
             summary,
             road: outcome.road,

@@ -328,6 +328,7 @@ pub fn run_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
         .property("routes", null())
         .property("sumocfg", null())
         .property("random_departures", none())
+        .property("egos", none())
         .property("ego", null());
     let ego = || {
         ObjectBuilder::new()
@@ -480,6 +481,12 @@ pub struct RunRequest {
     /// a flow's vehicle is `FLOW.N`).
     #[arg(long)]
     pub ego: Option<String>,
+    /// Further vehicles of your own route files (`routes` or `sumocfg`'s) that lcsim drives
+    /// besides `ego`, each with a driver of its own (the same controller, lane rule and
+    /// aggressiveness setting), taken over as it departs.
+    #[arg(long, value_delimiter = ',', value_name = "ID,...")]
+    #[serde(default)]
+    pub egos: Vec<String>,
     /// Flows of `sumocfg`'s scenario (by id) whose departures SUMO draws at random, Poisson
     /// at the flow's own rate, instead of evenly spaced: SUMO's seed then varies them.
     #[arg(
@@ -535,6 +542,7 @@ impl Default for RunRequest {
             routes: None,
             sumocfg: None,
             ego: None,
+            egos: Vec::new(),
             random_departures: Vec::new(),
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
@@ -699,6 +707,7 @@ impl RunRequest {
             seed,
             duration_s: self.duration_s,
             params,
+            fleet: self.egos.clone(),
         };
         spec.check()?;
         Ok(Run {

@@ -48,6 +48,10 @@ pub struct SweepRequest {
     /// `random_departures`).
     #[serde(default)]
     pub random_departures: Vec<String>,
+    /// Further vehicles of `sumocfg`'s scenario lcsim drives in every run (as a run's
+    /// `egos`).
+    #[serde(default)]
+    pub egos: Vec<String>,
     /// Default `["cdt-apf-mpc"]`.
     #[serde(default)]
     pub controllers: Vec<ControllerChoice>,
@@ -131,6 +135,7 @@ pub fn sweep_request_rules() -> Vec<utoipa::openapi::schema::Schema> {
                 .property("sumocfg", null())
                 .property("ego", null())
                 .property("random_departures", ArrayBuilder::new().max_items(Some(0)))
+                .property("egos", ArrayBuilder::new().max_items(Some(0)))
                 .required("scenarios"),
         )
         .item(
@@ -224,6 +229,7 @@ impl SweepRequest {
                             sumocfg: self.sumocfg.clone(),
                             ego: self.ego.clone(),
                             random_departures: self.random_departures.clone(),
+                            egos: self.egos.clone(),
                             controller: *controller,
                             aggressiveness: *rho,
                             seed: *seed,

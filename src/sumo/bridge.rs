@@ -25,7 +25,11 @@ type RouteTuple = Vec<(String, Vec<RouteLaneTuple>)>;
 
 fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
     let route: RouteTuple = obj.get_item("route")?.extract()?;
-    Ok(route
+    Ok(route_edges(route))
+}
+
+fn route_edges(route: RouteTuple) -> Vec<SumoRouteEdge> {
+    route
         .into_iter()
         .map(|(id, lanes)| SumoRouteEdge {
             id,
@@ -44,7 +48,7 @@ fn convert_route(obj: &Bound<'_, PyAny>) -> PyResult<Vec<SumoRouteEdge>> {
                 )
                 .collect(),
         })
-        .collect())
+        .collect()
 }
 
 /// libsumo, in this process. Only one may run a simulation at a time per process; the
@@ -105,6 +109,8 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
     let t: f64 = obj.get_item("time")?.extract()?;
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
     let ego: Option<(String, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
+    let fleet: Vec<(String, String, f64, f64, f64)> = obj.get_item("fleet")?.extract()?;
+    let joined: Vec<(String, RouteTuple)> = obj.get_item("joined")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
     // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
     let lane = |index: i32| usize::try_from(index).unwrap_or(0);
@@ -131,6 +137,24 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
                 desired_speed,
             },
         ),
+        fleet: fleet
+            .into_iter()
+            .map(|(id, lane_id, lane_width, lateral_offset, desired_speed)| {
+                (
+                    id,
+                    SumoEgoLane {
+                        lane_id,
+                        lane_width,
+                        lateral_offset,
+                        desired_speed,
+                    },
+                )
+            })
+            .collect(),
+        joined: joined
+            .into_iter()
+            .map(|(id, route)| (id, route_edges(route)))
+            .collect(),
         collisions: collisions
             .into_iter()
             .map(
@@ -177,6 +201,7 @@ impl Bridge {
                 config.set_item("hold_traffic_speed", start.hold_traffic_speed)?;
                 config.set_item("traffic_lane_changes", start.traffic_lane_changes)?;
                 config.set_item("max_warmup", start.max_warmup)?;
+                config.set_item("fleet", start.fleet.clone())?;
                 Ok(())
             };
             conv().map_err(|e| py_error(FailureKind::Python, "building the bridge config", e))?;
@@ -196,15 +221,24 @@ impl Bridge {
         })
     }
 
-    /// Apply the ego command (None: leave the ego to SUMO) and advance one step.
-    pub fn step(&mut self, cmd: Option<SumoCommand>) -> Result<SimState, CosimError> {
+    /// Apply the ego command (None: leave the ego to SUMO) and the fleet's (one per fleet
+    /// ego lcsim moves this step), and advance one step.
+    pub fn step(
+        &mut self,
+        cmd: Option<SumoCommand>,
+        fleet: &[(String, SumoCommand)],
+    ) -> Result<SimState, CosimError> {
         let arg = cmd.map(|c| (c.pose.x, c.pose.y, c.pose.angle, c.speed));
+        let fleet: Vec<(&str, f64, f64, f64, f64)> = fleet
+            .iter()
+            .map(|(id, c)| (id.as_str(), c.pose.x, c.pose.y, c.pose.angle, c.speed))
+            .collect();
         Python::attach(|py| {
             let ret = self
                 .module
                 .bind(py)
                 .getattr("step")
-                .and_then(|f| f.call1((arg,)))
+                .and_then(|f| f.call1((arg, fleet)))
                 .map_err(|e| py_error(FailureKind::Sumo, "SUMO step", e))?;
             convert_state(&ret)
                 .map_err(|e| py_error(FailureKind::Python, "reading SUMO's state", e))

@@ -150,6 +150,7 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
             traffic_lane_changes: cosim.traffic_lane_changes,
             max_warmup: cosim.max_warmup,
             end: inputs.end,
+            fleet: spec.fleet.clone(),
         },
         fcd_path: cosim.fcd_output.then(|| run_dir.join(FCD_FILE)),
         spec: spec.clone(),
@@ -702,6 +703,7 @@ mod tests {
             seed,
             duration_s,
             params: crate::params::Params::default(),
+            fleet: Vec::new(),
         }
     }
 

@@ -25,6 +25,9 @@ pub struct SimStart {
     pub max_warmup: f64,
     /// SUMO's `end` (s), where the scenario has one: the run ends there at the latest.
     pub end: Option<f64>,
+    /// The other vehicles lcsim drives (the fleet), each taken over as it departs.
+    #[serde(default)]
+    pub fleet: Vec<String>,
 }
 
 /// The ego command in SUMO's frame (front bumper, navigational angle).
@@ -112,6 +115,10 @@ pub struct SimState {
     pub vehicles: Vec<SumoVehicle>,
     /// None once the ego has left the network.
     pub ego: Option<SumoEgoLane>,
+    /// Where SUMO has each fleet ego in the network (by id).
+    pub fleet: Vec<(String, SumoEgoLane)>,
+    /// The fleet egos that departed in this step, with the lanes of their routes.
+    pub joined: Vec<(String, Vec<SumoRouteEdge>)>,
     /// Collisions SUMO detected in this step.
     pub collisions: Vec<Collision>,
 }

@@ -3,12 +3,13 @@
 
 use super::bridge::Bridge;
 use super::frames::{centre_to_sumo, sumo_to_centre, CentrePose};
-use super::sim::{SimStart, SimState, SumoCommand, SumoRouteEdge, SumoVehicle};
+use super::sim::{SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoVehicle};
 use super::{CosimError, FailureKind};
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;
 use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
 use crate::world::{EgoCommand, Snapshot, World};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Append `next` to the polyline `line`, dropping the points of `next` that do not lie at
@@ -210,6 +211,20 @@ pub struct SumoWorld<'a> {
     /// SUMO's time when the ego departed and lcsim took it over (s): the run's clock
     /// starts there, so snapshots count from it.
     takeover: f64,
+    /// Each fleet ego's road, built when it departed.
+    fleet_roads: HashMap<String, FleetRoad>,
+    /// The state after the last step (or the start), which the fleet's snapshots are views
+    /// of.
+    last: Option<SimState>,
+    /// The fleet's commands for the next step, in SUMO's frame.
+    pending: Vec<(String, SumoCommand)>,
+}
+
+/// A fleet ego's road: its route's frame and edges, and its length.
+struct FleetRoad {
+    road: Arc<RoadLayout>,
+    edges: Vec<String>,
+    length: f64,
 }
 
 impl<'a> SumoWorld<'a> {
@@ -222,42 +237,85 @@ impl<'a> SumoWorld<'a> {
             road: None,
             route_edges: Vec::new(),
             takeover: 0.0,
+            fleet_roads: HashMap::new(),
+            last: None,
+            pending: Vec::new(),
         }
     }
 
-    fn snapshot(&mut self, mut state: SimState) -> Option<Snapshot> {
+    /// The ego's snapshot of `state` (None once it has left), keeping `state` for the
+    /// fleet's views; the roads of the fleet egos that joined in it are built here.
+    fn snapshot(&mut self, mut state: SimState) -> Result<Option<Snapshot>, CosimError> {
         state.t -= self.takeover;
         for c in &mut state.collisions {
             c.t -= self.takeover;
         }
-        let lane = state.ego?;
-        let mut ego = None;
-        let mut others = Vec::with_capacity(state.vehicles.len());
-        for v in &state.vehicles {
-            if v.id == self.start.ego_id {
-                ego = Some(to_vehicle(v));
-            } else {
-                others.push(to_vehicle(v));
-            }
+        for (id, route) in std::mem::take(&mut state.joined) {
+            let road = road_layout(&route).map_err(|e| {
+                CosimError::run(
+                    FailureKind::Config,
+                    format!("the route of fleet ego {id:?} cannot be driven by lcsim: {e}"),
+                )
+            })?;
+            let length = state
+                .vehicles
+                .iter()
+                .find(|v| v.id == id)
+                .map_or(0.0, |v| v.length);
+            let edges = route.iter().map(|e| e.id.clone()).collect();
+            self.fleet_roads.insert(
+                id,
+                FleetRoad {
+                    road: Arc::new(road),
+                    edges,
+                    length,
+                },
+            );
         }
-        let ego = ego?;
-        self.ego_length = ego.length;
-        let road = self.road.clone()?;
-        Some(Snapshot {
-            t: state.t,
-            sumo_lane: Some(SumoLane {
-                id: lane.lane_id,
-                index: ego.lane,
-                lateral_offset: lane.lateral_offset,
-                width: lane.lane_width,
-            }),
-            ego_desired_speed: Some(lane.desired_speed),
-            ego,
-            others,
-            road,
-            collisions: state.collisions,
-        })
+        let view = match (&state.ego, self.road.clone()) {
+            (Some(lane), Some(road)) => view_of(&state, &self.start.ego_id, lane, road),
+            _ => None,
+        };
+        if let Some(ego) = &view {
+            self.ego_length = ego.ego.length;
+        }
+        self.last = Some(state);
+        Ok(view)
     }
+}
+
+/// The world as vehicle `id` (an ego or a fleet ego, on `lane`) sees it: itself, everyone
+/// else, and its own road.
+fn view_of(
+    state: &SimState,
+    id: &str,
+    lane: &SumoEgoLane,
+    road: Arc<RoadLayout>,
+) -> Option<Snapshot> {
+    let mut ego = None;
+    let mut others = Vec::with_capacity(state.vehicles.len());
+    for v in &state.vehicles {
+        if v.id == id {
+            ego = Some(to_vehicle(v));
+        } else {
+            others.push(to_vehicle(v));
+        }
+    }
+    let ego = ego?;
+    Some(Snapshot {
+        t: state.t,
+        sumo_lane: Some(SumoLane {
+            id: lane.lane_id.clone(),
+            index: ego.lane,
+            lateral_offset: lane.lateral_offset,
+            width: lane.lane_width,
+        }),
+        ego_desired_speed: Some(lane.desired_speed),
+        ego,
+        others,
+        road,
+        collisions: state.collisions.clone(),
+    })
 }
 
 fn to_vehicle(v: &SumoVehicle) -> Vehicle {
@@ -271,6 +329,25 @@ fn to_vehicle(v: &SumoVehicle) -> Vehicle {
         lane: v.lane_index,
         length: v.length,
         width: v.width,
+    }
+}
+
+/// Refuse a lane off `route` for a vehicle lcsim placed: lcsim's frame is the route's, so
+/// an ego placed on an edge off it (past a diverge it did not take) has left the road it
+/// drives, which ends the run.
+fn check_on_route(who: &str, lane: &SumoEgoLane, route: &[String]) -> Result<(), CosimError> {
+    let edge = crate::record::edge_of_lane(&lane.lane_id);
+    match edge.filter(|e| !route.iter().any(|r| r == e)) {
+        Some(edge) => Err(CosimError::run(
+            FailureKind::Driver,
+            format!(
+                "{who} left its route: it is on lane {}, and edge {edge} is not on its route \
+                 ({})",
+                lane.lane_id,
+                route.join(" ")
+            ),
+        )),
+        None => Ok(()),
     }
 }
 
@@ -288,7 +365,7 @@ impl World for SumoWorld<'_> {
         })?;
         self.road = Some(Arc::new(road));
         self.route_edges = route.iter().map(|e| e.id.clone()).collect();
-        self.snapshot(state).ok_or_else(|| {
+        self.snapshot(state)?.ok_or_else(|| {
             CosimError::run(
                 FailureKind::Sumo,
                 format!(
@@ -307,24 +384,19 @@ impl World for SumoWorld<'_> {
                 speed,
             }),
         };
-        let state = self.bridge.step(command)?;
-        // lcsim's frame is the route's: an ego lcsim placed on an edge off it (past a
-        // diverge it did not take) has left the road it drives, which ends the run.
+        let fleet = std::mem::take(&mut self.pending);
+        let state = self.bridge.step(command, &fleet)?;
         if let (true, Some(lane)) = (command.is_some(), &state.ego) {
-            let edge = crate::record::edge_of_lane(&lane.lane_id);
-            if let Some(edge) = edge.filter(|e| !self.route_edges.iter().any(|r| r == e)) {
-                return Err(CosimError::run(
-                    FailureKind::Driver,
-                    format!(
-                        "the ego left its route: it is on lane {}, and edge {edge} is not on \
-                         its route ({})",
-                        lane.lane_id,
-                        self.route_edges.join(" ")
-                    ),
-                ));
+            check_on_route("the ego", lane, &self.route_edges)?;
+        }
+        for (id, lane) in &state.fleet {
+            if let Some(road) = self.fleet_roads.get(id) {
+                if fleet.iter().any(|(moved, _)| moved == id) {
+                    check_on_route(&format!("fleet ego {id:?}"), lane, &road.edges)?;
+                }
             }
         }
-        Ok(self.snapshot(state))
+        self.snapshot(state)
     }
 
     fn close(&mut self) {
@@ -337,6 +409,34 @@ impl World for SumoWorld<'_> {
 
     fn time_left(&self) -> Option<f64> {
         self.start.end.map(|end| end - self.takeover)
+    }
+
+    fn fleet(&self) -> Vec<Snapshot> {
+        let Some(state) = &self.last else {
+            return Vec::new();
+        };
+        state
+            .fleet
+            .iter()
+            .filter_map(|(id, lane)| {
+                let road = self.fleet_roads.get(id)?;
+                view_of(state, id, lane, road.road.clone())
+            })
+            .collect()
+    }
+
+    fn command_fleet(&mut self, commands: Vec<(String, EgoCommand)>) {
+        self.pending = commands
+            .into_iter()
+            .filter_map(|(id, command)| match command {
+                EgoCommand::WorldDrives => None,
+                EgoCommand::Pose { x, y, psi, speed } => {
+                    let length = self.fleet_roads.get(&id)?.length;
+                    let pose = centre_to_sumo(CentrePose { x, y, psi }, length);
+                    Some((id, SumoCommand { pose, speed }))
+                }
+            })
+            .collect();
     }
 }
 

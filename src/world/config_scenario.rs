@@ -286,7 +286,7 @@ pub fn with_random_departures(xml: &str, ids: &[String]) -> Result<(String, Vec<
 
 /// Whether `xml` (already checked) defines a vehicle `id`, or a flow whose vehicles SUMO
 /// names `id` (`FLOW.N`).
-fn names_vehicle(xml: &str, id: &str) -> bool {
+pub(crate) fn names_vehicle(xml: &str, id: &str) -> bool {
     let quoted =
         |s: &str| xml.contains(&format!("id=\"{s}\"")) || xml.contains(&format!("id='{s}'"));
     if quoted(id) {

@@ -22,7 +22,7 @@ mod spec;
 
 pub use config_scenario::{CheckedScenario, FileRole, ScenarioFiles};
 pub use drivers::{DriverError, DriverSpec, EgoDriver};
-pub use simulate::{simulate, LoopError, Outcome};
+pub use simulate::{simulate, simulate_fleet, FleetOutcome, LoopError, Outcome};
 pub use spec::{
     check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
 };
@@ -129,5 +129,17 @@ pub trait World {
     /// scenario's `end`): the run ends there at the latest. None: as long as asked.
     fn time_left(&self) -> Option<f64> {
         None
+    }
+
+    /// The other egos lcsim drives in this world (the fleet), as each sees the state the
+    /// last `start` or `step` returned: one snapshot per fleet ego present. None by default.
+    fn fleet(&self) -> Vec<Snapshot> {
+        Vec::new()
+    }
+
+    /// The fleet's commands for the next `step`, by ego id (a fleet ego without one is
+    /// left where SUMO's own model puts it for that step).
+    fn command_fleet(&mut self, commands: Vec<(String, EgoCommand)>) {
+        let _ = commands;
     }
 }

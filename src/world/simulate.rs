@@ -42,6 +42,35 @@ pub struct Outcome {
     /// departure, after the warm-up), where the world has its own clock.
     #[serde(default)]
     pub takeover_time: Option<f64>,
+    /// The other egos lcsim drove (the fleet), in the order they were taken over.
+    #[serde(default)]
+    pub fleet: Vec<FleetOutcome>,
+}
+
+/// One fleet ego's part of a run: its own record from its departure.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FleetOutcome {
+    /// Its vehicle id.
+    pub id: String,
+    /// One record per step it was driven, from its takeover.
+    pub trace: Vec<TraceStep>,
+    /// Why its record ended: the run's duration, its arrival, or its driver's failure.
+    pub end: EndReason,
+    /// When it arrived at its route's end (s), if it did.
+    pub t_arrived: Option<f64>,
+    /// What its driver refused, when it failed (the run goes on without it).
+    pub failure: Option<String>,
+}
+
+/// A fleet ego as the loop drives it.
+struct FleetEgo {
+    driver: Box<dyn EgoDriver>,
+    outcome: FleetOutcome,
+    previous_psi: Option<f64>,
+    /// Whether the loop still drives it (not arrived, not failed).
+    driven: bool,
+    /// The step its last record was made at.
+    recorded_at: Option<usize>,
 }
 
 /// The run ends as arrived once the ego's front bumper would pass within this distance of
@@ -85,6 +114,23 @@ pub fn simulate<W: World>(
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
 ) -> Result<Outcome, LoopError<W::Error>> {
+    simulate_fleet(world, driver, &|| None, params, duration, on_step)
+}
+
+/// [`simulate`] with a fleet: every other ego the world reports ([`World::fleet`]) gets
+/// its own driver from `fleet_driver` when it first appears and its own record
+/// ([`Outcome::fleet`]); each step the fleet's drivers see the state the ego's driver
+/// sees, in the order the world lists them, and their commands go to the world with the
+/// ego's. A fleet ego about to arrive is left to the world; one whose driver fails is
+/// left to the world from then on, its record ending with the failure.
+pub fn simulate_fleet<W: World>(
+    world: &mut W,
+    driver: &mut dyn EgoDriver,
+    fleet_driver: &dyn Fn() -> Option<Box<dyn EgoDriver>>,
+    params: &Params,
+    duration: f64,
+    on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
+) -> Result<Outcome, LoopError<W::Error>> {
     let world = Closing(world);
     let dt = params.cosim.step_length;
     let mut steps = crate::record::Progress::total_steps(duration, dt);
@@ -103,7 +149,9 @@ pub fn simulate<W: World>(
         t_arrived: None,
         failure: None,
         takeover_time: world.0.takeover_time(),
+        fleet: Vec::new(),
     };
+    let mut fleet: Vec<FleetEgo> = Vec::new();
     let mut previous_psi: Option<f64> = None;
     for index in 0..steps {
         if about_to_arrive(&current, dt) {
@@ -111,6 +159,8 @@ pub fn simulate<W: World>(
             outcome.t_arrived = Some(current.t);
             break;
         }
+        let commands = drive_fleet(world.0.fleet(), &mut fleet, fleet_driver, params, index, dt);
+        world.0.command_fleet(commands);
         let started = Instant::now();
         let step = match driver.step(&current, dt) {
             Ok(step) => step,
@@ -122,6 +172,7 @@ pub fn simulate<W: World>(
                     &current,
                     None,
                 );
+                outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
                 return Ok(outcome);
             }
         };
@@ -134,6 +185,7 @@ pub fn simulate<W: World>(
                 &current,
                 Some(step.command),
             );
+            outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
             return Ok(outcome);
         }
         let next = match world.0.step(&step.command) {
@@ -145,6 +197,7 @@ pub fn simulate<W: World>(
                 outcome.trace.push(record);
                 let command = Some(step.command);
                 outcome.fail(FailedPart::World, e.to_string(), index, &current, command);
+                outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
                 return Ok(outcome);
             }
         };
@@ -173,6 +226,16 @@ pub fn simulate<W: World>(
                 .filter_map(|c| c.partner_of(&current.ego.id).map(str::to_string))
                 .collect();
             outcome.collisions.extend(next.collisions.iter().cloned());
+            // The fleet's records of this step get the collisions the step led to, too.
+            for f in fleet.iter_mut().filter(|f| f.recorded_at == Some(index)) {
+                if let Some(last) = f.outcome.trace.last_mut() {
+                    last.collisions = next
+                        .collisions
+                        .iter()
+                        .filter_map(|c| c.partner_of(&f.outcome.id).map(str::to_string))
+                        .collect();
+                }
+            }
         }
         let flow = on_step(&record, index);
         outcome.trace.push(record);
@@ -186,7 +249,78 @@ pub fn simulate<W: World>(
             Some(next) => current = next,
         }
     }
+    outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
     Ok(outcome)
+}
+
+/// One step of the fleet: each fleet ego of `views` (new ones get a driver from
+/// `fleet_driver`) decides and is recorded; the commands for the world.
+fn drive_fleet(
+    views: Vec<Snapshot>,
+    fleet: &mut Vec<FleetEgo>,
+    fleet_driver: &dyn Fn() -> Option<Box<dyn EgoDriver>>,
+    params: &Params,
+    index: usize,
+    dt: f64,
+) -> Vec<(String, EgoCommand)> {
+    let mut commands = Vec::with_capacity(views.len());
+    for view in views {
+        let id = view.ego.id.clone();
+        let at = match fleet.iter().position(|f| f.outcome.id == id) {
+            Some(at) => at,
+            None => {
+                let Some(driver) = fleet_driver() else {
+                    continue;
+                };
+                fleet.push(FleetEgo {
+                    driver,
+                    outcome: FleetOutcome {
+                        id: id.clone(),
+                        trace: Vec::new(),
+                        end: EndReason::Duration,
+                        t_arrived: None,
+                        failure: None,
+                    },
+                    previous_psi: None,
+                    driven: true,
+                    recorded_at: None,
+                });
+                fleet.len() - 1
+            }
+        };
+        let ego = &mut fleet[at];
+        if !ego.driven {
+            continue;
+        }
+        if about_to_arrive(&view, dt) {
+            ego.driven = false;
+            ego.outcome.end = EndReason::Arrived;
+            ego.outcome.t_arrived = Some(view.t);
+            continue;
+        }
+        let started = Instant::now();
+        let step = ego
+            .driver
+            .step(&view, dt)
+            .and_then(|s| check_command(&s.command).map(|_| s));
+        let step_time_us = started.elapsed().as_secs_f64() * 1e6;
+        match step {
+            Ok(step) => {
+                let full = index % params.corridor.trace_every.max(1) == 0;
+                let record = record(&view, &step, step_time_us, dt, ego.previous_psi, full);
+                ego.previous_psi = Some(view.ego.psi);
+                ego.outcome.trace.push(record);
+                ego.recorded_at = Some(index);
+                commands.push((id, step.command));
+            }
+            Err(reason) => {
+                ego.driven = false;
+                ego.outcome.end = EndReason::Failed;
+                ego.outcome.failure = Some(format!("at t = {:.2} s: {reason}", view.t));
+            }
+        }
+    }
+    commands
 }
 
 impl Outcome {

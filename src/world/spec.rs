@@ -4,7 +4,7 @@
 
 use super::drivers::DriverSpec;
 pub use super::invalid::{check_id, InvalidRun, MAX_ID_LEN};
-use super::simulate::{simulate, LoopError, Outcome};
+use super::simulate::{simulate_fleet, LoopError, Outcome};
 use super::World;
 use crate::params::{Network, PaperCase, Params};
 use crate::record::Progress;
@@ -169,9 +169,61 @@ pub struct RunSpec {
     pub duration_s: f64,
     /// The exact parameter set.
     pub params: Params,
+    /// The other vehicles of the scenario lcsim drives besides the ego (the fleet), by id:
+    /// each has a driver of its own, as the ego's (`driver`), from its departure.
+    #[serde(default)]
+    pub fleet: Vec<String>,
 }
 
+/// Most vehicles a run's fleet may name.
+pub const MAX_FLEET: usize = 1000;
+
 impl RunSpec {
+    /// The fleet's ids: distinct, not the ego, vehicles of the user's own files.
+    fn check_fleet(&self) -> Result<(), InvalidRun> {
+        if self.fleet.is_empty() {
+            return Ok(());
+        }
+        let (ego, texts): (&str, Vec<&str>) = match &self.scenario {
+            Scenario::Custom { routes, ego, .. } => (ego, vec![routes.as_str()]),
+            Scenario::Config { files, ego, .. } => {
+                (ego, files.files.values().map(String::as_str).collect())
+            }
+            _ => {
+                return Err(InvalidRun::new(
+                    "egos",
+                    "further egos are vehicles of your own route files: give `net` + `routes` \
+                     or `sumocfg`",
+                ))
+            }
+        };
+        if self.fleet.len() > MAX_FLEET {
+            return Err(InvalidRun::new(
+                "egos",
+                format!("{} egos; the limit is {MAX_FLEET}", self.fleet.len()),
+            ));
+        }
+        for (k, id) in self.fleet.iter().enumerate() {
+            check_id("egos", id)?;
+            if id == ego || self.fleet[..k].contains(id) {
+                return Err(InvalidRun::new(
+                    "egos",
+                    format!("\"{id}\" is named twice (the ego and `egos` are distinct vehicles)"),
+                ));
+            }
+            if !texts
+                .iter()
+                .any(|t| super::config_scenario::names_vehicle(t, id))
+            {
+                return Err(InvalidRun::new(
+                    "egos",
+                    format!("no vehicle \"{id}\" in the scenario's route files"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Run this spec's driver in `world` (the one loop), reporting [`Progress`] after every
     /// step; `on_progress` may stop the run.
     pub fn run_in<W: World>(
@@ -182,9 +234,10 @@ impl RunSpec {
         let params = &self.params;
         let mut driver = self.driver.build(params);
         let total = Progress::total_steps(self.duration_s, params.cosim.step_length);
-        simulate(
+        simulate_fleet(
             world,
             driver.as_mut(),
+            &|| Some(self.driver.build(params)),
             params,
             self.duration_s,
             &mut |record, index| on_progress(&Progress::of(record, index, total)),
@@ -237,6 +290,7 @@ impl RunSpec {
         {
             files.check(ego, self.params.cosim.step_length, random_departures)?;
         }
+        self.check_fleet()?;
         self.driver.check().map_err(|m| {
             let field = match self.driver {
                 DriverSpec::Pilot { .. } => "aggressiveness",
@@ -258,6 +312,7 @@ mod tests {
             seed: 1,
             duration_s: 20.0,
             params: Params::default(),
+            fleet: Vec::new(),
         }
     }
 

@@ -49,6 +49,7 @@ pub fn spec(scenario: Scenario, driver: DriverSpec, duration_s: f64) -> RunSpec 
         seed: 1,
         duration_s,
         params: Params::default(),
+        fleet: Vec::new(),
     }
 }
 

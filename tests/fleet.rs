@@ -1,0 +1,135 @@
+#![cfg(feature = "sumo")]
+//! Several lcsim-driven vehicles in one SUMO run (the fleet): each has its own driver and
+//! record, and sees the others as it sees SUMO's vehicles. Real SUMO through the real
+//! worker; collisions checked on SUMO's FCD output with rectangles built in the test.
+
+mod common;
+
+use common::{fcd_ego_overlaps, pool, spec};
+use lcsim::motion::ControllerKind;
+use lcsim::pilot::LaneRule;
+use lcsim::record::TraceStep;
+use lcsim::world::{DriverSpec, Scenario};
+
+const TWO_LANE: &str = include_str!("../sumo_networks/two_lane.net.xml");
+
+/// A route file on the built-in two-lane road: one vType per vehicle (4.5 m x 1.8 m, no
+/// speed deviation, sigma 0) and the vehicles `(id, departLane, departPos, speed)`.
+fn routes(vehicles: &[(&str, usize, f64, f64)]) -> String {
+    let mut out = "<routes>\n    <route id=\"r\" edges=\"e0 e1 e2\"/>\n".to_string();
+    let mut sorted = vehicles.to_vec();
+    sorted.sort_by(|a, b| a.2.total_cmp(&b.2));
+    for (id, _, _, speed) in &sorted {
+        out += &format!(
+            "    <vType id=\"{id}_t\" length=\"4.5\" width=\"1.8\" desiredMaxSpeed=\"{speed}\" speedDev=\"0\" sigma=\"0\"/>\n"
+        );
+    }
+    for (id, lane, pos, speed) in &sorted {
+        out += &format!(
+            "    <vehicle id=\"{id}\" type=\"{id}_t\" route=\"r\" depart=\"0\" departLane=\"{lane}\" departPos=\"{pos}\" departSpeed=\"{speed}\" insertionChecks=\"none\"/>\n"
+        );
+    }
+    out + "</routes>\n"
+}
+
+/// Each ego at 25 m/s in the right lane 40 m behind its own car at 18 m/s; the second
+/// pair 800 m ahead of the first, beyond each other's neighbour range.
+const FIRST: [(&str, usize, f64, f64); 2] = [("a", 0, 100.0, 25.0), ("a_slow", 0, 140.0, 18.0)];
+const SECOND: [(&str, usize, f64, f64); 2] = [("b", 0, 900.0, 25.0), ("b_slow", 0, 940.0, 18.0)];
+
+fn pilot() -> DriverSpec {
+    DriverSpec::Pilot {
+        controller: ControllerKind::CdtApfMpc,
+        fixed_rho: None,
+        lane_rule: LaneRule::KeepRight,
+    }
+}
+
+/// When the ego is first in the left lane (s), from its own record.
+fn in_left_lane(trace: &[TraceStep]) -> Option<f64> {
+    trace.iter().find(|s| s.ego.lane == 1).map(|s| s.t)
+}
+
+#[test]
+fn two_egos_each_decide_as_a_single_ego_would() {
+    let pool = pool(1);
+    let dir = tempfile::tempdir().unwrap();
+    let run = |vehicles: Vec<(&str, usize, f64, f64)>, ego: &str, fleet: &[&str], name: &str| {
+        let mut s = spec(
+            Scenario::Custom {
+                net: TWO_LANE.into(),
+                routes: routes(&vehicles),
+                ego: ego.into(),
+            },
+            pilot(),
+            15.0,
+        );
+        s.fleet = fleet.iter().map(|f| f.to_string()).collect();
+        pool.run(&s, &dir.path().join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+    };
+    let alone_a = run(FIRST.to_vec(), "a", &[], "a");
+    let alone_b = run(SECOND.to_vec(), "b", &[], "b");
+    let both = run([FIRST, SECOND].concat(), "a", &["b"], "both");
+
+    // Each overtakes its own slow car.
+    let a_left = in_left_lane(&alone_a.outcome.trace).expect("a changes lanes alone");
+    let b_left = in_left_lane(&alone_b.outcome.trace).expect("b changes lanes alone");
+    assert_eq!(both.outcome.fleet.len(), 1);
+    let fleet_b = &both.outcome.fleet[0];
+    assert_eq!(fleet_b.id, "b");
+    assert_eq!(fleet_b.end, lcsim::record::EndReason::Duration);
+    assert_eq!(in_left_lane(&both.outcome.trace), Some(a_left));
+    assert_eq!(in_left_lane(&fleet_b.trace), Some(b_left));
+    // ... and drives exactly as it does alone: the other pair is out of its range.
+    for (alone, together) in [
+        (&alone_a.outcome.trace, &both.outcome.trace),
+        (&alone_b.outcome.trace, &fleet_b.trace),
+    ] {
+        assert_eq!(alone.len(), together.len());
+        for (x, y) in alone.iter().zip(together.iter()) {
+            let moved = (x.ego.state.x - y.ego.state.x).hypot(x.ego.state.y - y.ego.state.y);
+            assert!(moved < 1e-6, "t = {}: {moved} m apart", x.t);
+            assert_eq!(
+                x.decision.as_ref().map(|d| d.decision),
+                y.decision.as_ref().map(|d| d.decision),
+                "t = {}",
+                x.t
+            );
+        }
+    }
+    // The fleet ego is written into SUMO like the ego: SUMO's FCD has it where its record
+    // says, and neither overlaps anyone.
+    let fcd = both.fcd_path.clone().expect("FCD output on");
+    for ego in ["a", "b"] {
+        let overlaps = fcd_ego_overlaps(&fcd, ego, 4.5, 1.8);
+        assert!(overlaps.is_empty(), "{ego} overlaps in SUMO's FCD: {overlaps:?}");
+    }
+    assert!(both.outcome.collisions.is_empty(), "{:?}", both.outcome.collisions);
+}
+
+#[test]
+fn a_fleet_names_vehicles_of_the_users_own_files() {
+    let mut s = spec(
+        Scenario::Custom {
+            net: TWO_LANE.into(),
+            routes: routes(&FIRST),
+            ego: "a".into(),
+        },
+        pilot(),
+        5.0,
+    );
+    for (fleet, why) in [
+        (vec!["nobody"], "no vehicle"),
+        (vec!["a"], "twice"),
+        (vec!["a_slow", "a_slow"], "twice"),
+    ] {
+        s.fleet = fleet.iter().map(|f| f.to_string()).collect();
+        let err = s.check().unwrap_err();
+        assert_eq!(err.field, "egos");
+        assert!(err.message.contains(why), "{err}");
+    }
+    let mut paper = spec(Scenario::paper(lcsim::params::PaperCase::Medium), pilot(), 5.0);
+    paper.fleet = vec!["preceding".into()];
+    assert_eq!(paper.check().unwrap_err().field, "egos");
+}
