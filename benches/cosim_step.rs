@@ -34,6 +34,7 @@ fn spec(driver: DriverSpec, duration_s: f64) -> RunSpec {
         seed: 1,
         duration_s,
         params: Params::default(),
+        fleet: Vec::new(),
     }
 }
 
@@ -76,7 +77,7 @@ fn main() {
                 );
                 let t0 = Instant::now();
                 let s = bridge
-                    .step(Some(SumoCommand { pose, speed: 13.0 }))
+                    .step(Some(SumoCommand { pose, speed: 13.0 }), &[])
                     .expect("step");
                 bridged.push(t0.elapsed().as_secs_f64());
                 std::hint::black_box(s);

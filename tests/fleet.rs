@@ -13,10 +13,12 @@ use lcsim::world::{DriverSpec, Scenario};
 
 const TWO_LANE: &str = include_str!("../sumo_networks/two_lane.net.xml");
 
-/// A route file on the built-in two-lane road: one vType per vehicle (4.5 m x 1.8 m, no
-/// speed deviation, sigma 0) and the vehicles `(id, departLane, departPos, speed)`.
+/// A route file on the built-in two-lane road (edges of 600, 600 and 800 m): one vType
+/// per vehicle (4.5 m x 1.8 m, no speed deviation, sigma 0) and the vehicles `(id,
+/// departLane, departPos, speed)`, each on the route `r` (from e0) or, for an id starting
+/// with `b`, `r1` (from e1).
 fn routes(vehicles: &[(&str, usize, f64, f64)]) -> String {
-    let mut out = "<routes>\n    <route id=\"r\" edges=\"e0 e1 e2\"/>\n".to_string();
+    let mut out = "<routes>\n    <route id=\"r\" edges=\"e0 e1 e2\"/>\n    <route id=\"r1\" edges=\"e1 e2\"/>\n".to_string();
     let mut sorted = vehicles.to_vec();
     sorted.sort_by(|a, b| a.2.total_cmp(&b.2));
     for (id, _, _, speed) in &sorted {
@@ -25,17 +27,19 @@ fn routes(vehicles: &[(&str, usize, f64, f64)]) -> String {
         );
     }
     for (id, lane, pos, speed) in &sorted {
+        let route = if id.starts_with('b') { "r1" } else { "r" };
         out += &format!(
-            "    <vehicle id=\"{id}\" type=\"{id}_t\" route=\"r\" depart=\"0\" departLane=\"{lane}\" departPos=\"{pos}\" departSpeed=\"{speed}\" insertionChecks=\"none\"/>\n"
+            "    <vehicle id=\"{id}\" type=\"{id}_t\" route=\"{route}\" depart=\"0\" departLane=\"{lane}\" departPos=\"{pos}\" departSpeed=\"{speed}\" insertionChecks=\"none\"/>\n"
         );
     }
     out + "</routes>\n"
 }
 
 /// Each ego at 25 m/s in the right lane 40 m behind its own car at 18 m/s; the second
-/// pair 800 m ahead of the first, beyond each other's neighbour range.
+/// pair 800 m ahead of the first (300 m into e1, on a route of its own), beyond each
+/// other's neighbour range.
 const FIRST: [(&str, usize, f64, f64); 2] = [("a", 0, 100.0, 25.0), ("a_slow", 0, 140.0, 18.0)];
-const SECOND: [(&str, usize, f64, f64); 2] = [("b", 0, 900.0, 25.0), ("b_slow", 0, 940.0, 18.0)];
+const SECOND: [(&str, usize, f64, f64); 2] = [("b", 0, 300.0, 25.0), ("b_slow", 0, 340.0, 18.0)];
 
 fn pilot() -> DriverSpec {
     DriverSpec::Pilot {
@@ -103,9 +107,16 @@ fn two_egos_each_decide_as_a_single_ego_would() {
     let fcd = both.fcd_path.clone().expect("FCD output on");
     for ego in ["a", "b"] {
         let overlaps = fcd_ego_overlaps(&fcd, ego, 4.5, 1.8);
-        assert!(overlaps.is_empty(), "{ego} overlaps in SUMO's FCD: {overlaps:?}");
+        assert!(
+            overlaps.is_empty(),
+            "{ego} overlaps in SUMO's FCD: {overlaps:?}"
+        );
     }
-    assert!(both.outcome.collisions.is_empty(), "{:?}", both.outcome.collisions);
+    assert!(
+        both.outcome.collisions.is_empty(),
+        "{:?}",
+        both.outcome.collisions
+    );
 }
 
 #[test]
@@ -129,7 +140,11 @@ fn a_fleet_names_vehicles_of_the_users_own_files() {
         assert_eq!(err.field, "egos");
         assert!(err.message.contains(why), "{err}");
     }
-    let mut paper = spec(Scenario::paper(lcsim::params::PaperCase::Medium), pilot(), 5.0);
+    let mut paper = spec(
+        Scenario::paper(lcsim::params::PaperCase::Medium),
+        pilot(),
+        5.0,
+    );
     paper.fleet = vec!["preceding".into()];
     assert_eq!(paper.check().unwrap_err().field, "egos");
 }
