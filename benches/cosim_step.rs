@@ -35,6 +35,7 @@ fn spec(driver: DriverSpec, duration_s: f64) -> RunSpec {
         duration_s,
         params: Params::default(),
         fleet: Vec::new(),
+        penetration: 0.0,
     }
 }
 

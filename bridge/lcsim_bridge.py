@@ -10,6 +10,8 @@ Errors are raised as ordinary Python exceptions (libsumo's TraCIException, or Br
 for what this module checks itself); the Rust side turns them into CosimError values.
 """
 
+import random
+
 import libsumo
 from libsumo import constants as _tc
 
@@ -37,13 +39,26 @@ class BridgeError(Exception):
     """A condition this bridge checks itself (e.g. the ego never appeared)."""
 
 
+# The param (on a vehicle or its vType) that makes a vehicle a fleet ego, naming its
+# controller.
+_CONTROLLER_PARAM = "lcsim.controller"
+
+
 class _State:
-    def __init__(self, ego_id, ego_external, hold_traffic_speed, traffic_lane_changes, fleet):
+    def __init__(
+        self, ego_id, ego_external, hold_traffic_speed, traffic_lane_changes, fleet, share, seed
+    ):
         self.ego_id = ego_id
-        # The other vehicles lcsim drives (the fleet), taken over as each departs.
-        self.fleet = set(fleet)
+        # The other vehicles lcsim drives (the fleet), taken over as each departs: those
+        # named, those marked with _CONTROLLER_PARAM, and a share of the others drawn
+        # from the run's seed and each vehicle's id (the same vehicles for the same seed).
+        self.named = set(fleet)
+        self.fleet = set()
+        self.share = share
+        self.seed = seed
         self.joined = []  # (id, route geometry) of fleet egos taken over in this step
         self.fleet_speed_factor = {}  # fleet ego id -> its own speed factor
+        self.fleet_external = set()  # fleet egos whose speed factor was raised
         self.ego_external = ego_external
         self.hold_traffic_speed = hold_traffic_speed
         self.traffic_lane_changes = traffic_lane_changes and not hold_traffic_speed
@@ -89,6 +104,8 @@ def start(config):
         bool(config["hold_traffic_speed"]),
         bool(config["traffic_lane_changes"]),
         [str(v) for v in config.get("fleet", [])],
+        float(config.get("penetration", 0.0)),
+        int(config.get("penetration_seed", 0)),
     )
     libsumo.simulationStep()
     ego = _state.ego_id
@@ -191,6 +208,24 @@ def bare_step_timing(steps):
     return times[len(times) // 2]
 
 
+def _fleet_controller(vid):
+    """None if `vid` is not a fleet ego; else the controller its _CONTROLLER_PARAM names
+    ("" for the run's own)."""
+    st = _state
+    if vid == st.ego_id:
+        return None
+    marked = _vehicle.getParameter(vid, _CONTROLLER_PARAM) or libsumo.vehicletype.getParameter(
+        _vehicle.getTypeID(vid), _CONTROLLER_PARAM
+    )
+    if marked:
+        return marked
+    if vid in st.named:
+        return ""
+    if st.share > 0.0 and random.Random("%d:%s" % (st.seed, vid)).random() < st.share:
+        return ""
+    return None
+
+
 def _on_departed(vid):
     """Read the static data of a newly inserted vehicle, subscribe to its state, and hold
     its speed or lane if asked.
@@ -201,16 +236,21 @@ def _on_departed(vid):
     st = _state
     dims = (_vehicle.getLength(vid), _vehicle.getWidth(vid))
     st.dims[vid] = dims
-    driven = vid == st.ego_id or vid in st.fleet
+    controller = _fleet_controller(vid)
+    if controller is not None:
+        st.fleet.add(vid)
+    driven = vid == st.ego_id or controller is not None
     _vehicle.subscribe(vid, _EGO_VARS if driven else _VARS)
-    if vid in st.fleet:
-        # A fleet ego is taken over as it departs, as the ego is (see start()).
+    if controller is not None:
+        # A fleet ego is taken over as it departs, as the ego is (see start()); one
+        # marked with a controller is lcsim's whoever drives the ego.
         st.fleet_speed_factor[vid] = _vehicle.getSpeedFactor(vid)
-        if st.ego_external:
+        if st.ego_external or controller:
             _vehicle.setSpeedMode(vid, 0)
             _vehicle.setLaneChangeMode(vid, 0)
             _vehicle.setSpeedFactor(vid, _EXTERNAL_SPEED_FACTOR)
-        st.joined.append((vid, _route_geometry(vid)))
+            st.fleet_external.add(vid)
+        st.joined.append((vid, controller, _route_geometry(vid)))
     elif vid != st.ego_id:
         if st.hold_traffic_speed:
             _vehicle.setSpeedMode(vid, 0)
@@ -285,7 +325,7 @@ def _desired_speed(vid, lane_id):
         if vid == st.ego_id:
             own, raised = st.speed_factor, st.speed_factor_raised
         else:
-            own, raised = st.fleet_speed_factor.get(vid), st.ego_external
+            own, raised = st.fleet_speed_factor.get(vid), vid in st.fleet_external
         if raised:
             _vehicle.setSpeedFactor(vid, own)
         v = float(_vehicle.getAllowedSpeed(vid))
@@ -304,10 +344,10 @@ def _snapshot():
     fleet = []
     for vid in _vehicle.getIDList():
         r = results.get(vid)
-        driven = vid == ego_id or vid in st.fleet
         if r is None:
             # inserted during this step: its subscription answers from the next step on
             length, width = _on_departed(vid)
+            driven = vid == ego_id or vid in st.fleet
             x, y = _vehicle.getPosition(vid)
             angle = _vehicle.getAngle(vid)
             speed = _vehicle.getSpeed(vid)
@@ -316,6 +356,7 @@ def _snapshot():
                 lane_id = _vehicle.getLaneID(vid)
                 lateral = _vehicle.getLateralLanePosition(vid)
         else:
+            driven = vid == ego_id or vid in st.fleet
             length, width = st.dims[vid]
             x, y = r[_POS]
             angle = r[_ANGLE]

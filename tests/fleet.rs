@@ -148,3 +148,73 @@ fn a_fleet_names_vehicles_of_the_users_own_files() {
     paper.fleet = vec!["preceding".into()];
     assert_eq!(paper.check().unwrap_err().field, "egos");
 }
+
+/// A flow of 12 cars (one every 2 s) behind the ego, and one car whose vType carries
+/// `lcsim.controller`: the marked car and a share of the flow are driven by lcsim.
+fn mixed_routes() -> String {
+    "<routes>
+    <route id=\"r\" edges=\"e0 e1 e2\"/>
+    <vType id=\"car\" length=\"4.5\" width=\"1.8\" maxSpeed=\"33\" speedDev=\"0\" sigma=\"0\"/>
+    <vType id=\"marked\" length=\"4.5\" width=\"1.8\" maxSpeed=\"33\" speedDev=\"0\" sigma=\"0\">
+        <param key=\"lcsim.controller\" value=\"apf-mpc\"/>
+    </vType>
+    <vehicle id=\"a\" type=\"car\" route=\"r\" depart=\"0\" departLane=\"0\" departPos=\"300\" departSpeed=\"25\"/>
+    <vehicle id=\"m\" type=\"marked\" route=\"r\" depart=\"0\" departLane=\"1\" departPos=\"200\" departSpeed=\"25\"/>
+    <flow id=\"f\" type=\"car\" route=\"r\" begin=\"0\" number=\"12\" period=\"2\" departLane=\"random\" departSpeed=\"max\"/>
+</routes>
+"
+    .to_string()
+}
+
+#[test]
+fn marked_vehicles_and_a_share_of_the_others_are_driven_by_lcsim() {
+    let pool = pool(1);
+    let dir = tempfile::tempdir().unwrap();
+    let run = |penetration: f64, seed: u32, name: &str| {
+        let mut s = spec(
+            Scenario::Custom {
+                net: TWO_LANE.into(),
+                routes: mixed_routes(),
+                ego: "a".into(),
+            },
+            pilot(),
+            30.0,
+        );
+        s.penetration = penetration;
+        s.seed = seed;
+        let r = pool
+            .run(&s, &dir.path().join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let fcd = r.fcd_path.clone().expect("FCD output on");
+        for f in &r.outcome.fleet {
+            let overlaps = fcd_ego_overlaps(&fcd, &f.id, 4.5, 1.8);
+            assert!(overlaps.is_empty(), "{name}: {} overlaps: {overlaps:?}", f.id);
+            assert!(!f.trace.is_empty(), "{name}: {} has no record", f.id);
+        }
+        assert!(r.outcome.collisions.is_empty(), "{name}: {:?}", r.outcome.collisions);
+        r.outcome.fleet
+    };
+    let ids = |fleet: &[lcsim::world::FleetOutcome]| -> Vec<String> {
+        fleet.iter().map(|f| f.id.clone()).collect()
+    };
+    // No share: only the marked car, with the controller its vType names.
+    let none = run(0.0, 1, "none");
+    assert_eq!(ids(&none), vec!["m".to_string()]);
+    assert_eq!(none[0].driver, "apf-mpc");
+    // Half: the marked car and some of the flow, the same ones for the same seed.
+    let half = run(0.5, 1, "half");
+    let again = run(0.5, 1, "again");
+    let other = run(0.5, 2, "other");
+    assert_eq!(ids(&half), ids(&again));
+    let flow = |fleet: &[lcsim::world::FleetOutcome]| {
+        fleet.iter().filter(|f| f.id.starts_with("f.")).count()
+    };
+    assert!((2..=10).contains(&flow(&half)), "{:?}", ids(&half));
+    assert_ne!(ids(&half), ids(&other), "another seed draws other vehicles");
+    for f in half.iter().filter(|f| f.id.starts_with("f.")) {
+        assert_eq!(f.driver, "cdt-apf-mpc", "{}", f.id);
+    }
+    // All: every vehicle of the flow that departed.
+    let all = run(1.0, 1, "all");
+    assert_eq!(flow(&all), 12, "{:?}", ids(&all));
+}

@@ -298,6 +298,7 @@ mod tests {
             sumocfg: None,
             ego: None,
             egos: vec!["ego2".into()],
+            penetration: 0.3,
             random_departures: vec!["main".into()],
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,
@@ -311,11 +312,12 @@ mod tests {
 
     /// The fields a sweep lists (one value per run) or a matrix varies, and those that
     /// only a single run can carry.
-    const LISTED: [(&str, &str); 4] = [
+    const LISTED: [(&str, &str); 5] = [
         ("scenario", "scenarios"),
         ("controller", "controllers"),
         ("aggressiveness", "aggressiveness"),
         ("seed", "seeds"),
+        ("penetration", "penetrations"),
     ];
     const FILES: [&str; 4] = ["net", "routes", "sumocfg", "ego"];
 

@@ -34,6 +34,24 @@ pub enum ControllerKind {
     ApfMpc,
 }
 
+impl ControllerKind {
+    /// Every controller, in the order lcsim lists them.
+    pub const ALL: [ControllerKind; 2] = [ControllerKind::CdtApfMpc, ControllerKind::ApfMpc];
+
+    /// `cdt-apf-mpc` or `apf-mpc` (as requests and route-file params name them).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::CdtApfMpc => "cdt-apf-mpc",
+            ControllerKind::ApfMpc => "apf-mpc",
+        }
+    }
+
+    /// The controller `name` names, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
 /// Why the command is not the MPC's answer to the request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Fallback {

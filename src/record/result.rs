@@ -60,6 +60,9 @@ pub struct RunResult {
 pub struct FleetRecord {
     /// Its vehicle id.
     pub id: String,
+    /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
+    #[serde(default)]
+    pub driver: String,
     /// Why its record ended.
     pub end: EndReason,
     /// What its driver refused, when it failed.

@@ -189,6 +189,7 @@ pub fn execute(
                     summary.end = Some(f.end);
                     crate::record::FleetRecord {
                         id: f.id,
+                        driver: f.driver,
                         end: f.end,
                         failure: f.failure,
                         summary,

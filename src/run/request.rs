@@ -487,6 +487,14 @@ pub struct RunRequest {
     #[arg(long, value_delimiter = ',', value_name = "ID,...")]
     #[serde(default)]
     pub egos: Vec<String>,
+    /// The share of the scenario's other vehicles that lcsim drives too, in [0, 1], each
+    /// with a driver of its own, drawn from the run's seed and each vehicle's id (the same
+    /// seed takes the same vehicles); a vehicle or vType with the param `lcsim.controller`
+    /// (`cdt-apf-mpc` or `apf-mpc`) is driven by that controller whatever the share.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    #[schema(minimum = 0.0, maximum = 1.0, default = 0.0)]
+    pub penetration: f64,
     /// Flows of `sumocfg`'s scenario (by id) whose departures SUMO draws at random, Poisson
     /// at the flow's own rate, instead of evenly spaced: SUMO's seed then varies them.
     #[arg(
@@ -543,6 +551,7 @@ impl Default for RunRequest {
             sumocfg: None,
             ego: None,
             egos: Vec::new(),
+            penetration: 0.0,
             random_departures: Vec::new(),
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
@@ -666,6 +675,12 @@ impl RunRequest {
             }
             _ => {}
         }
+        if self.world == WorldKind::Kinematic && self.penetration != 0.0 {
+            return Err(InvalidRun::new(
+                "penetration",
+                "the kinematic world has no traffic to drive: `penetration` needs world = \"sumo\"",
+            ));
+        }
         let fixed_rho = self.aggressiveness.fixed();
         if let Some(r) = fixed_rho {
             if !(0.0..=1.0).contains(&r) {
@@ -708,6 +723,7 @@ impl RunRequest {
             duration_s: self.duration_s,
             params,
             fleet: self.egos.clone(),
+            penetration: self.penetration,
         };
         spec.check()?;
         Ok(Run {

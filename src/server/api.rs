@@ -63,6 +63,11 @@ pub struct SweepRequest {
     #[serde(default)]
     #[schema(schema_with = seeds_schema)]
     pub seeds: Vec<u64>,
+    /// Shares of the other vehicles lcsim drives too (a run's `penetration`), each in
+    /// [0, 1]; default `[0]`.
+    #[serde(default)]
+    #[schema(schema_with = penetrations_schema)]
+    pub penetrations: Vec<f64>,
     /// Where every run happens.
     #[serde(default)]
     pub world: WorldKind,
@@ -100,6 +105,18 @@ fn scenarios_schema() -> utoipa::openapi::schema::Array {
 fn aggressiveness_list_schema() -> utoipa::openapi::schema::Array {
     utoipa::openapi::schema::ArrayBuilder::new()
         .items(utoipa::openapi::RefOr::T(aggressiveness_schema()))
+        .build()
+}
+
+fn penetrations_schema() -> utoipa::openapi::schema::Array {
+    use utoipa::openapi::schema::{ObjectBuilder, Type};
+    utoipa::openapi::schema::ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .minimum(Some(0.0))
+                .maximum(Some(1.0)),
+        )
         .build()
 }
 
@@ -191,6 +208,11 @@ impl SweepRequest {
         } else {
             self.seeds.clone()
         };
+        let penetrations = if self.penetrations.is_empty() {
+            vec![0.0]
+        } else {
+            self.penetrations.clone()
+        };
         let scenarios: Vec<Option<String>> =
             match (&self.sumocfg, self.scenarios.is_empty()) {
                 (None, true) => {
@@ -212,7 +234,11 @@ impl SweepRequest {
                     ))
                 }
             };
-        let n = scenarios.len() * controllers.len() * aggressiveness.len() * seeds.len();
+        let n = scenarios.len()
+            * controllers.len()
+            * aggressiveness.len()
+            * seeds.len()
+            * penetrations.len();
         if n > MAX_SWEEP_RUNS {
             return Err(ApiError::invalid(
                 "scenarios",
@@ -223,8 +249,12 @@ impl SweepRequest {
         for scenario in &scenarios {
             for controller in &controllers {
                 for rho in &aggressiveness {
-                    for seed in &seeds {
+                    for (seed, penetration) in seeds
+                        .iter()
+                        .flat_map(|s| penetrations.iter().map(move |p| (s, p)))
+                    {
                         runs.push(RunRequest {
+                            penetration: *penetration,
                             scenario: scenario.clone(),
                             sumocfg: self.sumocfg.clone(),
                             ego: self.ego.clone(),
@@ -249,6 +279,7 @@ pub fn sweep_field(mut e: ApiError) -> ApiError {
         "scenario" => "scenarios".into(),
         "controller" => "controllers".into(),
         "seed" => "seeds".into(),
+        "penetration" => "penetrations".into(),
         _ => f,
     });
     e

@@ -6,7 +6,8 @@
 
 use super::frames::SumoPose;
 use super::sim::{
-    SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoRouteLane, SumoVehicle,
+    JoinedEgo, SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoRouteLane,
+    SumoVehicle,
 };
 use super::{python, CosimError, FailureKind};
 use crate::world::Collision;
@@ -110,7 +111,7 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
     let ego: Option<(String, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
     let fleet: Vec<(String, String, f64, f64, f64)> = obj.get_item("fleet")?.extract()?;
-    let joined: Vec<(String, RouteTuple)> = obj.get_item("joined")?.extract()?;
+    let joined: Vec<(String, String, RouteTuple)> = obj.get_item("joined")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
     // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
     let lane = |index: i32| usize::try_from(index).unwrap_or(0);
@@ -153,7 +154,11 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
             .collect(),
         joined: joined
             .into_iter()
-            .map(|(id, route)| (id, route_edges(route)))
+            .map(|(id, controller, route)| JoinedEgo {
+                id,
+                controller: (!controller.is_empty()).then_some(controller),
+                route: route_edges(route),
+            })
             .collect(),
         collisions: collisions
             .into_iter()
@@ -202,6 +207,8 @@ impl Bridge {
                 config.set_item("traffic_lane_changes", start.traffic_lane_changes)?;
                 config.set_item("max_warmup", start.max_warmup)?;
                 config.set_item("fleet", start.fleet.clone())?;
+                config.set_item("penetration", start.penetration)?;
+                config.set_item("penetration_seed", start.penetration_seed)?;
                 Ok(())
             };
             conv().map_err(|e| py_error(FailureKind::Python, "building the bridge config", e))?;

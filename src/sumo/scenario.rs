@@ -151,6 +151,8 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
             max_warmup: cosim.max_warmup,
             end: inputs.end,
             fleet: spec.fleet.clone(),
+            penetration: spec.penetration,
+            penetration_seed: u64::from(spec.seed),
         },
         fcd_path: cosim.fcd_output.then(|| run_dir.join(FCD_FILE)),
         spec: spec.clone(),
@@ -704,6 +706,7 @@ mod tests {
             duration_s,
             params: crate::params::Params::default(),
             fleet: Vec::new(),
+            penetration: 0.0,
         }
     }
 

@@ -25,9 +25,28 @@ pub struct SimStart {
     pub max_warmup: f64,
     /// SUMO's `end` (s), where the scenario has one: the run ends there at the latest.
     pub end: Option<f64>,
-    /// The other vehicles lcsim drives (the fleet), each taken over as it departs.
+    /// The other vehicles lcsim drives (the fleet), each taken over as it departs: these,
+    /// those whose vehicle or vType has the param `lcsim.controller`, and a share of the
+    /// others.
     #[serde(default)]
     pub fleet: Vec<String>,
+    /// The share of the other vehicles lcsim drives, in [0, 1].
+    #[serde(default)]
+    pub penetration: f64,
+    /// Draws which vehicles the share takes (with each vehicle's id): the run's seed.
+    #[serde(default)]
+    pub penetration_seed: u64,
+}
+
+/// A fleet ego SUMO inserted in a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JoinedEgo {
+    /// Its vehicle id.
+    pub id: String,
+    /// The controller its `lcsim.controller` param names; None: the run's own.
+    pub controller: Option<String>,
+    /// The lanes of its route.
+    pub route: Vec<SumoRouteEdge>,
 }
 
 /// The ego command in SUMO's frame (front bumper, navigational angle).
@@ -118,7 +137,7 @@ pub struct SimState {
     /// Where SUMO has each fleet ego in the network (by id).
     pub fleet: Vec<(String, SumoEgoLane)>,
     /// The fleet egos that departed in this step, with the lanes of their routes.
-    pub joined: Vec<(String, Vec<SumoRouteEdge>)>,
+    pub joined: Vec<JoinedEgo>,
     /// Collisions SUMO detected in this step.
     pub collisions: Vec<Collision>,
 }

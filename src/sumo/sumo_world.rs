@@ -3,12 +3,15 @@
 
 use super::bridge::Bridge;
 use super::frames::{centre_to_sumo, sumo_to_centre, CentrePose};
-use super::sim::{SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoVehicle};
+use super::sim::{
+    JoinedEgo, SimStart, SimState, SumoCommand, SumoEgoLane, SumoRouteEdge, SumoVehicle,
+};
 use super::{CosimError, FailureKind};
 use crate::geometry::Vehicle;
 use crate::record::SumoLane;
 use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
-use crate::world::{EgoCommand, Snapshot, World};
+use crate::motion::ControllerKind;
+use crate::world::{EgoCommand, FleetView, Snapshot, World};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -220,11 +223,12 @@ pub struct SumoWorld<'a> {
     pending: Vec<(String, SumoCommand)>,
 }
 
-/// A fleet ego's road: its route's frame and edges, and its length.
+/// A fleet ego's road: its route's frame and edges, its length and controller.
 struct FleetRoad {
     road: Arc<RoadLayout>,
     edges: Vec<String>,
     length: f64,
+    controller: Option<ControllerKind>,
 }
 
 impl<'a> SumoWorld<'a> {
@@ -250,7 +254,24 @@ impl<'a> SumoWorld<'a> {
         for c in &mut state.collisions {
             c.t -= self.takeover;
         }
-        for (id, route) in std::mem::take(&mut state.joined) {
+        for JoinedEgo {
+            id,
+            controller,
+            route,
+        } in std::mem::take(&mut state.joined)
+        {
+            let controller = match controller {
+                None => None,
+                Some(name) => Some(ControllerKind::from_name(&name).ok_or_else(|| {
+                    CosimError::run(
+                        FailureKind::Config,
+                        format!(
+                            "vehicle {id:?}: lcsim.controller {name:?} is not one of lcsim's \
+                             controllers (cdt-apf-mpc, apf-mpc)"
+                        ),
+                    )
+                })?),
+            };
             let road = road_layout(&route).map_err(|e| {
                 CosimError::run(
                     FailureKind::Config,
@@ -269,6 +290,7 @@ impl<'a> SumoWorld<'a> {
                     road: Arc::new(road),
                     edges,
                     length,
+                    controller,
                 },
             );
         }
@@ -411,7 +433,7 @@ impl World for SumoWorld<'_> {
         self.start.end.map(|end| end - self.takeover)
     }
 
-    fn fleet(&self) -> Vec<Snapshot> {
+    fn fleet(&self) -> Vec<FleetView> {
         let Some(state) = &self.last else {
             return Vec::new();
         };
@@ -420,7 +442,10 @@ impl World for SumoWorld<'_> {
             .iter()
             .filter_map(|(id, lane)| {
                 let road = self.fleet_roads.get(id)?;
-                view_of(state, id, lane, road.road.clone())
+                Some(FleetView {
+                    snapshot: view_of(state, id, lane, road.road.clone())?,
+                    controller: road.controller,
+                })
             })
             .collect()
     }

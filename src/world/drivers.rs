@@ -139,6 +139,49 @@ impl DriverSpec {
         }
     }
 
+    /// Who drives, as records name it: the controller's name, `sumo`, `sumo-sl2015`,
+    /// `lane-keeping` or `scripted-lane-change`.
+    pub fn name(&self) -> String {
+        match self {
+            DriverSpec::Sumo => "sumo".into(),
+            DriverSpec::SumoSublane => "sumo-sl2015".into(),
+            DriverSpec::LaneKeeping { .. } => "lane-keeping".into(),
+            DriverSpec::ScriptedLaneChange { .. } => "scripted-lane-change".into(),
+            DriverSpec::Pilot { controller, .. } => controller.name().into(),
+        }
+    }
+
+    /// The driver of a fleet ego, and its name: this spec's, or the pilot with the
+    /// controller the scenario names for the ego (then with this spec's aggressiveness and
+    /// lane rule where it has them).
+    pub fn for_fleet(
+        &self,
+        controller: Option<crate::motion::ControllerKind>,
+        params: &Params,
+    ) -> (Box<dyn EgoDriver>, String) {
+        let spec = match (controller, self) {
+            (None, spec) => spec.clone(),
+            (
+                Some(controller),
+                DriverSpec::Pilot {
+                    fixed_rho,
+                    lane_rule,
+                    ..
+                },
+            ) => DriverSpec::Pilot {
+                controller,
+                fixed_rho: *fixed_rho,
+                lane_rule: *lane_rule,
+            },
+            (Some(controller), _) => DriverSpec::Pilot {
+                controller,
+                fixed_rho: None,
+                lane_rule: crate::pilot::LaneRule::default(),
+            },
+        };
+        (spec.build(params), spec.name())
+    }
+
     /// Build the driver this spec names.
     pub fn build(&self, params: &Params) -> Box<dyn EgoDriver> {
         match self {

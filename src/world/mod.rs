@@ -22,7 +22,9 @@ mod spec;
 
 pub use config_scenario::{CheckedScenario, FileRole, ScenarioFiles};
 pub use drivers::{DriverError, DriverSpec, EgoDriver};
-pub use simulate::{simulate, simulate_fleet, FleetOutcome, LoopError, Outcome};
+pub use simulate::{
+    simulate, simulate_fleet, FleetDriverFactory, FleetOutcome, LoopError, Outcome,
+};
 pub use spec::{
     check_id, InvalidRun, RunSpec, Scenario, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
 };
@@ -103,6 +105,16 @@ pub enum EgoCommand {
     WorldDrives,
 }
 
+/// What a fleet ego sees, and who is to drive it.
+#[derive(Debug, Clone)]
+pub struct FleetView {
+    /// The world as this ego sees it (itself as `ego`).
+    pub snapshot: Snapshot,
+    /// The controller its scenario names for it (SUMO: the `lcsim.controller` param);
+    /// None: the run's own driver.
+    pub controller: Option<crate::motion::ControllerKind>,
+}
+
 /// One simulation the loop can step. The SUMO world lives in a worker process; the
 /// constant-speed world in this one.
 pub trait World {
@@ -132,8 +144,8 @@ pub trait World {
     }
 
     /// The other egos lcsim drives in this world (the fleet), as each sees the state the
-    /// last `start` or `step` returned: one snapshot per fleet ego present. None by default.
-    fn fleet(&self) -> Vec<Snapshot> {
+    /// last `start` or `step` returned: one view per fleet ego present. None by default.
+    fn fleet(&self) -> Vec<FleetView> {
         Vec::new()
     }
 

@@ -52,6 +52,9 @@ pub struct Outcome {
 pub struct FleetOutcome {
     /// Its vehicle id.
     pub id: String,
+    /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
+    #[serde(default)]
+    pub driver: String,
     /// One record per step it was driven, from its takeover.
     pub trace: Vec<TraceStep>,
     /// Why its record ended: the run's duration, its arrival, or its driver's failure.
@@ -114,11 +117,12 @@ pub fn simulate<W: World>(
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
 ) -> Result<Outcome, LoopError<W::Error>> {
-    simulate_fleet(world, driver, &|| None, params, duration, on_step)
+    simulate_fleet(world, driver, &|_| None, params, duration, on_step)
 }
 
 /// [`simulate`] with a fleet: every other ego the world reports ([`World::fleet`]) gets
-/// its own driver from `fleet_driver` when it first appears and its own record
+/// its own driver from `fleet_driver` (given the controller the scenario names for it, if
+/// any) when it first appears and its own record
 /// ([`Outcome::fleet`]); each step the fleet's drivers see the state the ego's driver
 /// sees, in the order the world lists them, and their commands go to the world with the
 /// ego's. A fleet ego about to arrive is left to the world; one whose driver fails is
@@ -126,7 +130,7 @@ pub fn simulate<W: World>(
 pub fn simulate_fleet<W: World>(
     world: &mut W,
     driver: &mut dyn EgoDriver,
-    fleet_driver: &dyn Fn() -> Option<Box<dyn EgoDriver>>,
+    fleet_driver: &FleetDriverFactory,
     params: &Params,
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
@@ -253,29 +257,39 @@ pub fn simulate_fleet<W: World>(
     Ok(outcome)
 }
 
+/// Makes a fleet ego's driver, given the controller its scenario names for it (None: the
+/// run's own): the driver and its name, or None to leave the ego to the world.
+pub type FleetDriverFactory =
+    dyn Fn(Option<crate::motion::ControllerKind>) -> Option<(Box<dyn EgoDriver>, String)>;
+
 /// One step of the fleet: each fleet ego of `views` (new ones get a driver from
 /// `fleet_driver`) decides and is recorded; the commands for the world.
 fn drive_fleet(
-    views: Vec<Snapshot>,
+    views: Vec<super::FleetView>,
     fleet: &mut Vec<FleetEgo>,
-    fleet_driver: &dyn Fn() -> Option<Box<dyn EgoDriver>>,
+    fleet_driver: &FleetDriverFactory,
     params: &Params,
     index: usize,
     dt: f64,
 ) -> Vec<(String, EgoCommand)> {
     let mut commands = Vec::with_capacity(views.len());
-    for view in views {
+    for super::FleetView {
+        snapshot: view,
+        controller,
+    } in views
+    {
         let id = view.ego.id.clone();
         let at = match fleet.iter().position(|f| f.outcome.id == id) {
             Some(at) => at,
             None => {
-                let Some(driver) = fleet_driver() else {
+                let Some((driver, name)) = fleet_driver(controller) else {
                     continue;
                 };
                 fleet.push(FleetEgo {
                     driver,
                     outcome: FleetOutcome {
                         id: id.clone(),
+                        driver: name,
                         trace: Vec::new(),
                         end: EndReason::Duration,
                         t_arrived: None,

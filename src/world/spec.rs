@@ -173,6 +173,12 @@ pub struct RunSpec {
     /// each has a driver of its own, as the ego's (`driver`), from its departure.
     #[serde(default)]
     pub fleet: Vec<String>,
+    /// The share of the scenario's other vehicles lcsim drives as well, in [0, 1]: each
+    /// one's draw depends on the run's seed and its id only, so the same seed takes the
+    /// same vehicles. Vehicles whose route file marks them (`lcsim.controller`) are driven
+    /// whatever the share.
+    #[serde(default)]
+    pub penetration: f64,
 }
 
 /// Most vehicles a run's fleet may name.
@@ -237,7 +243,7 @@ impl RunSpec {
         simulate_fleet(
             world,
             driver.as_mut(),
-            &|| Some(self.driver.build(params)),
+            &|controller| Some(self.driver.for_fleet(controller, params)),
             params,
             self.duration_s,
             &mut |record, index| on_progress(&Progress::of(record, index, total)),
@@ -291,6 +297,15 @@ impl RunSpec {
             files.check(ego, self.params.cosim.step_length, random_departures)?;
         }
         self.check_fleet()?;
+        if !(0.0..=1.0).contains(&self.penetration) {
+            return Err(InvalidRun::new(
+                "penetration",
+                format!(
+                    "`penetration` is a share of the vehicles, in [0, 1]; got {}",
+                    self.penetration
+                ),
+            ));
+        }
         self.driver.check().map_err(|m| {
             let field = match self.driver {
                 DriverSpec::Pilot { .. } => "aggressiveness",
@@ -313,6 +328,7 @@ mod tests {
             duration_s: 20.0,
             params: Params::default(),
             fleet: Vec::new(),
+            penetration: 0.0,
         }
     }
 

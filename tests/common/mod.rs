@@ -50,6 +50,7 @@ pub fn spec(scenario: Scenario, driver: DriverSpec, duration_s: f64) -> RunSpec 
         duration_s,
         params: Params::default(),
         fleet: Vec::new(),
+        penetration: 0.0,
     }
 }
 
