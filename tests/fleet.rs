@@ -188,10 +188,18 @@ fn marked_vehicles_and_a_share_of_the_others_are_driven_by_lcsim() {
         let fcd = r.fcd_path.clone().expect("FCD output on");
         for f in &r.outcome.fleet {
             let overlaps = fcd_ego_overlaps(&fcd, &f.id, 4.5, 1.8);
-            assert!(overlaps.is_empty(), "{name}: {} overlaps: {overlaps:?}", f.id);
+            assert!(
+                overlaps.is_empty(),
+                "{name}: {} overlaps: {overlaps:?}",
+                f.id
+            );
             assert!(!f.trace.is_empty(), "{name}: {} has no record", f.id);
         }
-        assert!(r.outcome.collisions.is_empty(), "{name}: {:?}", r.outcome.collisions);
+        assert!(
+            r.outcome.collisions.is_empty(),
+            "{name}: {:?}",
+            r.outcome.collisions
+        );
         r.outcome.fleet
     };
     let ids = |fleet: &[lcsim::world::FleetOutcome]| -> Vec<String> {

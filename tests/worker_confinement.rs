@@ -62,6 +62,8 @@ fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_
             max_warmup: 0.0,
             end: None,
             fleet: Vec::new(),
+            penetration: 0.0,
+            penetration_seed: 0,
         },
         run_dir: run_dir.clone(),
         fcd_path: Some(run_dir.join(FCD_FILE)),

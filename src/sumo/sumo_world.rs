@@ -8,9 +8,9 @@ use super::sim::{
 };
 use super::{CosimError, FailureKind};
 use crate::geometry::Vehicle;
+use crate::motion::ControllerKind;
 use crate::record::SumoLane;
 use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
-use crate::motion::ControllerKind;
 use crate::world::{EgoCommand, FleetView, Snapshot, World};
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -130,7 +130,7 @@ pub fn simulate<W: World>(
 pub fn simulate_fleet<W: World>(
     world: &mut W,
     driver: &mut dyn EgoDriver,
-    fleet_driver: &FleetDriverFactory,
+    fleet_driver: &FleetDriverFactory<'_>,
     params: &Params,
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
@@ -259,15 +259,15 @@ pub fn simulate_fleet<W: World>(
 
 /// Makes a fleet ego's driver, given the controller its scenario names for it (None: the
 /// run's own): the driver and its name, or None to leave the ego to the world.
-pub type FleetDriverFactory =
-    dyn Fn(Option<crate::motion::ControllerKind>) -> Option<(Box<dyn EgoDriver>, String)>;
+pub type FleetDriverFactory<'a> =
+    dyn Fn(Option<crate::motion::ControllerKind>) -> Option<(Box<dyn EgoDriver>, String)> + 'a;
 
 /// One step of the fleet: each fleet ego of `views` (new ones get a driver from
 /// `fleet_driver`) decides and is recorded; the commands for the world.
 fn drive_fleet(
     views: Vec<super::FleetView>,
     fleet: &mut Vec<FleetEgo>,
-    fleet_driver: &FleetDriverFactory,
+    fleet_driver: &FleetDriverFactory<'_>,
     params: &Params,
     index: usize,
     dt: f64,
