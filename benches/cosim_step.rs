@@ -36,6 +36,8 @@ fn spec(driver: DriverSpec, duration_s: f64) -> RunSpec {
         params: Params::default(),
         fleet: Vec::new(),
         penetration: 0.0,
+        fleet_aggressiveness: None,
+        threads: 0,
     }
 }
 

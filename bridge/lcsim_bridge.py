@@ -42,6 +42,9 @@ class BridgeError(Exception):
 # The param (on a vehicle or its vType) that makes a vehicle a fleet ego, naming its
 # controller.
 _CONTROLLER_PARAM = "lcsim.controller"
+# Params (on a vehicle or its vType) that set a fleet ego's driver, read as it departs:
+# its aggressiveness ("auto" or rho_e) and its lane rule.
+_DRIVER_PARAMS = (_CONTROLLER_PARAM, "lcsim.rho_e", "lcsim.lane_rule")
 
 
 class _State:
@@ -56,7 +59,9 @@ class _State:
         self.fleet = set()
         self.share = share
         self.seed = seed
-        self.joined = []  # (id, route geometry) of fleet egos taken over in this step
+        # (id, (controller, rho_e, lane_rule) params, route geometry) of the fleet egos
+        # taken over in this step
+        self.joined = []
         self.fleet_speed_factor = {}  # fleet ego id -> its own speed factor
         self.fleet_external = set()  # fleet egos whose speed factor was raised
         self.ego_external = ego_external
@@ -208,15 +213,20 @@ def bare_step_timing(steps):
     return times[len(times) // 2]
 
 
+def _param(vid, key):
+    """The vehicle's own param `key`, else its vType's ("" if neither has it)."""
+    return _vehicle.getParameter(vid, key) or libsumo.vehicletype.getParameter(
+        _vehicle.getTypeID(vid), key
+    )
+
+
 def _fleet_controller(vid):
     """None if `vid` is not a fleet ego; else the controller its _CONTROLLER_PARAM names
     ("" for the run's own)."""
     st = _state
     if vid == st.ego_id:
         return None
-    marked = _vehicle.getParameter(vid, _CONTROLLER_PARAM) or libsumo.vehicletype.getParameter(
-        _vehicle.getTypeID(vid), _CONTROLLER_PARAM
-    )
+    marked = _param(vid, _CONTROLLER_PARAM)
     if marked:
         return marked
     if vid in st.named:
@@ -250,7 +260,8 @@ def _on_departed(vid):
             _vehicle.setLaneChangeMode(vid, 0)
             _vehicle.setSpeedFactor(vid, _EXTERNAL_SPEED_FACTOR)
             st.fleet_external.add(vid)
-        st.joined.append((vid, controller, _route_geometry(vid)))
+        marks = tuple(_param(vid, key) for key in _DRIVER_PARAMS)
+        st.joined.append((vid, marks, _route_geometry(vid)))
     elif vid != st.ego_id:
         if st.hold_traffic_speed:
             _vehicle.setSpeedMode(vid, 0)

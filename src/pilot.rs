@@ -93,6 +93,9 @@ pub enum LaneRule {
 }
 
 impl LaneRule {
+    /// Every rule.
+    pub const ALL: [LaneRule; 3] = [LaneRule::KeepRight, LaneRule::KeepLeft, LaneRule::Free];
+
     /// The rule's name in requests, flags and records (`keep-right`, `keep-left`, `free`).
     pub fn name(self) -> &'static str {
         match self {

@@ -226,3 +226,123 @@ fn marked_vehicles_and_a_share_of_the_others_are_driven_by_lcsim() {
     let all = run(1.0, 1, "all");
     assert_eq!(flow(&all), 12, "{:?}", ids(&all));
 }
+
+/// A flow of 6 cars behind the ego and one car whose vType sets its driver in full:
+/// `lcsim.controller`, `lcsim.rho_e` and `lcsim.lane_rule`.
+fn tuned_routes(rho_e: &str) -> String {
+    format!(
+        "<routes>
+    <route id=\"r\" edges=\"e0 e1 e2\"/>
+    <vType id=\"car\" length=\"4.5\" width=\"1.8\" maxSpeed=\"33\" speedDev=\"0\" sigma=\"0\"/>
+    <vType id=\"tuned\" length=\"4.5\" width=\"1.8\" maxSpeed=\"33\" speedDev=\"0\" sigma=\"0\">
+        <param key=\"lcsim.controller\" value=\"cdt-apf-mpc\"/>
+        <param key=\"lcsim.rho_e\" value=\"{rho_e}\"/>
+        <param key=\"lcsim.lane_rule\" value=\"free\"/>
+    </vType>
+    <vehicle id=\"a\" type=\"car\" route=\"r\" depart=\"0\" departLane=\"0\" departPos=\"300\" departSpeed=\"25\"/>
+    <vehicle id=\"t\" type=\"tuned\" route=\"r\" depart=\"0\" departLane=\"1\" departPos=\"200\" departSpeed=\"25\"/>
+    <flow id=\"f\" type=\"car\" route=\"r\" begin=\"0\" number=\"6\" period=\"2\" departLane=\"random\" departSpeed=\"max\"/>
+</routes>
+"
+    )
+}
+
+/// The trace as JSON with the wall times taken out: what must not depend on threads.
+fn without_wall_times(trace: &[TraceStep]) -> String {
+    let mut trace = trace.to_vec();
+    for s in &mut trace {
+        s.step_time_us = 0.0;
+    }
+    serde_json::to_string(&trace).unwrap()
+}
+
+#[test]
+fn each_fleet_ego_drives_as_its_files_and_the_fleets_distribution_say_on_any_number_of_threads() {
+    use lcsim::world::FleetAggressiveness;
+    let pool = pool(1);
+    let dir = tempfile::tempdir().unwrap();
+    let levels = FleetAggressiveness::Levels {
+        low: 1.0,
+        medium: 0.0,
+        high: 1.0,
+    };
+    let spec_of = |rho_e: &str, threads: usize| {
+        let mut s = spec(
+            Scenario::Custom {
+                net: TWO_LANE.into(),
+                routes: tuned_routes(rho_e),
+                ego: "a".into(),
+            },
+            pilot(),
+            20.0,
+        );
+        s.penetration = 1.0;
+        s.seed = 3;
+        s.fleet_aggressiveness = Some(levels);
+        s.threads = threads;
+        s
+    };
+    let one = pool
+        .run(&spec_of("0.25", 1), &dir.path().join("one"))
+        .unwrap();
+    let two = pool
+        .run(&spec_of("0.25", 2), &dir.path().join("two"))
+        .unwrap();
+
+    let fleet = &one.outcome.fleet;
+    assert_eq!(fleet.len(), 7, "the tuned car and the flow's 6");
+    for f in fleet {
+        let (rho, rule) = if f.id == "t" {
+            (0.25, lcsim::pilot::LaneRule::Free)
+        } else {
+            let drawn = levels.rho_for(3, &f.id).expect("levels fix rho_e");
+            assert!(drawn == 0.2969 || drawn == 0.7163, "{}: {drawn}", f.id);
+            (drawn, lcsim::pilot::LaneRule::KeepRight)
+        };
+        assert_eq!(f.fixed_rho_e, Some(rho), "{}", f.id);
+        assert_eq!(f.lane_rule, Some(rule), "{}", f.id);
+        // The decision core drives with that value at every step it reports one.
+        let used: Vec<f64> = f
+            .trace
+            .iter()
+            .filter_map(|s| s.decision.as_ref().and_then(|d| d.rho_e))
+            .collect();
+        assert!(used.iter().all(|r| *r == rho), "{}: {used:?}", f.id);
+    }
+    let levels_drawn: std::collections::BTreeSet<String> = fleet
+        .iter()
+        .filter(|f| f.id != "t")
+        .map(|f| format!("{:?}", f.fixed_rho_e))
+        .collect();
+    assert_eq!(
+        levels_drawn.len(),
+        2,
+        "both levels drawn over 6 cars: {levels_drawn:?}"
+    );
+
+    // Two threads give the same run as one: the ego's and every fleet ego's trace.
+    assert_eq!(
+        without_wall_times(&one.outcome.trace),
+        without_wall_times(&two.outcome.trace)
+    );
+    assert_eq!(two.outcome.fleet.len(), fleet.len());
+    for (x, y) in fleet.iter().zip(&two.outcome.fleet) {
+        assert_eq!(x.id, y.id);
+        assert_eq!(
+            without_wall_times(&x.trace),
+            without_wall_times(&y.trace),
+            "{}",
+            x.id
+        );
+    }
+
+    // A value lcsim cannot read fails the run, naming the vehicle and the param.
+    let err = pool
+        .run(&spec_of("high", 1), &dir.path().join("bad"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("\"t\"") && err.contains("lcsim.rho_e"),
+        "{err}"
+    );
+}

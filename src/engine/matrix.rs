@@ -299,6 +299,11 @@ mod tests {
             ego: None,
             egos: vec!["ego2".into()],
             penetration: 0.3,
+            fleet_aggressiveness: Some(crate::world::FleetAggressiveness::Beta {
+                alpha: 2.0,
+                beta: 5.0,
+            }),
+            threads: 2,
             random_departures: vec!["main".into()],
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,

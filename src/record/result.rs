@@ -63,6 +63,13 @@ pub struct FleetRecord {
     /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
     #[serde(default)]
     pub driver: String,
+    /// The rho_e it drove with, when fixed (its files' `lcsim.rho_e`, the fleet's
+    /// distribution, or the run's `aggressiveness`); absent: its own estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixed_rho_e: Option<f64>,
+    /// The lane rule it drove by (the pilot's only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lane_rule: Option<crate::pilot::LaneRule>,
     /// Why its record ended.
     pub end: EndReason,
     /// What its driver refused, when it failed.

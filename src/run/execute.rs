@@ -167,14 +167,8 @@ pub fn execute(
             controller: run.controller,
             world: run.world.name().to_string(),
             seed: spec.seed,
-            fixed_rho_e: match spec.driver {
-                crate::world::DriverSpec::Pilot { fixed_rho, .. } => fixed_rho,
-                _ => None,
-            },
-            lane_rule: match spec.driver {
-                crate::world::DriverSpec::Pilot { lane_rule, .. } => Some(lane_rule),
-                _ => None,
-            },
+            fixed_rho_e: spec.driver.fixed_rho(),
+            lane_rule: spec.driver.lane_rule(),
             sumo_version,
             end: outcome.end,
             failure: outcome.failure,
@@ -190,6 +184,8 @@ pub fn execute(
                     crate::record::FleetRecord {
                         id: f.id,
                         driver: f.driver,
+                        fixed_rho_e: f.fixed_rho_e,
+                        lane_rule: f.lane_rule,
                         end: f.end,
                         failure: f.failure,
                         summary,

@@ -8,8 +8,8 @@ use crate::pilot::LaneRule;
 pub use crate::record::ControllerChoice;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
-    check_id, DriverSpec, InvalidRun, RunSpec, Scenario, ScenarioFiles, MAX_ID_LEN, MAX_SEED,
-    SEED_PREFIX,
+    check_id, DriverSpec, FleetAggressiveness, InvalidRun, RunSpec, Scenario, ScenarioFiles,
+    MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
 };
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
@@ -495,6 +495,21 @@ pub struct RunRequest {
     #[serde(default)]
     #[schema(minimum = 0.0, maximum = 1.0, default = 0.0)]
     pub penetration: f64,
+    /// The fleet's aggressiveness: `"auto"` (each its own estimate), `{"fixed": RHO}`,
+    /// `{"beta": {"alpha": A, "beta": B}}` or `{"levels": {"low": W, "medium": W, "high":
+    /// W}}` (the paper's three rho_e, drawn with these weights); on the command line
+    /// `auto`, `RHO`, `beta:A,B` or `levels:W,W,W`. Each ego's value is drawn from the
+    /// run's seed and its id. Absent: the fleet drives as `aggressiveness` says. A
+    /// vehicle's own `lcsim.rho_e` param wins.
+    #[arg(long, value_name = "DISTRIBUTION")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet_aggressiveness: Option<FleetAggressiveness>,
+    /// Threads the egos' decisions of one step run on (0: one per core). The trace is the
+    /// same for any number; only the recorded step times differ.
+    #[arg(long, default_value_t = 0)]
+    #[serde(default)]
+    #[schema(minimum = 0, maximum = 64, default = 0)]
+    pub threads: usize,
     /// Flows of `sumocfg`'s scenario (by id) whose departures SUMO draws at random, Poisson
     /// at the flow's own rate, instead of evenly spaced: SUMO's seed then varies them.
     #[arg(
@@ -552,6 +567,8 @@ impl Default for RunRequest {
             ego: None,
             egos: Vec::new(),
             penetration: 0.0,
+            fleet_aggressiveness: None,
+            threads: 0,
             random_departures: Vec::new(),
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
@@ -724,6 +741,8 @@ impl RunRequest {
             params,
             fleet: self.egos.clone(),
             penetration: self.penetration,
+            fleet_aggressiveness: self.fleet_aggressiveness,
+            threads: self.threads,
         };
         spec.check()?;
         Ok(Run {

@@ -68,6 +68,13 @@ pub struct SweepRequest {
     #[serde(default)]
     #[schema(schema_with = penetrations_schema)]
     pub penetrations: Vec<f64>,
+    /// The fleet's aggressiveness in every run (as a run's `fleet_aggressiveness`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet_aggressiveness: Option<crate::world::FleetAggressiveness>,
+    /// Threads each run's egos decide on (as a run's `threads`; 0: one per core).
+    #[serde(default)]
+    #[schema(minimum = 0, maximum = 64, default = 0)]
+    pub threads: usize,
     /// Where every run happens.
     #[serde(default)]
     pub world: WorldKind,
@@ -182,6 +189,8 @@ impl SweepRequest {
         RunRequest {
             world: self.world,
             lane_rule: self.lane_rule,
+            fleet_aggressiveness: self.fleet_aggressiveness,
+            threads: self.threads,
             duration_s: self.duration_s,
             params: self.params.clone(),
             ..RunRequest::default()

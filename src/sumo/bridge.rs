@@ -111,7 +111,8 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
     let vehicles: Vec<VehicleTuple> = obj.get_item("vehicles")?.extract()?;
     let ego: Option<(String, f64, f64, f64)> = obj.get_item("ego")?.extract()?;
     let fleet: Vec<(String, String, f64, f64, f64)> = obj.get_item("fleet")?.extract()?;
-    let joined: Vec<(String, String, RouteTuple)> = obj.get_item("joined")?.extract()?;
+    let joined: Vec<(String, (String, String, String), RouteTuple)> =
+        obj.get_item("joined")?.extract()?;
     let collisions: Vec<CollisionTuple> = obj.get_item("collisions")?.extract()?;
     // libsumo reports -1 for a vehicle that is on no lane (it has not been inserted yet).
     let lane = |index: i32| usize::try_from(index).unwrap_or(0);
@@ -154,10 +155,15 @@ fn convert_state(obj: &Bound<'_, PyAny>) -> PyResult<SimState> {
             .collect(),
         joined: joined
             .into_iter()
-            .map(|(id, controller, route)| JoinedEgo {
-                id,
-                controller: (!controller.is_empty()).then_some(controller),
-                route: route_edges(route),
+            .map(|(id, (controller, rho_e, lane_rule), route)| {
+                let given = |v: String| (!v.is_empty()).then_some(v);
+                JoinedEgo {
+                    id,
+                    controller: given(controller),
+                    rho_e: given(rho_e),
+                    lane_rule: given(lane_rule),
+                    route: route_edges(route),
+                }
             })
             .collect(),
         collisions: collisions

@@ -707,6 +707,8 @@ mod tests {
             params: crate::params::Params::default(),
             fleet: Vec::new(),
             penetration: 0.0,
+            fleet_aggressiveness: None,
+            threads: 0,
         }
     }
 

@@ -45,6 +45,10 @@ pub struct JoinedEgo {
     pub id: String,
     /// The controller its `lcsim.controller` param names; None: the run's own.
     pub controller: Option<String>,
+    /// Its `lcsim.rho_e` param (`auto` or a number), if given.
+    pub rho_e: Option<String>,
+    /// Its `lcsim.lane_rule` param, if given.
+    pub lane_rule: Option<String>,
     /// The lanes of its route.
     pub route: Vec<SumoRouteEdge>,
 }

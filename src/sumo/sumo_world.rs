@@ -11,7 +11,7 @@ use crate::geometry::Vehicle;
 use crate::motion::ControllerKind;
 use crate::record::SumoLane;
 use crate::road::{LaneSection, LaneShape, ReferenceLine, RoadError, RoadLayout};
-use crate::world::{EgoCommand, FleetView, Snapshot, World};
+use crate::world::{EgoCommand, FleetMarks, FleetView, Snapshot, World};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -223,12 +223,41 @@ pub struct SumoWorld<'a> {
     pending: Vec<(String, SumoCommand)>,
 }
 
-/// A fleet ego's road: its route's frame and edges, its length and controller.
+/// A fleet ego's road: its route's frame and edges, its length, and what its files say of
+/// its driver.
 struct FleetRoad {
     road: Arc<RoadLayout>,
     edges: Vec<String>,
     length: f64,
-    controller: Option<ControllerKind>,
+    marks: FleetMarks,
+}
+
+/// The driver params a joined fleet ego's files give it; a value lcsim cannot read fails
+/// the run as a configuration error naming the vehicle (the user's files are at fault).
+fn fleet_marks(joined: &JoinedEgo) -> Result<FleetMarks, CosimError> {
+    let id = &joined.id;
+    let refuse = |m: String| CosimError::run(FailureKind::Config, format!("vehicle {id:?}: {m}"));
+    let controller = match &joined.controller {
+        None => None,
+        Some(name) => Some(ControllerKind::from_name(name).ok_or_else(|| {
+            refuse(format!(
+                "lcsim.controller {name:?} is not one of lcsim's controllers (cdt-apf-mpc, apf-mpc)"
+            ))
+        })?),
+    };
+    let rho_e = match &joined.rho_e {
+        None => None,
+        Some(v) => Some(FleetMarks::parse_rho(v).map_err(refuse)?),
+    };
+    let lane_rule = match &joined.lane_rule {
+        None => None,
+        Some(v) => Some(FleetMarks::parse_lane_rule(v).map_err(refuse)?),
+    };
+    Ok(FleetMarks {
+        controller,
+        rho_e,
+        lane_rule,
+    })
 }
 
 impl<'a> SumoWorld<'a> {
@@ -254,24 +283,9 @@ impl<'a> SumoWorld<'a> {
         for c in &mut state.collisions {
             c.t -= self.takeover;
         }
-        for JoinedEgo {
-            id,
-            controller,
-            route,
-        } in std::mem::take(&mut state.joined)
-        {
-            let controller = match controller {
-                None => None,
-                Some(name) => Some(ControllerKind::from_name(&name).ok_or_else(|| {
-                    CosimError::run(
-                        FailureKind::Config,
-                        format!(
-                            "vehicle {id:?}: lcsim.controller {name:?} is not one of lcsim's \
-                             controllers (cdt-apf-mpc, apf-mpc)"
-                        ),
-                    )
-                })?),
-            };
+        for joined in std::mem::take(&mut state.joined) {
+            let marks = fleet_marks(&joined)?;
+            let JoinedEgo { id, route, .. } = joined;
             let road = road_layout(&route).map_err(|e| {
                 CosimError::run(
                     FailureKind::Config,
@@ -290,7 +304,7 @@ impl<'a> SumoWorld<'a> {
                     road: Arc::new(road),
                     edges,
                     length,
-                    controller,
+                    marks,
                 },
             );
         }
@@ -444,7 +458,7 @@ impl World for SumoWorld<'_> {
                 let road = self.fleet_roads.get(id)?;
                 Some(FleetView {
                     snapshot: view_of(state, id, lane, road.road.clone())?,
-                    controller: road.controller,
+                    marks: road.marks,
                 })
             })
             .collect()

@@ -2,7 +2,7 @@
 //! (lane keeping, a scripted lane change). A [`Snapshot`] in, a [`DriverStep`] out, one call
 //! per step; the same drivers run in every world.
 
-use super::{EgoCommand, Snapshot};
+use super::{EgoCommand, FleetMarks, Snapshot};
 use crate::decision::InputError;
 use crate::geometry::Vehicle;
 use crate::motion::{model, ControllerKind, EgoState, Input};
@@ -57,8 +57,9 @@ pub enum DriverError {
     },
 }
 
-/// An ego driver. Called once per step with the world's state and the step length.
-pub trait EgoDriver {
+/// An ego driver. Called once per step with the world's state and the step length. `Send`:
+/// the fleet's drivers of one step run on several threads.
+pub trait EgoDriver: Send {
     /// The command for the next step; an error ends the run with the driver's reason.
     fn step(&mut self, snapshot: &Snapshot, dt: f64) -> Result<DriverStep, DriverError>;
 }
@@ -151,35 +152,49 @@ impl DriverSpec {
         }
     }
 
-    /// The driver of a fleet ego, and its name: this spec's, or the pilot with the
-    /// controller the scenario names for the ego (then with this spec's aggressiveness and
-    /// lane rule where it has them).
-    pub fn for_fleet(
-        &self,
-        controller: Option<crate::motion::ControllerKind>,
-        params: &Params,
-    ) -> (Box<dyn EgoDriver>, String) {
-        let spec = match (controller, self) {
-            (None, spec) => spec.clone(),
+    /// The driver spec of a fleet ego: this spec's, with what the ego's own files say
+    /// (`marks`) overriding it and, for its aggressiveness, then the fleet's draw
+    /// (`drawn_rho`: `Some(None)` for its own estimate, `Some(Some(r))` for a fixed rho_e;
+    /// None: this spec's). A mark naming a controller makes the ego the pilot's even when
+    /// this spec is SUMO's own model.
+    pub fn for_fleet(&self, marks: &FleetMarks, drawn_rho: Option<Option<f64>>) -> DriverSpec {
+        let rho = |own: Option<f64>| marks.rho_e.or(drawn_rho).unwrap_or(own);
+        match (marks.controller, self) {
             (
-                Some(controller),
+                controller,
                 DriverSpec::Pilot {
+                    controller: own,
                     fixed_rho,
                     lane_rule,
-                    ..
                 },
             ) => DriverSpec::Pilot {
-                controller,
-                fixed_rho: *fixed_rho,
-                lane_rule: *lane_rule,
+                controller: controller.unwrap_or(*own),
+                fixed_rho: rho(*fixed_rho),
+                lane_rule: marks.lane_rule.unwrap_or(*lane_rule),
             },
             (Some(controller), _) => DriverSpec::Pilot {
                 controller,
-                fixed_rho: None,
-                lane_rule: crate::pilot::LaneRule::default(),
+                fixed_rho: rho(None),
+                lane_rule: marks.lane_rule.unwrap_or_default(),
             },
-        };
-        (spec.build(params), spec.name())
+            (None, spec) => spec.clone(),
+        }
+    }
+
+    /// rho_e fixed by this spec, if any.
+    pub fn fixed_rho(&self) -> Option<f64> {
+        match self {
+            DriverSpec::Pilot { fixed_rho, .. } => *fixed_rho,
+            _ => None,
+        }
+    }
+
+    /// The lane rule this spec drives by (the pilot's only).
+    pub fn lane_rule(&self) -> Option<LaneRule> {
+        match self {
+            DriverSpec::Pilot { lane_rule, .. } => Some(*lane_rule),
+            _ => None,
+        }
     }
 
     /// Build the driver this spec names.

@@ -17,11 +17,13 @@ mod simulate;
 
 mod invalid;
 pub mod journeys;
+pub mod population;
 pub mod seeded;
 mod spec;
 
 pub use config_scenario::{CheckedScenario, FileRole, ScenarioFiles};
 pub use drivers::{DriverError, DriverSpec, EgoDriver};
+pub use population::{FleetAggressiveness, FleetMarks};
 pub use simulate::{
     simulate, simulate_fleet, FleetDriverFactory, FleetOutcome, LoopError, Outcome,
 };
@@ -110,9 +112,9 @@ pub enum EgoCommand {
 pub struct FleetView {
     /// The world as this ego sees it (itself as `ego`).
     pub snapshot: Snapshot,
-    /// The controller its scenario names for it (SUMO: the `lcsim.controller` param);
-    /// None: the run's own driver.
-    pub controller: Option<crate::motion::ControllerKind>,
+    /// What its scenario says of its driver (SUMO: the `lcsim.*` params of its vehicle or
+    /// vType); what it does not say is the run's own.
+    pub marks: FleetMarks,
 }
 
 /// One simulation the loop can step. The SUMO world lives in a worker process; the

@@ -55,6 +55,13 @@ pub struct FleetOutcome {
     /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
     #[serde(default)]
     pub driver: String,
+    /// The rho_e it drove with, when fixed (by its files' `lcsim.rho_e`, the fleet's
+    /// distribution, or the run's `aggressiveness`); None: its own estimate.
+    #[serde(default)]
+    pub fixed_rho_e: Option<f64>,
+    /// The lane rule it drove by (the pilot's only).
+    #[serde(default)]
+    pub lane_rule: Option<crate::pilot::LaneRule>,
     /// One record per step it was driven, from its takeover.
     pub trace: Vec<TraceStep>,
     /// Why its record ended: the run's duration, its arrival, or its driver's failure.
@@ -74,6 +81,10 @@ struct FleetEgo {
     driven: bool,
     /// The step its last record was made at.
     recorded_at: Option<usize>,
+    /// This step's view of the world, while its driver is to decide on it.
+    view: Option<Snapshot>,
+    /// This step's decision (or refusal) and its wall time (us).
+    decided: Option<(Result<DriverStep, DriverError>, f64)>,
 }
 
 /// The run ends as arrived once the ego's front bumper would pass within this distance of
@@ -117,20 +128,27 @@ pub fn simulate<W: World>(
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
 ) -> Result<Outcome, LoopError<W::Error>> {
-    simulate_fleet(world, driver, &|_| None, params, duration, on_step)
+    simulate_fleet(world, driver, &|_, _| None, 1, params, duration, on_step)
 }
 
 /// [`simulate`] with a fleet: every other ego the world reports ([`World::fleet`]) gets
-/// its own driver from `fleet_driver` (given the controller the scenario names for it, if
-/// any) when it first appears and its own record
-/// ([`Outcome::fleet`]); each step the fleet's drivers see the state the ego's driver
-/// sees, in the order the world lists them, and their commands go to the world with the
-/// ego's. A fleet ego about to arrive is left to the world; one whose driver fails is
-/// left to the world from then on, its record ending with the failure.
+/// its own driver from `fleet_driver` (given its id and what the scenario says of its
+/// driver) when it first appears and its own record ([`Outcome::fleet`]); each step the
+/// fleet's drivers see the state the ego's driver sees, and their commands go to the world
+/// with the ego's, in the order the world lists the fleet. A fleet ego about to arrive is
+/// left to the world; one whose driver fails is left to the world from then on, its record
+/// ending with the failure.
+///
+/// The drivers of one step (the ego's and the fleet's) decide on up to `threads` threads
+/// (0: one per core; 1: this thread alone). Each driver sees only its own view and state,
+/// and the records and commands are gathered in the world's order, so the outcome does not
+/// depend on `threads` (only the recorded wall times do).
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_fleet<W: World>(
     world: &mut W,
     driver: &mut dyn EgoDriver,
     fleet_driver: &FleetDriverFactory<'_>,
+    threads: usize,
     params: &Params,
     duration: f64,
     on_step: &mut dyn FnMut(&TraceStep, usize) -> ControlFlow<()>,
@@ -156,6 +174,8 @@ pub fn simulate_fleet<W: World>(
         fleet: Vec::new(),
     };
     let mut fleet: Vec<FleetEgo> = Vec::new();
+    // Built when the first fleet ego joins: a run without a fleet starts no thread.
+    let mut pool: Option<rayon::ThreadPool> = None;
     let mut previous_psi: Option<f64> = None;
     for index in 0..steps {
         if about_to_arrive(&current, dt) {
@@ -163,10 +183,31 @@ pub fn simulate_fleet<W: World>(
             outcome.t_arrived = Some(current.t);
             break;
         }
-        let commands = drive_fleet(world.0.fleet(), &mut fleet, fleet_driver, params, index, dt);
+        let order = take_fleet_views(world.0.fleet(), &mut fleet, fleet_driver, params, dt);
+        let mut decide_ego = || {
+            let started = Instant::now();
+            let step = driver.step(&current, dt);
+            (step, started.elapsed().as_secs_f64() * 1e6)
+        };
+        let (ego_step, step_time_us) = if order.is_empty() || threads == 1 {
+            decide_fleet(&mut fleet, dt, false);
+            decide_ego()
+        } else {
+            if pool.is_none() {
+                pool = Some(
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .thread_name(|k| format!("lcsim-fleet-{k}"))
+                        .build()
+                        .expect("a thread pool for the fleet's drivers"),
+                );
+            }
+            let pool = pool.as_ref().expect("built above");
+            pool.install(|| rayon::join(decide_ego, || decide_fleet(&mut fleet, dt, true)).0)
+        };
+        let commands = record_fleet(&order, &mut fleet, params, index, dt);
         world.0.command_fleet(commands);
-        let started = Instant::now();
-        let step = match driver.step(&current, dt) {
+        let step = match ego_step {
             Ok(step) => step,
             Err(reason) => {
                 outcome.fail(
@@ -180,7 +221,6 @@ pub fn simulate_fleet<W: World>(
                 return Ok(outcome);
             }
         };
-        let step_time_us = started.elapsed().as_secs_f64() * 1e6;
         if let Err(reason) = check_command(&step.command) {
             outcome.fail(
                 FailedPart::Driver,
@@ -257,39 +297,41 @@ pub fn simulate_fleet<W: World>(
     Ok(outcome)
 }
 
-/// Makes a fleet ego's driver, given the controller its scenario names for it (None: the
-/// run's own): the driver and its name, or None to leave the ego to the world.
+/// Makes a fleet ego's driver spec, given its id and what its scenario says of its
+/// driver; None leaves the ego to the world.
 pub type FleetDriverFactory<'a> =
-    dyn Fn(Option<crate::motion::ControllerKind>) -> Option<(Box<dyn EgoDriver>, String)> + 'a;
+    dyn Fn(&str, &super::FleetMarks) -> Option<super::DriverSpec> + 'a;
 
-/// One step of the fleet: each fleet ego of `views` (new ones get a driver from
-/// `fleet_driver`) decides and is recorded; the commands for the world.
-fn drive_fleet(
+/// Hand each fleet ego of `views` its view of this step (new ones get a driver from
+/// `fleet_driver`; one about to arrive is left to the world). Returns the fleet's indices
+/// of those to decide, in the world's order.
+fn take_fleet_views(
     views: Vec<super::FleetView>,
     fleet: &mut Vec<FleetEgo>,
     fleet_driver: &FleetDriverFactory<'_>,
     params: &Params,
-    index: usize,
     dt: f64,
-) -> Vec<(String, EgoCommand)> {
-    let mut commands = Vec::with_capacity(views.len());
+) -> Vec<usize> {
+    let mut order = Vec::with_capacity(views.len());
     for super::FleetView {
         snapshot: view,
-        controller,
+        marks,
     } in views
     {
-        let id = view.ego.id.clone();
-        let at = match fleet.iter().position(|f| f.outcome.id == id) {
+        let id = &view.ego.id;
+        let at = match fleet.iter().position(|f| &f.outcome.id == id) {
             Some(at) => at,
             None => {
-                let Some((driver, name)) = fleet_driver(controller) else {
+                let Some(spec) = fleet_driver(id, &marks) else {
                     continue;
                 };
                 fleet.push(FleetEgo {
-                    driver,
+                    driver: spec.build(params),
                     outcome: FleetOutcome {
                         id: id.clone(),
-                        driver: name,
+                        driver: spec.name(),
+                        fixed_rho_e: spec.fixed_rho(),
+                        lane_rule: spec.lane_rule(),
                         trace: Vec::new(),
                         end: EndReason::Duration,
                         t_arrived: None,
@@ -298,6 +340,8 @@ fn drive_fleet(
                     previous_psi: None,
                     driven: true,
                     recorded_at: None,
+                    view: None,
+                    decided: None,
                 });
                 fleet.len() - 1
             }
@@ -312,12 +356,49 @@ fn drive_fleet(
             ego.outcome.t_arrived = Some(view.t);
             continue;
         }
-        let started = Instant::now();
-        let step = ego
-            .driver
-            .step(&view, dt)
-            .and_then(|s| check_command(&s.command).map(|_| s));
-        let step_time_us = started.elapsed().as_secs_f64() * 1e6;
+        ego.view = Some(view);
+        order.push(at);
+    }
+    order
+}
+
+/// Every fleet ego with a view decides on it: on the current thread pool's threads when
+/// `parallel`, else one after the other.
+fn decide_fleet(fleet: &mut [FleetEgo], dt: f64, parallel: bool) {
+    use rayon::prelude::*;
+    let decide = |ego: &mut FleetEgo| {
+        if let Some(view) = &ego.view {
+            let started = Instant::now();
+            let step = ego
+                .driver
+                .step(view, dt)
+                .and_then(|s| check_command(&s.command).map(|_| s));
+            ego.decided = Some((step, started.elapsed().as_secs_f64() * 1e6));
+        }
+    };
+    if parallel {
+        // One task per ego: a step's MPC solves take milliseconds, far above a task's cost.
+        fleet.par_iter_mut().with_max_len(1).for_each(decide);
+    } else {
+        fleet.iter_mut().for_each(decide);
+    }
+}
+
+/// Record the decisions of the fleet egos `order` lists (in that order) and return their
+/// commands for the world; a driver that refused ends its ego's record.
+fn record_fleet(
+    order: &[usize],
+    fleet: &mut [FleetEgo],
+    params: &Params,
+    index: usize,
+    dt: f64,
+) -> Vec<(String, EgoCommand)> {
+    let mut commands = Vec::with_capacity(order.len());
+    for &at in order {
+        let ego = &mut fleet[at];
+        let (Some(view), Some((step, step_time_us))) = (ego.view.take(), ego.decided.take()) else {
+            continue;
+        };
         match step {
             Ok(step) => {
                 let full = index % params.corridor.trace_every.max(1) == 0;
@@ -325,7 +406,7 @@ fn drive_fleet(
                 ego.previous_psi = Some(view.ego.psi);
                 ego.outcome.trace.push(record);
                 ego.recorded_at = Some(index);
-                commands.push((id, step.command));
+                commands.push((ego.outcome.id.clone(), step.command));
             }
             Err(reason) => {
                 ego.driven = false;

@@ -179,7 +179,19 @@ pub struct RunSpec {
     /// whatever the share.
     #[serde(default)]
     pub penetration: f64,
+    /// The fleet's aggressiveness (each ego's drawn from the run's seed and its id); None:
+    /// the ego's own setting (`driver`'s).
+    #[serde(default)]
+    pub fleet_aggressiveness: Option<super::FleetAggressiveness>,
+    /// Threads the drivers of one step decide on (0: one per core). The outcome is the
+    /// same for any number.
+    #[serde(default)]
+    pub threads: usize,
 }
+
+/// Most threads a run's drivers may decide on: a worker has a few cores, and more threads
+/// than cores only add switching.
+pub const MAX_THREADS: usize = 64;
 
 /// Most vehicles a run's fleet may name.
 pub const MAX_FLEET: usize = 1000;
@@ -243,7 +255,13 @@ impl RunSpec {
         simulate_fleet(
             world,
             driver.as_mut(),
-            &|controller| Some(self.driver.for_fleet(controller, params)),
+            &|id, marks| {
+                let drawn = self
+                    .fleet_aggressiveness
+                    .map(|d| d.rho_for(u64::from(self.seed), id));
+                Some(self.driver.for_fleet(marks, drawn))
+            },
+            self.threads,
             params,
             self.duration_s,
             &mut |record, index| on_progress(&Progress::of(record, index, total)),
@@ -297,6 +315,18 @@ impl RunSpec {
             files.check(ego, self.params.cosim.step_length, random_departures)?;
         }
         self.check_fleet()?;
+        if let Some(d) = &self.fleet_aggressiveness {
+            d.check()?;
+        }
+        if self.threads > MAX_THREADS {
+            return Err(InvalidRun::new(
+                "threads",
+                format!(
+                    "`threads` is at most {MAX_THREADS} (0: one per core), got {}",
+                    self.threads
+                ),
+            ));
+        }
         if !(0.0..=1.0).contains(&self.penetration) {
             return Err(InvalidRun::new(
                 "penetration",
@@ -329,6 +359,8 @@ mod tests {
             params: Params::default(),
             fleet: Vec::new(),
             penetration: 0.0,
+            fleet_aggressiveness: None,
+            threads: 0,
         }
     }
 
