@@ -48,8 +48,8 @@ const MAX_EXAMPLES: &str = "40";
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
 /// (status `cancelled`), and `DELETE /api/sweeps/{id}` cancels a sweep's runs, which stays
 /// with them. `ensure_resource_availability` is off for a run's trace (and its
-/// series and frames) and FCD export, which exist only once the run has ended (404 until
-/// then, as documented).
+/// series and frames), its egos' traces (and theirs) and FCD export, which exist only
+/// once the run has ended (404 until then, as documented).
 const CONFIG: &str = r#"
 [warnings]
 display = ["missing_auth", "validation_mismatch", "missing_deserializer", "unused_openapi_auth",
@@ -61,7 +61,7 @@ fail-on = ["missing_auth", "validation_mismatch", "missing_deserializer", "unuse
 enabled = false
 
 [[operations]]
-include-operation-id-regex = "^get_(trace|series|frames|fcd)$"
+include-operation-id-regex = "^get_(ego_)?(trace|series|frames|fcd)$"
 checks.ensure_resource_availability.enabled = false
 
 [[operations]]

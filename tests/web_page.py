@@ -3,6 +3,8 @@ system's, through pinned Playwright) and prints what the page drew as one JSON l
 Rust half compares it with the run's trace from the API.
 
 Usage: web_page.py BASE_URL SCREENSHOT_DIR SWEEP_ID LEVELS_SWEEP_ID BEND_RUN_ID BEND_STEP BEND_T
+       web_page.py --fleet BASE_URL SCREENSHOT_DIR RUN_ID FLEET_EGO STEP T
+(the second: a run of several egos, its replay and a switch to the fleet ego's record)
 """
 
 import json
@@ -11,7 +13,11 @@ import sys
 
 from playwright.sync_api import sync_playwright
 
-BASE, SHOTS, SWEEP, LEVELS, BEND, BEND_STEP, BEND_T = sys.argv[1:8]
+FLEET = len(sys.argv) > 1 and sys.argv[1] == "--fleet"
+if FLEET:
+    BASE, SHOTS, FLEET_RUN, FLEET_EGO, FLEET_STEP, FLEET_T = sys.argv[2:8]
+else:
+    BASE, SHOTS, SWEEP, LEVELS, BEND, BEND_STEP, BEND_T = sys.argv[1:8]
 CHROMIUM = os.environ.get("LCSIM_CHROMIUM", "/usr/bin/chromium")
 # Bounds, not timing assertions: a SUMO run of 20 s takes well under a second.
 WAIT_MS = 180_000
@@ -250,5 +256,86 @@ def main():
     print(json.dumps(out))
 
 
+# The egos drawn in a figure (each polygon's id, role, whether it is the one whose record
+# the figures show, and its corners) and their labels.
+EGOS_JS = """(svgId) => ({
+  polygons: [...document.querySelectorAll(`#${svgId} g.vehicles polygon.ego`)].map((p) => ({
+    id: p.dataset.id, role: p.dataset.role || null, selected: p.dataset.selected === "true",
+    points: p.getAttribute("points").trim().split(/\\s+/).map((xy) => xy.split(",").map(Number)),
+  })),
+  labels: [...document.querySelectorAll(`#${svgId} text.ego-label`)].map((t) => ({
+    id: t.dataset.id, rho: t.dataset.rho, text: t.textContent,
+  })),
+})"""
+
+
+def at_step(page, step, t):
+    page.eval_on_selector("#slider", f"e => {{ e.value = {int(step)}; e.dispatchEvent(new Event('input')); }}")
+    wait_until(page, f"document.getElementById('slider-time').textContent === {json.dumps(t)}"
+               " && document.querySelectorAll('#fig-replay g.vehicles polygon.ego').length > 1")
+
+
+def drawn(page):
+    out = {}
+    for fig in ["fig-replay", "fig-8", "fig-9-time", "fig-9-speed"]:
+        out[fig] = page.evaluate(SERIES_JS, fig)
+        out[fig]["egos"] = page.evaluate(EGOS_JS, fig)
+    out["run_summary"] = page.text_content("#run-summary")
+    out["ego_options"] = page.eval_on_selector_all("#run-ego option", "os => os.map(o => o.value)")
+    out["ego_select_visible"] = page.is_visible("#run-ego")
+    return out
+
+
+def fleet_main():
+    """A run of several egos: every ego in the replay, labelled; a click on the fleet ego
+    shows its record, the select shows the main ego's again."""
+    out = {}
+    loaded = lambda ego: (f"document.getElementById('run').dataset.loaded === {json.dumps(FLEET_RUN)}"
+                          f" && document.getElementById('run').dataset.ego === {json.dumps(ego)}")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        console_errors = []
+        page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+        page.goto(BASE + "/")
+        page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
+        page.click(f"#run-list li[data-id='{FLEET_RUN}']")
+        wait_until(page, "document.getElementById('run').dataset.loaded !== ''"
+                   f" && document.getElementById('run').dataset.ego !== ''")
+        out["opened_ego"] = page.get_attribute("#run", "data-ego")
+        at_step(page, FLEET_STEP, FLEET_T)
+        out["main"] = drawn(page)
+        shot = os.path.join(SHOTS, "fleet-replay-main.png")
+        page.locator("#fig-replay").screenshot(path=shot)
+        out["screenshots"] = [shot]
+
+        # A click on the fleet ego in the replay: the figures are of its record.
+        page.click(f"#fig-replay g.vehicles polygon.ego[data-id='{FLEET_EGO}']")
+        wait_until(page, loaded(FLEET_EGO))
+        at_step(page, FLEET_STEP, FLEET_T)
+        out["fleet"] = drawn(page)
+        shot = os.path.join(SHOTS, "fleet-replay-fleet-ego.png")
+        page.locator("#fig-replay").screenshot(path=shot)
+        out["screenshots"].append(shot)
+        shot = os.path.join(SHOTS, "fleet-page.png")
+        page.screenshot(path=shot, full_page=True)
+        out["screenshots"].append(shot)
+
+        # The select brings the main ego's record back.
+        page.select_option("#run-ego", out["opened_ego"])
+        wait_until(page, loaded(out["opened_ego"]))
+        at_step(page, FLEET_STEP, FLEET_T)
+        out["back"] = drawn(page)
+        out["page_errors"] = errors
+        out["console_errors"] = list(console_errors)
+        browser.close()
+    print(json.dumps(out))
+
+
 if __name__ == "__main__":
-    main()
+    if FLEET:
+        fleet_main()
+    else:
+        main()

@@ -589,3 +589,205 @@ fn the_page_launches_runs_and_draws_their_figures() {
     );
     assert_eq!(narrow["outside"], json!([]), "{narrow}");
 }
+
+/// A drawn polygon's centre (the mean of its corners) in data coordinates.
+fn centre_of(fig: &Value, polygon: &Value) -> (f64, f64) {
+    let b = &fig["box"];
+    let f = |k: &str| b[k].as_f64().unwrap();
+    let (x0, x1, y0, y1) = (f("x0"), f("x1"), f("y0"), f("y1"));
+    let (left, top, w, h) = (f("left"), f("top"), f("width"), f("height"));
+    let points = polygon["points"].as_array().unwrap();
+    let n = points.len() as f64;
+    let (px, py) = points.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + p[0].as_f64().unwrap(), b + p[1].as_f64().unwrap())
+    });
+    let (px, py) = (px / n, py / n);
+    (
+        x0 + (px - left) / w * (x1 - x0),
+        y0 + (top + h - py) / h * (y1 - y0),
+    )
+}
+
+/// Fig. 8's trajectory and Fig. 9's flags are those of `trace`, one drawn point per step.
+fn assert_figures_of(page: &Value, trace: &[Value], name: &str) {
+    let fig8 = &page["fig-8"];
+    assert_eq!(n_of(fig8, "trajectory"), trace.len(), "{name}");
+    let (tx, ty) = (tolerance(fig8, "x"), tolerance(fig8, "y"));
+    for (k, (p, step)) in data_points(fig8, "trajectory").iter().zip(trace).enumerate() {
+        let (x, y) = (
+            step["ego"]["x"].as_f64().unwrap(),
+            step["ego"]["y"].as_f64().unwrap(),
+        );
+        assert!(
+            (p.0 - x).abs() <= tx && (p.1 - y).abs() <= ty,
+            "{name} step {k}: drawn {p:?}, trace ({x}, {y})"
+        );
+    }
+    let time = &page["fig-9-time"];
+    let ty = tolerance(time, "y");
+    for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"].iter().enumerate() {
+        assert_eq!(n_of(time, flag), trace.len(), "{name} {flag}");
+        for (p, step) in data_points(time, flag).iter().zip(trace) {
+            let on = step["decision"][flag].as_bool().unwrap();
+            let expected = row as f64 + if on { 0.8 } else { 0.0 };
+            assert!((p.1 - expected).abs() <= ty, "{name} {flag} at t = {}", step["t"]);
+        }
+    }
+    let speed = &page["fig-9-speed"];
+    let tv = tolerance(speed, "y");
+    for (p, step) in data_points(speed, "vx").iter().zip(trace) {
+        assert!((p.1 - step["ego"]["vx"].as_f64().unwrap()).abs() <= tv, "{name} vx");
+    }
+}
+
+/// Every ego is drawn in the replay at the step: in the ego style, where its own record
+/// has it, labelled with its id and the rho_e `/egos` reports; `selected` is the one whose
+/// record the figures show.
+fn assert_egos_drawn(
+    page: &Value,
+    egos: &[Value],
+    traces: &[(&str, &[Value])],
+    step: usize,
+    selected: &str,
+) {
+    let replay = &page["fig-replay"];
+    let drawn = &replay["egos"];
+    let polygons = drawn["polygons"].as_array().unwrap();
+    let ids: Vec<&str> = polygons.iter().map(|p| p["id"].as_str().unwrap()).collect();
+    assert_eq!(ids.len(), egos.len(), "{drawn}");
+    assert_eq!(replay["ego"], json!(egos.len()), "every ego in the ego style");
+    let (tx, ty) = (tolerance(replay, "x"), tolerance(replay, "y"));
+    let b = &replay["box"];
+    for ego in egos {
+        let id = ego["id"].as_str().unwrap();
+        let polygon = polygons
+            .iter()
+            .find(|p| p["id"] == id)
+            .unwrap_or_else(|| panic!("{id} not drawn: {drawn}"));
+        assert_eq!(polygon["role"], ego["role"]);
+        assert_eq!(polygon["selected"], json!(id == selected), "{id}");
+        let trace = traces.iter().find(|(t, _)| *t == id).unwrap().1;
+        let at = &trace[step];
+        let (x, y) = (at["ego"]["x"].as_f64().unwrap(), at["ego"]["y"].as_f64().unwrap());
+        let c = centre_of(replay, polygon);
+        assert!(
+            (c.0 - x).abs() <= 4.0 * tx && (c.1 - y).abs() <= 4.0 * ty,
+            "{id} drawn at {c:?}, its record at ({x}, {y})"
+        );
+        assert!(
+            (b["x0"].as_f64().unwrap()..=b["x1"].as_f64().unwrap()).contains(&x),
+            "{id} is inside the replay's window: {x} in {b}"
+        );
+        let label = drawn["labels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["id"] == id)
+            .unwrap_or_else(|| panic!("{id} not labelled: {drawn}"));
+        let rho = ego["rho_e"].as_f64().expect("the pilot reports rho_e");
+        assert_eq!(label["rho"].as_str().unwrap().parse::<f64>().unwrap(), rho);
+        assert_eq!(label["text"], format!("{id} rho_e {rho:.2}"));
+    }
+    // The others are drawn once each, none of them an ego.
+    let at = &traces.iter().find(|(t, _)| *t == selected).unwrap().1[step];
+    let others = at["others"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|o| !egos.iter().any(|e| e["id"] == o["id"]))
+        .count();
+    assert_eq!(replay["vehicles"], json!(others + egos.len()), "{replay}");
+}
+
+#[test]
+fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let python = root.join(".venv/bin/python");
+    assert!(python.exists(), "{} is missing: run `make setup`", python.display());
+    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
+    std::fs::create_dir_all(&shots).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let server = ServerProcess::start(&dir.path().join("fleet.sqlite"), &["--workers", "1"]);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let http = client();
+    let get = |path: String| {
+        let http = http.clone();
+        async move {
+            let r = http.get(path).send().await.unwrap();
+            assert!(r.status().is_success());
+            r.json::<Value>().await.unwrap()
+        }
+    };
+    let base = server.base.clone();
+    let (id, egos, trace_a, trace_b) = rt.block_on(async {
+        let accepted: Value = http
+            .post(format!("{base}/api/runs"))
+            .json(&server_support::fleet_request(10.0))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let id = accepted["id"].as_str().unwrap_or_else(|| panic!("{accepted}")).to_string();
+        let view = http_wait_final(&http, &base, &id).await;
+        assert_eq!(view["status"], "succeeded", "{view}");
+        let egos = get(format!("{base}/api/runs/{id}/egos")).await;
+        let trace = |ego: &str| get(format!("{base}/api/runs/{id}/egos/{ego}/trace"));
+        let a: Vec<Value> = serde_json::from_value(trace("a").await).unwrap();
+        let b: Vec<Value> = serde_json::from_value(trace("b").await).unwrap();
+        (id, egos["egos"].as_array().unwrap().clone(), a, b)
+    });
+    assert_eq!(egos.len(), 2);
+    // One second in: both egos in the replay's window (b 15 m ahead of a).
+    let step = 20;
+    let t = format!("{:.2} s", trace_a[step]["t"].as_f64().unwrap());
+    assert_eq!(trace_a[step]["t"], trace_b[step]["t"]);
+
+    let output = Command::new(&python)
+        .arg(root.join("tests/web_page.py"))
+        .arg("--fleet")
+        .arg(&server.base)
+        .arg(&shots)
+        .arg(&id)
+        .arg("b")
+        .arg(step.to_string())
+        .arg(&t)
+        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
+        .env("NO_PROXY", "127.0.0.1")
+        .output()
+        .expect("run tests/web_page.py");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "the browser script failed:\n{stdout}\n{stderr}");
+    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
+    for shot in page["screenshots"].as_array().unwrap() {
+        let shot = shot.as_str().unwrap();
+        assert!(std::fs::metadata(shot).unwrap().len() > 5_000, "{shot}");
+        eprintln!("screenshot: {shot}");
+    }
+    assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
+    assert_eq!(page["console_errors"], json!([]), "console errors");
+    assert_eq!(page["opened_ego"], "a", "a run opens on its main ego");
+    let traces: [(&str, &[Value]); 2] = [("a", &trace_a), ("b", &trace_b)];
+
+    // The main ego's record, both egos drawn and labelled.
+    let main = &page["main"];
+    assert_eq!(main["ego_options"], json!(["a", "b"]));
+    assert_eq!(main["ego_select_visible"], true);
+    assert_egos_drawn(main, &egos, &traces, step, "a");
+    assert_figures_of(main, &trace_a, "a");
+    // A click on b: the figures are drawn from b's record, the replay follows b.
+    let fleet = &page["fleet"];
+    assert_egos_drawn(fleet, &egos, &traces, step, "b");
+    assert_figures_of(fleet, &trace_b, "b");
+    assert!(
+        fleet["run_summary"].as_str().unwrap().starts_with("ego b (fleet, cdt-apf-mpc)"),
+        "{}",
+        fleet["run_summary"]
+    );
+    assert_ne!(main["fig-8"]["series"], fleet["fig-8"]["series"], "redrawn");
+    // ... and the select shows a's again.
+    assert_figures_of(&page["back"], &trace_a, "back to a");
+}

@@ -15,7 +15,7 @@ const FRAME_WINDOW = 200; // steps fetched around the slider
 const state = {
   scenarios: [],
   runs: [],
-  run: null,        // {view, series, frames: Map(index -> step), steps, dt, t0}
+  run: null,        // {view, series, frames: Map(index -> step), steps, dt, t0, egos, ego, near}
   playing: null,
   live: null,
 };
@@ -252,12 +252,42 @@ function drawVehicle(f, g, v, cls, color) {
     "data-id": v.id || "ego" }, g);
   const title = el("title", {}, poly);
   title.textContent = `${v.id || "ego"}: x = ${fmt(v.x)} m, y = ${fmt(v.y)} m, v = ${fmt(v.speed !== undefined ? v.speed : v.vx)} m/s`;
+  return poly;
 }
 
+/** An ego of a run with several: drawn in the ego style, labelled with its id and rho_e;
+ * a click shows its record in the run's figures. */
+function drawEgo(f, g, ego, sample, selected) {
+  const poly = drawVehicle(f, g, Object.assign({}, sample, { id: ego.id }), "ego", "#e8542f");
+  poly.setAttribute("data-role", ego.role);
+  if (selected) poly.setAttribute("data-selected", "true");
+  poly.style.cursor = "pointer";
+  poly.addEventListener("click", () => selectEgo(ego.id));
+  const label = `${ego.id} rho_e ${fmt(ego.rho_e, 2)}`;
+  const top = Math.max(...corners(sample).map((p) => p.y));
+  const t = text(g, f.sx(sample.x).toFixed(2), (f.sy(top) - 3).toFixed(2), label,
+    { class: "ego-label", "text-anchor": "middle", "data-id": ego.id,
+      "data-rho": ego.rho_e === null || ego.rho_e === undefined ? "" : String(ego.rho_e) });
+  if (selected) t.setAttribute("font-weight", "bold");
+}
+
+/** The step's vehicles: the others grey, the ego highlighted. A run with several egos
+ * draws each in the ego style where its own record has it at the step's time (`near`:
+ * the other egos' samples then), and none of them among the others. */
 function drawVehicles(f, step) {
   const g = el("g", { class: "vehicles" }, f.plot);
-  for (const o of step.others || []) drawVehicle(f, g, o, "other", "#8a94a6");
-  drawVehicle(f, g, Object.assign({ id: "ego" }, step.ego), "ego", "#e8542f");
+  const r = state.run;
+  const egos = r && r.egos && r.egos.length > 1 ? r.egos : null;
+  const isEgo = (id) => egos && egos.some((e) => e.id === id);
+  for (const o of step.others || []) if (!isEgo(o.id)) drawVehicle(f, g, o, "other", "#8a94a6");
+  if (!egos) {
+    drawVehicle(f, g, Object.assign({ id: "ego" }, step.ego), "ego", "#e8542f");
+    return g;
+  }
+  for (const e of egos) {
+    if (e.id === r.ego) drawEgo(f, g, e, step.ego, true);
+    else if (r.near && r.near.has(e.id)) drawEgo(f, g, e, r.near.get(e.id).ego, false);
+  }
   return g;
 }
 
@@ -500,7 +530,34 @@ function follow(id) {
 // ---------------------------------------------------------------------------------------
 // A finished run: its figures
 
-async function openRun(id) {
+/** Where a run's record of one ego is read: the run's own routes for its main ego (or a
+ * run without a list of egos), `/egos/{ego}` for a fleet ego. */
+function recordPath(id, egos, ego) {
+  const e = egos.find((x) => x.id === ego);
+  return e && e.role === "fleet" ? `/api/runs/${id}/egos/${encodeURIComponent(ego)}` : `/api/runs/${id}`;
+}
+
+/** Show another ego's record of the open run in its figures. */
+function selectEgo(ego) {
+  const r = state.run;
+  if (!r || ego === r.ego) return;
+  openRun(r.view.id, ego);
+}
+
+function fillEgoSelect(egos, ego) {
+  const sel = $("run-ego");
+  sel.innerHTML = "";
+  for (const e of egos) {
+    const o = document.createElement("option");
+    o.value = e.id;
+    o.textContent = `${e.id} (${e.role === "ego" ? "main ego" : "fleet"}, ${e.driver}, rho_e ${fmt(e.rho_e, 2)})`;
+    sel.appendChild(o);
+  }
+  sel.value = ego || "";
+  $("run-ego-box").hidden = egos.length < 2;
+}
+
+async function openRun(id, ego) {
   const view = await api(`/api/runs/${id}`).catch((e) => { showError($("global-error"), e); return null; });
   if (!view) return;
   for (const li of document.querySelectorAll("#run-list li")) li.classList.toggle("selected", li.dataset.id === id);
@@ -508,8 +565,9 @@ async function openRun(id) {
   stopPlay();
   $("run").hidden = false;
   $("run-id").textContent = id;
-  // Which run the figures show, once they are drawn (until then, the previous run's).
+  // Which run (and ego) the figures show, once they are drawn (until then, the previous's).
   $("run").dataset.loaded = "";
+  $("run").dataset.ego = "";
   // A run that failed at a step keeps its trace up to the failure (and a summary of it).
   const failedWithRecord = view.status === "failed" && view.summary;
   if (view.status !== "succeeded" && !failedWithRecord) {
@@ -518,9 +576,17 @@ async function openRun(id) {
     $("run-summary").textContent = `${view.status}: ${view.error || "no trace"}`;
     return;
   }
+  // The run's egos (one for most runs); an older server without the route has none listed.
+  const listed = await api(`/api/runs/${id}/egos`).catch(() => null);
+  const egos = (listed && listed.egos) || [];
+  const main = egos.find((e) => e.role === "ego");
+  if (!egos.some((e) => e.id === ego)) ego = main ? main.id : null;
+  const record = egos.find((e) => e.id === ego) || null;
+  const base = recordPath(id, egos, ego);
+  fillEgoSelect(egos, ego);
   let series;
   try {
-    series = await api(`/api/runs/${id}/series?fields=${RUN_FIELDS.join(",")}&max_points=${MAX_POINTS}`);
+    series = await api(`${base}/series?fields=${RUN_FIELDS.join(",")}&max_points=${MAX_POINTS}`);
   } catch (e) {
     $("run-summary").textContent = "";
     showError($("global-error"), e);
@@ -530,10 +596,12 @@ async function openRun(id) {
   const n = series.steps;
   const dt = t.length > 1 ? (t[t.length - 1] - t[0]) / (series.indices[series.indices.length - 1] - series.indices[0]) : 0.05;
   const maxLane = Math.max(0, ...series.fields.lane.filter((v) => v !== null));
-  state.run = { view, series, frames: new Map(), steps: n, dt, t0: t[0], maxLane, pending: null };
-  const s = view.summary || {};
+  state.run = { view, series, frames: new Map(), steps: n, dt, t0: t[0], maxLane, pending: null,
+    egos, ego, base, others: new Map(), near: null };
+  const s = (record && record.role === "fleet" ? record.summary : view.summary) || {};
   $("run-summary").textContent =
     (failedWithRecord ? `failed: ${view.error} — the trace up to the failure: ` : "") +
+    (egos.length > 1 ? `ego ${ego} (${record.role === "ego" ? "main ego" : "fleet"}, ${record.driver}) of ${egos.length}: ` : "") +
     `${runLabel(view)} — ${n} steps; rho_e ${fmt(s.rho_e, 4)} (${s.level || "-"}), ${s.decision || "-"}; ` +
     `intention ${fmt(s.t_intention)} s at x = ${fmt(s.x_intention, 1)} m; lane change done ${fmt(s.t_lane_change_done)} s; ` +
     (s.t_arrived !== null && s.t_arrived !== undefined ? `arrived at the route's end ${fmt(s.t_arrived)} s; ` : "") +
@@ -544,7 +612,10 @@ async function openRun(id) {
   slider.value = intention !== undefined ? intention : 0;
   drawSeriesFigures();
   await showInstant(+slider.value);
-  if (state.run && state.run.view.id === id) $("run").dataset.loaded = id;
+  if (state.run && state.run.view.id === id) {
+    $("run").dataset.ego = ego || "";
+    $("run").dataset.loaded = id;
+  }
 }
 
 function timeOf(index) {
@@ -557,8 +628,7 @@ async function frameAt(index) {
   if (r.frames.has(index)) return r.frames.get(index);
   const from = timeOf(Math.max(0, index - 10)) - r.dt / 2;
   const to = timeOf(index + FRAME_WINDOW) + r.dt / 2;
-  const id = r.view.id;
-  const got = await api(`/api/runs/${id}/frames?from=${from}&to=${to}&limit=${FRAME_WINDOW + 20}`);
+  const got = await api(`${r.base}/frames?from=${from}&to=${to}&limit=${FRAME_WINDOW + 20}`);
   if (state.run !== r) return null;
   got.frames.forEach((f, k) => r.frames.set(got.first_index + k, f));
   // Keep the cache bounded on long runs.
@@ -576,11 +646,39 @@ async function showInstant(index) {
     step = await frameAt(index);
   } catch (e) { showError($("global-error"), e); return; }
   if (!step || state.run !== r) return;
+  if (r.egos.length > 1) {
+    let near;
+    try { near = await otherEgosAt(step.t); } catch (e) { showError($("global-error"), e); return; }
+    if (state.run !== r) return;
+    r.near = near;
+  }
   $("slider-time").textContent = `${fmt(step.t)} s`;
   drawReplay(step);
   drawFig8(step);
   for (const id of ["fig-9-time", "fig-9-speed", "fig-u", "fig-gaps", "fig-plc"]) cursor(id, step.t);
   cursor("fig-9-x", step.ego.x);
+}
+
+/** The step of each other ego of the open run at time `t`, from its own record (the run's
+ * clock is shared: every ego's `t` counts from the main ego's takeover); an ego without a
+ * step at `t` (not yet departed, or arrived) is left out. Each ego's record is fetched a
+ * window at a time, as the selected one's. */
+async function otherEgosAt(t) {
+  const r = state.run;
+  const out = new Map();
+  const half = r.dt / 2;
+  await Promise.all(r.egos.filter((e) => e.id !== r.ego && e.trace_stored).map(async (e) => {
+    let w = r.others.get(e.id);
+    if (!w || t < w.from || t > w.to) {
+      const from = t - 10 * r.dt, to = t + FRAME_WINDOW * r.dt;
+      const got = await api(`${recordPath(r.view.id, r.egos, e.id)}/frames?from=${from}&to=${to}&limit=${FRAME_WINDOW + 20}`);
+      w = { from: from + half, to: to - half, frames: got.frames };
+      r.others.set(e.id, w);
+    }
+    const step = w.frames.find((s) => Math.abs(s.t - t) < half);
+    if (step) out.set(e.id, step);
+  }));
+  return out;
 }
 
 /** A vertical line at the slider's instant on a time (or x) plot. */
@@ -623,11 +721,24 @@ function drawReplay(step) {
   const { W, H } = viewSize(svg);
   const r = state.run;
   const lanesAll = roadLanes(r.view, [step.ego.x - 200, step.ego.x + 400]);
-  const [y0, y1] = laneYRange(lanesAll, [step.ego.x - 60, step.ego.x + 120]);
+  let [y0, y1] = laneYRange(lanesAll, [step.ego.x - 60, step.ego.x + 120]);
   // Equal scales on x and y: the window follows the ego.
   const plotW = W - 72, plotH = H - 56;
-  const span = (plotW / plotH) * (y1 - y0);
-  const x0 = step.ego.x - span * 0.3;
+  let span = (plotW / plotH) * (y1 - y0);
+  let x0 = step.ego.x - span * 0.3;
+  // With other egos of the run close by (within the road's 200 m), the window holds them
+  // too: centred on them all, and wider (the y range grown alike) when they need it.
+  const near = [...((r.near && r.near.values()) || [])].map((s) => s.ego.x)
+    .filter((x) => Math.abs(x - step.ego.x) < 200);
+  if (near.length) {
+    const lo = Math.min(step.ego.x, ...near) - 10, hi = Math.max(step.ego.x, ...near) + 10;
+    if (hi - lo > span) {
+      const grow = ((hi - lo) / span - 1) * (y1 - y0) / 2;
+      [y0, y1] = [y0 - grow, y1 + grow];
+      span = hi - lo;
+    }
+    x0 = (lo + hi) / 2 - span / 2;
+  }
   const f = frame(svg, { xDomain: [x0, x0 + span], yDomain: [y0, y1], title: `Replay at t = ${fmt(step.t)} s`,
     xLabel: "x (m)", yLabel: "y (m)", yTicks: 3 });
   drawRoad(f, lanesAll);
@@ -995,6 +1106,7 @@ function wire() {
   $("sweeps-refresh").addEventListener("click", refreshSweeps);
   $("slider").addEventListener("input", (e) => showInstant(+e.target.value));
   $("play").addEventListener("click", togglePlay);
+  $("run-ego").addEventListener("change", (e) => selectEgo(e.target.value));
   $("compare-form").addEventListener("submit", compare);
   $("levels-form").addEventListener("submit", (ev) => {
     ev.preventDefault();

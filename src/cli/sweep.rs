@@ -127,6 +127,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             created_ms: created,
         },
         rows,
+        None,
     );
     let json = serde_json::to_vec_pretty(&view).map_err(|e| CliError::Internal(e.to_string()))?;
     let path = args.out.join("sweep.json");

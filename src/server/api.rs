@@ -2,7 +2,7 @@
 //! CLI); sweeps, views and aggregates are defined here.
 
 use super::error::ApiError;
-use super::store::{RunRow, RunStatus};
+use super::store::{EgoRole, EgoRow, RunRow, RunStatus};
 use crate::pilot::LaneRule;
 use crate::record::Progress;
 use crate::run::{
@@ -469,6 +469,101 @@ pub struct SweepRow {
     pub summary: Option<Value>,
     /// Why the run did not succeed, if it ended otherwise.
     pub error: Option<String>,
+    /// With the `ego` query parameter: the run's record of that ego (its summary is then
+    /// `summary`), or that the run has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ego: Option<SweepRowEgo>,
+}
+
+/// Whether a sweep's run has a record of the ego asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EgoPresence {
+    /// The run drove it: `summary` is its summary.
+    Found,
+    /// The run has finished without a record of it (it was not among the run's egos, or
+    /// the run ended before any record): `summary` is null.
+    Missing,
+    /// The run has not finished yet.
+    Pending,
+}
+
+/// A sweep row's ego, with the `ego` query parameter.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct SweepRowEgo {
+    /// The ego's vehicle id, as asked for.
+    pub id: String,
+    /// Whether the run has a record of it.
+    pub presence: EgoPresence,
+    /// Main ego or fleet, when found.
+    pub role: Option<EgoRole>,
+    /// Who drove it, when found.
+    pub driver: Option<String>,
+    /// The last rho_e its decision core reported, when found.
+    pub rho_e: Option<f64>,
+}
+
+/// `GET /api/sweeps/{id}` query.
+#[derive(Debug, Clone, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct SweepQuery {
+    /// A vehicle id (`[A-Za-z0-9_.-]+`): each run's row shows that ego's record (its
+    /// summary, and the aggregates over those) instead of the main ego's; a run without
+    /// it shows it as missing.
+    #[param(pattern = "^[A-Za-z0-9_.-]{1,128}$")]
+    pub ego: Option<String>,
+}
+
+/// A run's ego as the API shows it.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct EgoView {
+    /// Its vehicle id (`GET /api/runs/{id}/egos/{ego}/trace`).
+    pub id: String,
+    /// `ego` for the run's main ego, `fleet` for a further vehicle lcsim drove.
+    pub role: EgoRole,
+    /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
+    pub driver: String,
+    /// Why its record ended (`duration`, `arrived`, `failed`).
+    pub end: Option<String>,
+    /// What failed, when its record ended in a failure.
+    pub failure: Option<String>,
+    /// `lcsim::run::Summary` of its own record (for the main ego, the run's summary).
+    #[schema(value_type = Object)]
+    pub summary: Value,
+    /// The last rho_e its decision core reported (the estimate it decided by last, or the
+    /// run's fixed aggressiveness); null when it reported none (SUMO drove it, or it met
+    /// no one).
+    pub rho_e: Option<f64>,
+    /// Whether its trace is stored (false for a sweep's run that keeps its summary only).
+    pub trace_stored: bool,
+}
+
+impl From<EgoRow> for EgoView {
+    fn from(e: EgoRow) -> Self {
+        EgoView {
+            id: e.id,
+            role: e.role,
+            driver: e.driver,
+            end: e.end,
+            failure: e.failure,
+            summary: e.summary,
+            rho_e: e.rho_e,
+            trace_stored: e.has_trace,
+        }
+    }
+}
+
+/// `GET /api/runs/{id}/egos`.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct EgoList {
+    /// The run's id.
+    pub id: String,
+    /// Where the run is in its life: egos are listed once it has finished.
+    pub status: RunStatus,
+    /// The main ego first, then the fleet in the order they were taken over; empty
+    /// before the run has finished, or when it ended without a record.
+    pub egos: Vec<EgoView>,
 }
 
 /// `GET /api/sweeps/{id}`.
@@ -487,6 +582,9 @@ pub struct SweepView {
     pub finished: usize,
     /// Runs per status.
     pub counts: std::collections::BTreeMap<String, usize>,
+    /// The ego the rows show, with the `ego` query parameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ego: Option<String>,
     /// One row per run of the sweep.
     pub runs: Vec<SweepRow>,
     /// Figures over the sweep's succeeded runs.
@@ -495,7 +593,33 @@ pub struct SweepView {
 
 impl SweepView {
     /// The view of a stored sweep and its runs: counts per status, table and aggregates.
-    pub fn build(sweep: super::store::SweepRecord, runs: Vec<RunRow>) -> Self {
+    /// With `ego` (a vehicle id and each run's record of it, by run id), each row and the
+    /// aggregates are of that ego's record instead of the main ego's.
+    pub fn build(
+        sweep: super::store::SweepRecord,
+        mut runs: Vec<RunRow>,
+        ego: Option<(String, std::collections::HashMap<String, EgoRow>)>,
+    ) -> Self {
+        let mut ego_cells = Vec::new();
+        if let Some((wanted, found)) = &ego {
+            for run in &mut runs {
+                let row = found.get(&run.id);
+                let presence = match (row, run.status.is_final()) {
+                    (Some(_), _) => EgoPresence::Found,
+                    (None, true) => EgoPresence::Missing,
+                    (None, false) => EgoPresence::Pending,
+                };
+                run.summary = row.map(|e| e.summary.clone());
+                ego_cells.push(Some(SweepRowEgo {
+                    id: wanted.clone(),
+                    presence,
+                    role: row.map(|e| e.role),
+                    driver: row.map(|e| e.driver.clone()),
+                    rho_e: row.and_then(|e| e.rho_e),
+                }));
+            }
+        }
+        ego_cells.resize(runs.len(), None);
         let mut counts = std::collections::BTreeMap::new();
         for s in RunStatus::ALL {
             counts.insert(s.as_str().to_string(), 0);
@@ -520,7 +644,9 @@ impl SweepView {
         }
         let rows = runs
             .into_iter()
-            .map(|r| SweepRow {
+            .zip(ego_cells)
+            .map(|(r, ego)| SweepRow {
+                ego,
                 scenario: r
                     .request
                     .get("scenario")
@@ -547,6 +673,7 @@ impl SweepView {
             id: sweep.id,
             request: sweep.request,
             created_at_ms: sweep.created_ms,
+            ego: ego.map(|(id, _)| id),
             total: rows.len(),
             finished: rows.iter().filter(|r| r.status.is_final()).count(),
             counts,

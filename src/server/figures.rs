@@ -55,6 +55,10 @@ fn fields_schema() -> utoipa::openapi::schema::Object {
 pub struct SeriesView {
     /// The run's id.
     pub id: String,
+    /// The ego whose trace it is, for `GET /api/runs/{id}/egos/{ego}/series` (absent: the
+    /// run's own trace, its main ego's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ego: Option<String>,
     /// Steps of the whole trace.
     pub steps: usize,
     /// The indices of the sampled steps into the trace, increasing.
@@ -109,6 +113,7 @@ impl SeriesQuery {
             .collect();
         Ok(SeriesView {
             id,
+            ego: None,
             steps: trace.len(),
             indices,
             fields,
@@ -137,6 +142,10 @@ pub struct FramesQuery {
 pub struct FramesView {
     /// The run's id.
     pub id: String,
+    /// The ego whose trace it is, for `GET /api/runs/{id}/egos/{ego}/frames` (absent: the
+    /// run's own trace, its main ego's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ego: Option<String>,
     /// Steps of the whole trace.
     pub steps: usize,
     /// Index into the trace of the first step returned (the window's first step; equal
@@ -205,6 +214,7 @@ impl FramesQuery {
             .map_err(|e| ApiError::internal("serialising trace steps", e))?;
         Ok(FramesView {
             id,
+            ego: None,
             steps: trace.len(),
             first_index: first,
             frames,

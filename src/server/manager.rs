@@ -7,9 +7,9 @@
 //! a run is its latest progress, not a history.
 
 use super::error::ApiError;
-use super::store::{Finish, NewRun, RunStatus, Store};
+use super::store::{EgoRole, Finish, NewEgo, NewRun, RunStatus, Store};
 use crate::engine::{RunExecutor, RunFailure};
-use crate::record::Progress;
+use crate::record::{Progress, RunResult, TraceStep};
 use crate::run::{Run, RunRequest};
 use serde::Serialize;
 use serde_json::Value;
@@ -433,10 +433,11 @@ impl RunManager {
                     .map(|f| format!("the run failed {f}"));
                 let outputs: Vec<(String, String)> =
                     out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
+                let egos = ego_records(&run, &out.result, keep_trace);
                 (
                     summary,
                     trace,
-                    (out.fcd_xml.filter(|_| keep_trace), outputs),
+                    (out.fcd_xml.filter(|_| keep_trace), outputs, egos),
                     failure,
                 )
             })
@@ -454,7 +455,7 @@ impl RunManager {
         };
 
         let (status, ended) = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs), failure))) => {
+            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos)), failure))) => {
                 // Failed at a step: stored as failed, with the record up to the failure.
                 let status = match &failure {
                     None => RunStatus::Succeeded,
@@ -471,13 +472,15 @@ impl RunManager {
                     fcd,
                     road,
                     outputs,
+                    egos,
                 };
                 (status, ended)
             }
-            Ok(Ok((summary, trace, _, _))) => {
+            Ok(Ok((summary, trace, (_, _, egos), _))) => {
                 let err = summary
                     .err()
                     .or(trace.err())
+                    .or(egos.err())
                     .map(|e: serde_json::Error| e.to_string());
                 tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
                 (
@@ -550,4 +553,57 @@ impl RunManager {
             l.remove(id);
         }
     }
+}
+
+/// The main ego's vehicle id: the one the request named, or the built-in scenarios' `ego`.
+fn main_ego_id(run: &Run) -> String {
+    match &run.spec.scenario {
+        crate::world::Scenario::Custom { ego, .. } | crate::world::Scenario::Config { ego, .. } => {
+            ego.clone()
+        }
+        _ => "ego".to_string(),
+    }
+}
+
+/// The last rho_e the ego's decision core reported in its record: the estimate it decided
+/// by last (steps without a decision, or before the first encounter, report none).
+fn reported_rho_e(trace: &[TraceStep]) -> Option<f64> {
+    trace.iter().rev().find_map(|s| s.decision.as_ref()?.rho_e)
+}
+
+/// Every ego of a run's result as the store keeps it: the main ego (its trace is the
+/// run's own), then the fleet in takeover order, each fleet trace only when kept.
+fn ego_records(
+    run: &Run,
+    result: &RunResult,
+    keep_trace: bool,
+) -> Result<Vec<NewEgo>, serde_json::Error> {
+    let name = |end: &crate::record::EndReason| {
+        serde_json::to_value(end).map(|v| v.as_str().map(String::from))
+    };
+    let mut egos = vec![NewEgo {
+        id: main_ego_id(run),
+        role: EgoRole::Ego,
+        driver: result.controller.name().to_string(),
+        end: name(&result.end)?,
+        failure: result.failure.as_ref().map(|f| f.to_string()),
+        summary: serde_json::to_string(&result.summary)?,
+        rho_e: reported_rho_e(&result.trace),
+        trace: None,
+    }];
+    for f in &result.fleet {
+        egos.push(NewEgo {
+            id: f.id.clone(),
+            role: EgoRole::Fleet,
+            driver: f.driver.clone(),
+            end: name(&f.end)?,
+            failure: f.failure.clone(),
+            summary: serde_json::to_string(&f.summary)?,
+            rho_e: reported_rho_e(&f.trace),
+            trace: keep_trace
+                .then(|| serde_json::to_vec(&f.trace))
+                .transpose()?,
+        });
+    }
+    Ok(egos)
 }

@@ -3,7 +3,10 @@
 //! Every route is declared once in [`route_table`]; the router is built from it, and a
 //! test checks that the OpenAPI document lists exactly these (method, path) pairs.
 
-use super::api::{sweep_field, Accepted, ListQuery, RunList, RunView, SweepRequest, SweepView};
+use super::api::{
+    sweep_field, Accepted, EgoList, EgoView, ListQuery, RunList, RunView, SweepQuery,
+    SweepRequest, SweepView,
+};
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
 use super::figures::{
     FramesQuery, FramesView, SeriesQuery, SeriesView, SweepItem, SweepList, SweepListQuery,
@@ -43,6 +46,22 @@ pub fn route_table() -> Vec<(Method, &'static str, MethodRouter<AppState>)> {
         (Method::GET, "/api/runs/{id}/trace", get(get_trace)),
         (Method::GET, "/api/runs/{id}/series", get(get_series)),
         (Method::GET, "/api/runs/{id}/frames", get(get_frames)),
+        (Method::GET, "/api/runs/{id}/egos", get(list_egos)),
+        (
+            Method::GET,
+            "/api/runs/{id}/egos/{ego}/trace",
+            get(get_ego_trace),
+        ),
+        (
+            Method::GET,
+            "/api/runs/{id}/egos/{ego}/series",
+            get(get_ego_series),
+        ),
+        (
+            Method::GET,
+            "/api/runs/{id}/egos/{ego}/frames",
+            get(get_ego_frames),
+        ),
         (Method::GET, "/api/runs/{id}/fcd", get(get_fcd)),
         (Method::GET, "/api/runs/{id}/outputs", get(list_outputs)),
         (
@@ -416,14 +435,29 @@ async fn get_trace(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let lookup = id.clone();
+    stream_trace(&state, id, None).await
+}
+
+/// The stored trace of a run's ego (`None`: the run's own, its main ego's), streamed.
+async fn stream_trace(
+    state: &AppState,
+    id: String,
+    ego: Option<String>,
+) -> Result<Response, ApiError> {
+    let (lookup, wanted) = (id.clone(), ego.clone());
     let body = state
         .store()
-        .call(move |s| s.trace_body(&lookup))
+        .call(move |s| match &wanted {
+            None => s.trace_body(&lookup),
+            Some(ego) => s.ego_trace_body(&lookup, ego),
+        })
         .await
         .map_err(|e| ApiError::internal("reading a trace", e))?;
     let Some(body) = body else {
-        return Err(not_stored(&state, id, "trace").await);
+        return Err(match ego {
+            None => not_stored(state, id, "trace").await,
+            Some(ego) => ego_not_stored(state, id, &ego).await,
+        });
     };
     let reader = body
         .reader()
@@ -438,22 +472,79 @@ async fn get_trace(
         .into_response())
 }
 
-/// A run's trace, parsed; 404 when the run does not exist or has no trace (yet).
-async fn load_trace(state: &AppState, id: &str) -> Result<Vec<TraceStep>, ApiError> {
-    let lookup = id.to_string();
+/// A run's egos, or 404 when there is no such run.
+async fn load_egos(state: &AppState, id: String) -> Result<(RunRow, Vec<EgoView>), ApiError> {
+    let row = load_run(state, id).await?;
+    let lookup = row.id.clone();
+    let egos = state
+        .store()
+        .call(move |s| s.egos(&lookup))
+        .await
+        .map_err(|e| ApiError::internal("reading a run's egos", e))?;
+    Ok((row, egos.into_iter().map(EgoView::from).collect()))
+}
+
+/// Why an ego of a run has no trace to give, as a 404 that names what is missing: the run
+/// (`not_found`), the ego among the run's egos (`not_found`, listing them), or its trace
+/// (`trace_not_kept` for a summaries-only run, `not_found` otherwise).
+async fn ego_not_stored(state: &AppState, id: String, ego: &str) -> ApiError {
+    let (row, egos) = match load_egos(state, id).await {
+        Ok(found) => found,
+        Err(e) => return e,
+    };
+    if !egos.iter().any(|e| e.id == ego) {
+        let known: Vec<&str> = egos.iter().map(|e| e.id.as_str()).collect();
+        let known = if known.is_empty() {
+            format!("it has none ({})", row.status.as_str())
+        } else {
+            format!("its egos: {}", known.join(", "))
+        };
+        return ApiError::not_found(format!("run `{}` has no ego `{ego}`; {known}", row.id));
+    }
+    if !row.keep_trace {
+        return ApiError::new(
+            StatusCode::NOT_FOUND,
+            "trace_not_kept",
+            format!(
+                "run `{}` keeps its summary only (its sweep has `keep_traces: false`): \
+                 the trace of its ego `{ego}` is not stored",
+                row.id
+            ),
+        );
+    }
+    ApiError::not_found(format!(
+        "run `{}` has no trace of its ego `{ego}` ({})",
+        row.id,
+        row.status.as_str()
+    ))
+}
+
+/// The trace of a run's ego (`None`: the run's own), parsed; 404 when the run, the ego or
+/// its trace is not there.
+async fn load_trace(
+    state: &AppState,
+    id: &str,
+    ego: Option<&str>,
+) -> Result<Vec<TraceStep>, ApiError> {
+    let (lookup, wanted) = (id.to_string(), ego.map(String::from));
     let trace = state
         .store()
         .call(move |s| {
-            s.trace(&lookup)?
+            let bytes = match &wanted {
+                None => s.trace(&lookup)?,
+                Some(ego) => s.ego_trace(&lookup, ego)?,
+            };
+            bytes
                 .map(|bytes| serde_json::from_slice::<Vec<TraceStep>>(&bytes))
                 .transpose()
                 .map_err(Into::into)
         })
         .await
         .map_err(|e| ApiError::internal("reading a trace", e))?;
-    match trace {
-        Some(t) => Ok(t),
-        None => {
+    match (trace, ego) {
+        (Some(t), _) => Ok(t),
+        (None, Some(ego)) => Err(ego_not_stored(state, id.to_string(), ego).await),
+        (None, None) => {
             let row = load_run(state, id.to_string()).await?;
             Err(ApiError::not_found(format!(
                 "run `{}` has no trace ({})",
@@ -477,11 +568,23 @@ async fn get_series(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<SeriesQuery>,
 ) -> Result<Json<SeriesView>, ApiError> {
+    series_of(&state, id, None, q).await
+}
+
+/// The series of a run's ego (`None`: the run's own).
+async fn series_of(
+    state: &AppState,
+    id: String,
+    ego: Option<String>,
+    q: SeriesQuery,
+) -> Result<Json<SeriesView>, ApiError> {
     // Check the query before reading the trace: a bad query is 422 for any run.
     q.field_names()?;
     q.max_points()?;
-    let trace = load_trace(&state, &id).await?;
-    Ok(Json(q.view(id, &trace)?))
+    let trace = load_trace(state, &id, ego.as_deref()).await?;
+    let mut view = q.view(id, &trace)?;
+    view.ego = ego;
+    Ok(Json(view))
 }
 
 /// The trace steps of a time window (`from <= t <= to`), at most `limit` of them: what the
@@ -497,14 +600,95 @@ async fn get_frames(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<FramesQuery>,
 ) -> Result<Json<FramesView>, ApiError> {
+    frames_of(&state, id, None, q).await
+}
+
+/// The frames of a run's ego (`None`: the run's own), on the run's road.
+async fn frames_of(
+    state: &AppState,
+    id: String,
+    ego: Option<String>,
+    q: FramesQuery,
+) -> Result<Json<FramesView>, ApiError> {
     q.view(id.clone(), &[], None)?;
-    let trace = load_trace(&state, &id).await?;
-    let road = load_road(&state, &id)
+    let trace = load_trace(state, &id, ego.as_deref()).await?;
+    let road = load_road(state, &id)
         .await?
         .map(serde_json::from_value::<RoadLayout>)
         .transpose()
         .map_err(|e| ApiError::internal("reading a run's road", e))?;
-    Ok(Json(q.view(id, &trace, road.as_ref())?))
+    let mut view = q.view(id, &trace, road.as_ref())?;
+    view.ego = ego;
+    Ok(Json(view))
+}
+
+/// The egos of a run: its main ego and every fleet ego lcsim drove besides it, each with
+/// its driver, how its record ended, its summary and the last rho_e it reported.
+#[utoipa::path(get, path = "/api/runs/{id}/egos", tag = "runs",
+    params(("id" = String, Path, description = "run id")),
+    responses(
+        (status = 200, description = "the run's egos (none before it has finished)", body = EgoList),
+        (status = 404, description = "no such run: `not_found`", body = ErrorBody)))]
+async fn list_egos(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<EgoList>, ApiError> {
+    let (row, egos) = load_egos(&state, id).await?;
+    Ok(Json(EgoList {
+        id: row.id,
+        status: row.status,
+        egos,
+    }))
+}
+
+/// The trace of one of a run's egos, as `GET /api/runs/{id}/trace` gives the run's own
+/// (for its main ego, the same trace), streamed.
+#[utoipa::path(get, path = "/api/runs/{id}/egos/{ego}/trace", tag = "runs",
+    params(("id" = String, Path, description = "run id"),
+           ("ego" = String, Path, description = "the ego's vehicle id, as `/egos` lists it")),
+    responses(
+        (status = 200, description = "a JSON array of the ego's trace steps", content_type = "application/json", body = [Object]),
+        (status = 404, description = "no such run, no such ego of the run, or no trace of it (yet): `not_found`; or the run keeps its summary only: `trace_not_kept`", body = ErrorBody)))]
+async fn get_ego_trace(
+    State(state): State<AppState>,
+    Path((id, ego)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    stream_trace(&state, id, Some(ego)).await
+}
+
+/// An ego's quantities as time series, as `GET /api/runs/{id}/series` gives the run's own.
+#[utoipa::path(get, path = "/api/runs/{id}/egos/{ego}/series", tag = "runs",
+    params(("id" = String, Path, description = "run id"),
+           ("ego" = String, Path, description = "the ego's vehicle id, as `/egos` lists it"),
+           SeriesQuery),
+    responses(
+        (status = 200, description = "the ego's series", body = SeriesView),
+        (status = 404, description = "no such run, no such ego of the run, or no trace of it (yet): `not_found`; or the run keeps its summary only: `trace_not_kept`", body = ErrorBody),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
+async fn get_ego_series(
+    State(state): State<AppState>,
+    Path((id, ego)): Path<(String, String)>,
+    ApiQuery(q): ApiQuery<SeriesQuery>,
+) -> Result<Json<SeriesView>, ApiError> {
+    series_of(&state, id, Some(ego), q).await
+}
+
+/// An ego's trace steps of a time window, as `GET /api/runs/{id}/frames` gives the run's
+/// own (on the run's road).
+#[utoipa::path(get, path = "/api/runs/{id}/egos/{ego}/frames", tag = "runs",
+    params(("id" = String, Path, description = "run id"),
+           ("ego" = String, Path, description = "the ego's vehicle id, as `/egos` lists it"),
+           FramesQuery),
+    responses(
+        (status = 200, description = "the window's steps of the ego", body = FramesView),
+        (status = 404, description = "no such run, no such ego of the run, or no trace of it (yet): `not_found`; or the run keeps its summary only: `trace_not_kept`", body = ErrorBody),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
+async fn get_ego_frames(
+    State(state): State<AppState>,
+    Path((id, ego)): Path<(String, String)>,
+    ApiQuery(q): ApiQuery<FramesQuery>,
+) -> Result<Json<FramesView>, ApiError> {
+    frames_of(&state, id, Some(ego), q).await
 }
 
 /// One file SUMO wrote for a run's scenario (a detector's or an edge data's output).
@@ -812,18 +996,36 @@ async fn list_sweeps(
     }))
 }
 
-/// A sweep: progress counts, a table of per-run summaries, aggregates.
+/// A sweep: progress counts, a table of per-run summaries, aggregates; with `ego`, of that
+/// ego's record in each run.
 #[utoipa::path(get, path = "/api/sweeps/{id}", tag = "sweeps",
-    params(("id" = String, Path, description = "sweep id")),
+    params(("id" = String, Path, description = "sweep id"), SweepQuery),
     responses(
         (status = 200, description = "the sweep", body = SweepView),
-        (status = 404, description = "no such sweep", body = ErrorBody)))]
+        (status = 404, description = "no such sweep", body = ErrorBody),
+        (status = 422, description = "a bad query parameter", body = ErrorBody)))]
 async fn get_sweep(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<SweepQuery>,
 ) -> Result<Json<SweepView>, ApiError> {
+    if let Some(ego) = &q.ego {
+        crate::world::check_id("ego", ego)?;
+    }
     let (sweep, runs) = load_sweep(&state, id).await?;
-    Ok(Json(SweepView::build(sweep, runs)))
+    let ego = match q.ego {
+        None => None,
+        Some(ego) => {
+            let (sweep_id, wanted) = (sweep.id.clone(), ego.clone());
+            let found = state
+                .store()
+                .call(move |s| s.sweep_egos(&sweep_id, &wanted))
+                .await
+                .map_err(|e| ApiError::internal("reading a sweep's egos", e))?;
+            Some((ego, found))
+        }
+    };
+    Ok(Json(SweepView::build(sweep, runs, ego)))
 }
 
 /// A stored sweep and its runs, or 404.
@@ -1046,7 +1248,8 @@ impl utoipa::Modify for BearerScheme {
 #[openapi(
     info(title = "lcsim", description = "Co-simulation server for safe and personalised autonomous lane changes"),
     paths(health, openapi_json, list_scenarios, create_run, list_runs, get_run, cancel_run,
-          get_trace, get_series, get_frames, get_fcd, list_outputs, get_output, run_events, create_sweep, list_sweeps,
+          get_trace, get_series, get_frames, list_egos, get_ego_trace, get_ego_series,
+          get_ego_frames, get_fcd, list_outputs, get_output, run_events, create_sweep, list_sweeps,
           get_sweep, cancel_sweep),
     components(schemas(EventStreamEvent)),
     modifiers(&BearerScheme, &CrossFieldRules),

@@ -1,6 +1,11 @@
 //! The durable store: SQLite (WAL mode) holding runs, their traces and FCD exports, and
 //! sweeps. Blocking: call it from `spawn_blocking` (see [`Store::call`]).
 //!
+//! A finished run has one row per ego in `egos`: its main ego (role `ego`) and each fleet
+//! ego lcsim drove besides it (role `fleet`), with its driver, end, summary and, for a fleet
+//! ego of a run that keeps its trace, its trace. The main ego's trace is the run's own (in
+//! `traces`), never stored twice.
+//!
 //! Two connections: one writer (the run manager's updates) and one reader (the API's
 //! GETs), so that reads do not wait behind a large trace being written (WAL lets a reader
 //! and a writer proceed together).
@@ -138,6 +143,81 @@ pub struct Finish {
     /// The files SUMO wrote for the scenario's additional files (name, XML): kept with
     /// every run, summaries-only ones included (they are the scenario's own measurements).
     pub outputs: Vec<(String, String)>,
+    /// The run's egos: the main ego first, then the fleet in takeover order. Kept with
+    /// every run that has a record; a fleet ego's trace only when the run keeps its trace.
+    pub egos: Vec<NewEgo>,
+}
+
+/// What an ego is to its run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EgoRole {
+    /// The run's main ego (the request's `ego`, or the built-in scenario's).
+    Ego,
+    /// A further vehicle lcsim drove in the same run (`egos`, `lcsim.controller`,
+    /// `penetration`).
+    Fleet,
+}
+
+impl EgoRole {
+    /// The role's name in the API and the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EgoRole::Ego => "ego",
+            EgoRole::Fleet => "fleet",
+        }
+    }
+
+    fn parse(s: &str) -> EgoRole {
+        if s == "ego" {
+            EgoRole::Ego
+        } else {
+            EgoRole::Fleet
+        }
+    }
+}
+
+/// One ego of a finished run, to store.
+#[derive(Debug, Clone)]
+pub struct NewEgo {
+    /// Its vehicle id.
+    pub id: String,
+    /// Main ego or fleet.
+    pub role: EgoRole,
+    /// Who drove it (`cdt-apf-mpc`, `apf-mpc`, `sumo`, ...).
+    pub driver: String,
+    /// Why its record ended (`lcsim::record::EndReason` as named in JSON).
+    pub end: Option<String>,
+    /// What failed, when its record ended in a failure.
+    pub failure: Option<String>,
+    /// Its summary as JSON text (`lcsim::record::Summary`).
+    pub summary: String,
+    /// The last rho_e its decision core reported (None: none reported).
+    pub rho_e: Option<f64>,
+    /// Its trace as JSON (an array of trace steps); ignored for the main ego, whose trace
+    /// is the run's own ([`Finish::trace`]).
+    pub trace: Option<Vec<u8>>,
+}
+
+/// A stored ego of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EgoRow {
+    /// Its vehicle id.
+    pub id: String,
+    /// Main ego or fleet.
+    pub role: EgoRole,
+    /// Who drove it.
+    pub driver: String,
+    /// Why its record ended.
+    pub end: Option<String>,
+    /// What failed, when its record ended in a failure.
+    pub failure: Option<String>,
+    /// Its summary.
+    pub summary: Value,
+    /// The last rho_e its decision core reported.
+    pub rho_e: Option<f64>,
+    /// Whether its trace is stored.
+    pub has_trace: bool,
 }
 
 impl Finish {
@@ -174,7 +254,8 @@ pub type StoreResult<T> = Result<T, StoreError>;
 /// Version 2: traces and FCD exports are stored zstd-compressed (`encoding` says how).
 /// Version 3: `runs.keep_trace` (0 for a sweep's run that keeps its summary only).
 /// Version 4: `runs.road` (the run's road layout as JSON, kept with its trace).
-pub const SCHEMA_VERSION: i64 = 4;
+/// Version 5: `egos` (one row per ego of a finished run: the main ego and the fleet).
+pub const SCHEMA_VERSION: i64 = 5;
 
 /// Bytes of a stored trace handed to the HTTP body at a time when it is streamed.
 pub const TRACE_CHUNK_BYTES: usize = 64 * 1024;
@@ -216,6 +297,20 @@ CREATE TABLE IF NOT EXISTS outputs (
     encoding TEXT NOT NULL,
     body     BLOB NOT NULL,
     PRIMARY KEY (run_id, name)
+);
+CREATE TABLE IF NOT EXISTS egos (
+    run_id     TEXT NOT NULL REFERENCES runs(id),
+    ego_id     TEXT NOT NULL,
+    position   INTEGER NOT NULL,
+    role       TEXT NOT NULL,
+    driver     TEXT NOT NULL,
+    end_reason TEXT,
+    failure    TEXT,
+    summary    TEXT NOT NULL,
+    rho_e      REAL,
+    encoding   TEXT,
+    trace      BLOB,
+    PRIMARY KEY (run_id, ego_id)
 );
 CREATE TABLE IF NOT EXISTS sweeps (
     id         TEXT PRIMARY KEY,
@@ -326,6 +421,37 @@ fn decode(row: (RunRow, String, String, Option<String>)) -> StoreResult<RunRow> 
     Ok(run)
 }
 
+/// An ego row's columns, from `egos e` (the main ego's trace is the run's, in `traces`).
+const EGO_COLUMNS: &str = "e.ego_id, e.role, e.driver, e.end_reason, e.failure, e.summary, \
+     e.rho_e, e.trace IS NOT NULL OR (e.role = 'ego' AND EXISTS \
+     (SELECT 1 FROM traces t WHERE t.run_id = e.run_id))";
+
+fn ego_at(r: &rusqlite::Row<'_>, from: usize) -> rusqlite::Result<(EgoRow, String)> {
+    let role: String = r.get(from + 1)?;
+    Ok((
+        EgoRow {
+            id: r.get(from)?,
+            role: EgoRole::parse(&role),
+            driver: r.get(from + 2)?,
+            end: r.get(from + 3)?,
+            failure: r.get(from + 4)?,
+            summary: Value::Null,
+            rho_e: r.get(from + 6)?,
+            has_trace: r.get(from + 7)?,
+        },
+        r.get(from + 5)?,
+    ))
+}
+
+fn ego_from_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<(EgoRow, String)> {
+    ego_at(r, 0)
+}
+
+fn decode_ego((mut ego, summary): (EgoRow, String)) -> StoreResult<EgoRow> {
+    ego.summary = serde_json::from_str(&summary)?;
+    Ok(ego)
+}
+
 const RUN_COLUMNS: &str = "id, sweep_id, status, request, params, created_ms, started_ms, \
      finished_ms, summary, error, keep_trace";
 
@@ -355,6 +481,21 @@ impl Store {
         if (1..=3).contains(&version) {
             // Versions 1 to 3 did not keep the road: those runs have none.
             writer.execute_batch("ALTER TABLE runs ADD COLUMN road TEXT")?;
+        }
+        if (1..=4).contains(&version) {
+            // Versions 1 to 4 kept no ego rows: a run with a summary gets its main ego's,
+            // from its request and summary (the built-in scenarios' ego is `ego`); its
+            // trace is the run's own, as for a new run.
+            writer.execute_batch(
+                "INSERT OR IGNORE INTO egos
+                     (run_id, ego_id, position, role, driver, end_reason, failure, summary, rho_e)
+                 SELECT id, COALESCE(json_extract(request, '$.ego'), 'ego'), 0, 'ego',
+                        COALESCE(json_extract(request, '$.controller'), ''),
+                        json_extract(summary, '$.end'),
+                        CASE WHEN status = 'failed' THEN error END,
+                        summary, json_extract(summary, '$.rho_e')
+                 FROM runs WHERE summary IS NOT NULL",
+            )?;
         }
         writer.execute_batch(&format!("PRAGMA user_version = {SCHEMA_VERSION}"))?;
         let reader = open_connection(path)?;
@@ -473,6 +614,14 @@ impl Store {
             .iter()
             .map(|(name, xml)| Ok((name, compress(xml.as_bytes())?)))
             .collect::<StoreResult<Vec<_>>>()?;
+        let ego_traces = what
+            .egos
+            .iter()
+            .map(|e| match (e.role, &e.trace) {
+                (EgoRole::Fleet, Some(t)) => compress(t).map(Some),
+                _ => Ok(None),
+            })
+            .collect::<StoreResult<Vec<_>>>()?;
         let keep = self.keep_runs;
         self.write(|c| {
             let tx = c.transaction()?;
@@ -513,12 +662,33 @@ impl Store {
                     params![id, name, body],
                 )?;
             }
+            for (position, (ego, trace)) in what.egos.iter().zip(&ego_traces).enumerate() {
+                let trace = trace.as_ref().filter(|_| keep_trace);
+                tx.execute(
+                    "INSERT OR REPLACE INTO egos (run_id, ego_id, position, role, driver,
+                         end_reason, failure, summary, rho_e, encoding, trace)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                    params![
+                        id,
+                        ego.id,
+                        position as i64,
+                        ego.role.as_str(),
+                        ego.driver,
+                        ego.end,
+                        ego.failure,
+                        ego.summary,
+                        ego.rho_e,
+                        trace.map(|_| "json+zstd"),
+                        trace
+                    ],
+                )?;
+            }
             if let Some(keep) = keep {
                 // The newest `keep` finished runs stay; older finished ones go, with their
-                // traces and FCD (rowid order is creation order).
+                // traces, FCD, outputs and egos (rowid order is creation order).
                 let old = "SELECT id FROM runs WHERE status NOT IN ('queued', 'running')
                            ORDER BY rowid DESC LIMIT -1 OFFSET ?1";
-                for table in ["traces", "fcd", "outputs"] {
+                for table in ["traces", "fcd", "outputs", "egos"] {
                     tx.execute(
                         &format!("DELETE FROM {table} WHERE run_id IN ({old})"),
                         params![keep as i64],
@@ -679,7 +849,7 @@ impl Store {
     }
 
     /// Bytes the store holds for one run, as stored: its row's request, parameters,
-    /// summary and error, and its trace and FCD export (for the README's figures and the
+    /// summary and error, its trace and FCD export, and its egos' summaries and traces (for the README's figures and the
     /// retention and summaries-only tests). SQLite's own page and index overhead is not
     /// counted.
     pub fn stored_bytes(&self, id: &str) -> StoreResult<u64> {
@@ -691,12 +861,98 @@ impl Store {
                                          + COALESCE(length(CAST(road AS BLOB)), 0)
                                   FROM runs WHERE id = ?1), 0)
                       + COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
-                      + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)",
+                      + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)
+                      + COALESCE((SELECT SUM(length(CAST(summary AS BLOB))
+                                             + COALESCE(length(trace), 0))
+                                  FROM egos WHERE run_id = ?1), 0)",
                 params![id],
                 |r| r.get(0),
             )?;
             Ok(n as u64)
         })
+    }
+
+    /// The egos of a run, the main ego first, then the fleet in takeover order (none for a
+    /// run that has not finished, or left no record).
+    pub fn egos(&self, run_id: &str) -> StoreResult<Vec<EgoRow>> {
+        self.read(|c| {
+            let mut stmt = c.prepare(&format!(
+                "SELECT {EGO_COLUMNS} FROM egos e WHERE run_id = ?1 ORDER BY position"
+            ))?;
+            let rows = stmt
+                .query_map(params![run_id], ego_from_row)?
+                .collect::<Result<Vec<_>, _>>()?;
+            rows.into_iter().map(decode_ego).collect()
+        })
+    }
+
+    /// The ego of this id of each run of a sweep that has it, by run id.
+    pub fn sweep_egos(
+        &self,
+        sweep_id: &str,
+        ego_id: &str,
+    ) -> StoreResult<std::collections::HashMap<String, EgoRow>> {
+        self.read(|c| {
+            let mut stmt = c.prepare(&format!(
+                "SELECT e.run_id, {EGO_COLUMNS} FROM egos e JOIN runs r ON r.id = e.run_id
+                 WHERE r.sweep_id = ?1 AND e.ego_id = ?2"
+            ))?;
+            let rows = stmt
+                .query_map(params![sweep_id, ego_id], |r| {
+                    let run: String = r.get(0)?;
+                    let (ego, summary) = ego_at(r, 1)?;
+                    Ok((run, ego, summary))
+                })?
+                .collect::<Result<Vec<_>, _>>()?;
+            rows.into_iter()
+                .map(|(run, ego, summary)| Ok((run, decode_ego((ego, summary))?)))
+                .collect()
+        })
+    }
+
+    /// An ego's stored trace as stored (compressed), if it is stored: the run's own trace
+    /// for its main ego, the ego's row for a fleet ego. `Ok(None)` also when the run has
+    /// no such ego (ask [`Store::egos`] which).
+    pub fn ego_trace_body(&self, run_id: &str, ego_id: &str) -> StoreResult<Option<StoredBody>> {
+        let role: Option<String> = self.read(|c| {
+            Ok(c.query_row(
+                "SELECT role FROM egos WHERE run_id = ?1 AND ego_id = ?2",
+                params![run_id, ego_id],
+                |r| r.get(0),
+            )
+            .optional()?)
+        })?;
+        match role.as_deref().map(EgoRole::parse) {
+            None => Ok(None),
+            Some(EgoRole::Ego) => self.trace_body(run_id),
+            Some(EgoRole::Fleet) => self.read(|c| {
+                Ok(c.query_row(
+                    "SELECT trace, encoding FROM egos
+                     WHERE run_id = ?1 AND ego_id = ?2 AND trace IS NOT NULL",
+                    params![run_id, ego_id],
+                    |r| {
+                        Ok(StoredBody {
+                            body: r.get(0)?,
+                            encoding: r.get(1)?,
+                        })
+                    },
+                )
+                .optional()?)
+            }),
+        }
+    }
+
+    /// An ego's stored trace (JSON bytes), decompressed whole, if it is stored.
+    pub fn ego_trace(&self, run_id: &str, ego_id: &str) -> StoreResult<Option<Vec<u8>>> {
+        self.ego_trace_body(run_id, ego_id)?
+            .map(|body| {
+                let mut out = Vec::new();
+                body.reader()?
+                    .read_to_end(&mut out)
+                    .map_err(|e| StoreError(format!("decompressing a stored trace: {e}")))?;
+                Ok(out)
+            })
+            .transpose()
     }
 
     /// Sweeps, newest first, each with its number of runs and of finished runs; and the
@@ -878,6 +1134,7 @@ mod tests {
                     fcd: Some(fcd.clone()),
                     road: Some("{\"lanes\":[]}".into()),
                     outputs: vec![("0-loops.xml".into(), loops.clone())],
+                    egos: Vec::new(),
                 },
             )
             .unwrap();
@@ -921,6 +1178,7 @@ mod tests {
                         fcd: Some("<fcd-export/>".into()),
                         road: Some("{}".into()),
                         outputs: Vec::new(),
+                        egos: Vec::new(),
                     },
                 )
                 .unwrap();
@@ -990,6 +1248,7 @@ mod tests {
                         fcd: None,
                         road: None,
                         outputs: Vec::new(),
+                        egos: Vec::new(),
                     },
                 )
                 .unwrap();
@@ -1005,5 +1264,217 @@ mod tests {
             RunStatus::Queued,
             "queued runs are never pruned"
         );
+    }
+
+    fn ego(id: &str, role: EgoRole, trace: Option<&[u8]>) -> NewEgo {
+        NewEgo {
+            id: id.into(),
+            role,
+            driver: "cdt-apf-mpc".into(),
+            end: Some("duration".into()),
+            failure: None,
+            summary: format!("{{\"steps\":3,\"of\":\"{id}\"}}"),
+            rho_e: Some(0.25),
+            trace: trace.map(<[u8]>::to_vec),
+        }
+    }
+
+    fn with_egos(trace: &[u8], egos: Vec<NewEgo>) -> Finish {
+        Finish {
+            summary: Some("{\"steps\":3}".into()),
+            trace: Some(trace.to_vec()),
+            egos,
+            ..Finish::default()
+        }
+    }
+
+    #[test]
+    fn a_runs_egos_are_stored_with_their_fleet_traces_and_the_main_trace_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("e.sqlite")).unwrap();
+        let mut lean = new_run("lean");
+        lean.keep_trace = false;
+        store
+            .insert_runs(&[new_run("full"), lean], Some(("s1", &serde_json::json!({}))))
+            .unwrap();
+        let fleet_trace = b"[{\"t\":0.0}]".repeat(50);
+        for id in ["full", "lean"] {
+            let mut failed = ego("b", EgoRole::Fleet, Some(&fleet_trace));
+            failed.failure = Some("at t = 1.00 s: no corridor".into());
+            failed.end = Some("failed".into());
+            store
+                .finish(
+                    id,
+                    RunStatus::Succeeded,
+                    &with_egos(
+                        b"[1,2,3]",
+                        vec![
+                            ego("a", EgoRole::Ego, Some(b"ignored: the run's own trace")),
+                            failed,
+                            ego("c", EgoRole::Fleet, None),
+                        ],
+                    ),
+                )
+                .unwrap();
+        }
+        let egos = store.egos("full").unwrap();
+        let ids: Vec<(&str, EgoRole, bool)> = egos
+            .iter()
+            .map(|e| (e.id.as_str(), e.role, e.has_trace))
+            .collect();
+        assert_eq!(
+            ids,
+            [
+                ("a", EgoRole::Ego, true),
+                ("b", EgoRole::Fleet, true),
+                ("c", EgoRole::Fleet, false)
+            ],
+            "the main ego first, then the fleet in its order"
+        );
+        assert_eq!(egos[1].summary, serde_json::json!({"steps": 3, "of": "b"}));
+        assert_eq!(egos[1].end.as_deref(), Some("failed"));
+        assert!(egos[1].failure.as_ref().unwrap().contains("no corridor"));
+        assert_eq!((egos[0].rho_e, egos[0].driver.as_str()), (Some(0.25), "cdt-apf-mpc"));
+        assert_eq!(store.ego_trace("full", "a").unwrap().unwrap(), b"[1,2,3]");
+        assert_eq!(store.ego_trace("full", "b").unwrap().unwrap(), fleet_trace);
+        assert!(store.ego_trace("full", "c").unwrap().is_none());
+        assert!(store.ego_trace("full", "nobody").unwrap().is_none());
+        // The fleet trace is compressed; the main ego's is not stored a second time.
+        let raw: (i64, String) = store
+            .read(|c| {
+                Ok(c.query_row(
+                    "SELECT length(trace), encoding FROM egos WHERE run_id = 'full' AND ego_id = 'b'",
+                    [],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )?)
+            })
+            .unwrap();
+        assert!((raw.0 as usize) < fleet_trace.len() / 4, "{raw:?}");
+        assert_eq!(raw.1, "json+zstd");
+        let main_stored: Option<Vec<u8>> = store
+            .read(|c| {
+                Ok(c.query_row(
+                    "SELECT trace FROM egos WHERE run_id = 'full' AND ego_id = 'a'",
+                    [],
+                    |r| r.get(0),
+                )?)
+            })
+            .unwrap();
+        assert!(main_stored.is_none());
+        // A summaries-only run keeps its egos' summaries, not their traces.
+        let lean = store.egos("lean").unwrap();
+        assert_eq!(lean.len(), 3);
+        assert!(lean.iter().all(|e| !e.has_trace), "{lean:?}");
+        assert!(store.ego_trace("lean", "b").unwrap().is_none());
+        assert!(store.ego_trace("lean", "a").unwrap().is_none());
+        // A sweep's runs by ego.
+        let b = store.sweep_egos("s1", "b").unwrap();
+        assert_eq!(b.len(), 2);
+        assert_eq!(b["lean"].role, EgoRole::Fleet);
+        assert!(store.sweep_egos("s1", "nobody").unwrap().is_empty());
+        assert!(store.stored_bytes("full").unwrap() > store.stored_bytes("lean").unwrap());
+    }
+
+    #[test]
+    fn retention_removes_a_runs_egos_with_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("re.sqlite"))
+            .unwrap()
+            .with_retention(Some(1));
+        store
+            .insert_runs(&[new_run("old"), new_run("new")], None)
+            .unwrap();
+        for id in ["old", "new"] {
+            store
+                .finish(
+                    id,
+                    RunStatus::Succeeded,
+                    &with_egos(
+                        b"[]",
+                        vec![ego("a", EgoRole::Ego, None), ego("b", EgoRole::Fleet, Some(b"[]"))],
+                    ),
+                )
+                .unwrap();
+        }
+        assert!(store.get_run("old").unwrap().is_none());
+        assert!(store.egos("old").unwrap().is_empty());
+        assert!(store.ego_trace("old", "b").unwrap().is_none());
+        let left: i64 = store
+            .read(|c| Ok(c.query_row("SELECT COUNT(*) FROM egos", [], |r| r.get(0))?))
+            .unwrap();
+        assert_eq!(left, 2, "only the kept run's egos are left");
+        assert_eq!(store.egos("new").unwrap().len(), 2);
+    }
+
+    #[test]
+    fn a_version_4_store_is_migrated_and_its_runs_list_their_main_ego() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v4.sqlite");
+        {
+            // The version 4 schema, as an lcsim of that version left it.
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(
+                "CREATE TABLE runs (id TEXT PRIMARY KEY, sweep_id TEXT, status TEXT NOT NULL,
+                     request TEXT NOT NULL, params TEXT NOT NULL, created_ms INTEGER NOT NULL,
+                     started_ms INTEGER, finished_ms INTEGER, summary TEXT, error TEXT,
+                     keep_trace INTEGER NOT NULL DEFAULT 1, road TEXT);
+                 CREATE TABLE traces (run_id TEXT PRIMARY KEY REFERENCES runs(id),
+                     encoding TEXT NOT NULL, body BLOB NOT NULL);
+                 CREATE TABLE fcd (run_id TEXT PRIMARY KEY REFERENCES runs(id), xml BLOB NOT NULL,
+                     encoding TEXT NOT NULL DEFAULT 'xml');
+                 CREATE TABLE outputs (run_id TEXT NOT NULL REFERENCES runs(id), name TEXT NOT NULL,
+                     encoding TEXT NOT NULL, body BLOB NOT NULL, PRIMARY KEY (run_id, name));
+                 CREATE TABLE sweeps (id TEXT PRIMARY KEY, request TEXT NOT NULL,
+                     created_ms INTEGER NOT NULL);
+                 INSERT INTO runs VALUES ('paper', NULL, 'succeeded',
+                     '{\"scenario\":\"paper-medium\",\"controller\":\"apf-mpc\"}', '{}', 1, 2, 3,
+                     '{\"steps\":3,\"rho_e\":0.5,\"end\":\"duration\"}', NULL, 1, NULL);
+                 INSERT INTO runs VALUES ('mine', NULL, 'failed',
+                     '{\"ego\":\"car7\",\"controller\":\"cdt-apf-mpc\"}', '{}', 1, 2, 3,
+                     '{\"steps\":2,\"rho_e\":null,\"end\":\"failed\"}', 'the run failed at step 2', 1, NULL);
+                 INSERT INTO runs VALUES ('queued', NULL, 'queued', '{}', '{}', 1, NULL, NULL, NULL, NULL, 1, NULL);
+                 INSERT INTO traces VALUES ('paper', 'json', CAST('[1,2]' AS BLOB));
+                 PRAGMA user_version = 4;",
+            )
+            .unwrap();
+        }
+        let store = Store::open(&path).unwrap();
+        let version: i64 = store
+            .read(|c| Ok(c.query_row("PRAGMA user_version", [], |r| r.get(0))?))
+            .unwrap();
+        assert_eq!(version, SCHEMA_VERSION);
+        let paper = store.egos("paper").unwrap();
+        assert_eq!(
+            paper,
+            vec![EgoRow {
+                id: "ego".into(),
+                role: EgoRole::Ego,
+                driver: "apf-mpc".into(),
+                end: Some("duration".into()),
+                failure: None,
+                summary: serde_json::json!({"steps": 3, "rho_e": 0.5, "end": "duration"}),
+                rho_e: Some(0.5),
+                has_trace: true,
+            }]
+        );
+        assert_eq!(store.ego_trace("paper", "ego").unwrap().unwrap(), b"[1,2]");
+        let mine = store.egos("mine").unwrap();
+        assert_eq!((mine[0].id.as_str(), mine[0].has_trace), ("car7", false));
+        assert_eq!(mine[0].failure.as_deref(), Some("the run failed at step 2"));
+        assert!(store.egos("queued").unwrap().is_empty());
+        // A new run finishes into the migrated file as into a new one.
+        store.insert_runs(&[new_run("after")], None).unwrap();
+        store
+            .finish(
+                "after",
+                RunStatus::Succeeded,
+                &with_egos(b"[]", vec![ego("a", EgoRole::Ego, None), ego("b", EgoRole::Fleet, Some(b"[7]"))]),
+            )
+            .unwrap();
+        assert_eq!(store.ego_trace("after", "b").unwrap().unwrap(), b"[7]");
+        drop(store);
+        // Opening it again changes nothing.
+        let store = Store::open(&path).unwrap();
+        assert_eq!(store.egos("paper").unwrap(), paper);
     }
 }

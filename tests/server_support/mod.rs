@@ -265,3 +265,38 @@ pub async fn http_wait_final(client: &reqwest::Client, base: &str, id: &str) -> 
     }
     panic!("run {id} never finished");
 }
+
+/// The built-in two-lane road (edges of 600, 600 and 800 m), for the fleet runs.
+pub const TWO_LANE_NET: &str = include_str!("../../sumo_networks/two_lane.net.xml");
+
+/// A route file of two egos on the two-lane road, close enough to be drawn together: ego
+/// `a` at 25 m/s in the right lane 40 m behind `a_slow` at 18 m/s, and fleet ego `b` at
+/// 25 m/s in the left lane 15 m ahead of `a` (each vehicle its own vType: 4.5 m x 1.8 m,
+/// no speed deviation, sigma 0).
+pub fn fleet_routes() -> String {
+    let vehicles = [
+        ("a", 0, 100.0, 25.0),
+        ("b", 1, 115.0, 25.0),
+        ("a_slow", 0, 140.0, 18.0),
+    ];
+    let mut out = "<routes>\n    <route id=\"r\" edges=\"e0 e1 e2\"/>\n".to_string();
+    for (id, _, _, speed) in &vehicles {
+        out += &format!(
+            "    <vType id=\"{id}_t\" length=\"4.5\" width=\"1.8\" desiredMaxSpeed=\"{speed}\" speedDev=\"0\" sigma=\"0\"/>\n"
+        );
+    }
+    for (id, lane, pos, speed) in &vehicles {
+        out += &format!(
+            "    <vehicle id=\"{id}\" type=\"{id}_t\" route=\"r\" depart=\"0\" departLane=\"{lane}\" departPos=\"{pos}\" departSpeed=\"{speed}\" insertionChecks=\"none\"/>\n"
+        );
+    }
+    out + "</routes>\n"
+}
+
+/// `POST /api/runs` of the two-ego run on [`fleet_routes`]: main ego `a`, fleet ego `b`.
+pub fn fleet_request(duration_s: f64) -> Value {
+    serde_json::json!({
+        "net": TWO_LANE_NET, "routes": fleet_routes(), "ego": "a", "egos": ["b"],
+        "world": "sumo", "duration_s": duration_s,
+    })
+}
