@@ -48,7 +48,9 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
     std::fs::write(files.join("fleet.rou.xml"), fleet_routes()).unwrap();
     let out = dir.path().join("cli-run");
     let cli = Command::new(env!("CARGO_BIN_EXE_lcsim"))
-        .args(["run", "--world", "sumo", "--ego", "a", "--egos", "b", "--net"])
+        .args([
+            "run", "--world", "sumo", "--ego", "a", "--egos", "b", "--net",
+        ])
         .arg(files.join("two_lane.net.xml"))
         .arg("--routes")
         .arg(files.join("fleet.rou.xml"))
@@ -64,7 +66,11 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
     );
     let result: Value =
         serde_json::from_slice(&std::fs::read(out.join("result.json")).unwrap()).unwrap();
-    assert_eq!(result["fleet"].as_array().unwrap().len(), 1, "one fleet ego");
+    assert_eq!(
+        result["fleet"].as_array().unwrap().len(),
+        1,
+        "one fleet ego"
+    );
 
     let server = ServerProcess::start(&dir.path().join("fleet.sqlite"), &["--workers", "1"]);
     let base = server.base.clone();
@@ -80,7 +86,9 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
             .json()
             .await
             .unwrap();
-        let id = accepted["id"].as_str().unwrap_or_else(|| panic!("{accepted}"));
+        let id = accepted["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{accepted}"));
         let run = http_wait_final(&http, &base, id).await;
         assert_eq!(run["status"], "succeeded", "{run}");
 
@@ -101,7 +109,10 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
         assert_eq!(fleet["driver"], recorded["driver"]);
         assert_eq!(main["end"], result["end"]);
         assert_eq!(fleet["end"], recorded["end"]);
-        assert_eq!(main["summary"], run["summary"], "the main ego's is the run's");
+        assert_eq!(
+            main["summary"], run["summary"],
+            "the main ego's is the run's"
+        );
         assert_eq!(figures(&main["summary"]), figures(&result["summary"]));
         assert_eq!(figures(&fleet["summary"]), figures(&recorded["summary"]));
         assert_ne!(
@@ -146,16 +157,29 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
             };
             assert!(!others(sa).contains(&"a".to_string()), "a sees itself");
             assert!(!others(sb).contains(&"b".to_string()), "b sees itself");
-            if let Some(b) = sa["others"].as_array().unwrap().iter().find(|o| o["id"] == "b") {
+            if let Some(b) = sa["others"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|o| o["id"] == "b")
+            {
                 seen += 1;
                 let moved = (b["x"].as_f64().unwrap() - sb["ego"]["x"].as_f64().unwrap())
                     .hypot(b["y"].as_f64().unwrap() - sb["ego"]["y"].as_f64().unwrap());
-                assert!(moved < 0.05, "t = {}: b is {moved} m from its record", sa["t"]);
+                assert!(
+                    moved < 0.05,
+                    "t = {}: b is {moved} m from its record",
+                    sa["t"]
+                );
             }
         }
         assert!(seen > 0, "a never saw b");
-        let ahead = trace_b[0]["ego"]["x"].as_f64().unwrap() - trace_a[0]["ego"]["x"].as_f64().unwrap();
-        assert!((ahead - 15.0).abs() < 0.5, "b starts 15 m ahead of a: {ahead}");
+        let ahead =
+            trace_b[0]["ego"]["x"].as_f64().unwrap() - trace_a[0]["ego"]["x"].as_f64().unwrap();
+        assert!(
+            (ahead - 15.0).abs() < 0.5,
+            "b starts 15 m ahead of a: {ahead}"
+        );
 
         // Its series and frames, with the shapes of the run's own.
         let (status, series) = get(
@@ -170,16 +194,27 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
             assert_eq!(series["fields"]["x"][k], step["ego"]["x"]);
             assert_eq!(series["fields"]["t"][k], step["t"]);
         }
-        let (_, own) = get(&http, format!("{base}/api/runs/{id}/series?fields=t,x,y&max_points=100000")).await;
+        let (_, own) = get(
+            &http,
+            format!("{base}/api/runs/{id}/series?fields=t,x,y&max_points=100000"),
+        )
+        .await;
         let (_, main_series) = get(
             &http,
             format!("{base}/api/runs/{id}/egos/a/series?fields=t,x,y&max_points=100000"),
         )
         .await;
         assert_eq!(main_series["fields"], own["fields"]);
-        assert!(own.get("ego").is_none(), "the run's own series is as it was: {}", own["ego"]);
-        let (status, frames) =
-            get(&http, format!("{base}/api/runs/{id}/egos/b/frames?from=1&to=2&limit=5")).await;
+        assert!(
+            own.get("ego").is_none(),
+            "the run's own series is as it was: {}",
+            own["ego"]
+        );
+        let (status, frames) = get(
+            &http,
+            format!("{base}/api/runs/{id}/egos/b/frames?from=1&to=2&limit=5"),
+        )
+        .await;
         assert_eq!(status, 200, "{frames}");
         assert_eq!(frames["ego"], "b");
         assert_eq!(frames["more"], true);
@@ -196,14 +231,20 @@ fn a_runs_egos_are_listed_each_with_its_own_record() {
                 get(&http, format!("{base}/api/runs/{id}/egos/nobody/{route}")).await;
             assert_not_found(status, &body, "not_found", "`nobody`");
             let message = body["error"]["message"].as_str().unwrap();
-            assert!(message.contains("a, b"), "the run's egos are named: {message}");
+            assert!(
+                message.contains("a, b"),
+                "the run's egos are named: {message}"
+            );
             let (status, body) = get(&http, format!("{base}/api/runs/r0/egos/a/{route}")).await;
             assert_not_found(status, &body, "not_found", "`r0`");
         }
         let (status, body) = get(&http, format!("{base}/api/runs/r0/egos")).await;
         assert_not_found(status, &body, "not_found", "`r0`");
-        let (status, body) =
-            get(&http, format!("{base}/api/runs/{id}/egos/b/series?fields=nope")).await;
+        let (status, body) = get(
+            &http,
+            format!("{base}/api/runs/{id}/egos/b/series?fields=nope"),
+        )
+        .await;
         assert_eq!(status, 422, "{body}");
         assert_eq!(body["error"]["field"], "fields");
     });
@@ -237,15 +278,19 @@ fn a_sweeps_table_is_read_for_one_ego() {
     rt.block_on(async {
         let accepted: Value = http
             .post(format!("{base}/api/sweeps"))
-            .json(&json!({"sumocfg": fleet_sumocfg(), "ego": "a", "egos": ["b"],
-                          "seeds": [1, 2], "duration_s": 6}))
+            .json(
+                &json!({"sumocfg": fleet_sumocfg(), "ego": "a", "egos": ["b"],
+                          "seeds": [1, 2], "duration_s": 6}),
+            )
             .send()
             .await
             .unwrap()
             .json()
             .await
             .unwrap();
-        let sweep = accepted["id"].as_str().unwrap_or_else(|| panic!("{accepted}"));
+        let sweep = accepted["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{accepted}"));
         let runs: Vec<String> = accepted["runs"]
             .as_array()
             .unwrap()
@@ -258,7 +303,10 @@ fn a_sweeps_table_is_read_for_one_ego() {
         }
         let (_, plain) = get(&http, format!("{base}/api/sweeps/{sweep}")).await;
         assert!(plain.get("ego").is_none(), "{plain}");
-        assert!(plain["runs"][0].get("ego").is_none(), "unchanged without `ego`");
+        assert!(
+            plain["runs"][0].get("ego").is_none(),
+            "unchanged without `ego`"
+        );
 
         // `ego=b`: each run's row is its fleet ego's record.
         let (status, by_b) = get(&http, format!("{base}/api/sweeps/{sweep}?ego=b")).await;
@@ -276,7 +324,12 @@ fn a_sweeps_table_is_read_for_one_ego() {
             assert_eq!(row["ego"]["driver"], b["driver"]);
             assert_eq!(row["ego"]["rho_e"], b["rho_e"]);
             assert_eq!(row["summary"], b["summary"]);
-            let main = plain["runs"].as_array().unwrap().iter().find(|r| r["id"] == id).unwrap();
+            let main = plain["runs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["id"] == id)
+                .unwrap();
             assert_ne!(row["summary"], main["summary"], "not the main ego's");
             // A summaries-only sweep keeps no fleet trace either.
             let (status, body) = get(&http, format!("{base}/api/runs/{id}/egos/b/trace")).await;
@@ -284,7 +337,12 @@ fn a_sweeps_table_is_read_for_one_ego() {
         }
         // `ego=a`: the main ego's rows, as without the parameter.
         let (_, by_a) = get(&http, format!("{base}/api/sweeps/{sweep}?ego=a")).await;
-        for (row, main) in by_a["runs"].as_array().unwrap().iter().zip(plain["runs"].as_array().unwrap()) {
+        for (row, main) in by_a["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(plain["runs"].as_array().unwrap())
+        {
             assert_eq!(row["ego"]["role"], "ego");
             assert_eq!(row["summary"], main["summary"]);
         }

@@ -613,7 +613,11 @@ fn assert_figures_of(page: &Value, trace: &[Value], name: &str) {
     let fig8 = &page["fig-8"];
     assert_eq!(n_of(fig8, "trajectory"), trace.len(), "{name}");
     let (tx, ty) = (tolerance(fig8, "x"), tolerance(fig8, "y"));
-    for (k, (p, step)) in data_points(fig8, "trajectory").iter().zip(trace).enumerate() {
+    for (k, (p, step)) in data_points(fig8, "trajectory")
+        .iter()
+        .zip(trace)
+        .enumerate()
+    {
         let (x, y) = (
             step["ego"]["x"].as_f64().unwrap(),
             step["ego"]["y"].as_f64().unwrap(),
@@ -625,18 +629,28 @@ fn assert_figures_of(page: &Value, trace: &[Value], name: &str) {
     }
     let time = &page["fig-9-time"];
     let ty = tolerance(time, "y");
-    for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"].iter().enumerate() {
+    for (row, flag) in ["lk_safety", "lc_safety", "lc_intention"]
+        .iter()
+        .enumerate()
+    {
         assert_eq!(n_of(time, flag), trace.len(), "{name} {flag}");
         for (p, step) in data_points(time, flag).iter().zip(trace) {
             let on = step["decision"][flag].as_bool().unwrap();
             let expected = row as f64 + if on { 0.8 } else { 0.0 };
-            assert!((p.1 - expected).abs() <= ty, "{name} {flag} at t = {}", step["t"]);
+            assert!(
+                (p.1 - expected).abs() <= ty,
+                "{name} {flag} at t = {}",
+                step["t"]
+            );
         }
     }
     let speed = &page["fig-9-speed"];
     let tv = tolerance(speed, "y");
     for (p, step) in data_points(speed, "vx").iter().zip(trace) {
-        assert!((p.1 - step["ego"]["vx"].as_f64().unwrap()).abs() <= tv, "{name} vx");
+        assert!(
+            (p.1 - step["ego"]["vx"].as_f64().unwrap()).abs() <= tv,
+            "{name} vx"
+        );
     }
 }
 
@@ -655,7 +669,15 @@ fn assert_egos_drawn(
     let polygons = drawn["polygons"].as_array().unwrap();
     let ids: Vec<&str> = polygons.iter().map(|p| p["id"].as_str().unwrap()).collect();
     assert_eq!(ids.len(), egos.len(), "{drawn}");
-    assert_eq!(replay["ego"], json!(egos.len()), "every ego in the ego style");
+    assert!(
+        egos.iter().any(|e| e["rho_e"].is_f64()),
+        "an ego behind another estimates rho_e: {egos:?}"
+    );
+    assert_eq!(
+        replay["ego"],
+        json!(egos.len()),
+        "every ego in the ego style"
+    );
     let (tx, ty) = (tolerance(replay, "x"), tolerance(replay, "y"));
     let b = &replay["box"];
     for ego in egos {
@@ -668,7 +690,10 @@ fn assert_egos_drawn(
         assert_eq!(polygon["selected"], json!(id == selected), "{id}");
         let trace = traces.iter().find(|(t, _)| *t == id).unwrap().1;
         let at = &trace[step];
-        let (x, y) = (at["ego"]["x"].as_f64().unwrap(), at["ego"]["y"].as_f64().unwrap());
+        let (x, y) = (
+            at["ego"]["x"].as_f64().unwrap(),
+            at["ego"]["y"].as_f64().unwrap(),
+        );
         let c = centre_of(replay, polygon);
         assert!(
             (c.0 - x).abs() <= 4.0 * tx && (c.1 - y).abs() <= 4.0 * ty,
@@ -684,9 +709,17 @@ fn assert_egos_drawn(
             .iter()
             .find(|l| l["id"] == id)
             .unwrap_or_else(|| panic!("{id} not labelled: {drawn}"));
-        let rho = ego["rho_e"].as_f64().expect("the pilot reports rho_e");
-        assert_eq!(label["rho"].as_str().unwrap().parse::<f64>().unwrap(), rho);
-        assert_eq!(label["text"], format!("{id} rho_e {rho:.2}"));
+        // An ego with no vehicle ahead to estimate from reports no rho_e: labelled "-".
+        match ego["rho_e"].as_f64() {
+            Some(rho) => {
+                assert_eq!(label["rho"].as_str().unwrap().parse::<f64>().unwrap(), rho);
+                assert_eq!(label["text"], format!("{id} rho_e {rho:.2}"));
+            }
+            None => {
+                assert_eq!(label["rho"], "", "{id}: {ego}");
+                assert_eq!(label["text"], format!("{id} rho_e -"));
+            }
+        }
     }
     // The others are drawn once each, none of them an ego.
     let at = &traces.iter().find(|(t, _)| *t == selected).unwrap().1[step];
@@ -703,7 +736,11 @@ fn assert_egos_drawn(
 fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let python = root.join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup`", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup`",
+        python.display()
+    );
     let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
     std::fs::create_dir_all(&shots).unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -729,7 +766,10 @@ fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
             .json()
             .await
             .unwrap();
-        let id = accepted["id"].as_str().unwrap_or_else(|| panic!("{accepted}")).to_string();
+        let id = accepted["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{accepted}"))
+            .to_string();
         let view = http_wait_final(&http, &base, &id).await;
         assert_eq!(view["status"], "succeeded", "{view}");
         let egos = get(format!("{base}/api/runs/{id}/egos")).await;
@@ -759,7 +799,10 @@ fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
         .expect("run tests/web_page.py");
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "the browser script failed:\n{stdout}\n{stderr}");
+    assert!(
+        output.status.success(),
+        "the browser script failed:\n{stdout}\n{stderr}"
+    );
     let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
         .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
     for shot in page["screenshots"].as_array().unwrap() {
@@ -783,7 +826,10 @@ fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
     assert_egos_drawn(fleet, &egos, &traces, step, "b");
     assert_figures_of(fleet, &trace_b, "b");
     assert!(
-        fleet["run_summary"].as_str().unwrap().starts_with("ego b (fleet, cdt-apf-mpc)"),
+        fleet["run_summary"]
+            .as_str()
+            .unwrap()
+            .starts_with("ego b (fleet, cdt-apf-mpc)"),
         "{}",
         fleet["run_summary"]
     );

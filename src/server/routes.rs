@@ -4,8 +4,8 @@
 //! test checks that the OpenAPI document lists exactly these (method, path) pairs.
 
 use super::api::{
-    sweep_field, Accepted, EgoList, EgoView, ListQuery, RunList, RunView, SweepQuery,
-    SweepRequest, SweepView,
+    sweep_field, Accepted, EgoList, EgoView, ListQuery, RunList, RunView, SweepQuery, SweepRequest,
+    SweepView,
 };
 use super::error::{ApiError, ApiJson, ApiQuery, ErrorBody};
 use super::figures::{

@@ -1295,7 +1295,10 @@ mod tests {
         let mut lean = new_run("lean");
         lean.keep_trace = false;
         store
-            .insert_runs(&[new_run("full"), lean], Some(("s1", &serde_json::json!({}))))
+            .insert_runs(
+                &[new_run("full"), lean],
+                Some(("s1", &serde_json::json!({}))),
+            )
             .unwrap();
         let fleet_trace = b"[{\"t\":0.0}]".repeat(50);
         for id in ["full", "lean"] {
@@ -1334,7 +1337,10 @@ mod tests {
         assert_eq!(egos[1].summary, serde_json::json!({"steps": 3, "of": "b"}));
         assert_eq!(egos[1].end.as_deref(), Some("failed"));
         assert!(egos[1].failure.as_ref().unwrap().contains("no corridor"));
-        assert_eq!((egos[0].rho_e, egos[0].driver.as_str()), (Some(0.25), "cdt-apf-mpc"));
+        assert_eq!(
+            (egos[0].rho_e, egos[0].driver.as_str()),
+            (Some(0.25), "cdt-apf-mpc")
+        );
         assert_eq!(store.ego_trace("full", "a").unwrap().unwrap(), b"[1,2,3]");
         assert_eq!(store.ego_trace("full", "b").unwrap().unwrap(), fleet_trace);
         assert!(store.ego_trace("full", "c").unwrap().is_none());
@@ -1391,7 +1397,10 @@ mod tests {
                     RunStatus::Succeeded,
                     &with_egos(
                         b"[]",
-                        vec![ego("a", EgoRole::Ego, None), ego("b", EgoRole::Fleet, Some(b"[]"))],
+                        vec![
+                            ego("a", EgoRole::Ego, None),
+                            ego("b", EgoRole::Fleet, Some(b"[]")),
+                        ],
                     ),
                 )
                 .unwrap();
@@ -1468,7 +1477,13 @@ mod tests {
             .finish(
                 "after",
                 RunStatus::Succeeded,
-                &with_egos(b"[]", vec![ego("a", EgoRole::Ego, None), ego("b", EgoRole::Fleet, Some(b"[7]"))]),
+                &with_egos(
+                    b"[]",
+                    vec![
+                        ego("a", EgoRole::Ego, None),
+                        ego("b", EgoRole::Fleet, Some(b"[7]")),
+                    ],
+                ),
             )
             .unwrap();
         assert_eq!(store.ego_trace("after", "b").unwrap().unwrap(), b"[7]");
