@@ -11,6 +11,7 @@ mod result;
 pub mod series;
 pub mod summary;
 pub mod trace;
+pub mod traffic;
 
 pub use controller::ControllerChoice;
 pub use fcd::fcd_export;
@@ -26,3 +27,4 @@ pub use trace::{
     edge_of_lane, CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample,
     Progress, StepFailure, SumoLane, TraceStep,
 };
+pub use traffic::{measure_traffic, GroupMeasures, Section, TrafficMeasures, TrafficThresholds};

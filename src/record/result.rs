@@ -43,6 +43,10 @@ pub struct RunResult {
     /// departure, in the order they were taken over.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fleet: Vec<FleetRecord>,
+    /// What the run did to traffic, from SUMO's FCD output (SUMO runs with
+    /// `cosim.fcd_output` and a road): the egos' measures and SUMO's vehicles' apart.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<super::TrafficMeasures>,
     /// The exact parameter set the run used.
     pub params: Params,
     /// The road the run drove on: its frame, lane layout and every lane's shape (network

@@ -156,6 +156,10 @@ pub fn execute(
             (result.outcome, Some(result.sumo_version), fcd_xml, outputs)
         }
     };
+    let traffic = match (&fcd_xml, &outcome.road) {
+        (Some(fcd), Some(road)) => traffic_of(run, fcd, road, &outcome),
+        _ => None,
+    };
     let mut summary = summarise(&outcome.trace);
     summary.t_arrived = outcome.t_arrived;
     summary.end = Some(outcome.end);
@@ -193,6 +197,7 @@ pub fn execute(
                     }
                 })
                 .collect(),
+            traffic,
             params: spec.params.clone(),
             summary,
             road: outcome.road,
@@ -205,5 +210,35 @@ pub fn execute(
         Err(RunError::Failed(Box::new(out)))
     } else {
         Ok(out)
+    }
+}
+
+/// The run's traffic measures on its ego's route from the takeover on; none (and a
+/// warning) if SUMO's FCD cannot be read, which leaves the run's own record whole.
+fn traffic_of(
+    run: &Run,
+    fcd: &str,
+    road: &crate::road::RoadLayout,
+    outcome: &Outcome,
+) -> Option<crate::record::TrafficMeasures> {
+    let mut egos: std::collections::HashSet<String> =
+        outcome.fleet.iter().map(|f| f.id.clone()).collect();
+    if !run.controller.is_sumo() {
+        egos.insert(run.spec.scenario.ego_id().to_string());
+    }
+    let measured = crate::record::measure_traffic(
+        fcd,
+        &crate::record::Section::of_road(road),
+        &egos,
+        outcome.takeover_time.unwrap_or(0.0),
+        run.spec.params.cosim.step_length,
+        crate::record::TrafficThresholds::default(),
+    );
+    match measured {
+        Ok(m) => Some(m),
+        Err(e) => {
+            tracing::warn!("no traffic measures: {e}");
+            None
+        }
     }
 }

@@ -36,7 +36,7 @@ pub const RUN_IN: f64 = 200.0;
 /// The edges of every network, in driving order.
 pub const ROUTE_EDGES: &str = "e0 e1 e2";
 /// The ego's id in the paper scenarios.
-pub const EGO_ID: &str = "ego";
+pub const EGO_ID: &str = crate::world::BUILT_IN_EGO_ID;
 /// File names inside a run directory.
 pub const NET_FILE: &str = "net.net.xml";
 /// The route file inside a run directory.
@@ -347,6 +347,8 @@ pub const LCSIM_SETS: &[&str] = &[
     "seed",
     "no-step-log",
     "duration-log.disable",
+    "fcd-output.max-leader-distance",
+    "fcd-output.acceleration",
 ];
 
 /// The `.sumocfg` of a run. Relative file names resolve against the run directory.
@@ -368,7 +370,14 @@ pub fn sumocfg_for(
     lateral_resolution: Option<f64>,
 ) -> String {
     let output = if fcd_output {
-        format!("\n    <output>\n        <fcd-output value=\"{FCD_FILE}\"/>\n    </output>")
+        // SUMO's leader and acceleration in every line: what the traffic measures read
+        // (`lcsim::record::traffic`).
+        let leader = crate::record::traffic::FCD_LEADER_RANGE_M;
+        format!(
+            "\n    <output>\n        <fcd-output value=\"{FCD_FILE}\"/>\n        \
+             <fcd-output.max-leader-distance value=\"{leader}\"/>\n        \
+             <fcd-output.acceleration value=\"true\"/>\n    </output>"
+        )
     } else {
         String::new()
     };

@@ -65,7 +65,20 @@ pub enum Scenario {
     },
 }
 
+/// The ego's id in the scenarios lcsim writes itself (Table II, traffic and journey seeds).
+pub const BUILT_IN_EGO_ID: &str = "ego";
+
 impl Scenario {
+    /// The ego's vehicle id in SUMO.
+    pub fn ego_id(&self) -> &str {
+        match self {
+            Scenario::Paper { .. } | Scenario::Seeded { .. } | Scenario::Journey { .. } => {
+                BUILT_IN_EGO_ID
+            }
+            Scenario::Custom { ego, .. } | Scenario::Config { ego, .. } => ego,
+        }
+    }
+
     /// A Table II case on the two-lane network.
     pub fn paper(case: PaperCase) -> Self {
         Scenario::Paper {
