@@ -49,5 +49,5 @@ $(SCHEMATHESIS_STAMP): $(VENV_STAMP)
 
 ## Regenerate sumo_networks/*.net.xml (netconvert) and the Table II route files (from params).
 networks: venv
-	cd sumo_networks && for c in two_lane three_lane osm_motorway; do ../$(VENV)/bin/netconvert -c $$c.netccfg; done
+	cd sumo_networks && for c in two_lane three_lane motorway_6km osm_motorway; do ../$(VENV)/bin/netconvert -c $$c.netccfg; done
 	LCSIM_BLESS=1 $(CARGO) test --lib sumo::scenario::tests::committed_route_files_match_the_code

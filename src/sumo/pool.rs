@@ -323,6 +323,7 @@ impl Worker {
         if write_message(&mut self.input, &request).is_err() {
             return Err((self.died(), false));
         }
+        let mut fleet = Vec::new();
         loop {
             match self.read() {
                 Ok(Reply::Progress(progress)) => {
@@ -331,8 +332,10 @@ impl Worker {
                         progress,
                     });
                 }
+                Ok(Reply::FleetEgo(ego)) => fleet.push(*ego),
                 Ok(Reply::Done(mut result)) => {
                     result.stderr_tail = self.stderr_tail();
+                    result.outcome.fleet.extend(fleet);
                     return Ok(*result);
                 }
                 Ok(Reply::Failed { kind, message }) => {

@@ -32,6 +32,10 @@ pub enum Reply {
     },
     /// During a run, every `cosim.progress_interval` of simulated time.
     Progress(Progress),
+    /// One fleet ego's record, sent before `Done` (whose outcome then has no fleet): one
+    /// message per ego, so that a large fleet's records never make one message over
+    /// [`MAX_MESSAGE_BYTES`].
+    FleetEgo(Box<crate::world::FleetOutcome>),
     /// The run finished.
     Done(Box<SumoOutcome>),
     /// The run failed; the worker is still usable.

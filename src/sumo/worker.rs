@@ -139,7 +139,12 @@ pub fn worker_main() -> ExitCode {
                 });
                 let _ = std::io::stderr().flush();
                 let reply = match result {
-                    Ok(r) => Reply::Done(Box::new(r)),
+                    Ok(mut r) => {
+                        for ego in std::mem::take(&mut r.outcome.fleet) {
+                            progress_ok &= send(&Reply::FleetEgo(Box::new(ego))).is_ok();
+                        }
+                        Reply::Done(Box::new(r))
+                    }
                     Err(e) => failure(&e),
                 };
                 if !progress_ok || send(&reply).is_err() {
