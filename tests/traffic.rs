@@ -220,7 +220,7 @@ fn ego_overlaps(fcd: &Path, egos: &HashSet<String>) -> Vec<(f64, String, String)
         .filter(|n| n.has_tag_name("timestep"))
     {
         let t: f64 = ts.attribute("time").unwrap().parse().unwrap();
-        let boxes: Vec<(String, [f64; 2], [f64; 2], f64, f64)> = ts
+        let boxes: Vec<Rect> = ts
             .children()
             .filter(|n| n.has_tag_name("vehicle"))
             .map(|v| {
