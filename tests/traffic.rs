@@ -184,6 +184,40 @@ fn a_runs_traffic_measures_are_those_of_sumos_own_record_with_the_egos_apart() {
             }
         }
     }
+    // The same run keeping the fleet's summaries only: the same summaries, no traces,
+    // the same traffic.
+    let light_dir = tempfile::tempdir().unwrap();
+    let light = lcsim_run(
+        light_dir.path(),
+        &[
+            "--penetration",
+            "0.05",
+            "--seed",
+            "2",
+            "--duration",
+            "20",
+            "--fleet-summaries-only",
+        ],
+    );
+    let without_times = |f: &Value| {
+        let mut summary = f["summary"].clone();
+        summary.as_object_mut().unwrap().remove("step_time_us");
+        (f["id"].clone(), summary)
+    };
+    let fleet = result["fleet"].as_array().unwrap();
+    let light_fleet = light["fleet"].as_array().unwrap();
+    assert_eq!(light_fleet.len(), fleet.len());
+    for (full, light) in fleet.iter().zip(light_fleet) {
+        assert_eq!(without_times(full), without_times(light));
+        assert!(!full["trace"].as_array().unwrap().is_empty());
+        assert!(
+            light["trace"].as_array().is_none_or(|t| t.is_empty()),
+            "{}",
+            light["id"]
+        );
+    }
+    assert_eq!(light["traffic"], result["traffic"]);
+
     let measured = traffic["all"]["min_ttc_s"].as_f64().unwrap();
     assert!(
         measured <= min_ttc + 0.02,

@@ -304,6 +304,7 @@ mod tests {
                 beta: 5.0,
             }),
             threads: 2,
+            fleet_summaries_only: true,
             random_departures: vec!["main".into()],
             world: WorldKind::Sumo,
             controller: ControllerChoice::ApfMpc,

@@ -182,9 +182,7 @@ pub fn execute(
                 .fleet
                 .into_iter()
                 .map(|f| {
-                    let mut summary = summarise(&f.trace);
-                    summary.t_arrived = f.t_arrived;
-                    summary.end = Some(f.end);
+                    let summary = f.summarised();
                     crate::record::FleetRecord {
                         id: f.id,
                         driver: f.driver,

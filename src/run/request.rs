@@ -510,6 +510,11 @@ pub struct RunRequest {
     #[serde(default)]
     #[schema(minimum = 0, maximum = 64, default = 0)]
     pub threads: usize,
+    /// Keep each fleet ego's summary only, not its trace (a large fleet's traces are
+    /// several kB per ego and step): `result.json`'s `fleet` then has empty traces.
+    #[arg(long)]
+    #[serde(default)]
+    pub fleet_summaries_only: bool,
     /// Flows of `sumocfg`'s scenario (by id) whose departures SUMO draws at random, Poisson
     /// at the flow's own rate, instead of evenly spaced: SUMO's seed then varies them.
     #[arg(
@@ -569,6 +574,7 @@ impl Default for RunRequest {
             penetration: 0.0,
             fleet_aggressiveness: None,
             threads: 0,
+            fleet_summaries_only: false,
             random_departures: Vec::new(),
             world: WorldKind::default(),
             controller: ControllerChoice::default(),
@@ -743,6 +749,7 @@ impl RunRequest {
             penetration: self.penetration,
             fleet_aggressiveness: self.fleet_aggressiveness,
             threads: self.threads,
+            fleet_summaries_only: self.fleet_summaries_only,
         };
         spec.check()?;
         Ok(Run {

@@ -75,6 +75,10 @@ pub struct SweepRequest {
     #[serde(default)]
     #[schema(minimum = 0, maximum = 64, default = 0)]
     pub threads: usize,
+    /// Keep each run's fleet egos' summaries only (as a run's `fleet_summaries_only`;
+    /// always so without `keep_traces`).
+    #[serde(default)]
+    pub fleet_summaries_only: bool,
     /// Where every run happens.
     #[serde(default)]
     pub world: WorldKind,
@@ -191,6 +195,8 @@ impl SweepRequest {
             lane_rule: self.lane_rule,
             fleet_aggressiveness: self.fleet_aggressiveness,
             threads: self.threads,
+            // A sweep that keeps no traces has no use for its fleets' either.
+            fleet_summaries_only: self.fleet_summaries_only || !self.keep_traces,
             duration_s: self.duration_s,
             params: self.params.clone(),
             ..RunRequest::default()

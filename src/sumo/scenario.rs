@@ -718,6 +718,7 @@ mod tests {
             penetration: 0.0,
             fleet_aggressiveness: None,
             threads: 0,
+            fleet_summaries_only: false,
         }
     }
 

@@ -141,6 +141,11 @@ pub fn worker_main() -> ExitCode {
                 let reply = match result {
                     Ok(mut r) => {
                         for ego in std::mem::take(&mut r.outcome.fleet) {
+                            let ego = if job.spec.fleet_summaries_only {
+                                ego.into_summary_only()
+                            } else {
+                                ego
+                            };
                             progress_ok &= send(&Reply::FleetEgo(Box::new(ego))).is_ok();
                         }
                         Reply::Done(Box::new(r))

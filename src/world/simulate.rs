@@ -70,6 +70,29 @@ pub struct FleetOutcome {
     pub t_arrived: Option<f64>,
     /// What its driver refused, when it failed (the run goes on without it).
     pub failure: Option<String>,
+    /// Its summary, made where the trace was recorded when the trace is not kept
+    /// (`RunSpec::fleet_summaries_only`); None: summarise `trace`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<crate::record::Summary>,
+}
+
+impl FleetOutcome {
+    /// Its summary: the one made with its trace, or its trace's.
+    pub fn summarised(&self) -> crate::record::Summary {
+        self.summary.clone().unwrap_or_else(|| {
+            let mut summary = crate::record::summarise(&self.trace);
+            summary.t_arrived = self.t_arrived;
+            summary.end = Some(self.end);
+            summary
+        })
+    }
+
+    /// Keep its summary only, its trace dropped.
+    pub fn into_summary_only(mut self) -> FleetOutcome {
+        self.summary = Some(self.summarised());
+        self.trace = Vec::new();
+        self
+    }
 }
 
 /// A fleet ego as the loop drives it.
@@ -336,6 +359,7 @@ fn take_fleet_views(
                         end: EndReason::Duration,
                         t_arrived: None,
                         failure: None,
+                        summary: None,
                     },
                     previous_psi: None,
                     driven: true,

@@ -200,6 +200,11 @@ pub struct RunSpec {
     /// same for any number.
     #[serde(default)]
     pub threads: usize,
+    /// Keep only each fleet ego's summary, not its trace: the worker summarises the trace
+    /// and drops it, so a large fleet's run stays small (its records are step by step
+    /// several kB per ego).
+    #[serde(default)]
+    pub fleet_summaries_only: bool,
 }
 
 /// Most threads a run's drivers may decide on: a worker has a few cores, and more threads
@@ -374,6 +379,7 @@ mod tests {
             penetration: 0.0,
             fleet_aggressiveness: None,
             threads: 0,
+            fleet_summaries_only: false,
         }
     }
 

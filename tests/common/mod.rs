@@ -53,6 +53,7 @@ pub fn spec(scenario: Scenario, driver: DriverSpec, duration_s: f64) -> RunSpec 
         penetration: 0.0,
         fleet_aggressiveness: None,
         threads: 0,
+        fleet_summaries_only: false,
     }
 }
 
