@@ -90,9 +90,12 @@ pub fn execute(
 ) -> Result<RunOutcome, RunError> {
     let spec = &run.spec;
     spec.check()?;
-    let (outcome, sumo_version, fcd_xml, outputs): (Outcome, _, _, Vec<ScenarioOutput>) = match run
-        .world
-    {
+    let (outcome, sumo_version, fcd_xml, outputs): (
+        Outcome,
+        Option<String>,
+        Option<String>,
+        Vec<ScenarioOutput>,
+    ) = match run.world {
         WorldKind::Kinematic => {
             let Scenario::Paper { case, network } = spec.scenario else {
                 return Err(InvalidRun::new(
@@ -156,7 +159,7 @@ pub fn execute(
             (result.outcome, Some(result.sumo_version), fcd_xml, outputs)
         }
     };
-    let traffic = match (&fcd_xml, &outcome.road) {
+    let traffic = match (fcd_xml.as_deref(), &outcome.road) {
         (Some(fcd), Some(road)) => traffic_of(run, fcd, road, &outcome),
         _ => None,
     };
