@@ -436,7 +436,7 @@ fn fifty_egos_in_dense_three_lane_traffic_never_collide_and_drive_the_same_on_an
 }
 
 #[test]
-#[ignore = "fails: 2 of 25 lane changes (seed 5) come under TTC 1.5 s in dense traffic whose own vehicles change lanes"]
+#[ignore = "fails: 2 of 25 lane changes (seed 5) under TTC 1.5 s, each a SUMO car cutting into the lane the ego is leaving (SUMO puts a moved ego on the lane under its centre only)"]
 fn every_lane_change_of_fifty_egos_keeps_the_gates_limits() {
     let dir = tempfile::tempdir().unwrap();
     let run = fifty_egos(1, dir.path());
