@@ -247,15 +247,6 @@ fn tuned_routes(rho_e: &str) -> String {
     )
 }
 
-/// The trace as JSON with the wall times taken out: what must not depend on threads.
-fn without_wall_times(trace: &[TraceStep]) -> String {
-    let mut trace = trace.to_vec();
-    for s in &mut trace {
-        s.step_time_us = 0.0;
-    }
-    serde_json::to_string(&trace).unwrap()
-}
-
 #[test]
 fn each_fleet_ego_drives_as_its_files_and_the_fleets_distribution_say_on_any_number_of_threads() {
     use lcsim::world::FleetAggressiveness;
@@ -321,20 +312,7 @@ fn each_fleet_ego_drives_as_its_files_and_the_fleets_distribution_say_on_any_num
     );
 
     // Two threads give the same run as one: the ego's and every fleet ego's trace.
-    assert_eq!(
-        without_wall_times(&one.outcome.trace),
-        without_wall_times(&two.outcome.trace)
-    );
-    assert_eq!(two.outcome.fleet.len(), fleet.len());
-    for (x, y) in fleet.iter().zip(&two.outcome.fleet) {
-        assert_eq!(x.id, y.id);
-        assert_eq!(
-            without_wall_times(&x.trace),
-            without_wall_times(&y.trace),
-            "{}",
-            x.id
-        );
-    }
+    common::assert_same_records(&one, &two);
 
     // A value lcsim cannot read fails the run, naming the vehicle and the param.
     let err = pool

@@ -320,14 +320,6 @@ fn rectangles_overlap(a: &Rect, b: &Rect) -> bool {
     true
 }
 
-fn without_wall_times(trace: &[lcsim::record::TraceStep]) -> String {
-    let mut trace = trace.to_vec();
-    for s in &mut trace {
-        s.step_time_us = 0.0;
-    }
-    serde_json::to_string(&trace).unwrap()
-}
-
 /// The dense scenario with 18 % of SUMO's vehicles (some 50) and the main ego driven by
 /// lcsim for 120 s, SUMO's own vehicles changing lanes too (LC2013: mixed traffic, not a
 /// replay), the egos deciding on `threads` threads.
@@ -419,20 +411,7 @@ fn fifty_egos_in_dense_three_lane_traffic_never_collide_and_drive_the_same_on_an
     );
 
     let two = fifty_egos(2, &dir.path().join("two"));
-    assert_eq!(
-        without_wall_times(&one.outcome.trace),
-        without_wall_times(&two.outcome.trace)
-    );
-    assert_eq!(two.outcome.fleet.len(), fleet.len());
-    for (x, y) in fleet.iter().zip(&two.outcome.fleet) {
-        assert_eq!(x.id, y.id);
-        assert_eq!(
-            without_wall_times(&x.trace),
-            without_wall_times(&y.trace),
-            "{}",
-            x.id
-        );
-    }
+    common::assert_same_records(&one, &two);
 }
 
 #[test]

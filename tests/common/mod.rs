@@ -281,3 +281,32 @@ print(json.dumps(out))
     }
     overlaps
 }
+
+/// A trace as JSON with the wall times taken out: what must not depend on the machine or
+/// the number of threads.
+pub fn without_wall_times(trace: &[TraceStep]) -> String {
+    let mut trace = trace.to_vec();
+    for s in &mut trace {
+        s.step_time_us = 0.0;
+    }
+    serde_json::to_string(&trace).unwrap()
+}
+
+/// Two runs recorded the same: the ego's trace and every fleet ego's, in the same order,
+/// wall times aside.
+pub fn assert_same_records(one: &lcsim::sumo::SumoOutcome, two: &lcsim::sumo::SumoOutcome) {
+    assert_eq!(
+        without_wall_times(&one.outcome.trace),
+        without_wall_times(&two.outcome.trace)
+    );
+    assert_eq!(two.outcome.fleet.len(), one.outcome.fleet.len());
+    for (x, y) in one.outcome.fleet.iter().zip(&two.outcome.fleet) {
+        assert_eq!(x.id, y.id);
+        assert_eq!(
+            without_wall_times(&x.trace),
+            without_wall_times(&y.trace),
+            "{}",
+            x.id
+        );
+    }
+}
