@@ -518,6 +518,18 @@ impl Pilot {
                 if !behind_leader {
                     self.changed_behind = None;
                 }
+                // Not yet following a slower car ahead (cruising toward it, or waiting
+                // past point B for a gap), the ego still closes in on a braking curve
+                // (`decision.follow_time_gap`): cruising on until the MPC's constraints
+                // stop it brakes at the 5 m/s^2 bound and coasts, over and over, in dense
+                // traffic.
+                let keep_time_gap = |v_p: f64, gap: f64| {
+                    let m = &self.params.mpc;
+                    let room = gap
+                        - m.floor_standstill_gap
+                        - self.params.decision.follow_time_gap * ego.vx.max(0.0);
+                    (v_p.max(0.0).powi(2) + 2.0 * m.floor_decel * room.max(0.0)).sqrt()
+                };
                 let v = match ahead {
                     Some((v_p, gap)) if behind_leader => follow(v_p, gap),
                     Some((v_p, gap)) if phase == Phase::KeepingLane => follow(v_p, gap).min(cruise),
@@ -526,6 +538,7 @@ impl Pilot {
                     {
                         follow(v_p, gap).min(cruise)
                     }
+                    Some((v_p, gap)) if v_p < cruise => cruise.min(keep_time_gap(v_p, gap)),
                     _ => cruise,
                 };
                 // A change the road or route needs and that has not started: line up with

@@ -238,6 +238,62 @@ fn a_sumo_controlled_ego_is_one_of_sumos_vehicles_and_the_same_seed_measures_the
     assert_eq!(first["traffic"], second["traffic"]);
 }
 
+/// Harsh-braking stretches (speed falling faster than 4 m/s^2 from one step to the next,
+/// the start of each run of such steps) per vehicle-km, egos and SUMO's vehicles apart,
+/// from the FCD's speeds alone.
+fn harsh_braking_per_veh_km(seen: &[Seen], egos: &HashSet<String>, step: f64) -> [f64; 2] {
+    let mut km = [0.0_f64; 2];
+    let mut stretches = [0usize; 2];
+    // Each vehicle's (time, speed, braking hard) at its last step.
+    let mut last: HashMap<&str, (f64, f64, bool)> = HashMap::new();
+    for s in seen {
+        let g = usize::from(!egos.contains(&s.id));
+        km[g] += s.speed * step / 1000.0;
+        let hard = match last.get(s.id.as_str()) {
+            Some(&(t, v, was_hard)) if (s.t - t - step).abs() < 1e-6 => {
+                let hard = (s.speed - v) / step < -4.0;
+                if hard && !was_hard {
+                    stretches[g] += 1;
+                }
+                hard
+            }
+            _ => false,
+        };
+        last.insert(&s.id, (s.t, s.speed, hard));
+    }
+    [0, 1].map(|g| stretches[g] as f64 / km[g].max(1e-9))
+}
+
+#[test]
+fn egos_in_dense_traffic_close_in_on_slower_cars_without_braking_harder_than_sumos_drivers() {
+    let dir = tempfile::tempdir().unwrap();
+    let result = lcsim_run(
+        dir.path(),
+        &["--penetration", "0.1", "--seed", "1", "--duration", "20"],
+    );
+    let from = result["takeover_time_s"].as_f64().unwrap();
+    let step = result["params"]["cosim"]["step_length"].as_f64().unwrap();
+    let mut egos: HashSet<String> = result["fleet"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap().to_string())
+        .collect();
+    assert!(egos.len() >= 10, "{} fleet egos", egos.len());
+    egos.insert("ego".to_string());
+    let seen: Vec<Seen> = read_fcd(&dir.path().join("fcd.xml"))
+        .into_iter()
+        .filter(|s| s.t >= from - 1e-6 && !s.lane.starts_with(':'))
+        .collect();
+    let [ego_rate, sumo_rate] = harsh_braking_per_veh_km(&seen, &egos, step);
+    // Cruising on until the controller's constraints stopped them, the egos braked hard
+    // 19 times per veh-km here, SUMO's drivers about 0.5.
+    assert!(
+        ego_rate <= 1.0_f64.max(3.0 * sumo_rate),
+        "egos {ego_rate:.2} vs SUMO's {sumo_rate:.2} harsh-braking stretches per veh-km"
+    );
+}
+
 const MOTORWAY: &str = include_str!("../sumo_networks/motorway_6km.net.xml");
 const DENSE: &str = include_str!("../sumo_networks/dense_three_lane.rou.xml");
 

@@ -175,6 +175,9 @@ param_section! {
         /// Under keep-right (keep-left) the preferred lane counts as free when no vehicle in it is ahead within this time headway at the ego's speed, nor slower than the ego
         keep_right_headway: f64 = 6.0, unit = "s", range = ParamRange::above(0.0, 60.0),
             source = "chosen (lcsim's addition): three times the 2 s rule, so that a return is not followed at once by a new overtaking";
+        /// Behind a slower car it is not yet following (cruising toward it, or past point B waiting for a gap to overtake), the ego closes in no faster than it can still brake at mpc.floor_decel to the car's speed within the gap less mpc.floor_standstill_gap and this time gap at its speed
+        follow_time_gap: f64 = 0.0, unit = "s", range = ParamRange::closed(0.0, 5.0),
+            source = "chosen (lcsim's addition, the paper's ego changes lanes before it is this close): cruising at the desired speed until the MPC's constraints stop it had the egos of dense traffic alternate between braking at 5 m/s^2 and coasting (`lcsim run --sumocfg sumo_networks/dense_three_lane.sumocfg --ego ego --penetration 0.1 --seed 1 --duration 20`: 19.0 harsh-braking stretches per ego veh-km, 0.4 with this braking curve, 0 with 0.3 s); 0 s leaves Table II and the traffic seeds 0..20 as they were, 0.3 s already delays seed 11's decision by 0.45 s (`lcsim regress --seeds 0..20`)";
         /// Keep point C at or above point S (d_C >= d_s) even for a very aggressive ego
         clamp_c_to_s: bool = true, unit = "1", range = ParamRange::FLAG,
             source = "chosen: Section III-C requires C above S, but Eq. (5) puts C below S once exp(beta_i rho_e)/e > 1; the clamp keeps the paper's intent";
