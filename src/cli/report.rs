@@ -133,6 +133,18 @@ pub struct ReportArgs {
     /// DIR/runs/CONTROLLER/seed-N, e.g. to check them with other tools.
     #[arg(long)]
     pub keep_runs: bool,
+    /// A penetration study instead of the seed matrix: these shares (comma-separated, in
+    /// [0, 1]) of the other vehicles driven by lcsim's controller, each seed also under
+    /// SUMO's LC2013 and SL2015 with nobody driven by lcsim (the 0 % rows); a table and a
+    /// figure of each traffic measure against the share. Runs `--sumocfg` (with `--ego`),
+    /// or the shipped dense three-lane motorway with random departures of its flows; SUMO's
+    /// vehicles change lanes (`cosim.traffic_lane_changes = true`).
+    #[arg(long, value_delimiter = ',', value_name = "SHARE,...", num_args = 1..)]
+    pub penetration: Vec<f64>,
+    /// Threads each run of a penetration study decides its egos on (0: this machine's
+    /// cores); 1 keeps the workers' runs from competing for the cores.
+    #[arg(long, default_value_t = 1, requires = "penetration")]
+    pub threads: usize,
 }
 
 /// A range of seeds.
@@ -173,6 +185,9 @@ pub(super) fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
 }
 
 pub fn run(args: ReportArgs) -> Result<(), CliError> {
+    if !args.penetration.is_empty() {
+        return run_penetration(&args);
+    }
     let (report, _, wall, md) = run_matrix(&args.matrix, &args.out, args.keep_runs)?;
     print!("{md}");
     let engine = args.matrix.engine.engine()?.describe();
@@ -339,4 +354,107 @@ impl MatrixProgress {
         }
         self.started.elapsed().as_secs_f64()
     }
+}
+
+/// `lcsim report --penetration`: the study on the chosen engine, written as
+/// DIR/penetration.json, penetration.md (and .html) and DIR/plots/penetration-*.svg.
+fn run_penetration(args: &ReportArgs) -> Result<(), CliError> {
+    let m = &args.matrix;
+    let engine = m.engine.engine()?;
+    if args.keep_runs {
+        return Err(CliError::Usage(
+            "--keep-runs is for the seed matrix; a penetration study keeps its report".into(),
+        ));
+    }
+    let mut shares = args.penetration.clone();
+    if let Some(bad) = shares.iter().find(|s| !(0.0..=1.0).contains(*s)) {
+        return Err(CliError::Usage(format!(
+            "--penetration: each share is in [0, 1]; got {bad}"
+        )));
+    }
+    shares.sort_by(f64::total_cmp);
+    shares.dedup();
+    let (matrix, loaded) = m.matrix()?;
+    let (sumocfg, ego, random_departures, name) = match (&m.sumocfg, matrix.base.sumocfg) {
+        (Some(path), Some(files)) => (
+            files,
+            m.ego.clone(),
+            m.random_departures.clone(),
+            path.file_name()
+                .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into()),
+        ),
+        _ => (
+            lcsim::world::ScenarioFiles::dense_three_lane(),
+            Some(lcsim::world::config_scenario::DENSE_THREE_LANE_EGO.to_string()),
+            lcsim::world::config_scenario::DENSE_THREE_LANE_FLOWS
+                .iter()
+                .map(|f| f.to_string())
+                .collect(),
+            "dense_three_lane.sumocfg".to_string(),
+        ),
+    };
+    // SUMO's vehicles change lanes in a study: LC2013 and SL2015 are what it compares
+    // with (a run's default keeps them in their lanes, for Table II's set-up).
+    let mut params = loaded;
+    params.cosim.traffic_lane_changes = true;
+    let params = serde_json::to_value(&params).map_err(|e| CliError::Internal(e.to_string()))?;
+    let study = lcsim::engine::penetration::PenetrationStudy {
+        seeds: m.seeds.seeds(),
+        shares,
+        controllers: m.controllers.clone(),
+        base: RunRequest {
+            sumocfg: Some(sumocfg),
+            ego,
+            random_departures,
+            threads: args.threads,
+            fleet_summaries_only: true,
+            params: Some(params),
+            ..matrix.base
+        },
+    };
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Usage(format!("cannot create --out {}: {e}", args.out.display())))?;
+    let scratch = tempfile::tempdir().map_err(|e| CliError::Internal(e.to_string()))?;
+    let progress = MatrixProgress::new(study.jobs().len());
+    let report = study.run(&engine, scratch.path(), &name, &|_| progress.tick())?;
+    let wall = progress.finish();
+    let md = write_penetration_report(&args.out, &report)?;
+    print!("{md}");
+    println!(
+        "\n{} runs in {wall:.0} s ({:.0} runs/min, {}); written {}",
+        report.runs.len(),
+        report.runs.len() as f64 / wall * 60.0,
+        engine.describe(),
+        args.out.join("penetration.md").display()
+    );
+    Ok(())
+}
+
+/// Write a penetration study as DIR/penetration.json, DIR/penetration.md, its page
+/// DIR/penetration.html and its figures DIR/plots/penetration-*.svg; returns the Markdown.
+fn write_penetration_report(
+    dir: &std::path::Path,
+    report: &lcsim::record::penetration::PenetrationReport,
+) -> Result<String, CliError> {
+    let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_file(dir, "penetration.json", &json)?;
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)
+        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", plots.display())))?;
+    let mut md = report.markdown();
+    md.push_str("\nEach measure against the share, mean and 95 % interval over the seeds:\n\n");
+    for (name, svg) in
+        lcsim::plot::penetration_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?
+    {
+        write_file(&plots, &name, svg.as_bytes())?;
+        md.push_str(&format!("![{name}](plots/{name})\n"));
+    }
+    write_file(dir, "penetration.md", md.as_bytes())?;
+    let title = format!("lcsim penetration study: {}", report.scenario);
+    write_file(
+        dir,
+        "penetration.html",
+        lcsim::record::html_page(&title, &md).as_bytes(),
+    )?;
+    Ok(md)
 }

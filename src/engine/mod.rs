@@ -10,6 +10,9 @@
 //! - `ray` (feature `sumo`): [`ray::RayExecutor`], a sweep's runs batched into Ray tasks;
 //! - `matrix` (feature `sumo`): [`matrix::SeedMatrix`], the traffic seeds x controllers of
 //!   `lcsim report` and `lcsim regress`, on the local pool or Ray, as one [`SeedReport`];
+//! - `penetration` (feature `sumo`): [`penetration::PenetrationStudy`], a scenario's
+//!   seeds with a growing share of lcsim-driven vehicles against SUMO's own models
+//!   (`lcsim report --penetration`), through the sweep's one-run seam;
 //! - `sweep` (feature `sumo`): [`sweep::run_jobs`], a sweep's runs through the one-run
 //!   seam, on the local executor or the Ray executor;
 //! - `journeys` (feature `sumo`): [`journeys::run_journeys`], the journey seeds under
@@ -33,6 +36,8 @@ pub mod journeys;
 pub mod local;
 #[cfg(feature = "sumo")]
 pub mod matrix;
+#[cfg(feature = "sumo")]
+pub mod penetration;
 #[cfg(feature = "sumo")]
 pub mod ray;
 #[cfg(feature = "sumo")]

@@ -17,7 +17,9 @@ use plotters::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+mod penetration;
 mod seeds;
+pub use penetration::penetration_svgs;
 pub use seeds::{ecdf_points, seed_report_svgs};
 
 /// Why the figures could not be made.

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 const PURPLE: RGBColor = RGBColor(128, 80, 160);
 
 /// The colour a controller is drawn in, the same in every figure.
-fn colour(controller: ControllerChoice) -> RGBColor {
+pub(super) fn colour(controller: ControllerChoice) -> RGBColor {
     match controller {
         ControllerChoice::CdtApfMpc => BLUE,
         ControllerChoice::ApfMpc => ORANGE,

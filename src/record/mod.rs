@@ -6,6 +6,7 @@ mod controller;
 mod fcd;
 pub mod manoeuvres;
 pub mod regress;
+pub mod penetration;
 pub mod report;
 mod result;
 pub mod series;

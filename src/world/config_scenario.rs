@@ -29,6 +29,37 @@ pub struct ScenarioFiles {
     pub files: BTreeMap<String, String>,
 }
 
+impl ScenarioFiles {
+    /// The dense mixed three-lane motorway shipped in `sumo_networks/` (3570 cars and 630
+    /// trucks per hour on 6 km, the ego `ego` departing at 200 s when the road is full):
+    /// the scenario of penetration studies unless the user brings their own.
+    pub fn dense_three_lane() -> ScenarioFiles {
+        let files = [
+            (
+                "motorway_6km.net.xml",
+                include_str!("../../sumo_networks/motorway_6km.net.xml"),
+            ),
+            (
+                "dense_three_lane.rou.xml",
+                include_str!("../../sumo_networks/dense_three_lane.rou.xml"),
+            ),
+        ];
+        ScenarioFiles {
+            config: include_str!("../../sumo_networks/dense_three_lane.sumocfg").to_string(),
+            files: files
+                .iter()
+                .map(|(name, text)| (name.to_string(), text.to_string()))
+                .collect(),
+        }
+    }
+}
+
+/// The ego of [`ScenarioFiles::dense_three_lane`], and its flows whose departures each
+/// seed draws at random.
+pub const DENSE_THREE_LANE_EGO: &str = "ego";
+/// See [`DENSE_THREE_LANE_EGO`].
+pub const DENSE_THREE_LANE_FLOWS: [&str; 2] = ["cars", "trucks"];
+
 /// A scenario that passed [`ScenarioFiles::check`]: what its configuration says, and the
 /// output attributes of each additional file (which lcsim redirects into the run
 /// directory).
