@@ -379,7 +379,9 @@ fn rectangles_overlap(a: &Rect, b: &Rect) -> bool {
 /// The dense scenario with 18 % of SUMO's vehicles (some 50) and the main ego driven by
 /// lcsim for 120 s, SUMO's own vehicles changing lanes too (LC2013: mixed traffic, not a
 /// replay), the egos deciding on `threads` threads.
-fn fifty_egos(threads: usize, dir: &Path) -> lcsim::sumo::SumoOutcome {
+/// Fifty egos (18 % of the dense flow, seed 5) for 120 s among SUMO's vehicles, which
+/// change lanes too: on sublanes (`sublane_traffic`, SL2015) or with SUMO's default LC2013.
+fn fifty_egos(threads: usize, sublane_traffic: bool, dir: &Path) -> lcsim::sumo::SumoOutcome {
     use lcsim::motion::ControllerKind;
     use lcsim::pilot::LaneRule;
     use lcsim::world::{DriverSpec, Scenario};
@@ -399,6 +401,7 @@ fn fifty_egos(threads: usize, dir: &Path) -> lcsim::sumo::SumoOutcome {
     s.penetration = 0.18;
     s.seed = 5;
     s.params.cosim.traffic_lane_changes = true;
+    s.params.cosim.sublane_traffic = sublane_traffic;
     s.threads = threads;
     common::pool(1).run(&s, dir).unwrap()
 }
@@ -430,10 +433,10 @@ fn lane_change_safety(run: &lcsim::sumo::SumoOutcome) -> (usize, Vec<String>) {
 }
 
 #[test]
-fn fifty_egos_in_dense_three_lane_traffic_never_collide_and_drive_the_same_on_any_number_of_threads(
+fn fifty_egos_in_dense_three_lane_traffic_never_collide_change_lanes_safely_and_drive_the_same_on_any_number_of_threads(
 ) {
     let dir = tempfile::tempdir().unwrap();
-    let one = fifty_egos(1, &dir.path().join("one"));
+    let one = fifty_egos(1, true, &dir.path().join("one"));
     let fleet = &one.outcome.fleet;
     assert!(
         fleet.len() >= 49,
@@ -459,22 +462,24 @@ fn fifty_egos_in_dense_three_lane_traffic_never_collide_and_drive_the_same_on_an
         changes >= 10,
         "dense traffic makes egos change lanes: {changes}"
     );
-    // Reported, not asserted here: `every_lane_change_of_fifty_egos_keeps_the_gates_limits`
-    // holds the limits and does not pass yet (see the README's fleet section).
-    eprintln!(
-        "{} of {changes} lane changes under the limits: {unsafe_changes:#?}",
-        unsafe_changes.len()
+    // Every lane change of every ego within the gate's limits (TTC 1.5 s, induced braking
+    // 4 m/s^2): SL2015's vehicles see an ego in every lane its body covers.
+    assert!(
+        unsafe_changes.is_empty(),
+        "{} of {changes} lane changes unsafe:\n{}",
+        unsafe_changes.len(),
+        unsafe_changes.join("\n")
     );
 
-    let two = fifty_egos(2, &dir.path().join("two"));
+    let two = fifty_egos(2, true, &dir.path().join("two"));
     common::assert_same_records(&one, &two);
 }
 
 #[test]
-#[ignore = "fails: 2 of 25 lane changes (seed 5) under TTC 1.5 s, each a SUMO car cutting into the lane the ego is leaving (SUMO puts a moved ego on the lane under its centre only)"]
-fn every_lane_change_of_fifty_egos_keeps_the_gates_limits() {
+#[ignore = "fails: 2 of 25 lane changes (seed 5) under TTC 1.5 s, each an LC2013 car cutting into the lane the ego is leaving (SUMO puts a moved ego on the lane under its centre only)"]
+fn every_lane_change_of_fifty_egos_among_lc2013_traffic_keeps_the_gates_limits() {
     let dir = tempfile::tempdir().unwrap();
-    let run = fifty_egos(1, dir.path());
+    let run = fifty_egos(1, false, dir.path());
     let (changes, unsafe_changes) = lane_change_safety(&run);
     assert!(
         unsafe_changes.is_empty(),

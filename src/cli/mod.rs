@@ -4,6 +4,8 @@
 
 #[cfg(feature = "sumo")]
 mod batch;
+#[cfg(feature = "sumo")]
+mod bench;
 mod common;
 mod compare;
 mod estimate;
@@ -77,6 +79,10 @@ pub enum Command {
     /// baseline, seed by seed and over the set; exit 3 on a regression.
     #[cfg(feature = "sumo")]
     Regress(regress::RegressArgs),
+    /// Measure a step's wall time against the number of egos on the shipped dense
+    /// three-lane motorway (use a release build); print the table.
+    #[cfg(feature = "sumo")]
+    BenchFleet(bench::BenchFleetArgs),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -100,6 +106,8 @@ pub fn main() -> ExitCode {
         Command::Journeys(args) => journeys::run(args),
         #[cfg(feature = "sumo")]
         Command::Sweep(args) => sweep::run(args),
+        #[cfg(feature = "sumo")]
+        Command::BenchFleet(args) => bench::run(args),
         #[cfg(feature = "sumo")]
         Command::Regress(args) => match regress::run(args) {
             Ok(Some(code)) => return ExitCode::from(code),

@@ -380,8 +380,10 @@ fn run_penetration(args: &ReportArgs) -> Result<(), CliError> {
             files,
             m.ego.clone(),
             m.random_departures.clone(),
-            path.file_name()
-                .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into()),
+            path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into(),
+            ),
         ),
         _ => (
             lcsim::world::ScenarioFiles::dense_three_lane(),

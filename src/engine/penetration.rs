@@ -90,9 +90,10 @@ impl PenetrationStudy {
                 .map_or(0.0, |d| d.as_secs_f64());
             let (traffic, error) = match outcome {
                 Ok(o) => {
-                    let missing = o.result.traffic.is_none().then(|| {
-                        "the run left no traffic measures (no FCD output)".to_string()
-                    });
+                    let missing =
+                        o.result.traffic.is_none().then(|| {
+                            "the run left no traffic measures (no FCD output)".to_string()
+                        });
                     (o.result.traffic, missing)
                 }
                 Err(e) => (None, Some(e.to_string())),

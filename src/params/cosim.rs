@@ -30,7 +30,10 @@ param_section! {
         /// Longest warm-up: simulated time SUMO runs on its own, from the scenario's begin, waiting for the ego to depart before lcsim takes it over (the run's clock and duration start at the takeover)
         max_warmup: f64 = 3600.0, unit = "s", range = ParamRange::closed(0.0, 86400.0),
             source = "chosen: one hour of SUMO's time, room for a peak period's build-up, so that an ego that never departs (a depart time past the scenario, a road too full to insert it) fails in bounded time";
-        /// SUMO's lateral resolution (--lateral-resolution) for the runs of the sumo-sl2015 reference, whose whole simulation is on sublanes; the other controllers' runs have none
+        /// Run the whole simulation on sublanes (at sublane_resolution) under every controller: SUMO's vehicles change lanes with SL2015 and, unlike LC2013, see an lcsim ego in every lane its body covers, so none cuts into a lane the ego is still leaving; false: sublanes for the sumo-sl2015 reference only
+        sublane_traffic: bool = false, unit = "1", range = ParamRange::FLAG,
+            source = "chosen: off, SUMO's default model (LC2013) for the traffic; LC2013 places a vehicle moved by moveToXY on the lane under its centre only, and in dense traffic its cars moved in 5 m ahead of egos whose bodies still covered that lane (tests/traffic.rs, fifty egos)";
+        /// SUMO's lateral resolution (--lateral-resolution) for the runs of the sumo-sl2015 reference, whose whole simulation is on sublanes, and for every run with sublane_traffic; the other runs have none
         sublane_resolution: f64 = 0.8, unit = "m", range = ParamRange::closed(0.1, 3.75),
             source = "chosen: under half a car's width (1.8 m), so that a car covers at least two sublanes and SL2015 can place it between lane centres; finer costs SUMO time without changing a motorway lane change";
     }

@@ -73,7 +73,10 @@ pub fn penetration_svgs(report: &PenetrationReport) -> Result<Vec<(String, Strin
                     style,
                 ))
                 .map_err(out_err)?
-                .label(format!("{}, every vehicle", PenetrationReport::row_label(row)))
+                .label(format!(
+                    "{}, every vehicle",
+                    PenetrationReport::row_label(row)
+                ))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
             }
             for controller in &lcsim {

@@ -5,8 +5,8 @@
 mod controller;
 mod fcd;
 pub mod manoeuvres;
-pub mod regress;
 pub mod penetration;
+pub mod regress;
 pub mod report;
 mod result;
 pub mod series;
@@ -18,7 +18,7 @@ pub use controller::ControllerChoice;
 pub use fcd::fcd_export;
 pub use manoeuvres::{lane_changes, LaneChangeOutcome, LaneChangeRecord};
 pub use report::{html_page, ControllerReport, LaneChangeMeasure, SeedReport, SeedRun, Spread};
-pub use result::{FleetRecord, RunResult};
+pub use result::{FleetRecord, RunResult, StageTimes};
 pub use series::{
     corridor_in_network, downsample_indices, field_value, plan_in_network, NetworkCorridor,
     SERIES_FIELDS,

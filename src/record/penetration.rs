@@ -78,12 +78,8 @@ impl TrafficMeasure {
             TrafficMeasure::FlowVehH => ("flow", "flow (veh/h)"),
             TrafficMeasure::DensityVehKm => ("density", "density (veh/km)"),
             TrafficMeasure::MeanSpeedMS => ("mean-speed", "space-mean speed (m/s)"),
-            TrafficMeasure::LaneChangesPerVehKm => {
-                ("lane-changes", "lane changes per veh-km")
-            }
-            TrafficMeasure::HarshBrakingPerVehKm => {
-                ("harsh-braking", "harsh braking per veh-km")
-            }
+            TrafficMeasure::LaneChangesPerVehKm => ("lane-changes", "lane changes per veh-km"),
+            TrafficMeasure::HarshBrakingPerVehKm => ("harsh-braking", "harsh braking per veh-km"),
             TrafficMeasure::ConflictsPerVehKm => ("conflicts", "TTC conflicts per veh-km"),
             TrafficMeasure::MinTtcS => ("min-ttc", "min TTC (s)"),
         }
@@ -246,8 +242,12 @@ impl PenetrationReport {
         }
     }
 
-    fn row((controller, share): (ControllerChoice, f64), runs: &[PenetrationRun]) -> PenetrationRow {
-        let measured: Vec<&TrafficMeasures> = runs.iter().filter_map(|r| r.traffic.as_ref()).collect();
+    fn row(
+        (controller, share): (ControllerChoice, f64),
+        runs: &[PenetrationRun],
+    ) -> PenetrationRow {
+        let measured: Vec<&TrafficMeasures> =
+            runs.iter().filter_map(|r| r.traffic.as_ref()).collect();
         let figures = |group: Group| -> Vec<Option<MeanInterval>> {
             TrafficMeasure::ALL
                 .iter()

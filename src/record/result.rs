@@ -47,6 +47,10 @@ pub struct RunResult {
     /// `cosim.fcd_output` and a road): the egos' measures and SUMO's vehicles' apart.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traffic: Option<super::TrafficMeasures>,
+    /// Where the run's wall time went, by stage (this machine's, not the scenario's: two
+    /// runs of one seed differ here and nowhere else).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times: Option<StageTimes>,
     /// The exact parameter set the run used.
     pub params: Params,
     /// The road the run drove on: its frame, lane layout and every lane's shape (network
@@ -83,4 +87,35 @@ pub struct FleetRecord {
     pub summary: Summary,
     /// One record per step it was driven.
     pub trace: Vec<TraceStep>,
+}
+
+/// Where a run's wall time went (s): starting the world (SUMO's load, and its warm-up to
+/// the takeover), then the steps, and of these the drivers' decisions and controls (the
+/// ego's and the fleet's, on however many threads) and the world's steps (SUMO's step and
+/// the bridge's reads and writes); the rest of a step is recording it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct StageTimes {
+    /// Starting the world, the warm-up included (s).
+    pub start_s: f64,
+    /// Every step, from the first to the last (s).
+    pub steps_s: f64,
+    /// Of the steps: the drivers (s).
+    pub drivers_s: f64,
+    /// Of the steps: the world's steps (s).
+    pub world_s: f64,
+    /// Steps taken.
+    pub steps: usize,
+}
+
+impl StageTimes {
+    /// These times with the steps' total taken now, for a run that began at `started`.
+    pub fn finished(mut self, started: std::time::Instant) -> Self {
+        self.steps_s = (started.elapsed().as_secs_f64() - self.start_s).max(0.0);
+        self
+    }
+
+    /// Mean wall time of a step (s); none before the first.
+    pub fn per_step_s(&self) -> Option<f64> {
+        (self.steps > 0).then(|| self.steps_s / self.steps as f64)
+    }
 }

@@ -180,6 +180,7 @@ pub fn execute(
             end: outcome.end,
             failure: outcome.failure,
             takeover_time_s: outcome.takeover_time,
+            times: Some(outcome.times),
             outputs: outputs.iter().map(|o| o.name.clone()).collect(),
             fleet: outcome
                 .fleet

@@ -115,8 +115,9 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
     };
     let sumocfg = run_dir.join(SUMOCFG_FILE);
     let cosim = &spec.params.cosim;
-    let lateral_resolution =
-        matches!(spec.driver, DriverSpec::SumoSublane).then_some(cosim.sublane_resolution);
+    let lateral_resolution = (matches!(spec.driver, DriverSpec::SumoSublane)
+        || cosim.sublane_traffic)
+        .then_some(cosim.sublane_resolution);
     let (ego_id, inputs) = match &spec.scenario {
         Scenario::Config {
             files,

@@ -45,6 +45,8 @@ pub struct Outcome {
     /// The other egos lcsim drove (the fleet), in the order they were taken over.
     #[serde(default)]
     pub fleet: Vec<FleetOutcome>,
+    /// Where the run's wall time went, by stage.
+    pub times: crate::record::StageTimes,
 }
 
 /// One fleet ego's part of a run: its own record from its departure.
@@ -179,7 +181,12 @@ pub fn simulate_fleet<W: World>(
     let world = Closing(world);
     let dt = params.cosim.step_length;
     let mut steps = crate::record::Progress::total_steps(duration, dt);
+    let started = Instant::now();
     let mut current = world.0.start().map_err(LoopError::World)?;
+    let mut times = crate::record::StageTimes {
+        start_s: started.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
     if let Some(left) = world.0.time_left() {
         steps = steps.min(crate::record::Progress::total_steps(left.max(0.0), dt));
     }
@@ -195,6 +202,7 @@ pub fn simulate_fleet<W: World>(
         failure: None,
         takeover_time: world.0.takeover_time(),
         fleet: Vec::new(),
+        times: Default::default(),
     };
     let mut fleet: Vec<FleetEgo> = Vec::new();
     // Built when the first fleet ego joins: a run without a fleet starts no thread.
@@ -206,6 +214,7 @@ pub fn simulate_fleet<W: World>(
             outcome.t_arrived = Some(current.t);
             break;
         }
+        let step_started = Instant::now();
         let order = take_fleet_views(world.0.fleet(), &mut fleet, fleet_driver, params, dt);
         let mut decide_ego = || {
             let started = Instant::now();
@@ -228,6 +237,7 @@ pub fn simulate_fleet<W: World>(
             let pool = pool.as_ref().expect("built above");
             pool.install(|| rayon::join(decide_ego, || decide_fleet(&mut fleet, dt, true)).0)
         };
+        times.drivers_s += step_started.elapsed().as_secs_f64();
         let commands = record_fleet(&order, &mut fleet, params, index, dt);
         world.0.command_fleet(commands);
         let step = match ego_step {
@@ -241,6 +251,7 @@ pub fn simulate_fleet<W: World>(
                     None,
                 );
                 outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
+                outcome.times = times.finished(started);
                 return Ok(outcome);
             }
         };
@@ -253,9 +264,14 @@ pub fn simulate_fleet<W: World>(
                 Some(step.command),
             );
             outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
+            outcome.times = times.finished(started);
             return Ok(outcome);
         }
-        let next = match world.0.step(&step.command) {
+        let world_started = Instant::now();
+        let stepped = world.0.step(&step.command);
+        times.world_s += world_started.elapsed().as_secs_f64();
+        times.steps += 1;
+        let next = match stepped {
             Ok(next) => next,
             Err(e) => {
                 // The step's decision is kept: it is what led to the failure.
@@ -265,6 +281,7 @@ pub fn simulate_fleet<W: World>(
                 let command = Some(step.command);
                 outcome.fail(FailedPart::World, e.to_string(), index, &current, command);
                 outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
+                outcome.times = times.finished(started);
                 return Ok(outcome);
             }
         };
@@ -317,6 +334,7 @@ pub fn simulate_fleet<W: World>(
         }
     }
     outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
+    outcome.times = times.finished(started);
     Ok(outcome)
 }
 
