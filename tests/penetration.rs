@@ -207,13 +207,7 @@ fn the_readmes_penetration_table_is_the_stored_study_and_a_cell_of_it_reruns_the
     let stored = json(&common::manifest_dir().join(STUDY));
     let report: lcsim::record::penetration::PenetrationReport =
         serde_json::from_value(stored.clone()).unwrap();
-    let md = report.markdown();
-    let table = |text: &str| -> Vec<String> {
-        text.lines()
-            .filter(|l| l.starts_with("| "))
-            .map(str::to_string)
-            .collect()
-    };
+    let tables = report.tables();
     let readme_path = common::manifest_dir().join("README.md");
     let readme = std::fs::read_to_string(&readme_path).unwrap();
     let start = format!("<!-- {STUDY_COMMAND} -->");
@@ -224,14 +218,36 @@ fn the_readmes_penetration_table_is_the_stored_study_and_a_cell_of_it_reruns_the
         .and_then(|s| s.split(end).next())
         .expect("README has the penetration study's table");
     if std::env::var_os("LCSIM_BLESS").is_some() {
-        let blessed = readme.replacen(section, &format!("\n{}\n", table(&md).join("\n")), 1);
+        let blessed = readme.replacen(
+            &format!("{start}{section}{end}"),
+            &format!("{start}\n{tables}{end}"),
+            1,
+        );
         std::fs::write(&readme_path, blessed).unwrap();
     } else {
         assert_eq!(
-            table(section),
-            table(&md),
+            section.trim(),
+            tables.trim(),
             "README's penetration table is not {STUDY}'s: rerun with LCSIM_BLESS=1"
         );
+    }
+
+    // The README's figures are the stored study's.
+    for (name, svg) in lcsim::plot::penetration_svgs(&report).unwrap() {
+        if !["penetration-flow.svg", "penetration-harsh-braking.svg"].contains(&name.as_str()) {
+            continue;
+        }
+        let path = common::manifest_dir().join("docs/figures").join(&name);
+        if std::env::var_os("LCSIM_BLESS").is_some() {
+            std::fs::write(&path, &svg).unwrap();
+        } else {
+            assert_eq!(
+                std::fs::read_to_string(&path).unwrap_or_default(),
+                svg,
+                "{} is not {STUDY}'s figure: rerun with LCSIM_BLESS=1",
+                path.display()
+            );
+        }
     }
 
     // The stored study is what this code makes: a cell of it run again measures the same.

@@ -295,6 +295,13 @@ impl PenetrationReport {
             self.seeds.len(),
             self.duration_s
         );
+        md.push_str(&self.tables());
+        md
+    }
+
+    /// The study's tables, each under its title (what the README shows).
+    pub fn tables(&self) -> String {
+        let mut md = String::new();
         let cell = |m: Option<MeanInterval>| match m {
             None => "-".to_string(),
             Some(MeanInterval {
