@@ -72,6 +72,25 @@ fn read_fcd(path: &Path) -> Vec<Seen> {
     out
 }
 
+/// The vehicles lcsim drove in a run: its fleet (`result.json`'s `fleet`) and the ego.
+fn egos_of(result: &Value) -> HashSet<String> {
+    result["fleet"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap().to_string())
+        .chain(std::iter::once("ego".to_string()))
+        .collect()
+}
+
+/// The FCD's vehicles on normal lanes (junctions left out) from SUMO's time `from` on.
+fn seen_since(fcd: &Path, from: f64) -> Vec<Seen> {
+    read_fcd(fcd)
+        .into_iter()
+        .filter(|s| s.t >= from - 1e-6 && !s.lane.starts_with(':'))
+        .collect()
+}
+
 #[test]
 fn a_runs_traffic_measures_are_those_of_sumos_own_record_with_the_egos_apart() {
     let dir = tempfile::tempdir().unwrap();
@@ -89,22 +108,13 @@ fn a_runs_traffic_measures_are_those_of_sumos_own_record_with_the_egos_apart() {
     );
     assert!((traffic["section_length_m"].as_f64().unwrap() - 6000.0).abs() < 0.5);
 
-    let mut egos: HashSet<String> = result["fleet"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["id"].as_str().unwrap().to_string())
-        .collect();
+    let egos = egos_of(&result);
     assert!(
-        !egos.is_empty(),
+        egos.len() > 1,
         "a share of the dense flows is driven by lcsim"
     );
-    egos.insert("ego".to_string());
 
-    let seen: Vec<Seen> = read_fcd(&dir.path().join("fcd.xml"))
-        .into_iter()
-        .filter(|s| s.t >= from - 1e-6 && !s.lane.starts_with(':'))
-        .collect();
+    let seen = seen_since(&dir.path().join("fcd.xml"), from);
     // Distance and time on the road, each group's vehicles, and lane changes (a new lane
     // of the same edge one step after the last).
     let mut km = [0.0_f64; 2];
@@ -273,18 +283,9 @@ fn egos_in_dense_traffic_close_in_on_slower_cars_without_braking_harder_than_sum
     );
     let from = result["takeover_time_s"].as_f64().unwrap();
     let step = result["params"]["cosim"]["step_length"].as_f64().unwrap();
-    let mut egos: HashSet<String> = result["fleet"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["id"].as_str().unwrap().to_string())
-        .collect();
-    assert!(egos.len() >= 10, "{} fleet egos", egos.len());
-    egos.insert("ego".to_string());
-    let seen: Vec<Seen> = read_fcd(&dir.path().join("fcd.xml"))
-        .into_iter()
-        .filter(|s| s.t >= from - 1e-6 && !s.lane.starts_with(':'))
-        .collect();
+    let egos = egos_of(&result);
+    assert!(egos.len() > 10, "{} fleet egos", egos.len() - 1);
+    let seen = seen_since(&dir.path().join("fcd.xml"), from);
     let [ego_rate, sumo_rate] = harsh_braking_per_veh_km(&seen, &egos, step);
     // Cruising on until the controller's constraints stopped them, the egos braked hard
     // 19 times per veh-km here, SUMO's drivers about 0.5.

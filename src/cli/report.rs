@@ -200,32 +200,54 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Write the report as DIR/report.json, DIR/report.md and its figures as DIR/plots/*.svg
-/// (linked from the Markdown); returns the Markdown.
+/// Write the report as DIR/report.json, DIR/report.md (and .html) and its figures as
+/// DIR/plots/*.svg (linked from the Markdown); returns the Markdown.
 fn write_report(dir: &std::path::Path, report: &SeedReport) -> Result<String, CliError> {
-    let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
-    write_file(dir, "report.json", &json)?;
-    let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots)
-        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", plots.display())))?;
-    let mut md = report.markdown();
-    md.push_str("\nEvery lane change's measures, as distribution functions per controller:\n\n");
-    for (name, svg) in
-        lcsim::plot::seed_report_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?
-    {
-        write_file(&plots, &name, svg.as_bytes())?;
-        md.push_str(&format!("![{name}](plots/{name})\n"));
-    }
-    write_file(dir, "report.md", md.as_bytes())?;
+    let svgs =
+        lcsim::plot::seed_report_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?;
     let title = format!(
         "lcsim report: traffic seeds {}..={}",
         report.seeds.first().copied().unwrap_or(0),
         report.seeds.last().copied().unwrap_or(0)
     );
+    write_report_files(
+        dir,
+        "report",
+        report,
+        report.markdown(),
+        "Every lane change's measures, as distribution functions per controller",
+        svgs,
+        &title,
+    )
+}
+
+/// Write a report as DIR/STEM.json, its Markdown `md` followed by `figures_intro` and a
+/// link to each figure as DIR/STEM.md and DIR/STEM.html, and the figures (file name, SVG)
+/// into DIR/plots; returns the Markdown written.
+fn write_report_files(
+    dir: &std::path::Path,
+    stem: &str,
+    report: &impl serde::Serialize,
+    mut md: String,
+    figures_intro: &str,
+    svgs: Vec<(String, String)>,
+    title: &str,
+) -> Result<String, CliError> {
+    let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_file(dir, &format!("{stem}.json"), &json)?;
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)
+        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", plots.display())))?;
+    md.push_str(&format!("\n{figures_intro}:\n\n"));
+    for (name, svg) in svgs {
+        write_file(&plots, &name, svg.as_bytes())?;
+        md.push_str(&format!("![{name}](plots/{name})\n"));
+    }
+    write_file(dir, &format!("{stem}.md"), md.as_bytes())?;
     write_file(
         dir,
-        "report.html",
-        lcsim::record::html_page(&title, &md).as_bytes(),
+        &format!("{stem}.html"),
+        lcsim::record::html_page(title, &md).as_bytes(),
     )?;
     Ok(md)
 }
@@ -438,25 +460,15 @@ fn write_penetration_report(
     dir: &std::path::Path,
     report: &lcsim::record::penetration::PenetrationReport,
 ) -> Result<String, CliError> {
-    let json = serde_json::to_vec_pretty(report).map_err(|e| CliError::Internal(e.to_string()))?;
-    write_file(dir, "penetration.json", &json)?;
-    let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots)
-        .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", plots.display())))?;
-    let mut md = report.markdown();
-    md.push_str("\nEach measure against the share, mean and 95 % interval over the seeds:\n\n");
-    for (name, svg) in
-        lcsim::plot::penetration_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?
-    {
-        write_file(&plots, &name, svg.as_bytes())?;
-        md.push_str(&format!("![{name}](plots/{name})\n"));
-    }
-    write_file(dir, "penetration.md", md.as_bytes())?;
-    let title = format!("lcsim penetration study: {}", report.scenario);
-    write_file(
+    let svgs =
+        lcsim::plot::penetration_svgs(report).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_report_files(
         dir,
-        "penetration.html",
-        lcsim::record::html_page(&title, &md).as_bytes(),
-    )?;
-    Ok(md)
+        "penetration",
+        report,
+        report.markdown(),
+        "Each measure against the share, mean and 95 % interval over the seeds",
+        svgs,
+        &format!("lcsim penetration study: {}", report.scenario),
+    )
 }

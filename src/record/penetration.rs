@@ -322,9 +322,8 @@ impl PenetrationReport {
             }
             md.push('\n');
         };
-        let _ = writeln!(md, "Every vehicle on the section:\n");
-        header(&mut md, &TrafficMeasure::ALL);
-        for row in &self.rows {
+        // Every table's first cells: who drove, the share, the egos, the runs.
+        let row_head = |md: &mut String, row: &PenetrationRow| {
             let _ = write!(
                 md,
                 "| {} | {:.0} % | {:.1} | {} ({}) |",
@@ -334,6 +333,11 @@ impl PenetrationReport {
                 row.runs,
                 row.failed
             );
+        };
+        let _ = writeln!(md, "Every vehicle on the section:\n");
+        header(&mut md, &TrafficMeasure::ALL);
+        for row in &self.rows {
+            row_head(&mut md, row);
             for m in TrafficMeasure::ALL {
                 let _ = write!(md, " {} |", cell(row.measure(Group::All, m)));
             }
@@ -353,15 +357,7 @@ impl PenetrationReport {
                 if group == Group::Egos && row.egos == 0.0 {
                     continue;
                 }
-                let _ = write!(
-                    md,
-                    "| {} | {:.0} % | {:.1} | {} ({}) |",
-                    Self::row_label(row),
-                    100.0 * row.share,
-                    row.egos,
-                    row.runs,
-                    row.failed
-                );
+                row_head(&mut md, row);
                 for m in &per_group {
                     let _ = write!(md, " {} |", cell(row.measure(group, *m)));
                 }
