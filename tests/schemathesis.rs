@@ -43,7 +43,9 @@ const MAX_EXAMPLES: &str = "40";
 /// - `POST /api/runs`: a user's `net` and `routes` must be SUMO XML that the allowlist of
 ///   `src/confine` accepts, with a vehicle whose id is `ego` (a string schema cannot
 ///   parse XML; `""` is a string and refused);
-/// - `POST /api/sweeps`: the product of its lists is at most 1000 runs.
+/// - `POST /api/sweeps`: the product of its lists is at most 1000 runs, and SUMO's models
+///   among `controllers` need the share 0 in `penetrations` (a schema here cannot say
+///   "contains").
 ///
 /// `use_after_free` is off: `DELETE /api/runs/{id}` cancels a run, whose record stays
 /// (status `cancelled`), and `DELETE /api/sweeps/{id}` cancels a sweep's runs, which stays

@@ -4,7 +4,9 @@ Rust half compares it with the run's trace from the API.
 
 Usage: web_page.py BASE_URL SCREENSHOT_DIR SWEEP_ID LEVELS_SWEEP_ID BEND_RUN_ID BEND_STEP BEND_T
        web_page.py --fleet BASE_URL SCREENSHOT_DIR RUN_ID FLEET_EGO STEP T
-(the second: a run of several egos, its replay and a switch to the fleet ego's record)
+       web_page.py --penetration BASE_URL SCREENSHOT_DIR SWEEP_ID
+(the second: a run of several egos, its replay and a switch to the fleet ego's record; the
+third: a penetration sweep's figure, for two measures and groups of vehicles)
 """
 
 import json
@@ -14,8 +16,11 @@ import sys
 from playwright.sync_api import sync_playwright
 
 FLEET = len(sys.argv) > 1 and sys.argv[1] == "--fleet"
+PENETRATION = len(sys.argv) > 1 and sys.argv[1] == "--penetration"
 if FLEET:
     BASE, SHOTS, FLEET_RUN, FLEET_EGO, FLEET_STEP, FLEET_T = sys.argv[2:8]
+elif PENETRATION:
+    BASE, SHOTS, PENETRATION_SWEEP = sys.argv[2:5]
 else:
     BASE, SHOTS, SWEEP, LEVELS, BEND, BEND_STEP, BEND_T = sys.argv[1:8]
 CHROMIUM = os.environ.get("LCSIM_CHROMIUM", "/usr/bin/chromium")
@@ -334,8 +339,53 @@ def fleet_main():
     print(json.dumps(out))
 
 
+# The penetration figure's intervals: per series, (share, low, high) in data units.
+INTERVALS_JS = """() => {
+  const out = {};
+  for (const g of document.querySelectorAll("#fig-penetration g.plot g.series")) {
+    out[g.dataset.series] = [...g.querySelectorAll("line.interval")].map((l) =>
+      [+l.dataset.share, +l.dataset.lo, +l.dataset.hi]);
+  }
+  return out;
+}"""
+
+
+def penetration_main():
+    """A penetration sweep: opened from the list, its figure of the default measure, then
+    of another measure for the vehicles lcsim drove."""
+    out = {"screenshots": []}
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        errors, console_errors = [], []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+        page.goto(BASE + "/")
+        page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
+        page.click(f"#sweep-list li[data-id='{PENETRATION_SWEEP}']")
+        wait_until(page, "!document.getElementById('sweep-penetration').hidden"
+                   " && document.querySelector('#fig-penetration g.plot') !== null")
+        out["measures"] = page.eval_on_selector_all("#pen-measure option", "os => os.map(o => o.value)")
+        for name, measure, group in [("flow", "flow_veh_h", "all"),
+                                     ("egos_harsh_braking", "harsh_braking_per_veh_km", "egos_only")]:
+            page.select_option("#pen-measure", measure)
+            page.select_option("#pen-group", group)
+            out[name] = page.evaluate(SERIES_JS, "fig-penetration")
+            out[name]["intervals"] = page.evaluate(INTERVALS_JS)
+            shot = os.path.join(SHOTS, f"penetration-{name}.png")
+            page.locator("#fig-penetration").screenshot(path=shot)
+            out["screenshots"].append(shot)
+        out["table_columns"] = page.eval_on_selector_all("#sweep-table thead th", "ts => ts.map(t => t.textContent)")
+        out["page_errors"] = errors
+        out["console_errors"] = list(console_errors)
+        browser.close()
+    print(json.dumps(out))
+
+
 if __name__ == "__main__":
     if FLEET:
         fleet_main()
+    elif PENETRATION:
+        penetration_main()
     else:
         main()

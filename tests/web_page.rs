@@ -837,3 +837,257 @@ fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
     // ... and the select shows a's again.
     assert_figures_of(&page["back"], &trace_a, "back to a");
 }
+
+/// (mean, 95 % half-width) of `values`, computed here independently of the server.
+fn mean_interval(values: &[f64]) -> (f64, Option<f64>) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let half = (values.len() > 1).then(|| {
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        1.96 * (var / n).sqrt()
+    });
+    (mean, half)
+}
+
+#[test]
+fn a_penetration_sweep_is_drawn_against_the_share_from_its_runs_traffic_measures() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let python = root.join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup`",
+        python.display()
+    );
+    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
+    std::fs::create_dir_all(&shots).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let server = ServerProcess::start(&dir.path().join("pen.sqlite"), &["--workers", "2"]);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let http = client();
+    let base = server.base.clone();
+    let shares = [0.0, 0.5, 1.0];
+    let (sweep_id, view, runs) = rt.block_on(async {
+        let accepted: Value = http
+            .post(format!("{base}/api/sweeps"))
+            .json(&json!({
+                "scenarios": ["seed:3", "seed:4", "seed:5"],
+                "controllers": ["sumo", "cdt-apf-mpc"],
+                "penetrations": shares, "duration_s": 10,
+            }))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let id = accepted["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{accepted}"))
+            .to_string();
+        let mut runs = Vec::new();
+        for run in accepted["runs"].as_array().unwrap() {
+            let run = http_wait_final(&http, &base, run.as_str().unwrap()).await;
+            assert_eq!(run["status"], "succeeded", "{run}");
+            runs.push(run);
+        }
+        let view: Value = http
+            .get(format!("{base}/api/sweeps/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        (id, view, runs)
+    });
+    // SUMO's model at 0 % only (its own row), lcsim's controller at each share.
+    assert_eq!(runs.len(), 3 + 3 * 3);
+
+    // The view's rows are the runs' own measures (GET /api/runs/{id}'s `traffic`),
+    // averaged per (controller, share) here.
+    let pen = &view["penetration"];
+    let keys: Vec<&str> = pen["measures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["key"].as_str().unwrap())
+        .collect();
+    let k_flow = keys.iter().position(|k| *k == "flow_veh_h").unwrap();
+    let k_brake = keys
+        .iter()
+        .position(|k| *k == "harsh_braking_per_veh_km")
+        .unwrap();
+    let rows = pen["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "{pen}");
+    let cell_values = |controller: &str, share: f64, group: &str, key: &str| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| {
+                r["request"]["controller"] == controller
+                    && r["request"]["penetration"].as_f64() == Some(share)
+            })
+            .filter_map(|r| r["traffic"][group][key].as_f64())
+            .collect()
+    };
+    for row in rows {
+        let (controller, share) = (
+            row["controller"].as_str().unwrap(),
+            row["share"].as_f64().unwrap(),
+        );
+        assert_eq!(row["runs"], 3, "{row}");
+        assert_eq!(row["failed"], 0, "{row}");
+        for (group, field, k, key) in [
+            ("all", "all", k_flow, "flow_veh_h"),
+            ("egos", "egos_only", k_brake, "harsh_braking_per_veh_km"),
+        ] {
+            let values = cell_values(controller, share, group, key);
+            let cell = &row[field][k];
+            if values.is_empty() {
+                assert!(cell.is_null(), "{controller} {share} {group}: {cell}");
+                continue;
+            }
+            let (mean, half) = mean_interval(&values);
+            assert!(
+                (cell["mean"].as_f64().unwrap() - mean).abs() < 1e-9 * mean.abs().max(1.0),
+                "{cell}"
+            );
+            assert_eq!(
+                cell["half_width"].as_f64().is_some(),
+                half.is_some(),
+                "{cell}"
+            );
+            if let (Some(h), Some(served)) = (half, cell["half_width"].as_f64()) {
+                assert!((served - h).abs() < 1e-9 * h.max(1.0), "{cell}: {h}");
+            }
+        }
+    }
+    let lcsim_egos: Vec<f64> = shares
+        .iter()
+        .map(|&s| {
+            rows.iter()
+                .find(|r| r["controller"] == "cdt-apf-mpc" && r["share"].as_f64() == Some(s))
+                .unwrap()["egos"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(
+        lcsim_egos[0] == 1.0 && lcsim_egos[0] < lcsim_egos[1] && lcsim_egos[1] < lcsim_egos[2],
+        "lcsim drives more of the vehicles at a higher share: {lcsim_egos:?}"
+    );
+    // Each row of the table says its share.
+    for r in view["runs"].as_array().unwrap() {
+        assert!(shares.contains(&r["penetration"].as_f64().unwrap()), "{r}");
+    }
+
+    let output = Command::new(&python)
+        .arg(root.join("tests/web_page.py"))
+        .arg("--penetration")
+        .arg(&server.base)
+        .arg(&shots)
+        .arg(&sweep_id)
+        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
+        .env("NO_PROXY", "127.0.0.1")
+        .output()
+        .expect("run tests/web_page.py");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "the browser script failed:\n{stdout}\n{stderr}"
+    );
+    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
+    assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
+    assert_eq!(page["console_errors"], json!([]), "console errors");
+    for shot in page["screenshots"].as_array().unwrap() {
+        let shot = shot.as_str().unwrap();
+        assert!(std::fs::metadata(shot).unwrap().len() > 5_000, "{shot}");
+        eprintln!("screenshot: {shot}");
+    }
+    assert_eq!(page["measures"].as_array().unwrap().len(), keys.len());
+    assert!(page["table_columns"]
+        .as_array()
+        .unwrap()
+        .contains(&json!("penetration")));
+
+    // Each drawn point is the row's mean at its share, each bar its interval.
+    for (name, field, k) in [
+        ("flow", "all", k_flow),
+        ("egos_harsh_braking", "egos_only", k_brake),
+    ] {
+        let fig = &page[name];
+        assert!(
+            fig["title"]
+                .as_str()
+                .unwrap()
+                .starts_with(pen["measures"][k]["label"].as_str().unwrap()),
+            "{}",
+            fig["title"]
+        );
+        let (tx, ty) = (tolerance(fig, "x"), tolerance(fig, "y"));
+        // SUMO's model, run at 0 % only: a level line across the shares at its mean.
+        let sumo = rows.iter().find(|r| r["controller"] == "sumo").unwrap();
+        match sumo[field][k]["mean"].as_f64() {
+            Some(mean) => {
+                let drawn = data_points(fig, "sumo");
+                assert_eq!(drawn.len(), 2, "{name}: {drawn:?}");
+                assert!((drawn[0].0 - 0.0).abs() <= tx && (drawn[1].0 - 1.0).abs() <= tx);
+                for (_, y) in drawn {
+                    assert!((y - mean).abs() <= ty, "{name} sumo: y {y} vs {mean}");
+                }
+            }
+            // SUMO drove every vehicle: its egos have no measure to draw.
+            None => assert_eq!(n_of(fig, "sumo"), 0, "{name}"),
+        }
+        assert_eq!(
+            fig["intervals"]["sumo"],
+            json!([]),
+            "a level line has no bars"
+        );
+        {
+            let controller = "cdt-apf-mpc";
+            let expected: Vec<(f64, &Value)> = rows
+                .iter()
+                .filter(|r| r["controller"] == controller && !r[field][k].is_null())
+                .map(|r| (r["share"].as_f64().unwrap(), &r[field][k]))
+                .collect();
+            let drawn = data_points(fig, controller);
+            assert_eq!(
+                drawn.len(),
+                expected.len(),
+                "{name} {controller}: {drawn:?}"
+            );
+            for ((x, y), (share, cell)) in drawn.iter().zip(&expected) {
+                assert!(
+                    (x - share).abs() <= tx,
+                    "{name} {controller}: x {x} vs {share}"
+                );
+                let mean = cell["mean"].as_f64().unwrap();
+                assert!(
+                    (y - mean).abs() <= ty,
+                    "{name} {controller}: y {y} vs {mean}"
+                );
+            }
+            let bars = fig["intervals"][controller].as_array().unwrap();
+            let with_interval = expected
+                .iter()
+                .filter(|(_, c)| !c["half_width"].is_null())
+                .count();
+            assert_eq!(bars.len(), with_interval, "{name} {controller}: {bars:?}");
+            for bar in bars {
+                let share = bar[0].as_f64().unwrap();
+                let (_, cell) = expected.iter().find(|(s, _)| *s == share).unwrap();
+                let (mean, half) = (
+                    cell["mean"].as_f64().unwrap(),
+                    cell["half_width"].as_f64().unwrap(),
+                );
+                assert!(
+                    (bar[1].as_f64().unwrap() - (mean - half)).abs() < 1e-9 * mean.abs().max(1.0)
+                );
+                assert!(
+                    (bar[2].as_f64().unwrap() - (mean + half)).abs() < 1e-9 * mean.abs().max(1.0)
+                );
+            }
+        }
+    }
+}

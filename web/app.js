@@ -1006,7 +1006,8 @@ async function compare(ev) {
 const SWEEP_METRICS = ["rho_e", "t_intention", "x_intention", "t_decision", "t_lane_departure",
   "t_lane_change_done", "t_arrived", "collisions", "min_gap_m", "min_ttc_s", "max_abs_yaw_rate",
   "max_abs_yaw_accel", "max_abs_lat_accel", "controller_fallbacks"];
-const SWEEP_COLUMNS = ["id", "status", "scenario", "controller", "aggressiveness", "seed", "decision"]
+const SWEEP_COLUMNS = ["id", "status", "scenario", "controller", "aggressiveness", "seed", "penetration",
+  "decision"]
   .concat(SWEEP_METRICS);
 
 async function refreshSweeps() {
@@ -1026,7 +1027,9 @@ async function refreshSweeps() {
 }
 
 function sweepValue(row, col) {
-  if (["id", "status", "scenario", "controller", "aggressiveness", "seed"].includes(col)) return row[col];
+  if (["id", "status", "scenario", "controller", "aggressiveness", "seed", "penetration"].includes(col)) {
+    return row[col];
+  }
   return row.summary ? row.summary[col] : null;
 }
 
@@ -1048,6 +1051,7 @@ async function openSweep(id) {
     sel.value = "min_gap_m";
   }
   drawSweep();
+  drawPenetration();
 }
 
 function drawSweep() {
@@ -1095,6 +1099,67 @@ function drawSweep() {
   xs.forEach((x, i) => { if (ys[i] !== null) el("circle", { cx: f.sx(x), cy: f.sy(ys[i]), r: 3, fill: COLORS[0] }, g); });
 }
 
+const SUMO_MODEL_LABELS = { "sumo": "SUMO LC2013", "sumo-sl2015": "SUMO SL2015" };
+
+/** A penetration sweep's figure: the chosen traffic measure against the share, one series
+ * per controller (the server's rows: mean and 95 % interval per share); a SUMO model that
+ * ran at 0 % only is a level line across the shares, as in `lcsim report --penetration`. */
+function drawPenetration() {
+  const s = state.sweep;
+  const p = s && s.view.penetration;
+  $("sweep-penetration").hidden = !p;
+  if (!p) return;
+  const msel = $("pen-measure");
+  if (!msel.options.length) {
+    for (const m of p.measures) {
+      const o = document.createElement("option"); o.value = m.key; o.textContent = m.label; msel.appendChild(o);
+    }
+    msel.value = "flow_veh_h";
+  }
+  const k = p.measures.findIndex((m) => m.key === msel.value);
+  const measure = p.measures[k];
+  const group = $("pen-group").value;
+  const byController = new Map();
+  for (const row of p.rows) {
+    if (!byController.has(row.controller)) byController.set(row.controller, []);
+    byController.get(row.controller).push({ share: row.share, cell: row[group][k] });
+  }
+  const series = [];
+  for (const [controller, cells] of byController) {
+    const level = controller in SUMO_MODEL_LABELS && cells.length === 1 && cells[0].share === 0;
+    const label = SUMO_MODEL_LABELS[controller] || controller;
+    const mean = (c) => (c.cell ? c.cell.mean : null);
+    series.push(level
+      ? { name: controller, label, x: [0, 1], y: [mean(cells[0]), mean(cells[0])], dash: "5 3", cells: [] }
+      : { name: controller, label, x: cells.map((c) => c.share), y: cells.map(mean), cells });
+  }
+  const bounds = [];
+  for (const sr of series) {
+    for (const y of sr.y) if (y !== null) bounds.push(y);
+    for (const c of sr.cells) if (c.cell && c.cell.half_width !== null) {
+      bounds.push(c.cell.mean - c.cell.half_width, c.cell.mean + c.cell.half_width);
+    }
+  }
+  const groupName = $("pen-group").selectedOptions[0].textContent;
+  const f = lineChart($("fig-penetration"), {
+    title: `${measure.label} of ${groupName} against the share lcsim drives (mean, 95 % interval)`,
+    xLabel: "share of the other vehicles lcsim drives", yLabel: measure.label,
+    xDomain: [-0.04, 1.04], yDomain: extent(bounds), series,
+  });
+  series.forEach((sr, i) => {
+    const g = f.plot.querySelector(`g.series[data-series="${sr.name}"]`);
+    const color = COLORS[i % COLORS.length];
+    for (const c of sr.cells) {
+      if (!c.cell) continue;
+      el("circle", { cx: f.sx(c.share), cy: f.sy(c.cell.mean), r: 3.5, fill: color }, g);
+      if (c.cell.half_width === null) continue;
+      const lo = c.cell.mean - c.cell.half_width, hi = c.cell.mean + c.cell.half_width;
+      el("line", { class: "interval", "data-share": c.share, "data-lo": lo, "data-hi": hi,
+        x1: f.sx(c.share), x2: f.sx(c.share), y1: f.sy(lo), y2: f.sy(hi), stroke: color, "stroke-width": 1.4 }, g);
+    }
+  });
+}
+
 // ---------------------------------------------------------------------------------------
 
 function wire() {
@@ -1114,6 +1179,8 @@ function wire() {
   });
   $("sweep-levels").addEventListener("click", drawLevelsOfSweep);
   $("sweep-metric").addEventListener("change", drawSweep);
+  $("pen-measure").addEventListener("change", drawPenetration);
+  $("pen-group").addEventListener("change", drawPenetration);
   // Enter in the token field stays on the page (the policy allows no inline handler).
   $("token-form").addEventListener("submit", (e) => e.preventDefault());
   const saved = sessionStorage.getItem("lcsim-token");

@@ -100,7 +100,11 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
                         run,
                         created,
                         started,
-                        Ok((&outcome.result.summary, failure)),
+                        Ok((
+                            &outcome.result.summary,
+                            failure,
+                            outcome.result.traffic.as_ref(),
+                        )),
                     )
                 }
                 Err(e) => row(i, req, run, created, started, Err(e)),
@@ -159,10 +163,17 @@ fn row(
     run: &Run,
     created_ms: i64,
     started_ms: i64,
-    outcome: Result<(&lcsim::record::Summary, Option<String>), RunFailure>,
+    outcome: Result<
+        (
+            &lcsim::record::Summary,
+            Option<String>,
+            Option<&lcsim::record::TrafficMeasures>,
+        ),
+        RunFailure,
+    >,
 ) -> RunRow {
-    let (status, summary, error) = match outcome {
-        Ok((summary, failure)) => (
+    let (status, summary, error, traffic) = match outcome {
+        Ok((summary, failure, traffic)) => (
             if failure.is_some() {
                 RunStatus::Failed
             } else {
@@ -170,9 +181,10 @@ fn row(
             },
             serde_json::to_value(summary).ok(),
             failure,
+            traffic.and_then(|t| serde_json::to_value(t).ok()),
         ),
-        Err(RunFailure::Cancelled) => (RunStatus::Cancelled, None, Some("cancelled".into())),
-        Err(e) => (RunStatus::Failed, None, Some(e.to_string())),
+        Err(RunFailure::Cancelled) => (RunStatus::Cancelled, None, Some("cancelled".into()), None),
+        Err(e) => (RunStatus::Failed, None, Some(e.to_string()), None),
     };
     RunRow {
         id: row_id(i),
@@ -186,5 +198,6 @@ fn row(
         summary,
         error,
         keep_trace: false,
+        traffic,
     }
 }

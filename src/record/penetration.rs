@@ -27,7 +27,7 @@ pub struct PenetrationRun {
 }
 
 /// A traffic measure the study follows against the share.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TrafficMeasure {
     /// Edie's flow over the section (veh/h).
@@ -123,7 +123,7 @@ impl Group {
 
 /// A measure's mean over the seeds that have it, and the half-width of its 95 % interval
 /// (none with fewer than two values).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct MeanInterval {
     /// The mean.
     pub mean: f64,
@@ -155,7 +155,7 @@ impl MeanInterval {
 }
 
 /// One row of the study: a controller at a share, over every seed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct PenetrationRow {
     /// Who drove lcsim's vehicles (a SUMO model: the row is SUMO alone).
     pub controller: ControllerChoice,

@@ -4,7 +4,10 @@
 use super::error::ApiError;
 use super::store::{EgoRole, EgoRow, RunRow, RunStatus};
 use crate::pilot::LaneRule;
-use crate::record::Progress;
+use crate::record::penetration::{
+    PenetrationReport, PenetrationRow, PenetrationRun, TrafficMeasure,
+};
+use crate::record::{Progress, TrafficMeasures};
 use crate::run::{
     aggressiveness_schema, params_schema, scenario_name_schema, seed_schema, AggressivenessChoice,
     ControllerChoice, RunRequest, WorldKind, DEFAULT_DURATION_S, MAX_XML_BYTES,
@@ -64,7 +67,9 @@ pub struct SweepRequest {
     #[schema(schema_with = seeds_schema)]
     pub seeds: Vec<u64>,
     /// Shares of the other vehicles lcsim drives too (a run's `penetration`), each in
-    /// [0, 1]; default `[0]`.
+    /// [0, 1]; default `[0]`. SUMO's models (`sumo`, `sumo-sl2015` in `controllers`) run
+    /// at 0 only, the sweep's 0 % rows (they drive every vehicle themselves), and need 0
+    /// in the list.
     #[serde(default)]
     #[schema(schema_with = penetrations_schema)]
     pub penetrations: Vec<f64>,
@@ -94,8 +99,8 @@ pub struct SweepRequest {
     #[schema(schema_with = params_schema)]
     pub params: Option<Value>,
     /// Store every run's trace and FCD export (`GET /api/runs/{id}/trace`, `/fcd`).
-    /// Default false: a sweep's runs keep their summary, parameters and request (what the
-    /// sweep's table and aggregates use), about 80x less than with their traces; their
+    /// Default false: a sweep's runs keep their summary, traffic measures, parameters and request (what the
+    /// sweep's table and aggregates use), about 30x less than with their traces; their
     /// trace and FCD answer 404 with code `trace_not_kept`. False by default because a
     /// sweep is where stored bytes add up (up to 1000 runs a request) and its own view
     /// needs only summaries; ask for the traces when they are wanted.
@@ -249,11 +254,29 @@ impl SweepRequest {
                     ))
                 }
             };
+        // SUMO's own models drive every vehicle themselves: in a sweep over shares they
+        // are its 0 % rows, as in `lcsim report --penetration`, not one run per share.
+        let shares_of = |c: &ControllerChoice| -> &[f64] {
+            if c.is_sumo() {
+                &[0.0]
+            } else {
+                &penetrations
+            }
+        };
+        if controllers.iter().any(|c| c.is_sumo()) && !penetrations.contains(&0.0) {
+            return Err(ApiError::invalid(
+                "penetrations",
+                "SUMO's models (sumo, sumo-sl2015) are a penetration sweep's 0 % rows: list 0 \
+                 in `penetrations`, or leave them out of `controllers`",
+            ));
+        }
         let n = scenarios.len()
-            * controllers.len()
             * aggressiveness.len()
             * seeds.len()
-            * penetrations.len();
+            * controllers
+                .iter()
+                .map(|c| shares_of(c).len())
+                .sum::<usize>();
         if n > MAX_SWEEP_RUNS {
             return Err(ApiError::invalid(
                 "scenarios",
@@ -266,7 +289,7 @@ impl SweepRequest {
                 for rho in &aggressiveness {
                     for (seed, penetration) in seeds
                         .iter()
-                        .flat_map(|s| penetrations.iter().map(move |p| (s, p)))
+                        .flat_map(|s| shares_of(controller).iter().map(move |p| (s, p)))
                     {
                         runs.push(RunRequest {
                             penetration: *penetration,
@@ -356,6 +379,14 @@ pub struct RunView {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub road: Option<Value>,
+    /// What the run did to traffic (`lcsim::record::TrafficMeasures`, as in
+    /// `result.json`): Edie's flow, density and speed over the road's section, travel
+    /// time, lane changes, harsh braking and TTC conflicts, for the vehicles lcsim drove,
+    /// SUMO's and all. Only in the view of one run, once a SUMO run with FCD output has
+    /// finished (a sweep's summaries-only runs included); omitted otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub traffic: Option<Value>,
 }
 
 impl RunView {
@@ -376,6 +407,7 @@ impl RunView {
             keep_trace: row.keep_trace,
             progress,
             road: None,
+            traffic: row.traffic.filter(|_| with_params),
         }
     }
 }
@@ -479,6 +511,8 @@ pub struct SweepRow {
     pub aggressiveness: Value,
     /// The run's seed, as requested.
     pub seed: Option<u64>,
+    /// The share of the other vehicles lcsim drives in the run, as requested.
+    pub penetration: f64,
     /// `lcsim::run::Summary`, once the run succeeded (null before, or otherwise).
     #[schema(value_type = Option<Object>)]
     pub summary: Option<Value>,
@@ -604,6 +638,84 @@ pub struct SweepView {
     pub runs: Vec<SweepRow>,
     /// Figures over the sweep's succeeded runs.
     pub aggregates: SweepAggregates,
+    /// A sweep over `penetrations`: its traffic measures against the share (always of
+    /// the whole run, whatever `ego` is); omitted for a sweep without that axis.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub penetration: Option<SweepPenetration>,
+}
+
+/// A penetration sweep's figures, as `lcsim report --penetration` makes them: one row per
+/// (controller, share) over the sweep's finished runs of that cell (its seeds, and any
+/// other axis of the sweep pooled), each traffic measure as its mean over those runs with
+/// a 95 % interval (1.96 standard errors). A run that failed or left no measures counts
+/// in the row's `failed`; unfinished runs are not counted yet.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct SweepPenetration {
+    /// The measures, in the order of each row's `all`, `egos_only` and `sumo_only`.
+    pub measures: Vec<MeasureName>,
+    /// SUMO's models first, then lcsim's controllers, each by share.
+    pub rows: Vec<PenetrationRow>,
+}
+
+/// A traffic measure's key and its label with its unit.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct MeasureName {
+    /// Its key.
+    pub key: TrafficMeasure,
+    /// What a figure calls it, with its unit.
+    pub label: &'static str,
+}
+
+impl SweepPenetration {
+    /// Of a sweep's runs (their requests and stored measures); `None` unless the sweep
+    /// request has a `penetrations` axis.
+    fn of(request: &Value, runs: &[RunRow]) -> Option<SweepPenetration> {
+        let axis = request.get("penetrations").and_then(Value::as_array)?;
+        if axis.is_empty() {
+            return None;
+        }
+        let runs: Vec<PenetrationRun> = runs
+            .iter()
+            .filter(|r| r.status.is_final())
+            .filter_map(|r| {
+                let controller = serde_json::from_value::<ControllerChoice>(
+                    r.request.get("controller")?.clone(),
+                )
+                .ok()?;
+                let traffic = r
+                    .traffic
+                    .clone()
+                    .and_then(|t| serde_json::from_value::<TrafficMeasures>(t).ok());
+                Some(PenetrationRun {
+                    seed: r.request.get("seed").and_then(Value::as_u64).unwrap_or(0),
+                    controller,
+                    share: r
+                        .request
+                        .get("penetration")
+                        .and_then(Value::as_f64)
+                        .unwrap_or(0.0),
+                    error: traffic.is_none().then(|| {
+                        r.error
+                            .clone()
+                            .unwrap_or_else(|| "the run left no traffic measures".into())
+                    }),
+                    traffic,
+                    wall_s: 0.0,
+                })
+            })
+            .collect();
+        let report = PenetrationReport::new(Vec::new(), 0.0, String::new(), runs);
+        Some(SweepPenetration {
+            measures: TrafficMeasure::ALL
+                .iter()
+                .map(|&key| MeasureName {
+                    key,
+                    label: key.names().1,
+                })
+                .collect(),
+            rows: report.rows,
+        })
+    }
 }
 
 impl SweepView {
@@ -615,6 +727,8 @@ impl SweepView {
         mut runs: Vec<RunRow>,
         ego: Option<(String, std::collections::HashMap<String, EgoRow>)>,
     ) -> Self {
+        // Of the whole runs: `ego` swaps their summaries only.
+        let penetration = SweepPenetration::of(&sweep.request, &runs);
         let mut ego_cells = Vec::new();
         if let Some((wanted, found)) = &ego {
             for run in &mut runs {
@@ -678,6 +792,11 @@ impl SweepView {
                     .cloned()
                     .unwrap_or(Value::Null),
                 seed: r.request.get("seed").and_then(Value::as_u64),
+                penetration: r
+                    .request
+                    .get("penetration")
+                    .and_then(Value::as_f64)
+                    .unwrap_or(0.0),
                 id: r.id,
                 status: r.status,
                 summary: r.summary,
@@ -685,6 +804,7 @@ impl SweepView {
             })
             .collect::<Vec<_>>();
         SweepView {
+            penetration,
             id: sweep.id,
             request: sweep.request,
             created_at_ms: sweep.created_ms,
@@ -720,6 +840,37 @@ mod tests {
         }))
         .unwrap();
         assert_eq!(s.expand().unwrap().len(), 24);
+    }
+
+    #[test]
+    fn sumos_models_are_a_penetration_sweeps_zero_rows_only() {
+        let sweep = |penetrations: serde_json::Value| -> Result<Vec<(String, f64)>, ApiError> {
+            let s: SweepRequest = serde_json::from_value(serde_json::json!({
+                "scenarios": ["seed:3"],
+                "controllers": ["sumo", "cdt-apf-mpc", "sumo-sl2015"],
+                "penetrations": penetrations,
+                "seeds": [1, 2]
+            }))
+            .unwrap();
+            Ok(s.expand()?
+                .iter()
+                .map(|r| (r.controller.name().to_string(), r.penetration))
+                .collect())
+        };
+        let cells = sweep(serde_json::json!([0.0, 0.5, 1.0])).unwrap();
+        let count = |c: &str, p: f64| cells.iter().filter(|x| **x == (c.into(), p)).count();
+        assert_eq!(cells.len(), 2 * (1 + 3 + 1));
+        assert_eq!((count("sumo", 0.0), count("sumo-sl2015", 0.0)), (2, 2));
+        assert_eq!(count("sumo", 0.5) + count("sumo-sl2015", 1.0), 0);
+        assert_eq!(
+            (count("cdt-apf-mpc", 0.0), count("cdt-apf-mpc", 0.5)),
+            (2, 2)
+        );
+        // Without the share 0 there is no row for SUMO's models: refused, naming the field.
+        let refused = sweep(serde_json::json!([0.3, 1.0])).unwrap_err();
+        assert_eq!(refused.field.as_deref(), Some("penetrations"));
+        // No axis: every controller at 0, as before.
+        assert_eq!(sweep(serde_json::json!([])).unwrap().len(), 6);
     }
 
     #[test]

@@ -434,10 +434,11 @@ impl RunManager {
                 let outputs: Vec<(String, String)> =
                     out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
                 let egos = ego_records(&run, &out.result, keep_trace);
+                let traffic = out.result.traffic.as_ref().map(serde_json::to_string);
                 (
                     summary,
                     trace,
-                    (out.fcd_xml.filter(|_| keep_trace), outputs, egos),
+                    (out.fcd_xml.filter(|_| keep_trace), outputs, egos, traffic),
                     failure,
                 )
             })
@@ -455,7 +456,9 @@ impl RunManager {
         };
 
         let (status, ended) = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos)), failure))) => {
+            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos), traffic), failure)))
+                if traffic.as_ref().is_none_or(Result::is_ok) =>
+            {
                 // Failed at a step: stored as failed, with the record up to the failure.
                 let status = match &failure {
                     None => RunStatus::Succeeded,
@@ -473,14 +476,16 @@ impl RunManager {
                     road,
                     outputs,
                     egos,
+                    traffic: traffic.and_then(Result::ok),
                 };
                 (status, ended)
             }
-            Ok(Ok((summary, trace, (_, _, egos), _))) => {
+            Ok(Ok((summary, trace, (_, _, egos, traffic), _))) => {
                 let err = summary
                     .err()
                     .or(trace.err())
                     .or(egos.err())
+                    .or(traffic.and_then(Result::err))
                     .map(|e: serde_json::Error| e.to_string());
                 tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
                 (

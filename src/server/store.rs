@@ -98,6 +98,9 @@ pub struct RunRow {
     pub error: Option<String>,
     /// Whether the run's trace and FCD export are stored (false: summary only).
     pub keep_trace: bool,
+    /// The traffic measures of the run (`lcsim::record::TrafficMeasures` as JSON), when
+    /// SUMO's FCD gave them; kept with every run, summaries-only ones included.
+    pub traffic: Option<Value>,
 }
 
 /// A run to insert.
@@ -140,6 +143,9 @@ pub struct Finish {
     pub fcd: Option<String>,
     /// The road the run drove on (`lcsim::road::RoadLayout` as JSON), kept with the trace.
     pub road: Option<String>,
+    /// The run's traffic measures (`lcsim::record::TrafficMeasures` as JSON), if SUMO's
+    /// FCD gave them: kept with every run (a penetration sweep's figure is made of them).
+    pub traffic: Option<String>,
     /// The files SUMO wrote for the scenario's additional files (name, XML): kept with
     /// every run, summaries-only ones included (they are the scenario's own measurements).
     pub outputs: Vec<(String, String)>,
@@ -255,7 +261,8 @@ pub type StoreResult<T> = Result<T, StoreError>;
 /// Version 3: `runs.keep_trace` (0 for a sweep's run that keeps its summary only).
 /// Version 4: `runs.road` (the run's road layout as JSON, kept with its trace).
 /// Version 5: `egos` (one row per ego of a finished run: the main ego and the fleet).
-pub const SCHEMA_VERSION: i64 = 5;
+/// Version 6: `runs.traffic` (the traffic measures SUMO's FCD gave the run, as JSON).
+pub const SCHEMA_VERSION: i64 = 6;
 
 /// Bytes of a stored trace handed to the HTTP body at a time when it is streamed.
 pub const TRACE_CHUNK_BYTES: usize = 64 * 1024;
@@ -277,7 +284,8 @@ CREATE TABLE IF NOT EXISTS runs (
     summary     TEXT,
     error       TEXT,
     keep_trace  INTEGER NOT NULL DEFAULT 1,
-    road        TEXT
+    road        TEXT,
+    traffic     TEXT
 );
 CREATE INDEX IF NOT EXISTS runs_by_status ON runs(status);
 CREATE INDEX IF NOT EXISTS runs_by_sweep ON runs(sweep_id);
@@ -389,9 +397,10 @@ fn open_connection(path: &Path) -> StoreResult<Connection> {
     Ok(conn)
 }
 
-fn run_from_row(
-    r: &rusqlite::Row<'_>,
-) -> rusqlite::Result<(RunRow, String, String, Option<String>)> {
+/// A run's row with its JSON columns still as text: request, params, summary, traffic.
+type RawRun = (RunRow, String, String, Option<String>, Option<String>);
+
+fn run_from_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawRun> {
     let status: String = r.get(2)?;
     Ok((
         RunRow {
@@ -406,18 +415,20 @@ fn run_from_row(
             summary: None,
             error: r.get(9)?,
             keep_trace: r.get(10)?,
+            traffic: None,
         },
         r.get(3)?,
         r.get(4)?,
         r.get(8)?,
+        r.get(11)?,
     ))
 }
 
-fn decode(row: (RunRow, String, String, Option<String>)) -> StoreResult<RunRow> {
-    let (mut run, request, params, summary) = row;
+fn decode((mut run, request, params, summary, traffic): RawRun) -> StoreResult<RunRow> {
     run.request = serde_json::from_str(&request)?;
     run.params = serde_json::from_str(&params)?;
     run.summary = summary.map(|s| serde_json::from_str(&s)).transpose()?;
+    run.traffic = traffic.map(|s| serde_json::from_str(&s)).transpose()?;
     Ok(run)
 }
 
@@ -453,7 +464,7 @@ fn decode_ego((mut ego, summary): (EgoRow, String)) -> StoreResult<EgoRow> {
 }
 
 const RUN_COLUMNS: &str = "id, sweep_id, status, request, params, created_ms, started_ms, \
-     finished_ms, summary, error, keep_trace";
+     finished_ms, summary, error, keep_trace, traffic";
 
 impl Store {
     /// Open (or create) the store at `path` in WAL mode and apply the schema.
@@ -481,6 +492,10 @@ impl Store {
         if (1..=3).contains(&version) {
             // Versions 1 to 3 did not keep the road: those runs have none.
             writer.execute_batch("ALTER TABLE runs ADD COLUMN road TEXT")?;
+        }
+        if (1..=5).contains(&version) {
+            // Versions 1 to 5 did not keep traffic measures: those runs have none.
+            writer.execute_batch("ALTER TABLE runs ADD COLUMN traffic TEXT")?;
         }
         if (1..=4).contains(&version) {
             // Versions 1 to 4 kept no ego rows: a run with a summary gets its main ego's,
@@ -640,8 +655,8 @@ impl Store {
             };
             tx.execute(
                 "UPDATE runs SET status = ?2, finished_ms = ?3, summary = ?4, error = ?5,
-                 road = ?6 WHERE id = ?1",
-                params![id, status.as_str(), now, what.summary, what.error, road],
+                 road = ?6, traffic = ?7 WHERE id = ?1",
+                params![id, status.as_str(), now, what.summary, what.error, road, what.traffic],
             )?;
             if let Some(body) = &trace {
                 tx.execute(
@@ -859,6 +874,7 @@ impl Store {
                                          + COALESCE(length(CAST(summary AS BLOB)), 0)
                                          + COALESCE(length(CAST(error AS BLOB)), 0)
                                          + COALESCE(length(CAST(road AS BLOB)), 0)
+                                         + COALESCE(length(CAST(traffic AS BLOB)), 0)
                                   FROM runs WHERE id = ?1), 0)
                       + COALESCE((SELECT length(body) FROM traces WHERE run_id = ?1), 0)
                       + COALESCE((SELECT length(CAST(xml AS BLOB)) FROM fcd WHERE run_id = ?1), 0)
@@ -1135,6 +1151,7 @@ mod tests {
                     road: Some("{\"lanes\":[]}".into()),
                     outputs: vec![("0-loops.xml".into(), loops.clone())],
                     egos: Vec::new(),
+                    traffic: None,
                 },
             )
             .unwrap();
@@ -1179,6 +1196,7 @@ mod tests {
                         road: Some("{}".into()),
                         outputs: Vec::new(),
                         egos: Vec::new(),
+                        traffic: None,
                     },
                 )
                 .unwrap();
@@ -1249,6 +1267,7 @@ mod tests {
                         road: None,
                         outputs: Vec::new(),
                         egos: Vec::new(),
+                        traffic: None,
                     },
                 )
                 .unwrap();
@@ -1286,6 +1305,39 @@ mod tests {
             egos,
             ..Finish::default()
         }
+    }
+
+    #[test]
+    fn traffic_measures_are_kept_with_every_run_summaries_only_ones_too() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("t.sqlite")).unwrap();
+        let mut lean = new_run("lean");
+        lean.keep_trace = false;
+        store
+            .insert_runs(&[new_run("full"), lean, new_run("none")], None)
+            .unwrap();
+        let measures = serde_json::json!({"all": {"flow_veh_h": 4100.5}, "window_s": [1.0, 21.0]});
+        for id in ["full", "lean"] {
+            let what = Finish {
+                traffic: Some(measures.to_string()),
+                ..with_egos(b"[1]", vec![])
+            };
+            store.finish(id, RunStatus::Succeeded, &what).unwrap();
+        }
+        store
+            .finish("none", RunStatus::Succeeded, &with_egos(b"[1]", vec![]))
+            .unwrap();
+        for id in ["full", "lean"] {
+            let run = store.get_run(id).unwrap().unwrap();
+            assert_eq!(run.traffic.as_ref(), Some(&measures), "{id}");
+        }
+        assert_eq!(store.get_run("lean").unwrap().unwrap().keep_trace, false);
+        assert_eq!(store.get_run("none").unwrap().unwrap().traffic, None);
+        let listed = store.list_runs(None, 10, 0).unwrap();
+        assert!(listed
+            .0
+            .iter()
+            .any(|r| r.traffic.as_ref() == Some(&measures)));
     }
 
     #[test]
@@ -1487,6 +1539,7 @@ mod tests {
             )
             .unwrap();
         assert_eq!(store.ego_trace("after", "b").unwrap().unwrap(), b"[7]");
+        assert_eq!(store.get_run("paper").unwrap().unwrap().traffic, None);
         drop(store);
         // Opening it again changes nothing.
         let store = Store::open(&path).unwrap();
