@@ -1331,7 +1331,7 @@ mod tests {
             let run = store.get_run(id).unwrap().unwrap();
             assert_eq!(run.traffic.as_ref(), Some(&measures), "{id}");
         }
-        assert_eq!(store.get_run("lean").unwrap().unwrap().keep_trace, false);
+        assert!(!store.get_run("lean").unwrap().unwrap().keep_trace);
         assert_eq!(store.get_run("none").unwrap().unwrap().traffic, None);
         let listed = store.list_runs(None, 10, 0).unwrap();
         assert!(listed
