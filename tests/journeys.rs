@@ -445,7 +445,12 @@ fn the_readme_journey_table_is_lcsim_journeys_over_100_seeds_against_lc2013() {
         .and_then(|s| s.split(end).next())
         .expect("README has the journey table");
     if std::env::var_os("LCSIM_BLESS").is_some() {
-        let blessed = readme.replacen(section, &format!("\n{table}"), 1);
+        // The markers with what lies between: unique even when that is empty.
+        let blessed = readme.replacen(
+            &format!("{start}{section}{end}"),
+            &format!("{start}\n{table}{end}"),
+            1,
+        );
         std::fs::write(&readme_path, blessed).unwrap();
     } else {
         assert_eq!(

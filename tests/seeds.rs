@@ -94,7 +94,12 @@ fn two_thousand_seeds_meet_the_motorway_targets_and_match_the_readme() {
         .expect("README has the seed report's table");
     if std::env::var_os("LCSIM_BLESS").is_some() {
         let table: Vec<&str> = md.lines().filter(|l| l.starts_with("| ")).collect();
-        let blessed = readme.replacen(section, &format!("\n{}\n", table.join("\n")), 1);
+        // The markers with what lies between: unique even when that is empty.
+        let blessed = readme.replacen(
+            &format!("{start}{section}{end}"),
+            &format!("{start}\n{}\n{end}", table.join("\n")),
+            1,
+        );
         std::fs::write(&readme_path, blessed).unwrap();
     } else {
         assert_eq!(
