@@ -208,130 +208,132 @@ pub fn simulate_fleet<W: World>(
     // Built when the first fleet ego joins: a run without a fleet starts no thread.
     let mut pool: Option<rayon::ThreadPool> = None;
     let mut previous_psi: Option<f64> = None;
-    for index in 0..steps {
-        if about_to_arrive(&current, dt) {
-            outcome.end = EndReason::Arrived;
-            outcome.t_arrived = Some(current.t);
-            break;
-        }
-        let step_started = Instant::now();
-        let order = take_fleet_views(world.0.fleet(), &mut fleet, fleet_driver, params, dt);
-        let mut decide_ego = || {
-            let started = Instant::now();
-            let step = driver.step(&current, dt);
-            (step, started.elapsed().as_secs_f64() * 1e6)
-        };
-        let (ego_step, step_time_us) = if order.is_empty() || threads == 1 {
-            decide_fleet(&mut fleet, dt, false);
-            decide_ego()
-        } else {
-            if pool.is_none() {
-                pool = Some(
-                    rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads)
-                        .thread_name(|k| format!("lcsim-fleet-{k}"))
-                        .build()
-                        .expect("a thread pool for the fleet's drivers"),
-                );
+    // Whether `on_step` stopped the run; every other end (duration, arrival, a failure
+    // recorded in `outcome`) leaves the block with false and gathers the fleet below.
+    let stopped = 'run: {
+        for index in 0..steps {
+            if about_to_arrive(&current, dt) {
+                outcome.end = EndReason::Arrived;
+                outcome.t_arrived = Some(current.t);
+                break;
             }
-            let pool = pool.as_ref().expect("built above");
-            pool.install(|| rayon::join(decide_ego, || decide_fleet(&mut fleet, dt, true)).0)
-        };
-        times.drivers_s += step_started.elapsed().as_secs_f64();
-        let commands = record_fleet(&order, &mut fleet, params, index, dt);
-        world.0.command_fleet(commands);
-        let step = match ego_step {
-            Ok(step) => step,
-            Err(reason) => {
+            let step_started = Instant::now();
+            let order = take_fleet_views(world.0.fleet(), &mut fleet, fleet_driver, params, dt);
+            let mut decide_ego = || {
+                let started = Instant::now();
+                let step = driver.step(&current, dt);
+                (step, started.elapsed().as_secs_f64() * 1e6)
+            };
+            let (ego_step, step_time_us) = if order.is_empty() || threads == 1 {
+                decide_fleet(&mut fleet, dt, false);
+                decide_ego()
+            } else {
+                if pool.is_none() {
+                    pool = Some(
+                        rayon::ThreadPoolBuilder::new()
+                            .num_threads(threads)
+                            .thread_name(|k| format!("lcsim-fleet-{k}"))
+                            .build()
+                            .expect("a thread pool for the fleet's drivers"),
+                    );
+                }
+                let pool = pool.as_ref().expect("built above");
+                pool.install(|| rayon::join(decide_ego, || decide_fleet(&mut fleet, dt, true)).0)
+            };
+            times.drivers_s += step_started.elapsed().as_secs_f64();
+            let commands = record_fleet(&order, &mut fleet, params, index, dt);
+            world.0.command_fleet(commands);
+            let step = match ego_step {
+                Ok(step) => step,
+                Err(reason) => {
+                    outcome.fail(
+                        FailedPart::Driver,
+                        reason.to_string(),
+                        index,
+                        &current,
+                        None,
+                    );
+                    break 'run false;
+                }
+            };
+            if let Err(reason) = check_command(&step.command) {
                 outcome.fail(
                     FailedPart::Driver,
                     reason.to_string(),
                     index,
                     &current,
-                    None,
+                    Some(step.command),
                 );
-                outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
-                outcome.times = times.finished(started);
-                return Ok(outcome);
+                break 'run false;
             }
-        };
-        if let Err(reason) = check_command(&step.command) {
-            outcome.fail(
-                FailedPart::Driver,
-                reason.to_string(),
-                index,
-                &current,
-                Some(step.command),
-            );
-            outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
-            outcome.times = times.finished(started);
-            return Ok(outcome);
-        }
-        let world_started = Instant::now();
-        let stepped = world.0.step(&step.command);
-        times.world_s += world_started.elapsed().as_secs_f64();
-        times.steps += 1;
-        let next = match stepped {
-            Ok(next) => next,
-            Err(e) => {
-                // The step's decision is kept: it is what led to the failure.
-                let full = true;
-                let record = record(&current, &step, step_time_us, dt, previous_psi, full);
-                outcome.trace.push(record);
-                let command = Some(step.command);
-                outcome.fail(FailedPart::World, e.to_string(), index, &current, command);
-                outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
-                outcome.times = times.finished(started);
-                return Ok(outcome);
-            }
-        };
+            let world_started = Instant::now();
+            let stepped = world.0.step(&step.command);
+            times.world_s += world_started.elapsed().as_secs_f64();
+            times.steps += 1;
+            let next = match stepped {
+                Ok(next) => next,
+                Err(e) => {
+                    // The step's decision is kept: it is what led to the failure.
+                    let full = true;
+                    let record = record(&current, &step, step_time_us, dt, previous_psi, full);
+                    outcome.trace.push(record);
+                    let command = Some(step.command);
+                    outcome.fail(FailedPart::World, e.to_string(), index, &current, command);
+                    break 'run false;
+                }
+            };
 
-        // The triangulation every `trace_every` steps, and at each change of the decision
-        // (so the instant a lane change starts always has its triangles, as Fig. 8 draws).
-        let decision = |d: Option<&crate::decision::DecisionOutput>| d.map(|d| d.decision);
-        let changed = decision(step.pilot.as_ref().map(|p| &p.decision))
-            != decision(outcome.trace.last().and_then(|s| s.decision.as_ref()));
-        let full = index % params.corridor.trace_every.max(1) == 0 || changed;
-        let mut record = record(&current, &step, step_time_us, dt, previous_psi, full);
-        previous_psi = Some(current.ego.psi);
-        if let Some(next) = &next {
-            if let EgoCommand::Pose { x, y, psi, .. } = step.command {
-                let error = (next.ego.x - x).hypot(next.ego.y - y);
-                record.sync_error_m = Some(error);
-                record.sync_yaw_error_rad = Some(wrap_angle(next.ego.psi - psi).abs());
-                outcome.max_sync_error = outcome.max_sync_error.max(error);
-                if error > params.cosim.sync_tolerance {
-                    outcome.sync_violations += 1;
+            // The triangulation every `trace_every` steps, and at each change of the decision
+            // (so the instant a lane change starts always has its triangles, as Fig. 8 draws).
+            let decision = |d: Option<&crate::decision::DecisionOutput>| d.map(|d| d.decision);
+            let changed = decision(step.pilot.as_ref().map(|p| &p.decision))
+                != decision(outcome.trace.last().and_then(|s| s.decision.as_ref()));
+            let full = index % params.corridor.trace_every.max(1) == 0 || changed;
+            let mut record = record(&current, &step, step_time_us, dt, previous_psi, full);
+            previous_psi = Some(current.ego.psi);
+            if let Some(next) = &next {
+                if let EgoCommand::Pose { x, y, psi, .. } = step.command {
+                    let error = (next.ego.x - x).hypot(next.ego.y - y);
+                    record.sync_error_m = Some(error);
+                    record.sync_yaw_error_rad = Some(wrap_angle(next.ego.psi - psi).abs());
+                    outcome.max_sync_error = outcome.max_sync_error.max(error);
+                    if error > params.cosim.sync_tolerance {
+                        outcome.sync_violations += 1;
+                    }
+                }
+                record.collisions = next
+                    .collisions
+                    .iter()
+                    .filter_map(|c| c.partner_of(&current.ego.id).map(str::to_string))
+                    .collect();
+                outcome.collisions.extend(next.collisions.iter().cloned());
+                // The fleet's records of this step get the collisions the step led to, too.
+                for f in fleet.iter_mut().filter(|f| f.recorded_at == Some(index)) {
+                    if let Some(last) = f.outcome.trace.last_mut() {
+                        last.collisions = next
+                            .collisions
+                            .iter()
+                            .filter_map(|c| c.partner_of(&f.outcome.id).map(str::to_string))
+                            .collect();
+                    }
                 }
             }
-            record.collisions = next
-                .collisions
-                .iter()
-                .filter_map(|c| c.partner_of(&current.ego.id).map(str::to_string))
-                .collect();
-            outcome.collisions.extend(next.collisions.iter().cloned());
-            // The fleet's records of this step get the collisions the step led to, too.
-            for f in fleet.iter_mut().filter(|f| f.recorded_at == Some(index)) {
-                if let Some(last) = f.outcome.trace.last_mut() {
-                    last.collisions = next
-                        .collisions
-                        .iter()
-                        .filter_map(|c| c.partner_of(&f.outcome.id).map(str::to_string))
-                        .collect();
+            let flow = on_step(&record, index);
+            outcome.trace.push(record);
+            match next {
+                None => {
+                    outcome.end = EndReason::Arrived;
+                    outcome.t_arrived = Some(current.t + dt);
+                    break;
                 }
+                Some(_) if flow.is_break() => break 'run true,
+                Some(next) => current = next,
             }
         }
-        let flow = on_step(&record, index);
-        outcome.trace.push(record);
-        match next {
-            None => {
-                outcome.end = EndReason::Arrived;
-                outcome.t_arrived = Some(current.t + dt);
-                break;
-            }
-            Some(_) if flow.is_break() => return Err(LoopError::Stopped),
-            Some(next) => current = next,
-        }
+        false
+    };
+    if stopped {
+        return Err(LoopError::Stopped);
     }
     outcome.fleet = fleet.into_iter().map(|f| f.outcome).collect();
     outcome.times = times.finished(started);
