@@ -426,40 +426,75 @@ fn attribute(
 }
 
 fn number(e: &BytesStart<'_>, key: &[u8], position: u64) -> Result<Option<f64>, TrafficError> {
-    match attribute(e, key, position)? {
-        None => Ok(None),
-        Some(text) => text
-            .trim()
-            .parse::<f64>()
-            .map(Some)
-            .map_err(|_| TrafficError::Fcd {
-                position,
-                message: format!(
-                    "`{}` is not a number: {text:?}",
-                    String::from_utf8_lossy(key)
-                ),
-            }),
-    }
+    attribute(e, key, position)?
+        .map(|text| parse_number(key, &text, position))
+        .transpose()
 }
 
+fn parse_number(key: &[u8], text: &str, position: u64) -> Result<f64, TrafficError> {
+    text.trim().parse::<f64>().map_err(|_| TrafficError::Fcd {
+        position,
+        message: format!(
+            "`{}` is not a number: {text:?}",
+            String::from_utf8_lossy(key)
+        ),
+    })
+}
+
+/// The attributes a vehicle's sample is read from, in [`sample`]'s slots.
+const SAMPLE_KEYS: [&[u8]; 7] = [
+    b"id",
+    b"lane",
+    b"speed",
+    b"acceleration",
+    b"leaderID",
+    b"leaderGap",
+    b"leaderSpeed",
+];
+
 fn sample(e: &BytesStart<'_>, position: u64) -> Result<Sample, TrafficError> {
-    let id = attribute(e, b"id", position)?.ok_or_else(|| missing("vehicle", "id", position))?;
-    let lane = attribute(e, b"lane", position)?.unwrap_or_default();
-    let speed =
-        number(e, b"speed", position)?.ok_or_else(|| missing("vehicle", "speed", position))?;
-    let acceleration = number(e, b"acceleration", position)?;
+    // One pass over the element's attributes (SUMO writes about twenty per vehicle and
+    // the FCD of a dense run has millions of vehicle elements); the first of a name counts.
+    let mut found: [Option<String>; SAMPLE_KEYS.len()] = Default::default();
+    for a in e.attributes() {
+        let a = a.map_err(|err| TrafficError::Fcd {
+            position,
+            message: err.to_string(),
+        })?;
+        let Some(k) = SAMPLE_KEYS.iter().position(|key| a.key.as_ref() == *key) else {
+            continue;
+        };
+        if found[k].is_none() {
+            let value = a.unescape_value().map_err(|err| TrafficError::Fcd {
+                position,
+                message: err.to_string(),
+            })?;
+            found[k] = Some(value.into_owned());
+        }
+    }
+    if found[0].is_none() {
+        return Err(missing("vehicle", "id", position));
+    }
+    let number = |k: usize| {
+        found[k]
+            .as_deref()
+            .map(|text| parse_number(SAMPLE_KEYS[k], text, position))
+            .transpose()
+    };
+    let speed = number(2)?.ok_or_else(|| missing("vehicle", "speed", position))?;
+    let acceleration = number(3)?;
     // SUMO writes an empty leaderID and -1 for gap and speed when it found no leader.
-    let leader = match attribute(e, b"leaderID", position)? {
+    let leader = match found[4].as_deref() {
         Some(l) if !l.is_empty() => {
-            let gap = number(e, b"leaderGap", position)?;
-            let speed = number(e, b"leaderSpeed", position)?;
+            let (gap, speed) = (number(5)?, number(6)?);
             gap.zip(speed).filter(|(g, s)| *g >= 0.0 && *s >= 0.0)
         }
         _ => None,
     };
+    let [id, lane, ..] = found;
     Ok(Sample {
-        id,
-        lane,
+        id: id.ok_or_else(|| missing("vehicle", "id", position))?,
+        lane: lane.unwrap_or_default(),
         speed,
         acceleration,
         leader,

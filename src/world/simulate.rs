@@ -11,6 +11,7 @@ use crate::record::{
 };
 use crate::road::RoadLayout;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
@@ -205,6 +206,8 @@ pub fn simulate_fleet<W: World>(
         times: Default::default(),
     };
     let mut fleet: Vec<FleetEgo> = Vec::new();
+    // Each fleet ego's place in `fleet`, by id: hundreds of egos are found each step.
+    let mut fleet_index: HashMap<String, usize> = HashMap::new();
     // Built when the first fleet ego joins: a run without a fleet starts no thread.
     let mut pool: Option<rayon::ThreadPool> = None;
     let mut previous_psi: Option<f64> = None;
@@ -218,7 +221,13 @@ pub fn simulate_fleet<W: World>(
                 break;
             }
             let step_started = Instant::now();
-            let order = take_fleet_views(world.0.fleet(), &mut fleet, fleet_driver, params, dt);
+            let order = take_fleet_views(
+                world.0.fleet(),
+                (&mut fleet, &mut fleet_index),
+                fleet_driver,
+                params,
+                dt,
+            );
             let mut decide_ego = || {
                 let started = Instant::now();
                 let step = driver.step(&current, dt);
@@ -346,11 +355,11 @@ pub type FleetDriverFactory<'a> =
     dyn Fn(&str, &super::FleetMarks) -> Option<super::DriverSpec> + 'a;
 
 /// Hand each fleet ego of `views` its view of this step (new ones get a driver from
-/// `fleet_driver`; one about to arrive is left to the world). Returns the fleet's indices
-/// of those to decide, in the world's order.
+/// `fleet_driver`, and their place in `index`; one about to arrive is left to the world).
+/// Returns the fleet's indices of those to decide, in the world's order.
 fn take_fleet_views(
     views: Vec<super::FleetView>,
-    fleet: &mut Vec<FleetEgo>,
+    (fleet, index): (&mut Vec<FleetEgo>, &mut HashMap<String, usize>),
     fleet_driver: &FleetDriverFactory<'_>,
     params: &Params,
     dt: f64,
@@ -362,8 +371,8 @@ fn take_fleet_views(
     } in views
     {
         let id = &view.ego.id;
-        let at = match fleet.iter().position(|f| &f.outcome.id == id) {
-            Some(at) => at,
+        let at = match index.get(id) {
+            Some(&at) => at,
             None => {
                 let Some(spec) = fleet_driver(id, &marks) else {
                     continue;
@@ -387,6 +396,7 @@ fn take_fleet_views(
                     view: None,
                     decided: None,
                 });
+                index.insert(id.clone(), fleet.len() - 1);
                 fleet.len() - 1
             }
         };
