@@ -198,9 +198,9 @@ fn a_penetration_study_refuses_bad_shares_and_sumo_as_lcsims_controller() {
 }
 
 /// The README's study, stored as `lcsim report --penetration` wrote it.
-const STUDY: &str = "tests/data/penetration-dense-0-10.json";
+const STUDY: &str = "tests/data/penetration-dense-0-50.json";
 const STUDY_COMMAND: &str =
-    "lcsim report --penetration 0,0.1,0.3,0.5,1 --seeds 0..10 --duration 20";
+    "lcsim report --penetration 0,0.1,0.3,0.5,1 --seeds 0..50 --duration 20";
 
 #[test]
 fn the_readmes_penetration_table_is_the_stored_study_and_a_cell_of_it_reruns_the_same() {

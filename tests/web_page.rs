@@ -11,7 +11,9 @@
 //! (netconvert) is drawn with its lanes and its corridor on the bend, where the recorded
 //! road puts the corridor's (s, d). The replay and Fig. 8 draw the step's planned
 //! horizon (checked point by point at the slider's step, at the step playback stopped on,
-//! and on the bend), and Fig. 10 the lateral repulsive force along x of both runs.
+//! and on the bend), and Fig. 10 the lateral repulsive force along x of both runs. A
+//! penetration sweep's figure is drawn from the sweep view's rows, which are checked
+//! against the runs' own traffic measures.
 
 mod common;
 mod server_support;
