@@ -20,9 +20,65 @@ mod server_support;
 
 use serde_json::{json, Value};
 use server_support::{client, http_wait_final, ServerProcess};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+
+/// tests/web_page.py with the venv's Python (checked before a test does any work), and
+/// the directory its screenshots go to.
+struct BrowserScript {
+    python: PathBuf,
+    script: PathBuf,
+    shots: PathBuf,
+}
+
+impl BrowserScript {
+    fn ready() -> BrowserScript {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let python = root.join(".venv/bin/python");
+        assert!(
+            python.exists(),
+            "{} is missing: run `make setup`",
+            python.display()
+        );
+        let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
+        std::fs::create_dir_all(&shots).unwrap();
+        BrowserScript {
+            python,
+            script: root.join("tests/web_page.py"),
+            shots,
+        }
+    }
+
+    /// Run the script with `args`; what the page drew, its last line of output. Each
+    /// screenshot it took holds more than `min_shot_bytes` (a blank one is smaller).
+    fn run(&self, args: &[&str], min_shot_bytes: u64) -> Value {
+        let output = Command::new(&self.python)
+            .arg(&self.script)
+            .args(args)
+            .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
+            .env("NO_PROXY", "127.0.0.1")
+            .output()
+            .expect("run tests/web_page.py");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            output.status.success(),
+            "the browser script failed:\n{stdout}\n{stderr}"
+        );
+        let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
+            .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
+        for shot in page["screenshots"].as_array().unwrap() {
+            let shot = shot.as_str().unwrap();
+            assert!(
+                std::fs::metadata(shot).unwrap().len() > min_shot_bytes,
+                "{shot}"
+            );
+            eprintln!("screenshot: {shot}");
+        }
+        page
+    }
+}
 
 /// One drawn series' points mapped back to data coordinates through the plot's box.
 fn data_points(fig: &Value, series: &str) -> Vec<(f64, f64)> {
@@ -100,15 +156,8 @@ fn assert_plan_drawn(fig: &Value, step: &Value, road: &lcsim::road::RoadLayout, 
 
 #[test]
 fn the_page_launches_runs_and_draws_their_figures() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let python = root.join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup`",
-        python.display()
-    );
-    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
-    std::fs::create_dir_all(&shots).unwrap();
+    let script = BrowserScript::ready();
+    let shots = script.shots.clone();
     let dir = tempfile::tempdir().unwrap();
     let server = ServerProcess::start(&dir.path().join("web.sqlite"), &["--workers", "1"]);
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -199,39 +248,23 @@ fn the_page_launches_runs_and_draws_their_figures() {
     let bend_step = with_corridor[with_corridor.len() / 2];
 
     let started = Instant::now();
-    let output = Command::new(&python)
-        .arg(root.join("tests/web_page.py"))
-        .arg(&server.base)
-        .arg(&shots)
-        .arg(sweep_id)
-        .arg(levels_id)
-        .arg(&bend_id)
-        .arg(bend_step.to_string())
-        .arg(format!(
-            "{:.2} s",
-            bend_trace[bend_step]["t"].as_f64().unwrap()
-        ))
-        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
-        .env("NO_PROXY", "127.0.0.1")
-        .output()
-        .expect("run tests/web_page.py");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "the browser script failed:\n{stdout}\n{stderr}"
+    let bend_t = format!("{:.2} s", bend_trace[bend_step]["t"].as_f64().unwrap());
+    let page = script.run(
+        &[
+            &server.base,
+            shots.to_str().unwrap(),
+            sweep_id,
+            levels_id,
+            &bend_id,
+            &bend_step.to_string(),
+            &bend_t,
+        ],
+        10_000,
     );
     eprintln!(
         "the browser part took {:.1} s",
         started.elapsed().as_secs_f64()
     );
-    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
-        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
-    for shot in page["screenshots"].as_array().unwrap() {
-        let shot = shot.as_str().unwrap();
-        assert!(std::fs::metadata(shot).unwrap().len() > 10_000, "{shot}");
-        eprintln!("screenshot: {shot}");
-    }
     assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
     // The page works under the server's Content-Security-Policy: the browser reports no
     // breach and logs no error but the one the test provokes (the refused seed's 422).
@@ -736,15 +769,8 @@ fn assert_egos_drawn(
 
 #[test]
 fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let python = root.join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup`",
-        python.display()
-    );
-    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
-    std::fs::create_dir_all(&shots).unwrap();
+    let script = BrowserScript::ready();
+    let shots = script.shots.clone();
     let dir = tempfile::tempdir().unwrap();
     let server = ServerProcess::start(&dir.path().join("fleet.sqlite"), &["--workers", "1"]);
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -786,32 +812,18 @@ fn the_replay_draws_every_ego_of_a_run_and_a_click_shows_a_fleet_egos_record() {
     let t = format!("{:.2} s", trace_a[step]["t"].as_f64().unwrap());
     assert_eq!(trace_a[step]["t"], trace_b[step]["t"]);
 
-    let output = Command::new(&python)
-        .arg(root.join("tests/web_page.py"))
-        .arg("--fleet")
-        .arg(&server.base)
-        .arg(&shots)
-        .arg(&id)
-        .arg("b")
-        .arg(step.to_string())
-        .arg(&t)
-        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
-        .env("NO_PROXY", "127.0.0.1")
-        .output()
-        .expect("run tests/web_page.py");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "the browser script failed:\n{stdout}\n{stderr}"
+    let page = script.run(
+        &[
+            "--fleet",
+            &server.base,
+            shots.to_str().unwrap(),
+            &id,
+            "b",
+            &step.to_string(),
+            &t,
+        ],
+        5_000,
     );
-    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
-        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
-    for shot in page["screenshots"].as_array().unwrap() {
-        let shot = shot.as_str().unwrap();
-        assert!(std::fs::metadata(shot).unwrap().len() > 5_000, "{shot}");
-        eprintln!("screenshot: {shot}");
-    }
     assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
     assert_eq!(page["console_errors"], json!([]), "console errors");
     assert_eq!(page["opened_ego"], "a", "a run opens on its main ego");
@@ -853,15 +865,8 @@ fn mean_interval(values: &[f64]) -> (f64, Option<f64>) {
 
 #[test]
 fn a_penetration_sweep_is_drawn_against_the_share_from_its_runs_traffic_measures() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let python = root.join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup`",
-        python.display()
-    );
-    let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
-    std::fs::create_dir_all(&shots).unwrap();
+    let script = BrowserScript::ready();
+    let shots = script.shots.clone();
     let dir = tempfile::tempdir().unwrap();
     let server = ServerProcess::start(&dir.path().join("pen.sqlite"), &["--workers", "2"]);
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -981,31 +986,17 @@ fn a_penetration_sweep_is_drawn_against_the_share_from_its_runs_traffic_measures
         assert!(shares.contains(&r["penetration"].as_f64().unwrap()), "{r}");
     }
 
-    let output = Command::new(&python)
-        .arg(root.join("tests/web_page.py"))
-        .arg("--penetration")
-        .arg(&server.base)
-        .arg(&shots)
-        .arg(&sweep_id)
-        .env("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
-        .env("NO_PROXY", "127.0.0.1")
-        .output()
-        .expect("run tests/web_page.py");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "the browser script failed:\n{stdout}\n{stderr}"
+    let page = script.run(
+        &[
+            "--penetration",
+            &server.base,
+            shots.to_str().unwrap(),
+            &sweep_id,
+        ],
+        5_000,
     );
-    let page: Value = serde_json::from_str(stdout.lines().last().unwrap_or_default())
-        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{stderr}"));
     assert_eq!(page["page_errors"], json!([]), "JavaScript errors");
     assert_eq!(page["console_errors"], json!([]), "console errors");
-    for shot in page["screenshots"].as_array().unwrap() {
-        let shot = shot.as_str().unwrap();
-        assert!(std::fs::metadata(shot).unwrap().len() > 5_000, "{shot}");
-        eprintln!("screenshot: {shot}");
-    }
     assert_eq!(page["measures"].as_array().unwrap().len(), keys.len());
     assert!(page["table_columns"]
         .as_array()

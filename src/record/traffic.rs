@@ -472,28 +472,26 @@ fn sample(e: &BytesStart<'_>, position: u64) -> Result<Sample, TrafficError> {
             found[k] = Some(value.into_owned());
         }
     }
-    if found[0].is_none() {
-        return Err(missing("vehicle", "id", position));
-    }
-    let number = |k: usize| {
-        found[k]
-            .as_deref()
-            .map(|text| parse_number(SAMPLE_KEYS[k], text, position))
-            .transpose()
+    let [id, lane, speed, acceleration, leader_id, leader_gap, leader_speed] = found;
+    let id = id.ok_or_else(|| missing("vehicle", "id", position))?;
+    let number = |text: Option<String>, key: &[u8]| {
+        text.map(|t| parse_number(key, &t, position)).transpose()
     };
-    let speed = number(2)?.ok_or_else(|| missing("vehicle", "speed", position))?;
-    let acceleration = number(3)?;
+    let speed = number(speed, b"speed")?.ok_or_else(|| missing("vehicle", "speed", position))?;
+    let acceleration = number(acceleration, b"acceleration")?;
     // SUMO writes an empty leaderID and -1 for gap and speed when it found no leader.
-    let leader = match found[4].as_deref() {
+    let leader = match leader_id {
         Some(l) if !l.is_empty() => {
-            let (gap, speed) = (number(5)?, number(6)?);
+            let (gap, speed) = (
+                number(leader_gap, b"leaderGap")?,
+                number(leader_speed, b"leaderSpeed")?,
+            );
             gap.zip(speed).filter(|(g, s)| *g >= 0.0 && *s >= 0.0)
         }
         _ => None,
     };
-    let [id, lane, ..] = found;
     Ok(Sample {
-        id: id.ok_or_else(|| missing("vehicle", "id", position))?,
+        id,
         lane: lane.unwrap_or_default(),
         speed,
         acceleration,

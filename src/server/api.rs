@@ -99,11 +99,11 @@ pub struct SweepRequest {
     #[schema(schema_with = params_schema)]
     pub params: Option<Value>,
     /// Store every run's trace and FCD export (`GET /api/runs/{id}/trace`, `/fcd`).
-    /// Default false: a sweep's runs keep their summary, traffic measures, parameters and request (what the
-    /// sweep's table and aggregates use), about 30x less than with their traces; their
-    /// trace and FCD answer 404 with code `trace_not_kept`. False by default because a
-    /// sweep is where stored bytes add up (up to 1000 runs a request) and its own view
-    /// needs only summaries; ask for the traces when they are wanted.
+    /// Default false: a sweep's runs keep their summary, traffic measures, parameters and
+    /// request (what the sweep's table and aggregates use), about 30x less than with their
+    /// traces; their trace and FCD answer 404 with code `trace_not_kept`. False by default
+    /// because a sweep is where stored bytes add up (up to 1000 runs a request) and its own
+    /// view needs only summaries; ask for the traces when they are wanted.
     #[serde(default)]
     #[schema(default = false)]
     pub keep_traces: bool,
@@ -666,6 +666,14 @@ pub struct MeasureName {
     pub label: &'static str,
 }
 
+/// A stored run request's `penetration` (0 when absent: requests stored before it).
+fn requested_share(request: &Value) -> f64 {
+    request
+        .get("penetration")
+        .and_then(Value::as_f64)
+        .unwrap_or(0.0)
+}
+
 impl SweepPenetration {
     /// Of a sweep's runs (their requests and stored measures); `None` unless the sweep
     /// request has a `penetrations` axis.
@@ -678,22 +686,17 @@ impl SweepPenetration {
             .iter()
             .filter(|r| r.status.is_final())
             .filter_map(|r| {
-                let controller = serde_json::from_value::<ControllerChoice>(
-                    r.request.get("controller")?.clone(),
-                )
-                .ok()?;
+                // Read in place: `&Value` is a deserializer.
+                let controller =
+                    ControllerChoice::deserialize(r.request.get("controller")?).ok()?;
                 let traffic = r
                     .traffic
-                    .clone()
-                    .and_then(|t| serde_json::from_value::<TrafficMeasures>(t).ok());
+                    .as_ref()
+                    .and_then(|t| TrafficMeasures::deserialize(t).ok());
                 Some(PenetrationRun {
                     seed: r.request.get("seed").and_then(Value::as_u64).unwrap_or(0),
                     controller,
-                    share: r
-                        .request
-                        .get("penetration")
-                        .and_then(Value::as_f64)
-                        .unwrap_or(0.0),
+                    share: requested_share(&r.request),
                     error: traffic.is_none().then(|| {
                         r.error
                             .clone()
@@ -792,11 +795,7 @@ impl SweepView {
                     .cloned()
                     .unwrap_or(Value::Null),
                 seed: r.request.get("seed").and_then(Value::as_u64),
-                penetration: r
-                    .request
-                    .get("penetration")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(0.0),
+                penetration: requested_share(&r.request),
                 id: r.id,
                 status: r.status,
                 summary: r.summary,

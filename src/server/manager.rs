@@ -434,7 +434,12 @@ impl RunManager {
                 let outputs: Vec<(String, String)> =
                     out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
                 let egos = ego_records(&run, &out.result, keep_trace);
-                let traffic = out.result.traffic.as_ref().map(serde_json::to_string);
+                let traffic = out
+                    .result
+                    .traffic
+                    .as_ref()
+                    .map(serde_json::to_string)
+                    .transpose();
                 (
                     summary,
                     trace,
@@ -456,9 +461,7 @@ impl RunManager {
         };
 
         let (status, ended) = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos), traffic), failure)))
-                if traffic.as_ref().is_none_or(Result::is_ok) =>
-            {
+            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos), Ok(traffic)), failure))) => {
                 // Failed at a step: stored as failed, with the record up to the failure.
                 let status = match &failure {
                     None => RunStatus::Succeeded,
@@ -476,7 +479,7 @@ impl RunManager {
                     road,
                     outputs,
                     egos,
-                    traffic: traffic.and_then(Result::ok),
+                    traffic,
                 };
                 (status, ended)
             }
@@ -485,7 +488,7 @@ impl RunManager {
                     .err()
                     .or(trace.err())
                     .or(egos.err())
-                    .or(traffic.and_then(Result::err))
+                    .or(traffic.err())
                     .map(|e: serde_json::Error| e.to_string());
                 tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
                 (
