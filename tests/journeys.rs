@@ -296,9 +296,7 @@ fn seeds_per_family() -> u64 {
 /// 0..100` measured, and README "Journeys" says so: an ego stopped at the end of the
 /// acceleration lane in dense traffic waits past the run (LC2013's own ego gets SUMO's
 /// cooperative gaps, lcsim's does not ask for them); on exits SUMO's car-following brakes
-/// at its 4.5 m/s^2 and more behind an ego slowing for the ramp's 80 km/h, and an ego
-/// kept beside the exit lane's traffic (a car of SUMO's that will not pass it on the right
-/// holds a few metres behind it at its speed) can miss its exit.
+/// at its 4.5 m/s^2 and more behind an ego slowing for the ramp's 80 km/h.
 struct Bounds {
     min_ttc_s: f64,
     max_braking: f64,
@@ -323,8 +321,8 @@ fn bounds(family: JourneyFamily) -> Bounds {
             min_ttc_s: 1.5,
             max_braking: 5.5,
             max_lateral: 4.5,
-            shortfall_per_100: 2,
-            failed_per_100: 2,
+            shortfall_per_100: 0,
+            failed_per_100: 0,
         },
         JourneyFamily::Through => Bounds {
             min_ttc_s: 1.5,

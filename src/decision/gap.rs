@@ -252,11 +252,23 @@ const MATCH_HEADWAY_S: f64 = 0.5;
 /// change later; meanwhile the gap closes at the speed difference.
 const FOLLOWER_NOTICE_S: f64 = 1.5;
 
-/// The constant deceleration that brings the follower down to the ego's speed before the
-/// lag gap shrinks below the follower's minimum gap plus [`MATCH_HEADWAY_S`] at the ego's
-/// speed (m/s^2): (v_f - v_e)^2 / (2 (s - s_min)), as SUMO's SSM device computes DRAC,
-/// with s the gap left once the follower notices the ego ([`FOLLOWER_NOTICE_S`]);
-/// 0 when the follower is not closing in, unbounded when the gap is already below s_min.
+/// How long a follower that has come nearer than s_min behind the ego is given to fall
+/// back to s_min once it has matched the ego's speed (s): about a lane change's duration.
+const FALL_BACK_S: f64 = 4.0;
+
+/// The braking the target lane's follower needs to avoid the ego (m/s^2): it brakes at a
+/// constant rate until it has matched the ego's speed, ending at a gap x on the way
+/// (x_min < x <= s_min, x_min its minimum gap, s_min that plus [`MATCH_HEADWAY_S`] at the
+/// ego's speed), and then drops back from x to s_min with a symmetric brake-and-recover
+/// over [`FALL_BACK_S`]. Matching costs c^2 / (2 (s - x)) (as SUMO's SSM device computes
+/// DRAC; c the closing speed, s the gap left once the follower notices the ego,
+/// [`FOLLOWER_NOTICE_S`]), dropping back 4 (s_min - x) / T^2; the estimate is the x that
+/// makes the harder of the two least, where they are equal. So the estimate grows
+/// steadily as the gap shrinks or the follower closes faster, and is unbounded only
+/// within the minimum gap. A follower already within s_min that is not closing in (a car
+/// of SUMO's that will not pass the ego on the right and holds its speed a few metres
+/// behind it) has only to drop back; counting it as unbounded kept the ego beside it
+/// until it missed its exit (`lcsim run --scenario seed:exit:1`, tests/journeys.rs).
 /// Unlike the IDM's interaction term it asks only for what avoiding the ego takes, which
 /// is what a change the route needs may demand as its deadline nears.
 pub fn follower_braking_to_match(
@@ -265,13 +277,33 @@ pub fn follower_braking_to_match(
     ego_speed: f64,
     gap: f64,
 ) -> f64 {
-    let s_min = p.follower_min_gap + MATCH_HEADWAY_S * ego_speed.max(0.0);
-    let closing = (follower_speed - ego_speed).max(0.0);
-    let gap = gap - closing * FOLLOWER_NOTICE_S;
-    if gap <= s_min {
+    let x_min = p.follower_min_gap;
+    let s_min = x_min + MATCH_HEADWAY_S * ego_speed.max(0.0);
+    let t2 = FALL_BACK_S * FALL_BACK_S;
+    let closing = follower_speed - ego_speed;
+    if closing <= 0.0 {
+        // Falling back already: the speed difference opens part of the distance.
+        if gap <= x_min {
+            return f64::INFINITY;
+        }
+        let missing = s_min - gap + closing * FALL_BACK_S;
+        return (4.0 * missing / t2).max(0.0);
+    }
+    let s = gap - closing * FOLLOWER_NOTICE_S;
+    if s <= x_min {
         return f64::INFINITY;
     }
-    closing * closing / (2.0 * (gap - s_min))
+    // c^2 / (2 (s - x)) = 4 (s_min - x) / T^2: (s - x)(s_min - x) = c^2 T^2 / 8, the
+    // smaller root, which lies below both s and s_min.
+    let k = closing * closing * t2 / 8.0;
+    let x = 0.5 * ((s + s_min) - ((s - s_min).powi(2) + 4.0 * k).sqrt());
+    let x = x.max(x_min);
+    let dropping_back = 4.0 * (s_min - x) / t2;
+    if s - x <= f64::EPSILON * s {
+        // A closing speed so small that the root rounds onto s: dropping back is all.
+        return dropping_back;
+    }
+    (closing * closing / (2.0 * (s - x))).max(dropping_back)
 }
 
 #[cfg(test)]
@@ -327,17 +359,57 @@ mod tests {
     }
 
     #[test]
-    fn braking_to_match_is_the_kinematic_deceleration_over_the_spare_gap() {
+    fn braking_to_match_balances_matching_the_speed_against_dropping_back() {
         let p = LaneChangeParams::default();
-        // 10 m/s faster, 60 m behind an ego at 20 m/s: s_min = s_0 + 10 m, and 15 m of
-        // the gap are gone before the follower brakes.
-        let spare = 60.0 - 15.0 - (p.follower_min_gap + 10.0);
+        let t2 = FALL_BACK_S * FALL_BACK_S;
+        // 10 m/s faster, 60 m behind an ego at 20 m/s: s_min = s_0 + 10 m, 15 m of the gap
+        // are gone before the follower brakes. It matches at some x below s_min and drops
+        // back the rest: both costs equal there, and below matching to s_min itself.
+        let (s, s_min) = (60.0 - 15.0, p.follower_min_gap + 10.0);
         let b = follower_braking_to_match(&p, 30.0, 20.0, 60.0);
-        assert!((b - 100.0 / (2.0 * spare)).abs() < 1e-12, "{b}");
+        let x = s_min - b * t2 / 4.0;
+        assert!(x > p.follower_min_gap && x < s_min, "{x}");
+        assert!((100.0 / (2.0 * (s - x)) - b).abs() < 1e-9, "{b}");
+        assert!(b < 100.0 / (2.0 * (s - s_min)));
+        // A slower follower 60 m behind: nothing to do.
         assert_eq!(follower_braking_to_match(&p, 18.0, 20.0, 60.0), 0.0);
-        assert!(follower_braking_to_match(&p, 30.0, 20.0, 5.0).is_infinite());
+        // At the ego's speed 5 m behind it (s_min = 12.5 m): drop back 7.5 m over 4 s.
+        let fall_back = follower_braking_to_match(&p, 20.0, 20.0, 5.0);
+        assert!((fall_back - 4.0 * 7.5 / t2).abs() < 1e-12, "{fall_back}");
+        // 1 m/s slower, the speed difference opens 4 m of it; 2 m/s slower, all of it.
+        let slower = follower_braking_to_match(&p, 19.0, 20.0, 5.0);
+        assert!((slower - 4.0 * 3.5 / t2).abs() < 1e-12, "{slower}");
+        assert_eq!(follower_braking_to_match(&p, 18.0, 20.0, 5.0), 0.0);
+        // Closing in a little: a little more than holding its speed would take.
+        let closing = follower_braking_to_match(&p, 20.3, 20.0, 5.0);
+        assert!(
+            closing > fall_back && closing < fall_back + 0.5,
+            "{closing}"
+        );
+        // Within the standstill gap (once noticed), at any speed, no braking suffices.
+        assert!(follower_braking_to_match(&p, 15.0, 20.0, 2.0).is_infinite());
+        assert!(follower_braking_to_match(&p, 30.0, 20.0, 15.0).is_infinite());
         // Far below the IDM's estimate for the same fast follower.
         assert!(b < follower_braking(&p, 30.0, 20.0, 60.0));
+    }
+
+    proptest! {
+        /// The estimate never drops as the gap shrinks or the follower closes faster.
+        #[test]
+        fn braking_to_match_grows_as_the_gap_shrinks_or_the_follower_closes(
+            v_e in 0.0f64..40.0,
+            v_f in 0.0f64..40.0,
+            gap in 0.0f64..150.0,
+            less in 0.0f64..20.0,
+            faster in 0.0f64..5.0,
+        ) {
+            let p = LaneChangeParams::default();
+            let b = follower_braking_to_match(&p, v_f, v_e, gap);
+            let nearer = follower_braking_to_match(&p, v_f, v_e, gap - less);
+            let quicker = follower_braking_to_match(&p, v_f + faster, v_e, gap);
+            prop_assert!(nearer >= b - 1e-9, "{b} {nearer}");
+            prop_assert!(quicker >= b - 1e-9, "{b} {quicker}");
+        }
     }
 
     /// Phi against the standard table (Abramowitz & Stegun 26.2): Phi(0) = 0.5,

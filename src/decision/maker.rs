@@ -622,6 +622,10 @@ fn judge_target_gap(
     }
 }
 
+/// A follower faster than the ego by no more than this holds its distance rather than
+/// closes in (m/s): SUMO's speed noise (sigma) at motorway speeds.
+const HOLDING_SPEED_MPS: f64 = 0.5;
+
 /// The braking the target lane's follower would need (m/s^2), at speed `v_f` with the
 /// ego at `v_e` cutting in `gap` ahead of it.
 fn estimate_follower_braking(
@@ -642,6 +646,14 @@ fn estimate_follower_braking(
     // An urgent change asks of the follower, in proportion, only the braking
     // that avoiding the ego takes.
     let to_match = follower_braking_to_match(lc, v_f, v_e, gap);
+    if v_f <= v_e + HOLDING_SPEED_MPS {
+        // A follower holding the ego's speed, or slower: the IDM's interaction term
+        // brakes it for a gap below its desired one even with nothing closing, which
+        // kept an ego beside a car of SUMO's that held 4.7 m behind it at its speed
+        // (it will not pass on the right) until the exit was missed
+        // (`lcsim run --scenario seed:exit:1`, tests/journeys.rs).
+        return idm.min(to_match);
+    }
     if idm.is_finite() && to_match.is_finite() {
         idm.min((1.0 - urgency) * idm + urgency * to_match)
     } else {
