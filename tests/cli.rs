@@ -240,3 +240,71 @@ fn out_of_range_server_settings_exit_2_without_a_panic() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+/// `lcsim profile`: a real batch through the server's executor, SUMO workers and a SQLite
+/// store; its stages add up to the run, and the README's table is this command's, stage
+/// for stage (the timings themselves are this machine's and are not compared).
+#[cfg(feature = "sumo")]
+#[test]
+fn profile_splits_a_batch_of_pooled_runs_into_stages_that_add_up() {
+    let out = lcsim(&[
+        "profile",
+        "--runs",
+        "3",
+        "--workers",
+        "1",
+        "--duration",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(p["runs"], 3);
+    assert_eq!(p["steps_per_run"], 40.0);
+    assert!(p["record_bytes"].as_f64().unwrap() > 10_000.0, "{p}");
+    let stages = p["stages"].as_array().unwrap();
+    let (parts, whole) = stages.split_at(stages.len() - 1);
+    assert_eq!(whole[0]["stage"], "run");
+    let sum: f64 = parts.iter().map(|s| s["mean_ms"].as_f64().unwrap()).sum();
+    let run = whole[0]["mean_ms"].as_f64().unwrap();
+    assert!((sum - run).abs() < 1e-6 * run.max(1.0), "{sum} vs {run}");
+    for s in parts {
+        let name = s["stage"].as_str().unwrap();
+        assert!(s["mean_ms"].as_f64().unwrap() >= 0.0, "{name}");
+    }
+    // SUMO's steps and the drivers are there: 40 steps cost something.
+    let mean = |name: &str| {
+        parts
+            .iter()
+            .find(|s| s["stage"].as_str().unwrap().starts_with(name))
+            .map(|s| s["mean_ms"].as_f64().unwrap())
+            .unwrap()
+    };
+    assert!(mean("SUMO steps") > 0.0 && mean("drivers") > 0.0, "{p}");
+
+    // The README's table: this command's header and stage names, in this order.
+    let readme = std::fs::read_to_string(repo_file("README.md")).unwrap();
+    let table = readme
+        .split("<!-- lcsim profile --runs 120 --workers 2 -->")
+        .nth(1)
+        .and_then(|s| s.split("<!-- end of profile -->").next())
+        .expect("README has the profile table");
+    let names: Vec<&str> = table
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| stage") && !l.starts_with("| ---"))
+        .map(|l| l.trim_start_matches("| ").split(" | ").next().unwrap())
+        .collect();
+    let ours: Vec<&str> = stages
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ours);
+    assert!(table.contains("runs of paper-medium (sumo world, 400 steps each) on 2 workers"));
+
+    // A world it does not know: a usage error naming the flag.
+    assert_user_error(&lcsim(&["profile", "--world", "moon"]), "--world");
+}

@@ -14,6 +14,8 @@ mod journeys;
 mod params_cmd;
 mod plot;
 #[cfg(feature = "sumo")]
+mod profile;
+#[cfg(feature = "sumo")]
 mod regress;
 #[cfg(feature = "sumo")]
 mod report;
@@ -83,6 +85,10 @@ pub enum Command {
     /// three-lane motorway (use a release build); print the table.
     #[cfg(feature = "sumo")]
     BenchFleet(bench::BenchFleetArgs),
+    /// Where the time of a batch of pooled runs goes, stage by stage, as the server spends
+    /// it (use a release build); print the table.
+    #[cfg(feature = "sumo")]
+    Profile(profile::ProfileArgs),
 }
 
 /// Parse the arguments, run the command, map its error to an exit code.
@@ -108,6 +114,8 @@ pub fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(args),
         #[cfg(feature = "sumo")]
         Command::BenchFleet(args) => bench::run(args),
+        #[cfg(feature = "sumo")]
+        Command::Profile(args) => profile::run(args),
         #[cfg(feature = "sumo")]
         Command::Regress(args) => match regress::run(args) {
             Ok(Some(code)) => return ExitCode::from(code),

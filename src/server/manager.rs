@@ -10,7 +10,7 @@ use super::error::ApiError;
 use super::store::{EgoRole, Finish, NewEgo, NewRun, RunStatus, Store};
 use crate::engine::{RunExecutor, RunFailure};
 use crate::record::{Progress, RunResult, TraceStep};
-use crate::run::{Run, RunRequest};
+use crate::run::{Run, RunOutcome, RunRequest};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::{HashMap, VecDeque};
@@ -414,39 +414,8 @@ impl RunManager {
                 ),
                 None => executor.execute(&run, &mut report, &worker_live.cancel),
             };
-            // Serialise off the async threads, too; a summaries-only run's trace and FCD
-            // are dropped here, never serialised.
-            result.map(|out| {
-                let summary = serde_json::to_string(&out.result.summary);
-                // The road (what the page draws the lanes and the corridor with) goes
-                // with the trace.
-                let trace = keep_trace
-                    .then(|| {
-                        let road = out.result.road.as_ref().map(serde_json::to_string);
-                        Ok((serde_json::to_vec(&out.result.trace)?, road.transpose()?))
-                    })
-                    .transpose();
-                let failure = out
-                    .result
-                    .failure
-                    .as_ref()
-                    .map(|f| format!("the run failed {f}"));
-                let outputs: Vec<(String, String)> =
-                    out.outputs.into_iter().map(|o| (o.name, o.xml)).collect();
-                let egos = ego_records(&run, &out.result, keep_trace);
-                let traffic = out
-                    .result
-                    .traffic
-                    .as_ref()
-                    .map(serde_json::to_string)
-                    .transpose();
-                (
-                    summary,
-                    trace,
-                    (out.fcd_xml.filter(|_| keep_trace), outputs, egos, traffic),
-                    failure,
-                )
-            })
+            // Serialise off the async threads, too.
+            result.map(|out| stored_record(&run, out, keep_trace))
         });
         let joined = match self.config.run_timeout {
             Some(limit) => tokio::select! {
@@ -461,36 +430,16 @@ impl RunManager {
         };
 
         let (status, ended) = match joined {
-            Ok(Ok((Ok(summary), Ok(trace), (fcd, outputs, Ok(egos), Ok(traffic)), failure))) => {
+            Ok(Ok(Ok((status, ended)))) => {
                 // Failed at a step: stored as failed, with the record up to the failure.
-                let status = match &failure {
-                    None => RunStatus::Succeeded,
-                    Some(failure) => {
-                        tracing::warn!(run = %id, error = %failure, "run failed");
-                        RunStatus::Failed
-                    }
-                };
-                let (trace, road) = trace.map_or((None, None), |(t, r)| (Some(t), r));
-                let ended = Finish {
-                    summary: Some(summary),
-                    error: failure,
-                    trace,
-                    fcd,
-                    road,
-                    outputs,
-                    egos,
-                    traffic,
-                };
+                if let Some(failure) = ended.error.as_ref().filter(|_| status == RunStatus::Failed)
+                {
+                    tracing::warn!(run = %id, error = %failure, "run failed");
+                }
                 (status, ended)
             }
-            Ok(Ok((summary, trace, (_, _, egos, traffic), _))) => {
-                let err = summary
-                    .err()
-                    .or(trace.err())
-                    .or(egos.err())
-                    .or(traffic.err())
-                    .map(|e: serde_json::Error| e.to_string());
-                tracing::error!(run = %id, error = ?err, "cannot serialise the run record");
+            Ok(Ok(Err(err))) => {
+                tracing::error!(run = %id, error = %err, "cannot serialise the run record");
                 (
                     RunStatus::Failed,
                     Finish::error("internal error: cannot serialise the run record"),
@@ -571,6 +520,58 @@ fn main_ego_id(run: &Run) -> String {
         }
         _ => "ego".to_string(),
     }
+}
+
+/// What the store keeps of a run's outcome, and the status it ends with: `succeeded`, or
+/// `failed` for a run that failed at a step (its record up to the failure, with the
+/// error). A summaries-only run's trace, fleet traces and FCD are dropped here, never
+/// serialised. What `lcsim serve` stores for every run, and what `lcsim profile` times.
+pub fn stored_record(
+    run: &Run,
+    out: RunOutcome,
+    keep_trace: bool,
+) -> Result<(RunStatus, Finish), serde_json::Error> {
+    let summary = serde_json::to_string(&out.result.summary)?;
+    // The road (what the page draws the lanes and the corridor with) goes with the trace.
+    let (trace, road) = if keep_trace {
+        let road = out.result.road.as_ref().map(serde_json::to_string);
+        (
+            Some(serde_json::to_vec(&out.result.trace)?),
+            road.transpose()?,
+        )
+    } else {
+        (None, None)
+    };
+    let error = out
+        .result
+        .failure
+        .as_ref()
+        .map(|f| format!("the run failed {f}"));
+    let egos = ego_records(run, &out.result, keep_trace)?;
+    let traffic = out
+        .result
+        .traffic
+        .as_ref()
+        .map(serde_json::to_string)
+        .transpose()?;
+    let status = if error.is_some() {
+        RunStatus::Failed
+    } else {
+        RunStatus::Succeeded
+    };
+    Ok((
+        status,
+        Finish {
+            summary: Some(summary),
+            error,
+            trace,
+            fcd: out.fcd_xml.filter(|_| keep_trace),
+            road,
+            outputs: out.outputs.into_iter().map(|o| (o.name, o.xml)).collect(),
+            egos,
+            traffic,
+        },
+    ))
 }
 
 /// The last rho_e the ego's decision core reported in its record: the estimate it decided
