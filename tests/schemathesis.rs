@@ -11,10 +11,10 @@
 //! a short wall-clock limit per run, so SUMO runs the fuzzer queues cannot make it slow.
 //! Loopback only.
 
+mod common;
 mod server_support;
 
 use server_support::ServerProcess;
-use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
@@ -82,13 +82,7 @@ const TOKEN: &str = "schemathesis-test-token";
 
 #[test]
 fn the_openapi_document_states_what_the_server_enforces() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let schemathesis = root.join(".venv/bin/schemathesis");
-    assert!(
-        schemathesis.exists(),
-        "{} is missing: run `make setup`",
-        schemathesis.display()
-    );
+    let schemathesis = common::venv_tool("schemathesis");
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("schemathesis.toml");
     std::fs::write(&config, CONFIG).unwrap();

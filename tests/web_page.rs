@@ -35,12 +35,7 @@ struct BrowserScript {
 impl BrowserScript {
     fn ready() -> BrowserScript {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let python = root.join(".venv/bin/python");
-        assert!(
-            python.exists(),
-            "{} is missing: run `make setup`",
-            python.display()
-        );
+        let python = common::venv_tool("python");
         let shots = Path::new(env!("CARGO_TARGET_TMPDIR")).join("web-page");
         std::fs::create_dir_all(&shots).unwrap();
         BrowserScript {

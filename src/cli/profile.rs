@@ -21,6 +21,7 @@
 
 use super::common::CliError;
 use lcsim::engine::{for_each_on_threads, worker_pool, LcsimExecutor, RunExecutor};
+use lcsim::record::percentile;
 use lcsim::run::{RunRequest, WorldKind};
 use lcsim::server::manager::stored_record;
 use lcsim::server::store::NewRun;
@@ -45,9 +46,9 @@ pub struct ProfileArgs {
     /// Simulated seconds per run.
     #[arg(long = "duration", default_value_t = 20.0)]
     pub duration_s: f64,
-    /// `sumo` or `kinematic` (the constant-speed world, in-process).
-    #[arg(long, default_value = "sumo")]
-    pub world: String,
+    /// `sumo`, or `kinematic` (the constant-speed world, in-process).
+    #[arg(long, value_enum, default_value_t = WorldKind::Sumo)]
+    pub world: WorldKind,
     /// Keep only the runs' summaries in the store (as a sweep's `keep_traces: false`).
     #[arg(long)]
     pub summaries_only: bool,
@@ -111,22 +112,16 @@ pub struct Profile {
     pub runs_per_min: f64,
     /// The stages, then their sum (`run`).
     pub stages: Vec<StageRow>,
-    /// Mean stored bytes of a run's record (summary, trace, egos, traffic, FCD).
+    /// Mean bytes of a run's record handed to the store, before its compression (summary,
+    /// trace, road, FCD, traffic, outputs, egos).
     pub record_bytes: f64,
-}
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let k = ((sorted.len() - 1) as f64 * q).round() as usize;
-    sorted[k]
 }
 
 fn row(stage: &'static str, values: impl Iterator<Item = f64>, whole: f64) -> StageRow {
     let mut v: Vec<f64> = values.map(|s| s * 1e3).collect();
     v.sort_by(f64::total_cmp);
     let sum: f64 = v.iter().sum();
+    // `run` refuses an empty batch, so there is a value to take.
     StageRow {
         stage,
         mean_ms: sum / v.len().max(1) as f64,
@@ -143,7 +138,7 @@ fn row(stage: &'static str, values: impl Iterator<Item = f64>, whole: f64) -> St
 fn markdown(p: &Profile) -> String {
     let mut out = format!(
         "{} runs of {} ({} world, {:.0} steps each) on {} workers: {:.1} s, {:.0} runs/min; \
-         workers started in {:.2} s before the first run; {:.0} bytes stored per run\n\n",
+         workers started in {:.2} s before the first run; a record of {:.0} bytes per run\n\n",
         p.runs,
         p.scenario,
         p.world,
@@ -170,15 +165,7 @@ pub fn run(args: ProfileArgs) -> Result<(), CliError> {
     if args.runs == 0 || args.workers == 0 {
         return Err(usage("--runs and --workers must be at least 1".into()));
     }
-    let world = match args.world.as_str() {
-        "sumo" => WorldKind::Sumo,
-        "kinematic" => WorldKind::Kinematic,
-        other => {
-            return Err(usage(format!(
-                "--world: `{other}` is neither `sumo` nor `kinematic`"
-            )))
-        }
-    };
+    let world = args.world;
     let request = RunRequest {
         scenario: Some(args.scenario.clone()),
         world,
@@ -226,11 +213,22 @@ pub fn run(args: ProfileArgs) -> Result<(), CliError> {
             let (status, finish) =
                 stored_record(&run, outcome, !args.summaries_only).map_err(|e| e.to_string())?;
             let record = t1.elapsed().as_secs_f64();
-            let bytes = finish.summary.as_ref().map_or(0, String::len)
+            let text = |t: &Option<String>| t.as_ref().map_or(0, String::len);
+            let bytes = text(&finish.summary)
                 + finish.trace.as_ref().map_or(0, Vec::len)
-                + finish.fcd.as_ref().map_or(0, String::len)
-                + finish.traffic.as_ref().map_or(0, String::len)
-                + finish.egos.iter().map(|e| e.summary.len()).sum::<usize>();
+                + text(&finish.road)
+                + text(&finish.fcd)
+                + text(&finish.traffic)
+                + finish
+                    .outputs
+                    .iter()
+                    .map(|(_, xml)| xml.len())
+                    .sum::<usize>()
+                + finish
+                    .egos
+                    .iter()
+                    .map(|e| e.summary.len() + e.trace.as_ref().map_or(0, Vec::len))
+                    .sum::<usize>();
             let t2 = Instant::now();
             {
                 let store = store.lock().map_err(|e| e.to_string())?;
@@ -298,7 +296,7 @@ pub fn run(args: ProfileArgs) -> Result<(), CliError> {
     let n = runs.len().max(1) as f64;
     let profile = Profile {
         scenario: args.scenario.clone(),
-        world: args.world.clone(),
+        world: world.name().to_string(),
         runs: runs.len(),
         workers: args.workers,
         steps_per_run: runs.iter().map(|r| r.steps as f64).sum::<f64>() / n,

@@ -646,18 +646,16 @@ fn estimate_follower_braking(
     // An urgent change asks of the follower, in proportion, only the braking
     // that avoiding the ego takes.
     let to_match = follower_braking_to_match(lc, v_f, v_e, gap);
-    if v_f <= v_e + HOLDING_SPEED_MPS {
-        // A follower holding the ego's speed, or slower: the IDM's interaction term
-        // brakes it for a gap below its desired one even with nothing closing, which
-        // kept an ego beside a car of SUMO's that held 4.7 m behind it at its speed
-        // (it will not pass on the right) until the exit was missed
-        // (`lcsim run --scenario seed:exit:1`, tests/journeys.rs).
-        return idm.min(to_match);
-    }
-    if idm.is_finite() && to_match.is_finite() {
-        idm.min((1.0 - urgency) * idm + urgency * to_match)
-    } else {
+    // A follower holding the ego's speed, or slower, is judged by what avoiding the ego
+    // takes alone: the IDM's interaction term brakes it for a gap below its desired one
+    // even with nothing closing, which kept an ego beside a car of SUMO's that held 4.7 m
+    // behind it at its speed (it will not pass on the right) until the exit was missed
+    // (`lcsim run --scenario seed:exit:1`, tests/journeys.rs).
+    let holding = v_f <= v_e + HOLDING_SPEED_MPS;
+    if holding || !(idm.is_finite() && to_match.is_finite()) {
         idm.min(to_match)
+    } else {
+        idm.min((1.0 - urgency) * idm + urgency * to_match)
     }
 }
 

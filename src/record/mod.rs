@@ -23,7 +23,7 @@ pub use series::{
     corridor_in_network, downsample_indices, field_value, plan_in_network, NetworkCorridor,
     SERIES_FIELDS,
 };
-pub use summary::{summarise, StepTimes, Summary};
+pub use summary::{percentile, summarise, StepTimes, Summary};
 pub use trace::{
     edge_of_lane, CommandedPose, CorridorSample, EgoSample, EndReason, FailedPart, FieldSample,
     Progress, StepFailure, SumoLane, TraceStep,

@@ -80,7 +80,7 @@ pub struct Summary {
 }
 
 /// Nearest-rank percentile of an ascending-sorted, non-empty slice.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
     let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
     sorted[rank - 1]
 }

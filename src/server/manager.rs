@@ -432,8 +432,7 @@ impl RunManager {
         let (status, ended) = match joined {
             Ok(Ok(Ok((status, ended)))) => {
                 // Failed at a step: stored as failed, with the record up to the failure.
-                if let Some(failure) = ended.error.as_ref().filter(|_| status == RunStatus::Failed)
-                {
+                if let Some(failure) = &ended.error {
                     tracing::warn!(run = %id, error = %failure, "run failed");
                 }
                 (status, ended)

@@ -17,6 +17,18 @@ pub fn venv_python() -> PathBuf {
     manifest_dir().join(".venv/bin/python")
 }
 
+/// A program of the project's venv (`make setup` installs them); the test fails naming it
+/// when it is missing.
+pub fn venv_tool(name: &str) -> PathBuf {
+    let path = manifest_dir().join(".venv/bin").join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: run `make setup`",
+        path.display()
+    );
+    path
+}
+
 /// Runs `script` with the venv's Python (sumolib is there) on `args` and parses what it
 /// prints as JSON; the test fails with Python's stderr if the script does.
 pub fn python_json<T: serde::de::DeserializeOwned>(
