@@ -39,6 +39,7 @@ fn spec(driver: DriverSpec, duration_s: f64) -> RunSpec {
         fleet_aggressiveness: None,
         threads: 0,
         fleet_summaries_only: false,
+        fcd_export: Default::default(),
     }
 }
 

@@ -489,3 +489,83 @@ fn every_lane_change_of_fifty_egos_among_lc2013_traffic_keeps_the_gates_limits()
         unsafe_changes.join("\n")
     );
 }
+
+/// A run whose FCD is not kept has SUMO write only the attributes the traffic measures
+/// read: the measures and the trace are those of the same run with the whole export.
+#[test]
+fn a_run_that_keeps_no_fcd_measures_the_same_traffic_from_the_measured_attributes_alone() {
+    use lcsim::motion::ControllerKind;
+    use lcsim::pilot::LaneRule;
+    use lcsim::record::ControllerChoice;
+    use lcsim::run::{Run, WorldKind};
+    use lcsim::world::{DriverSpec, FcdExport, Scenario};
+    let mut spec = common::spec(
+        Scenario::Custom {
+            net: MOTORWAY.into(),
+            routes: DENSE.into(),
+            ego: "ego".into(),
+        },
+        DriverSpec::Pilot {
+            controller: ControllerKind::CdtApfMpc,
+            fixed_rho: None,
+            lane_rule: LaneRule::KeepRight,
+        },
+        20.0,
+    );
+    spec.penetration = 0.05;
+    spec.seed = 2;
+    let pool = common::pool(1);
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let outcome = |export: FcdExport| {
+        let mut spec = spec.clone();
+        spec.fcd_export = export;
+        let run = Run {
+            world: WorldKind::Sumo,
+            controller: ControllerChoice::CdtApfMpc,
+            spec,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        lcsim::run::execute(&run, Some(&pool), dir.path(), &mut |_| {}, &never).unwrap()
+    };
+    let whole = outcome(FcdExport::Full);
+    let measured = outcome(FcdExport::MeasuresOnly);
+    let (whole_fcd, measured_fcd) = (whole.fcd_xml.unwrap(), measured.fcd_xml.unwrap());
+    assert!(whole_fcd.contains(" x=\"") && whole_fcd.contains(" angle=\""));
+    assert!(
+        !measured_fcd.contains(" x=\"") && !measured_fcd.contains(" angle=\""),
+        "only the measured attributes: {}",
+        &measured_fcd[..measured_fcd.len().min(2000)]
+    );
+    assert!(
+        measured_fcd.len() * 4 < whole_fcd.len() * 3,
+        "{} bytes against {}",
+        measured_fcd.len(),
+        whole_fcd.len()
+    );
+    eprintln!(
+        "FCD: {} bytes, measured attributes alone {}",
+        whole_fcd.len(),
+        measured_fcd.len()
+    );
+    let traffic = whole
+        .result
+        .traffic
+        .expect("traffic measures of the whole export");
+    assert!(traffic.sumo.vehicles > 20, "{traffic:?}");
+    assert_eq!(Some(traffic), measured.result.traffic);
+    // The same run step by step (the wall time of each step aside).
+    let steps = |trace: &[lcsim::record::TraceStep]| -> Vec<String> {
+        trace
+            .iter()
+            .map(|step| {
+                let mut step = step.clone();
+                step.step_time_us = 0.0;
+                serde_json::to_string(&step).unwrap()
+            })
+            .collect()
+    };
+    let (a, b) = (steps(&whole.result.trace), steps(&measured.result.trace));
+    assert_eq!(a.len(), b.len());
+    let first_difference = a.iter().zip(&b).position(|(x, y)| x != y);
+    assert_eq!(first_difference, None, "the traces part at this step");
+}

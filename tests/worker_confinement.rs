@@ -46,7 +46,11 @@ fn a_confined_worker_cannot_write_outside_its_directory_whatever_the_route_file_
     );
     std::fs::write(run_dir.join(ROUTE_FILE), &routes).unwrap();
     let sumocfg = run_dir.join(SUMOCFG_FILE);
-    std::fs::write(&sumocfg, sumocfg_xml(1, 0.05, true, None)).unwrap();
+    std::fs::write(
+        &sumocfg,
+        sumocfg_xml(1, 0.05, Some(lcsim::world::FcdExport::Full), None),
+    )
+    .unwrap();
     let job = PreparedRun {
         spec: spec(
             Scenario::paper(PaperCase::Medium),

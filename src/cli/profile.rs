@@ -172,9 +172,11 @@ pub fn run(args: ProfileArgs) -> Result<(), CliError> {
         duration_s: args.duration_s,
         ..RunRequest::default()
     };
-    let run = request
+    let mut run = request
         .validate()
         .map_err(|e| usage(format!("{}: {}", e.field, e.message)))?;
+    // As a sweep that keeps no traces: no FCD kept either.
+    run.spec.fcd_export = lcsim::world::FcdExport::kept_if(!args.summaries_only);
     let params =
         serde_json::to_value(&run.spec.params).map_err(|e| CliError::Internal(e.to_string()))?;
     let stored_request = request.stored();

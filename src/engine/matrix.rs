@@ -161,6 +161,16 @@ pub fn run_locally(
         } else {
             run_root.join(format!("{i}"))
         };
+        // A kept run directory keeps SUMO's whole FCD (what `--keep-runs` promises).
+        let kept;
+        let run = if keep_runs {
+            let mut whole = run.clone();
+            whole.spec.fcd_export = crate::world::FcdExport::Full;
+            kept = whole;
+            &kept
+        } else {
+            run
+        };
         let t0 = Instant::now();
         let outcome = execute(run, Some(&pool), &dir, &mut |_| {}, &never);
         // A run that failed at a step keeps its record too.

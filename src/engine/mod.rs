@@ -100,10 +100,16 @@ impl Engine {
 }
 
 /// Every job validated, in order; the first refusal with the job's place in the list.
+/// A job that does not keep its trace does not keep its FCD either: its SUMO writes only
+/// what the traffic measures read.
 pub fn validate_jobs(jobs: &[RunJob]) -> Result<Vec<Run>, (usize, crate::world::InvalidRun)> {
     jobs.iter()
         .enumerate()
-        .map(|(i, job)| job.request.validate().map_err(|e| (i, e)))
+        .map(|(i, job)| {
+            let mut run = job.request.validate().map_err(|e| (i, e))?;
+            run.spec.fcd_export = crate::world::FcdExport::kept_if(job.keep_trace);
+            Ok(run)
+        })
         .collect()
 }
 

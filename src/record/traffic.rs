@@ -441,16 +441,29 @@ fn parse_number(key: &[u8], text: &str, position: u64) -> Result<f64, TrafficErr
     })
 }
 
-/// The attributes a vehicle's sample is read from, in [`sample`]'s slots.
-const SAMPLE_KEYS: [&[u8]; 7] = [
-    b"id",
-    b"lane",
-    b"speed",
-    b"acceleration",
-    b"leaderID",
-    b"leaderGap",
-    b"leaderSpeed",
+/// The FCD attributes of a vehicle the measures read, in [`sample`]'s slots: a run whose
+/// FCD is not kept has SUMO write these alone (`fcd-output.attributes`, see
+/// `world::FcdExport`).
+pub const FCD_MEASURED_ATTRIBUTES: [&str; 7] = [
+    "id",
+    "lane",
+    "speed",
+    "acceleration",
+    "leaderID",
+    "leaderGap",
+    "leaderSpeed",
 ];
+
+/// [`FCD_MEASURED_ATTRIBUTES`] as the parser compares them.
+const SAMPLE_KEYS: [&[u8]; 7] = {
+    let mut keys: [&[u8]; 7] = [b""; 7];
+    let mut i = 0;
+    while i < keys.len() {
+        keys[i] = FCD_MEASURED_ATTRIBUTES[i].as_bytes();
+        i += 1;
+    }
+    keys
+};
 
 fn sample(e: &BytesStart<'_>, position: u64) -> Result<Sample, TrafficError> {
     // One pass over the element's attributes (SUMO writes about twenty per vehicle and

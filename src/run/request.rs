@@ -750,6 +750,7 @@ impl RunRequest {
             fleet_aggressiveness: self.fleet_aggressiveness,
             threads: self.threads,
             fleet_summaries_only: self.fleet_summaries_only,
+            fcd_export: crate::world::FcdExport::Full,
         };
         spec.check()?;
         Ok(Run {

@@ -929,7 +929,8 @@ async fn create_sweep(
 ) -> Result<Response, ApiError> {
     let mut runs = Vec::new();
     for run in request.expand()? {
-        let valid = run.validate().map_err(|e| sweep_field(e.into()))?;
+        let mut valid = run.validate().map_err(|e| sweep_field(e.into()))?;
+        valid.spec.fcd_export = crate::world::FcdExport::kept_if(request.keep_traces);
         state
             .manager()
             .executor()

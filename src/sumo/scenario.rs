@@ -13,7 +13,8 @@ use crate::world::config_scenario::with_random_departures;
 use crate::world::journeys::JourneyTraffic;
 use crate::world::seeded::SeededTraffic;
 use crate::world::{
-    CheckedScenario, DriverSpec, FileRole, RunSpec, Scenario, ScenarioFiles, MAX_DURATION_S,
+    CheckedScenario, DriverSpec, FcdExport, FileRole, RunSpec, Scenario, ScenarioFiles,
+    MAX_DURATION_S,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -138,7 +139,7 @@ pub fn prepare(spec: &RunSpec, run_dir: &Path) -> Result<PreparedRun, CosimError
             &inputs,
             spec.seed,
             cosim.step_length,
-            cosim.fcd_output,
+            cosim.fcd_output.then_some(spec.fcd_export),
             lateral_resolution,
         ),
     )?;
@@ -326,14 +327,14 @@ pub fn read_outputs(run_dir: &Path) -> Result<Vec<(String, String)>, CosimError>
 pub fn sumocfg_xml(
     seed: u32,
     step_length: f64,
-    fcd_output: bool,
+    fcd: Option<FcdExport>,
     lateral_resolution: Option<f64>,
 ) -> String {
     sumocfg_for(
         &SumoInputs::lcsim_written(),
         seed,
         step_length,
-        fcd_output,
+        fcd,
         lateral_resolution,
     )
 }
@@ -350,6 +351,7 @@ pub const LCSIM_SETS: &[&str] = &[
     "duration-log.disable",
     "fcd-output.max-leader-distance",
     "fcd-output.acceleration",
+    "fcd-output.attributes",
 ];
 
 /// The `.sumocfg` of a run. Relative file names resolve against the run directory.
@@ -360,6 +362,8 @@ pub const LCSIM_SETS: &[&str] = &[
 ///   minGap, 2.5 m, a collision);
 /// - no teleports (`time-to-teleport -1`), so a jammed vehicle stays where it is;
 /// - one thread and an explicit seed, so that a run is reproducible;
+/// - with `fcd`, SUMO's FCD output into [`FCD_FILE`], whole or with the traffic measures'
+///   attributes alone ([`FcdExport`]);
 /// - with `lateral_resolution` (m), SUMO's sublane model for the whole simulation;
 /// - the inputs, `begin` and `end` are those of `inputs`, and its passed options follow
 ///   lcsim's own, except those lcsim sets itself ([`LCSIM_SETS`]).
@@ -367,21 +371,26 @@ pub fn sumocfg_for(
     inputs: &SumoInputs,
     seed: u32,
     step_length: f64,
-    fcd_output: bool,
+    fcd: Option<FcdExport>,
     lateral_resolution: Option<f64>,
 ) -> String {
-    let output = if fcd_output {
+    let output = fcd.map_or(String::new(), |export| {
         // SUMO's leader and acceleration in every line: what the traffic measures read
         // (`lcsim::record::traffic`).
         let leader = crate::record::traffic::FCD_LEADER_RANGE_M;
+        let attributes = match export {
+            FcdExport::Full => String::new(),
+            FcdExport::MeasuresOnly => format!(
+                "\n        <fcd-output.attributes value=\"{}\"/>",
+                crate::record::traffic::FCD_MEASURED_ATTRIBUTES.join(",")
+            ),
+        };
         format!(
             "\n    <output>\n        <fcd-output value=\"{FCD_FILE}\"/>\n        \
              <fcd-output.max-leader-distance value=\"{leader}\"/>\n        \
-             <fcd-output.acceleration value=\"true\"/>\n    </output>"
+             <fcd-output.acceleration value=\"true\"/>{attributes}\n    </output>"
         )
-    } else {
-        String::new()
-    };
+    });
     let sublanes = lateral_resolution.map_or(String::new(), |r| {
         format!("\n        <lateral-resolution value=\"{r:.3}\"/>")
     });
@@ -720,6 +729,7 @@ mod tests {
             fleet_aggressiveness: None,
             threads: 0,
             fleet_summaries_only: false,
+            fcd_export: Default::default(),
         }
     }
 

@@ -28,8 +28,8 @@ pub use simulate::{
     simulate, simulate_fleet, FleetDriverFactory, FleetOutcome, LoopError, Outcome,
 };
 pub use spec::{
-    check_id, InvalidRun, RunSpec, Scenario, BUILT_IN_EGO_ID, MAX_DURATION_S, MAX_ID_LEN, MAX_SEED,
-    SEED_PREFIX,
+    check_id, FcdExport, InvalidRun, RunSpec, Scenario, BUILT_IN_EGO_ID, MAX_DURATION_S,
+    MAX_ID_LEN, MAX_SEED, SEED_PREFIX,
 };
 
 use crate::geometry::Vehicle;

@@ -205,6 +205,36 @@ pub struct RunSpec {
     /// several kB per ego).
     #[serde(default)]
     pub fleet_summaries_only: bool,
+    /// How much of SUMO's FCD output the run has SUMO write (with `cosim.fcd_output`).
+    #[serde(default)]
+    pub fcd_export: FcdExport,
+}
+
+/// How much of SUMO's FCD output a run has SUMO write. Formatting the whole export is
+/// about 40 % of SUMO's step with the Table II vehicles (`lcsim profile`, README "Where a
+/// run's time goes"); a run whose FCD nobody keeps (a summaries-only sweep, a seed matrix,
+/// a batch job without its trace) needs only what its traffic measures read. The measures
+/// are the same either way (tests/traffic.rs).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FcdExport {
+    /// Every attribute SUMO writes (positions, angles, types, ...): the FCD is kept.
+    #[default]
+    Full,
+    /// Only the attributes the traffic measures read
+    /// (`record::traffic::FCD_MEASURED_ATTRIBUTES`): the FCD is not kept.
+    MeasuresOnly,
+}
+
+impl FcdExport {
+    /// The export a run needs: the whole one when its FCD is kept.
+    pub fn kept_if(kept: bool) -> Self {
+        if kept {
+            FcdExport::Full
+        } else {
+            FcdExport::MeasuresOnly
+        }
+    }
 }
 
 /// Most threads a run's drivers may decide on: a worker has a few cores, and more threads
@@ -380,6 +410,7 @@ mod tests {
             fleet_aggressiveness: None,
             threads: 0,
             fleet_summaries_only: false,
+            fcd_export: FcdExport::Full,
         }
     }
 

@@ -66,6 +66,7 @@ pub fn spec(scenario: Scenario, driver: DriverSpec, duration_s: f64) -> RunSpec 
         fleet_aggressiveness: None,
         threads: 0,
         fleet_summaries_only: false,
+        fcd_export: Default::default(),
     }
 }
 
