@@ -44,10 +44,14 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            r.validate()
-                .map_err(|e| CliError::Usage(format!("run {i}: {}: {}", e.field, e.message)))
+            let mut run = r
+                .validate()
+                .map_err(|e| CliError::Usage(format!("run {i}: {}: {}", e.field, e.message)))?;
+            // Without its trace a run keeps no FCD either.
+            run.spec.fcd_export = lcsim::world::FcdExport::kept_if(request.keep_traces);
+            Ok(run)
         })
-        .collect::<Result<Vec<Run>, _>>()?;
+        .collect::<Result<Vec<Run>, CliError>>()?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", args.out.display())))?;
 

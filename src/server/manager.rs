@@ -236,10 +236,12 @@ impl RunManager {
         }
         for Submission {
             row,
-            run,
+            mut run,
             sweep_request,
         } in runs
         {
+            // A run whose trace is not kept keeps no FCD either.
+            run.spec.fcd_export = crate::world::FcdExport::kept_if(row.keep_trace);
             q.items.push_back(Queued {
                 id: row.id,
                 keep_trace: row.keep_trace,

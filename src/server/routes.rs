@@ -929,8 +929,7 @@ async fn create_sweep(
 ) -> Result<Response, ApiError> {
     let mut runs = Vec::new();
     for run in request.expand()? {
-        let mut valid = run.validate().map_err(|e| sweep_field(e.into()))?;
-        valid.spec.fcd_export = crate::world::FcdExport::kept_if(request.keep_traces);
+        let valid = run.validate().map_err(|e| sweep_field(e.into()))?;
         state
             .manager()
             .executor()
