@@ -9,6 +9,7 @@ mod bench;
 mod common;
 mod compare;
 mod estimate;
+mod export;
 #[cfg(feature = "sumo")]
 mod journeys;
 mod params_cmd;
@@ -62,6 +63,8 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Write the paper's figures of a run (result.json) as SVG files.
     Plot(plot::PlotArgs),
+    /// Write a run (result.json) as a recording of the drone datasets' format (highD).
+    Export(export::ExportArgs),
     /// Run one scenario under several controllers and write the Fig. 10 table (JSON and
     /// Markdown).
     Compare(Box<compare::CompareArgs>),
@@ -105,6 +108,7 @@ pub fn main() -> ExitCode {
         Command::Batch(args) => batch::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Export(args) => export::run(args),
         Command::Compare(args) => compare::run(*args),
         #[cfg(feature = "sumo")]
         Command::Report(args) => report::run(args),

@@ -12,6 +12,7 @@ mod result;
 pub mod series;
 pub mod summary;
 pub mod trace;
+pub mod highd;
 pub mod traffic;
 
 pub use controller::ControllerChoice;
