@@ -1,6 +1,8 @@
 //! `lcsim export --format highd`: a real SUMO run written as a highD recording, read back by
 //! lcsim's reader and, independently, by Python's csv module as a highD tool would.
 
+#![cfg(feature = "sumo")]
+
 mod common;
 
 use lcsim::record::highd::{
@@ -136,8 +138,20 @@ fn a_run_exported_as_highd_holds_every_vehicle_at_every_step_with_its_lane_and_n
                     })
                     .map_or(0, |o| o.id)
             };
-            assert_eq!(row.preceding_id, same_lane(true), "frame {} id {}", row.frame, row.id);
-            assert_eq!(row.following_id, same_lane(false), "frame {} id {}", row.frame, row.id);
+            assert_eq!(
+                row.preceding_id,
+                same_lane(true),
+                "frame {} id {}",
+                row.frame,
+                row.id
+            );
+            assert_eq!(
+                row.following_id,
+                same_lane(false),
+                "frame {} id {}",
+                row.frame,
+                row.id
+            );
             checked += usize::from(row.preceding_id != 0);
         }
     }

@@ -37,10 +37,11 @@ pub struct ExportArgs {
 pub fn run(args: ExportArgs) -> Result<(), CliError> {
     let usage = |m: String| CliError::Usage(format!("{}: {m}", args.run.display()));
     let text = std::fs::read_to_string(&args.run).map_err(|e| usage(e.to_string()))?;
-    let result: RunResult = serde_json::from_str(&text)
-        .map_err(|e| usage(format!("not an lcsim result.json: {e}")))?;
+    let result: RunResult =
+        serde_json::from_str(&text).map_err(|e| usage(format!("not an lcsim result.json: {e}")))?;
     let ExportFormat::Highd = args.format;
-    let export = export_run(&result, &args.ego, args.recording).map_err(|e| usage(e.to_string()))?;
+    let export =
+        export_run(&result, &args.ego, args.recording).map_err(|e| usage(e.to_string()))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Usage(format!("cannot create {}: {e}", args.out.display())))?;
     for (name, body) in &export.files {

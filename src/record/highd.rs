@@ -100,30 +100,46 @@ pub const RECORDING_META_COLUMNS: [&str; 15] = [
     "lowerLaneMarkings",
 ];
 
-/// One vehicle in one frame (a row of `tracks.csv`).
+/// One vehicle in one frame (a row of `tracks.csv`; the columns lcsim reads).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackRow {
+    /// The frame (from 1).
     pub frame: u32,
+    /// The vehicle's id in the recording (from 1).
     pub id: u32,
-    /// Top-left corner of the bounding box (m).
+    /// Left edge of the bounding box, the smaller x (m).
     pub x: f64,
+    /// Top edge of the bounding box, the smaller y (m).
     pub y: f64,
     /// Along x: the vehicle's length (the format's `width`, m).
     pub length: f64,
     /// Along y: the vehicle's width (the format's `height`, m).
     pub width: f64,
+    /// Velocity along x (m/s; negative for the upper road's traffic).
     pub x_velocity: f64,
+    /// Velocity along y, downwards (m/s).
     pub y_velocity: f64,
+    /// Acceleration along x (m/s^2).
     pub x_acceleration: f64,
+    /// Acceleration along y (m/s^2).
     pub y_acceleration: f64,
+    /// The vehicle ahead in its lane (0: none).
     pub preceding_id: u32,
+    /// The vehicle behind in its lane (0: none).
     pub following_id: u32,
+    /// Ahead in the lane to the traffic's left (0: none).
     pub left_preceding_id: u32,
+    /// Beside it in the lane to the left, overlapping along x (0: none).
     pub left_alongside_id: u32,
+    /// Behind in the lane to the left (0: none).
     pub left_following_id: u32,
+    /// Ahead in the lane to the traffic's right (0: none).
     pub right_preceding_id: u32,
+    /// Beside it in the lane to the right (0: none).
     pub right_alongside_id: u32,
+    /// Behind in the lane to the right (0: none).
     pub right_following_id: u32,
+    /// The lane: 1 + the lane markings above the centre.
     pub lane_id: u32,
 }
 
@@ -137,25 +153,38 @@ impl TrackRow {
 /// A vehicle's row of `tracksMeta.csv` (the columns lcsim reads).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackMeta {
+    /// The vehicle's id.
     pub id: u32,
+    /// Its length (the format's `width`, m).
     pub length: f64,
+    /// Its width (the format's `height`, m).
     pub width: f64,
+    /// Its first frame.
     pub initial_frame: u32,
+    /// Its last frame.
     pub final_frame: u32,
+    /// Frames it is in.
     pub num_frames: u32,
+    /// `Car` or `Truck`.
     pub class: String,
     /// 1: moving to -x (the upper road), 2: moving to +x (the lower road).
     pub driving_direction: u8,
+    /// Lane changes the dataset counted.
     pub num_lane_changes: u32,
 }
 
 /// `recordingMeta.csv` (the columns lcsim reads).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingMeta {
+    /// The recording's number.
     pub id: u32,
+    /// Frames per second (Hz).
     pub frame_rate: f64,
+    /// The speed limit (m/s; -1: none).
     pub speed_limit: f64,
+    /// The recording's length (s).
     pub duration_s: f64,
+    /// Vehicles in it.
     pub num_vehicles: u32,
     /// y of the upper road's lane markings, top to bottom (m).
     pub upper_lane_markings: Vec<f64>,
@@ -166,7 +195,9 @@ pub struct RecordingMeta {
 /// A recording read whole.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
+    /// `recordingMeta.csv`.
     pub meta: RecordingMeta,
+    /// `tracksMeta.csv`, one per vehicle.
     pub tracks: Vec<TrackMeta>,
     /// In the file's order (by vehicle, then frame).
     pub rows: Vec<TrackRow>,
@@ -177,23 +208,40 @@ pub struct Recording {
 pub enum RecordingError {
     /// The file cannot be opened or read.
     #[error("{file}: {message}")]
-    Io { file: String, message: String },
+    Io {
+        /// The file.
+        file: String,
+        /// Why.
+        message: String,
+    },
     /// A column the reader needs is not in the header.
     #[error("{file}: the header has no column `{column}`")]
-    MissingColumn { file: String, column: String },
+    MissingColumn {
+        /// The file.
+        file: String,
+        /// The column.
+        column: String,
+    },
     /// A cell that is not what its column holds.
     #[error("{file}, line {line}, column `{column}`: {message}")]
     Cell {
+        /// The file.
         file: String,
+        /// Its line (from 1, the header's is 1).
         line: u64,
+        /// The column's name.
         column: String,
+        /// What is wrong with the cell.
         message: String,
     },
     /// A line that is not a row of the table (too few or too many cells, ...).
     #[error("{file}, line {line}: {message}")]
     Line {
+        /// The file.
         file: String,
+        /// Its line.
         line: u64,
+        /// What is wrong with it.
         message: String,
     },
 }
@@ -326,7 +374,9 @@ impl<R: Read> Table<R> {
 fn csv_error(file: &str, e: csv::Error) -> RecordingError {
     let line = e.position().map_or(0, |p| p.line());
     match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => RecordingError::Line {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => RecordingError::Line {
             file: file.to_string(),
             line,
             message: format!(
@@ -507,16 +557,19 @@ pub fn read_recording(dir: &Path, id: u32) -> Result<Recording, RecordingError> 
 pub struct HighdExport {
     /// (file name, CSV text), in the order meta, tracks meta, tracks, ids.
     pub files: Vec<(String, String)>,
-    /// Vehicles and rows written.
+    /// Vehicles written.
     pub vehicles: usize,
+    /// Rows of `tracks.csv` written.
     pub rows: usize,
 }
 
 /// Why a run cannot be written as a recording.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExportError {
+    /// No road frame in the result.
     #[error("the run has no road frame (result.json's `road`), which the recording's x and y are taken in")]
     NoRoad,
+    /// No trace in the result.
     #[error("the run's trace is empty (a summaries-only run): there is nothing to write")]
     NoTrace,
 }
@@ -552,7 +605,10 @@ fn lane_markings(road: &RoadLayout) -> Vec<f64> {
         return Vec::new();
     }
     // d = band * width, and y = -d: from the leftmost border (top) down.
-    (lo..=hi).rev().map(|band| -(f64::from(band) * width) + 0.0).collect()
+    (lo..=hi)
+        .rev()
+        .map(|band| -(f64::from(band) * width) + 0.0)
+        .collect()
 }
 
 fn lane_id_of(markings: &[f64], y: f64) -> u32 {
@@ -650,7 +706,11 @@ pub fn export_run(
                     let p = frames[f][p];
                     let gap = (p.s - p.length / 2.0) - (v.s + v.length / 2.0);
                     let thw = if v.vx > 0.0 { gap / v.vx } else { 0.0 };
-                    let ttc = if v.vx > p.vx { gap / (v.vx - p.vx) } else { 0.0 };
+                    let ttc = if v.vx > p.vx {
+                        gap / (v.vx - p.vx)
+                    } else {
+                        0.0
+                    };
                     min_dhw = min_dhw.min(gap);
                     if thw > 0.0 {
                         min_thw = min_thw.min(thw);
@@ -670,20 +730,20 @@ pub fn export_run(
                 "{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{},{},{},{}",
                 f + 1,
                 vehicle + 1,
-                v.s - v.length / 2.0,
-                v.y - v.width / 2.0,
-                v.length,
-                v.width,
-                v.vx,
-                v.vy,
-                ax,
-                ay,
-                (road_end - (v.s + v.length / 2.0)).max(0.0),
-                (v.s - v.length / 2.0).max(0.0),
-                dhw,
-                thw,
-                ttc,
-                preceding_vx,
+                cell(v.s - v.length / 2.0),
+                cell(v.y - v.width / 2.0),
+                cell(v.length),
+                cell(v.width),
+                cell(v.vx),
+                cell(v.vy),
+                cell(ax),
+                cell(ay),
+                cell((road_end - (v.s + v.length / 2.0)).max(0.0)),
+                cell((v.s - v.length / 2.0).max(0.0)),
+                cell(dhw),
+                cell(thw),
+                cell(ttc),
+                cell(preceding_vx),
                 id_of(around.preceding),
                 id_of(around.following),
                 id_of(around.left_preceding),
@@ -737,7 +797,11 @@ pub fn export_run(
         recording,
         "{recording_id},{},0,{:.2},,,00:00,{:.2},{:.3},{:.3},{},{cars},{trucks},,{}",
         frame_rate.round() as u32,
-        if speed_limit.is_finite() { speed_limit } else { -1.0 },
+        if speed_limit.is_finite() {
+            speed_limit
+        } else {
+            -1.0
+        },
         result.trace.len() as f64 * step,
         driven_distance,
         driven_time,
@@ -778,6 +842,12 @@ pub fn export_run(
     })
 }
 
+/// A number as the files print it, to the mm (or mm/s): rounded first, so that a tiny
+/// negative value is written `0.000`, not `-0.000`.
+fn cell(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0 + 0.0
+}
+
 /// A text cell, quoted when CSV needs it.
 fn csv_cell(text: &str) -> String {
     if text.contains([',', '"', '\n']) {
@@ -796,13 +866,14 @@ fn placed_vehicles(
     id: &mut impl FnMut(&str) -> usize,
 ) -> Vec<Placed> {
     let place = |index: usize, s: f64, d: f64, psi: f64, speed: f64, length: f64, width: f64| {
-        let y = -d;
+        // `+ 0.0` turns -0 into 0, which the files would print as `-0.000`.
+        let y = -d + 0.0;
         Placed {
             index,
             s,
             y,
             vx: speed * psi.cos(),
-            vy: -speed * psi.sin(),
+            vy: -speed * psi.sin() + 0.0,
             length,
             width,
             lane_id: lane_id_of(markings, y),

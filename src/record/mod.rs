@@ -4,6 +4,7 @@
 
 mod controller;
 mod fcd;
+pub mod highd;
 pub mod manoeuvres;
 pub mod penetration;
 pub mod regress;
@@ -12,7 +13,6 @@ mod result;
 pub mod series;
 pub mod summary;
 pub mod trace;
-pub mod highd;
 pub mod traffic;
 
 pub use controller::ControllerChoice;
