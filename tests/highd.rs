@@ -240,3 +240,89 @@ fn export_refuses_what_is_not_a_run_with_a_trace() {
     ]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// The recorded-decisions rule on lcsim's own ego, whose decisions the trace holds: its
+/// lane changes are found from its lateral motion in the recording (starting after the
+/// decision, crossing the line when the trace says its centre did), and its decision
+/// events see the preceding vehicle the pilot saw, at the gap it saw.
+#[test]
+fn the_egos_lane_changes_and_gaps_are_found_again_in_its_exported_recording() {
+    use lcsim::record::recorded_decisions::{
+        decision_events, recorded_lane_changes, EventRule, Side,
+    };
+    use lcsim::record::LaneChangeOutcome;
+    let dir = tempfile::tempdir().unwrap();
+    let result = exported(dir.path());
+    let highd = dir.path().join("highd");
+    let recording = read_recording(&highd, 7).unwrap();
+    let step = result.params.cosim.step_length;
+    let ids = std::fs::read_to_string(highd.join("07_lcsimIds.csv")).unwrap();
+    let lcsim_id: HashMap<u32, String> = ids
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut cells = l.split(',');
+            Some((cells.next()?.parse().ok()?, cells.next()?.to_string()))
+        })
+        .collect();
+    let ego = *lcsim_id.iter().find(|(_, v)| *v == "ego").unwrap().0;
+
+    let rule = EventRule::default();
+    let found: Vec<_> = recorded_lane_changes(&recording, &rule)
+        .into_iter()
+        .filter(|c| c.vehicle == ego)
+        .collect();
+    let completed: Vec<_> = result
+        .summary
+        .lane_changes
+        .iter()
+        .filter(|c| c.outcome == LaneChangeOutcome::Completed)
+        .collect();
+    assert!(!completed.is_empty(), "seed 3's ego changes lanes");
+    assert_eq!(found.len(), completed.len(), "{found:?}");
+    for (f, c) in found.iter().zip(&completed) {
+        let frame_time = |frame: u32| f64::from(frame - 1) * step;
+        let crossed = c.t_lane_line.unwrap();
+        assert!(
+            (frame_time(f.crossing_frame) - crossed).abs() < step + 1e-9,
+            "crossing at {} s, the trace's centre at {crossed} s",
+            frame_time(f.crossing_frame)
+        );
+        let start = frame_time(f.start_frame);
+        assert!(
+            start >= c.t_start - 1e-9 && start < crossed,
+            "the lateral motion from {start} s, decided at {} s",
+            c.t_start
+        );
+        // lcsim's lane 0 is the rightmost: a change to a higher lane is to the left.
+        let side = if c.to_lane > c.from_lane { Side::Left } else { Side::Right };
+        assert_eq!(f.side, side);
+    }
+
+    // The ego's decision events toward the lane it changed to, against the trace.
+    let events: Vec<_> = decision_events(&recording, &rule)
+        .into_iter()
+        .filter(|e| e.vehicle == ego)
+        .collect();
+    assert!(events.len() > 5, "{} events", events.len());
+    let mut compared = 0;
+    for e in &events {
+        let at = &result.trace[(e.frame - 1) as usize];
+        if let Some(p) = &at.preceding {
+            if lcsim_id[&e.preceding.id.parse::<u32>().unwrap()] == p.id {
+                assert!(
+                    (e.preceding.gap - p.gap).abs() < 0.01,
+                    "t {}: {} against the pilot's {}",
+                    at.t,
+                    e.preceding.gap,
+                    p.gap
+                );
+                assert!((e.preceding.speed - p.speed).abs() < 0.01);
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared * 2 > events.len(), "{compared} of {} compared", events.len());
+    let started: Vec<_> = events.iter().filter(|e| e.started).collect();
+    assert_eq!(started.len(), found.len());
+}

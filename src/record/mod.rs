@@ -5,6 +5,7 @@
 mod controller;
 mod fcd;
 pub mod highd;
+pub mod recorded_decisions;
 pub mod manoeuvres;
 pub mod penetration;
 pub mod regress;
