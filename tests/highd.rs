@@ -295,7 +295,11 @@ fn the_egos_lane_changes_and_gaps_are_found_again_in_its_exported_recording() {
             c.t_start
         );
         // lcsim's lane 0 is the rightmost: a change to a higher lane is to the left.
-        let side = if c.to_lane > c.from_lane { Side::Left } else { Side::Right };
+        let side = if c.to_lane > c.from_lane {
+            Side::Left
+        } else {
+            Side::Right
+        };
         assert_eq!(f.side, side);
     }
 
@@ -322,7 +326,11 @@ fn the_egos_lane_changes_and_gaps_are_found_again_in_its_exported_recording() {
             }
         }
     }
-    assert!(compared * 2 > events.len(), "{compared} of {} compared", events.len());
+    assert!(
+        compared * 2 > events.len(),
+        "{compared} of {} compared",
+        events.len()
+    );
     let started: Vec<_> = events.iter().filter(|e| e.started).collect();
     assert_eq!(started.len(), found.len());
 }

@@ -5,9 +5,9 @@
 mod controller;
 mod fcd;
 pub mod highd;
-pub mod recorded_decisions;
 pub mod manoeuvres;
 pub mod penetration;
+pub mod recorded_decisions;
 pub mod regress;
 pub mod report;
 mod result;

@@ -162,7 +162,11 @@ fn tracks(recording: &Recording) -> Vec<Track<'_>> {
     out
 }
 
-fn track_lane_changes(track: &Track<'_>, rule: &EventRule, frame_rate: f64) -> Vec<RecordedLaneChange> {
+fn track_lane_changes(
+    track: &Track<'_>,
+    rule: &EventRule,
+    frame_rate: f64,
+) -> Vec<RecordedLaneChange> {
     let rows = &track.rows;
     let hold = (rule.min_hold_s * frame_rate).round() as usize;
     let longest = (rule.max_manoeuvre_s * frame_rate).round() as usize;
@@ -174,9 +178,12 @@ fn track_lane_changes(track: &Track<'_>, rule: &EventRule, frame_rate: f64) -> V
         }
         // In the lane it leaves and in the lane it enters for `min_hold_s` each: the
         // way back of a wobble across the line is no lane change either.
-        let stays = rows.len() - i >= hold
-            && rows[i..i + hold].iter().all(|r| r.lane_id == after.lane_id);
-        let was = i >= hold && rows[i - hold..i].iter().all(|r| r.lane_id == before.lane_id);
+        let stays =
+            rows.len() - i >= hold && rows[i..i + hold].iter().all(|r| r.lane_id == after.lane_id);
+        let was = i >= hold
+            && rows[i - hold..i]
+                .iter()
+                .all(|r| r.lane_id == before.lane_id);
         if !stays || !was {
             continue;
         }
@@ -280,7 +287,9 @@ pub fn decision_events(recording: &Recording, rule: &EventRule) -> Vec<DecisionE
                     neighbour(track, row, ahead, &at, true)
                 };
                 let started = changes.iter().any(|c| {
-                    c.side == side && c.start_frame >= row.frame && c.start_frame < row.frame + period
+                    c.side == side
+                        && c.start_frame >= row.frame
+                        && c.start_frame < row.frame + period
                 });
                 out.push(DecisionEvent {
                     vehicle: row.id,
@@ -423,7 +432,10 @@ mod tests {
         let changes = recorded_lane_changes(&recording(), &EventRule::default());
         assert_eq!(changes.len(), 1, "{changes:?}");
         let c = &changes[0];
-        assert_eq!((c.vehicle, c.from_lane, c.to_lane, c.side), (1, 3, 2, Side::Left));
+        assert_eq!(
+            (c.vehicle, c.from_lane, c.to_lane, c.side),
+            (1, 3, 2, Side::Left)
+        );
         assert_eq!(c.start_frame, 11);
         assert!(c.crossing_frame > 11 && c.crossing_frame < 31, "{c:?}");
     }
@@ -450,7 +462,10 @@ mod tests {
             .collect();
         // Frames 1 and 11 (every 10 frames), then the change runs until a second past its
         // crossing; after it the vehicle has no preceding vehicle.
-        assert_eq!(left.iter().map(|e| e.frame).collect::<Vec<_>>(), vec![1, 11]);
+        assert_eq!(
+            left.iter().map(|e| e.frame).collect::<Vec<_>>(),
+            vec![1, 11]
+        );
         assert!(!left[0].started && left[1].started);
         // 140 - (100 + 4.5) = 35.5 m at any frame (both at 1.5 m a frame).
         assert!((left[0].preceding.gap - 35.5).abs() < 1e-9, "{:?}", left[0]);
