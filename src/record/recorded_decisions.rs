@@ -108,13 +108,13 @@ pub struct DecisionEvent {
 }
 
 /// A vehicle's rows with what the rule needs, in frame order.
-struct Track<'a> {
+struct RecordedTrack<'a> {
     rows: Vec<&'a TrackRow>,
     /// +1 moving to +x, -1 moving to -x.
     heading: f64,
 }
 
-impl Track<'_> {
+impl RecordedTrack<'_> {
     /// Lateral velocity toward the driver's left (m/s): y points down in the image, so
     /// for traffic moving to +x the left is -y.
     fn lateral_to_left(&self, row: &TrackRow) -> f64 {
@@ -132,17 +132,17 @@ impl Track<'_> {
     }
 }
 
-fn tracks(recording: &Recording) -> Vec<Track<'_>> {
+fn tracks(recording: &Recording) -> Vec<RecordedTrack<'_>> {
     let heading: HashMap<u32, f64> = recording
         .tracks
         .iter()
         .map(|m| (m.id, if m.driving_direction == 1 { -1.0 } else { 1.0 }))
         .collect();
     let mut index: HashMap<u32, usize> = HashMap::new();
-    let mut out: Vec<Track<'_>> = Vec::new();
+    let mut out: Vec<RecordedTrack<'_>> = Vec::new();
     for row in &recording.rows {
         let k = *index.entry(row.id).or_insert_with(|| {
-            out.push(Track {
+            out.push(RecordedTrack {
                 rows: Vec::new(),
                 heading: heading.get(&row.id).copied().unwrap_or_else(|| {
                     if row.x_velocity < 0.0 {
@@ -163,7 +163,7 @@ fn tracks(recording: &Recording) -> Vec<Track<'_>> {
 }
 
 fn track_lane_changes(
-    track: &Track<'_>,
+    track: &RecordedTrack<'_>,
     rule: &EventRule,
     frame_rate: f64,
 ) -> Vec<RecordedLaneChange> {
@@ -324,7 +324,7 @@ fn lane_ids_by_direction(recording: &Recording) -> [Vec<u32>; 2] {
 /// Vehicle `other` as a neighbour of `row`'s vehicle: bumper-to-bumper gap along the
 /// driving direction (ahead of it for `ahead`, else behind), its speed and acceleration.
 fn neighbour(
-    track: &Track<'_>,
+    track: &RecordedTrack<'_>,
     row: &TrackRow,
     other: u32,
     at: &HashMap<(u32, u32), &TrackRow>,
