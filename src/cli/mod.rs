@@ -10,6 +10,7 @@ mod common;
 mod compare;
 mod estimate;
 mod export;
+mod fit;
 #[cfg(feature = "sumo")]
 mod journeys;
 mod params_cmd;
@@ -45,7 +46,8 @@ pub enum Command {
     Estimate(estimate::EstimateArgs),
     /// Print the parameter set (defaults, or with a file's overrides) as TOML, Markdown or JSON.
     Params(params_cmd::ParamsArgs),
-    /// Refit the fuzzy breakpoints so Table II gives the paper's rho_e under these parameters.
+    /// Refit the fuzzy breakpoints so Table II gives the paper's rho_e under these parameters,
+    /// or (--tracks) fit the decision's parameters to recorded drivers.
     Calibrate(params_cmd::CalibrateArgs),
     /// Run a scenario (Table II or your own SUMO files) and summarise it.
     Run(Box<run::RunArgs>),
@@ -100,6 +102,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Estimate(args) => estimate::run(args),
         Command::Params(args) => params_cmd::run_params(args),
+        Command::Calibrate(args) if args.tracks.is_some() => fit::run(args),
         Command::Calibrate(args) => params_cmd::run_calibrate(args),
         Command::Run(args) => run::run(*args),
         #[cfg(feature = "sumo")]

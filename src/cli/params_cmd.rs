@@ -2,6 +2,7 @@
 
 use super::common::{print_json, CliError, ParamsOpt};
 use lcsim::params::Params;
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct ParamsArgs {
@@ -46,11 +47,36 @@ pub fn run_params(args: ParamsArgs) -> Result<(), CliError> {
 pub struct CalibrateArgs {
     #[command(flatten)]
     pub params: ParamsOpt,
-    /// Print JSON instead of a TOML snippet.
+    /// Print JSON instead of a TOML snippet (with --tracks: the fit report).
     #[arg(long)]
     pub json: bool,
+    /// Fit to recorded drivers instead: a directory of highD recordings
+    /// (`NN_recordingMeta.csv`, `NN_tracksMeta.csv`, `NN_tracks.csv`), the --params set
+    /// as the start.
+    #[arg(long, value_name = "DIR")]
+    pub tracks: Option<PathBuf>,
+    /// With --tracks: a parameter to fit (repeatable): `section.name`, an array's element
+    /// `section.name[i]`, or `section.*` (its numbers). Default: thresholds.beta_i,
+    /// gap_acceptance.eta_l and gap_acceptance.eta_f.
+    #[arg(long = "fit", value_name = "KEY", requires = "tracks")]
+    pub fit: Vec<String>,
+    /// With --tracks: the recordings to read (repeatable); default every one in DIR.
+    #[arg(long, value_name = "N", requires = "tracks")]
+    pub recording: Vec<u32>,
+    /// With --tracks: only the vehicles of this role in `NN_lcsimIds.csv` (a recording
+    /// `lcsim export` wrote): `ego`, `fleet` or `traffic` (repeatable).
+    #[arg(long, value_name = "ROLE", requires = "tracks")]
+    pub role: Vec<String>,
+    /// With --tracks: write the fitted parameter set here (a file `lcsim run --params`
+    /// takes).
+    #[arg(long, value_name = "FILE", requires = "tracks")]
+    pub out: Option<PathBuf>,
+    /// With --tracks: write the fit report here as JSON.
+    #[arg(long, value_name = "FILE", requires = "tracks")]
+    pub report: Option<PathBuf>,
 }
 
+/// `lcsim calibrate` without `--tracks` (with it: `super::fit`).
 pub fn run_calibrate(args: CalibrateArgs) -> Result<(), CliError> {
     let params = args.params.load()?;
     let fit = lcsim::decision::calibrate_to_paper(&params);

@@ -21,6 +21,7 @@ mod cosim;
 mod macros;
 mod motion;
 mod range;
+mod recordings;
 mod scenario;
 mod sections;
 
@@ -28,6 +29,7 @@ pub use additions::*;
 pub use cosim::*;
 pub use motion::*;
 pub use range::{kind_of, ParamKind, ParamRange, RangedValue};
+pub use recordings::*;
 pub use scenario::*;
 pub use sections::*;
 
@@ -101,6 +103,8 @@ pub struct Params {
     pub cosim: CosimParams,
     /// The test scenarios of Section V-A and Table II.
     pub scenario: ScenarioParams,
+    /// Recorded drivers: their decision events and the fit to them (lcsim's).
+    pub recordings: RecordingParams,
 }
 
 /// Why a parameter document was refused.
@@ -179,6 +183,7 @@ impl Params {
         all.extend(ComfortParams::describe("comfort"));
         all.extend(CosimParams::describe("cosim"));
         all.extend(ScenarioParams::describe("scenario"));
+        all.extend(RecordingParams::describe("recordings"));
         all
     }
 
@@ -197,6 +202,7 @@ impl Params {
         self.comfort.check_ranges("comfort")?;
         self.cosim.check_ranges("cosim")?;
         self.scenario.check_ranges("scenario")?;
+        self.recordings.check_ranges("recordings")?;
         self.aggressiveness.check()?;
         self.mpc.check()?;
         self.corridor.check()?;

@@ -552,6 +552,43 @@ pub fn read_recording(dir: &Path, id: u32) -> Result<Recording, RecordingError> 
     Ok(Recording { meta, tracks, rows })
 }
 
+/// `NN_lcsimIds.csv` of recording `id` in `dir` (written by [`export_run`]): each of the
+/// recording's vehicle ids with lcsim's id and its role (`ego`, `fleet`, `traffic`).
+pub fn read_lcsim_ids(
+    dir: &Path,
+    id: u32,
+) -> Result<HashMap<u32, (String, String)>, RecordingError> {
+    let (name, file) = open(&dir.join(format!("{id:02}_lcsimIds.csv")))?;
+    let mut table = Table::new(&name, file)?;
+    let c = table.require(["id", "lcsimId", "role"])?;
+    let mut out = HashMap::new();
+    while table.next()? {
+        let vehicle = table.count(c[0])?;
+        out.insert(
+            vehicle,
+            (table.text(c[1]).to_string(), table.text(c[2]).to_string()),
+        );
+    }
+    Ok(out)
+}
+
+/// The recordings `dir` holds: the numbers of its `NN_tracks.csv` files, in order.
+pub fn recordings_in(dir: &Path) -> Result<Vec<u32>, RecordingError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| RecordingError::Io {
+        file: dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut ids: Vec<u32> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            name.strip_suffix("_tracks.csv")?.parse().ok()
+        })
+        .collect();
+    ids.sort_unstable();
+    Ok(ids)
+}
+
 /// A run written as a highD recording: the four files' names and texts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HighdExport {

@@ -3,6 +3,7 @@
 //! computed from the trace alone, the CLI and the server store it.
 
 mod controller;
+pub mod driver_fit;
 mod fcd;
 pub mod highd;
 pub mod manoeuvres;

@@ -14,10 +14,19 @@
 //! [`EventRule::start_lateral_speed`], at most [`EventRule::max_manoeuvre_s`] before the
 //! crossing; the lane id alone would date it half a manoeuvre late.
 //!
-//! **A decision event**: a frame, every [`EventRule::period_s`] of a vehicle's track,
-//! outside its lane changes (after a change's start until [`EventRule::settle_s`] after
-//! its crossing), at which it has a preceding vehicle and a lane beside it on the side
-//! considered; `started` is whether a change to that side begins within the period.
+//! **A decision event**: a frame at which the vehicle has a preceding vehicle and a lane
+//! beside it on the side considered, outside its lane changes: every
+//! [`EventRule::period_s`] of its track (`started` false), and the frame at which each of
+//! its lane changes was decided (`started` true; the frames between are listed as well,
+//! not `scored`, for a decision stepped frame by frame), dated [`EventRule::decision_lead_s`]
+//! before the change's start (a decision precedes the motion it commands; the situation
+//! then is the one decided in). A change occupies its track from its decision until
+//! [`EventRule::settle_s`] after its crossing, or until the vehicle has settled in the new
+//! lane if later.
+//!
+//! **An encounter** (point A of the decision) begins where the vehicle comes up behind
+//! another preceding vehicle, or behind any once it has settled in a new lane (its centre
+//! within [`EventRule::settle_tolerance`] of the lane's), as lcsim's decision starts one.
 //! Gaps are bumper to bumper along the driving direction, from the bounding boxes; a
 //! vehicle alongside in the target lane is its leader with a gap of 0 or less.
 
@@ -25,7 +34,8 @@ use super::highd::{Recording, TrackRow};
 use crate::decision::Neighbour;
 use std::collections::HashMap;
 
-/// The rule's constants (see the module's documentation).
+/// The rule's constants (see the module's documentation), from the parameters'
+/// `recordings` and `decision` sections (where each has its unit and reason).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventRule {
     /// Lateral speed toward the new lane above which a lane change is under way (m/s).
@@ -36,22 +46,38 @@ pub struct EventRule {
     pub min_hold_s: f64,
     /// Time after the crossing still counted as the lane change (s).
     pub settle_s: f64,
-    /// Time between a vehicle's decision events (s): the decision's own period would make
-    /// neighbouring events copies of each other.
+    /// How long a decision precedes the start of the lateral motion it commands (s).
+    pub decision_lead_s: f64,
+    /// Time between a vehicle's decision events (s).
     pub period_s: f64,
+    /// Vehicles whose centre is farther ahead or behind than this are not seen (m): the
+    /// decision's perception range, so a recorded driver and lcsim's ego perceive alike.
+    pub perception_range: f64,
+    /// A vehicle has settled in its new lane once its centre is this close to the lane's
+    /// centre (m): where the decision ends a lane change and starts a new encounter.
+    pub settle_tolerance: f64,
+}
+
+impl EventRule {
+    /// The rule of a parameter set.
+    pub fn of(params: &crate::params::Params) -> Self {
+        let r = &params.recordings;
+        EventRule {
+            start_lateral_speed: r.start_lateral_speed,
+            max_manoeuvre_s: r.max_manoeuvre,
+            min_hold_s: r.min_hold,
+            settle_s: r.settle_time,
+            decision_lead_s: r.decision_lead,
+            period_s: r.event_period,
+            perception_range: params.decision.perception_range,
+            settle_tolerance: params.decision.settle_tolerance,
+        }
+    }
 }
 
 impl Default for EventRule {
     fn default() -> Self {
-        EventRule {
-            // 0.1 m/s: above the drift of a vehicle keeping its lane in highD's tracks
-            // (their lateral velocity is smoothed; a lane change reaches 0.5-1 m/s).
-            start_lateral_speed: 0.1,
-            max_manoeuvre_s: 5.0,
-            min_hold_s: 1.0,
-            settle_s: 1.0,
-            period_s: 0.5,
-        }
+        EventRule::of(&crate::params::Params::default())
     }
 }
 
@@ -103,8 +129,32 @@ pub struct DecisionEvent {
     pub leader: Option<Neighbour>,
     /// The nearest vehicle behind in the target lane.
     pub follower: Option<Neighbour>,
-    /// Whether a lane change to `side` began within the event's period.
+    /// Whether a lane change to `side` was decided at this frame.
     pub started: bool,
+    /// A decision event proper (every `period_s`, and each change's decision); the frames
+    /// between them are listed too, with `scored` false, for whoever steps a decision
+    /// through the track frame by frame (its state, a lane keeping locked at point C say,
+    /// depends on every frame).
+    pub scored: bool,
+    /// Where the encounter with the current preceding vehicle began: the first frame of
+    /// the unbroken run of frames behind it in this lane (point A of the decision).
+    pub encounter: EncounterStart,
+    /// The vehicle's first encounter in the recording, from which the decision estimates
+    /// its aggressiveness once (Remark 3.1 of the paper).
+    pub first_encounter: EncounterStart,
+}
+
+/// The situation when a vehicle came up behind a preceding vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EncounterStart {
+    /// The frame.
+    pub frame: u32,
+    /// The bumper-to-bumper gap to the preceding vehicle (m).
+    pub gap: f64,
+    /// The vehicle's own speed (m/s).
+    pub speed: f64,
+    /// The preceding vehicle's speed (m/s).
+    pub preceding_speed: f64,
 }
 
 /// A vehicle's rows with what the rule needs, in frame order.
@@ -239,23 +289,80 @@ pub fn decision_events(recording: &Recording, rule: &EventRule) -> Vec<DecisionE
     let settle = (rule.settle_s * rate).round() as u32;
     let mut out = Vec::new();
     for track in &tracks {
-        let changes = track_lane_changes(track, rule, rate);
-        // Under way from just after its start (the start's own frame decides it) until
-        // `settle_s` past the crossing.
-        let busy = |frame: u32| {
-            changes
-                .iter()
-                .any(|c| frame > c.start_frame && frame < c.crossing_frame + settle)
-        };
         let Some(first) = track.rows.first() else {
             continue;
         };
+        let changes = track_lane_changes(track, rule, rate);
+        // Where each change was decided: its start less the decision's lead.
+        let lead = (rule.decision_lead_s * rate).round() as u32;
+        let decided: Vec<u32> = changes
+            .iter()
+            .map(|c| c.start_frame.saturating_sub(lead).max(first.frame))
+            .collect();
+        // Settled in the new lane: the first frame from the crossing on with the centre
+        // near the lane's.
+        let settled: Vec<u32> = changes
+            .iter()
+            .map(|c| {
+                track
+                    .rows
+                    .iter()
+                    .filter(|r| r.frame >= c.crossing_frame)
+                    .find(|r| {
+                        lane_centre(recording, r.lane_id)
+                            .is_some_and(|y| (r.centre()[1] - y).abs() <= rule.settle_tolerance)
+                    })
+                    .map_or(c.crossing_frame + settle, |r| r.frame)
+            })
+            .collect();
+        let busy = |frame: u32| {
+            changes
+                .iter()
+                .zip(&settled)
+                .zip(&decided)
+                .any(|((c, &settled), &decided)| {
+                    frame > decided && frame < (c.crossing_frame + settle).max(settled)
+                })
+        };
         let lanes = &lanes_of_road[usize::from(track.heading < 0.0)];
+        let mut encounter: Option<(u32, u32, u32, EncounterStart)> = None;
+        let mut first_encounter: Option<EncounterStart> = None;
         for row in &track.rows {
-            if (row.frame - first.frame) % period != 0 || busy(row.frame) {
+            let seen = neighbour(track, row, row.preceding_id, &at, true, rule);
+            // A new encounter: another preceding vehicle, another lane, or a break in the
+            // track (the decision starts one on each of these).
+            encounter = match (&seen, encounter) {
+                (None, _) => None,
+                (Some(_), Some((id, lane, frame, start)))
+                    if id == row.preceding_id
+                        && lane == row.lane_id
+                        && frame + 1 == row.frame
+                        && !settled.contains(&row.frame) =>
+                {
+                    Some((id, lane, row.frame, start))
+                }
+                (Some(p), _) => Some((
+                    row.preceding_id,
+                    row.lane_id,
+                    row.frame,
+                    EncounterStart {
+                        frame: row.frame,
+                        gap: p.gap,
+                        speed: row.x_velocity.abs(),
+                        preceding_speed: p.speed,
+                    },
+                )),
+            };
+            if first_encounter.is_none() {
+                first_encounter = encounter.map(|e| e.3);
+            }
+            let on_grid = (row.frame - first.frame) % period == 0;
+            if busy(row.frame) {
                 continue;
             }
-            let Some(preceding) = neighbour(track, row, row.preceding_id, &at, true) else {
+            let (Some(preceding), Some((.., encounter)), Some(first_encounter)) =
+                (seen, encounter, first_encounter)
+            else {
                 continue;
             };
             for side in [Side::Left, Side::Right] {
@@ -282,15 +389,15 @@ pub fn decision_events(recording: &Recording, rule: &EventRule) -> Vec<DecisionE
                     ),
                 };
                 let leader = if beside != 0 {
-                    neighbour(track, row, beside, &at, true)
+                    neighbour(track, row, beside, &at, true, rule)
                 } else {
-                    neighbour(track, row, ahead, &at, true)
+                    neighbour(track, row, ahead, &at, true, rule)
                 };
-                let started = changes.iter().any(|c| {
-                    c.side == side
-                        && c.start_frame >= row.frame
-                        && c.start_frame < row.frame + period
-                });
+                let started = changes
+                    .iter()
+                    .zip(&decided)
+                    .any(|(c, &d)| c.side == side && d == row.frame);
+
                 out.push(DecisionEvent {
                     vehicle: row.id,
                     frame: row.frame,
@@ -300,13 +407,30 @@ pub fn decision_events(recording: &Recording, rule: &EventRule) -> Vec<DecisionE
                     side,
                     preceding: preceding.clone(),
                     leader,
-                    follower: neighbour(track, row, behind, &at, false),
+                    follower: neighbour(track, row, behind, &at, false, rule),
                     started,
+                    scored: on_grid || started,
+                    encounter,
+                    first_encounter,
                 });
             }
         }
     }
     out
+}
+
+/// The lateral centre (`y`) of lane `lane_id`, from the markings around it.
+fn lane_centre(recording: &Recording, lane_id: u32) -> Option<f64> {
+    let upper = &recording.meta.upper_lane_markings;
+    let lower = &recording.meta.lower_lane_markings;
+    // Lane ids count the markings above: 2..=upper.len() on the upper road, then the
+    // lower road's.
+    let (markings, k) = if lane_id as usize <= upper.len() {
+        (upper, (lane_id as usize).checked_sub(2)?)
+    } else {
+        (lower, (lane_id as usize).checked_sub(upper.len() + 2)?)
+    };
+    Some(0.5 * (markings.get(k)? + markings.get(k + 1)?))
 }
 
 /// The lane ids of each road (lower road's traffic moving to +x first, then the upper
@@ -322,18 +446,23 @@ fn lane_ids_by_direction(recording: &Recording) -> [Vec<u32>; 2] {
 }
 
 /// Vehicle `other` as a neighbour of `row`'s vehicle: bumper-to-bumper gap along the
-/// driving direction (ahead of it for `ahead`, else behind), its speed and acceleration.
+/// driving direction (ahead of it for `ahead`, else behind), its speed and acceleration;
+/// none beyond the rule's perception range.
 fn neighbour(
     track: &RecordedTrack<'_>,
     row: &TrackRow,
     other: u32,
     at: &HashMap<(u32, u32), &TrackRow>,
     ahead: bool,
+    rule: &EventRule,
 ) -> Option<Neighbour> {
     if other == 0 {
         return None;
     }
     let o = at.get(&(other, row.frame))?;
+    if (o.centre()[0] - row.centre()[0]).abs() > rule.perception_range {
+        return None;
+    }
     let h = track.heading;
     // Along the driving direction: front = the larger (h x).
     let front = |r: &TrackRow| if h > 0.0 { r.x + r.length } else { -r.x };
@@ -454,19 +583,33 @@ mod tests {
     }
 
     #[test]
-    fn events_before_the_change_have_the_preceding_gap_and_the_one_at_its_start_is_started() {
-        let events = decision_events(&recording(), &EventRule::default());
-        let left: Vec<&DecisionEvent> = events
+    fn events_before_the_change_have_the_preceding_gap_and_the_one_at_its_decision_is_started() {
+        let rule = EventRule::default();
+        let events = decision_events(&recording(), &rule);
+        let all_left: Vec<&DecisionEvent> = events
             .iter()
             .filter(|e| e.vehicle == 1 && e.side == Side::Left)
             .collect();
-        // Frames 1 and 11 (every 10 frames), then the change runs until a second past its
-        // crossing; after it the vehicle has no preceding vehicle.
+        let left: Vec<&DecisionEvent> = all_left.iter().copied().filter(|e| e.scored).collect();
+        // Frame 1 (every 10 frames), then the decision, dated `decision_lead_s` (3 frames
+        // at 20 Hz) before the lateral motion's start at frame 11; the change runs from
+        // there until a second past its crossing; after it the vehicle has no preceding
+        // vehicle.
+        let decided = 11 - (rule.decision_lead_s * 20.0).round() as u32;
         assert_eq!(
             left.iter().map(|e| e.frame).collect::<Vec<_>>(),
-            vec![1, 11]
+            vec![1, decided]
         );
         assert!(!left[0].started && left[1].started);
+        // Every frame up to the decision is there for a decision stepped frame by frame.
+        assert_eq!(
+            all_left.iter().map(|e| e.frame).collect::<Vec<_>>(),
+            (1..=decided).collect::<Vec<_>>()
+        );
+        // One encounter behind vehicle 2 from the first frame.
+        assert_eq!(left[1].encounter.frame, 1);
+        assert_eq!(left[1].first_encounter, left[0].encounter);
+        assert!((left[1].encounter.gap - 35.5).abs() < 1e-9);
         // 140 - (100 + 4.5) = 35.5 m at any frame (both at 1.5 m a frame).
         assert!((left[0].preceding.gap - 35.5).abs() < 1e-9, "{:?}", left[0]);
         assert_eq!(left[0].leader, None);
