@@ -151,6 +151,67 @@ pub fn aggressiveness_schema() -> utoipa::openapi::schema::Schema {
         .into()
 }
 
+/// The OpenAPI schema of a fleet's aggressiveness, as [`FleetAggressiveness`]'s serde and
+/// its `check` accept it: null (as absent), `"auto"`, or an object of exactly one of `fixed` (in [0, 1]),
+/// `beta` (`alpha`, `beta` > 0) and `levels` (`low`, `medium`, `high` >= 0), with no other
+/// key (serde reads any other as an unknown variant or field).
+pub fn fleet_aggressiveness_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, OneOfBuilder, Type};
+    let closed = || {
+        ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+    };
+    let number = || ObjectBuilder::new().schema_type(Type::Number);
+    let positive = || number().exclusive_minimum(Some(0.0));
+    let weight = || number().minimum(Some(0.0));
+    OneOfBuilder::new()
+        // null: as absent (the field is an `Option`).
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some(["auto"])),
+        )
+        .item(
+            closed()
+                .property("fixed", number().minimum(Some(0.0)).maximum(Some(1.0)))
+                .required("fixed"),
+        )
+        .item(
+            closed()
+                .property(
+                    "beta",
+                    closed()
+                        .property("alpha", positive())
+                        .property("beta", positive())
+                        .required("alpha")
+                        .required("beta"),
+                )
+                .required("beta"),
+        )
+        .item(
+            closed()
+                .property(
+                    "levels",
+                    closed()
+                        .property("low", weight())
+                        .property("medium", weight())
+                        .property("high", weight())
+                        .required("low")
+                        .required("medium")
+                        .required("high")
+                        .description(Some("weights of the paper's three rho_e; their sum > 0")),
+                )
+                .required("levels"),
+        )
+        .description(Some(
+            "`\"auto\"`, `{\"fixed\": RHO}`, `{\"beta\": {\"alpha\": A, \"beta\": B}}` or `{\"levels\": {\"low\": W, \"medium\": W, \"high\": W}}`",
+        ))
+        .build()
+        .into()
+}
+
 /// Every built-in scenario name [`Scenario::from_name`] accepts: the Table II cases, alone
 /// or with `@two-lane` / `@three-lane`. The OpenAPI document lists them as an enum, so a
 /// client (or a fuzzer) knows the only names the server takes.
@@ -503,6 +564,7 @@ pub struct RunRequest {
     /// vehicle's own `lcsim.rho_e` param wins.
     #[arg(long, value_name = "DISTRIBUTION")]
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = fleet_aggressiveness_schema)]
     pub fleet_aggressiveness: Option<FleetAggressiveness>,
     /// Threads the egos' decisions of one step run on (0: one per core). The trace is the
     /// same for any number; only the recorded step times differ.

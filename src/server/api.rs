@@ -75,6 +75,7 @@ pub struct SweepRequest {
     pub penetrations: Vec<f64>,
     /// The fleet's aggressiveness in every run (as a run's `fleet_aggressiveness`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = crate::run::fleet_aggressiveness_schema)]
     pub fleet_aggressiveness: Option<crate::world::FleetAggressiveness>,
     /// Threads each run's egos decide on (as a run's `threads`; 0: one per core).
     #[serde(default)]
