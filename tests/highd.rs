@@ -218,27 +218,24 @@ fn export_refuses_what_is_not_a_run_with_a_trace() {
     let dir = tempfile::tempdir().unwrap();
     let not_json = dir.path().join("result.json");
     std::fs::write(&not_json, "{\"not\": \"a result\"}").unwrap();
-    let out = lcsim(&[
-        "export",
-        not_json.to_str().unwrap(),
-        "--format",
-        "highd",
-        "--out",
-        dir.path().join("x").to_str().unwrap(),
-    ]);
+    let out_dir = dir.path().join("x");
+    let export = |format: &str| {
+        lcsim(&[
+            "export",
+            not_json.to_str().unwrap(),
+            "--format",
+            format,
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+    };
+    let out = export("highd");
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("not an lcsim result.json"), "{err}");
-    assert!(!dir.path().join("x").exists(), "nothing written");
-    let out = lcsim(&[
-        "export",
-        not_json.to_str().unwrap(),
-        "--format",
-        "ngsim",
-        "--out",
-        dir.path().join("x").to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
+    assert!(!out_dir.exists(), "nothing written");
+    // A format lcsim does not write.
+    assert_eq!(export("ngsim").status.code(), Some(2));
 }
 
 /// The recorded-decisions rule on lcsim's own ego, whose decisions the trace holds: its
@@ -333,4 +330,62 @@ fn the_egos_lane_changes_and_gaps_are_found_again_in_its_exported_recording() {
     );
     let started: Vec<_> = events.iter().filter(|e| e.started).collect();
     assert_eq!(started.len(), found.len());
+}
+
+/// A seed report's kept runs, exported at once: one recording per run, numbered in the
+/// order of controller and seed, `recordings.csv` saying which is which, each the run's
+/// every step.
+#[test]
+fn a_seed_reports_kept_runs_are_exported_as_one_recording_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    ok(&lcsim(&[
+        "report",
+        "--seeds",
+        "4..6",
+        "--duration",
+        "6",
+        "--keep-runs",
+        "--out",
+        report.to_str().unwrap(),
+    ]));
+    let highd = dir.path().join("highd");
+    let out = lcsim(&[
+        "export",
+        report.to_str().unwrap(),
+        "--format",
+        "highd",
+        "--recording",
+        "3",
+        "--out",
+        highd.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let index = std::fs::read_to_string(highd.join("recordings.csv")).unwrap();
+    let lines: Vec<&str> = index.lines().collect();
+    assert_eq!(lines[0], "recording,controller,seed,result");
+    assert_eq!(lines.len(), 3, "{index}");
+    for (line, (recording, seed)) in lines[1..].iter().zip([(3, 4), (4, 5)]) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(
+            cells[..3],
+            [&recording.to_string(), "cdt-apf-mpc", &seed.to_string()]
+        );
+        let result: RunResult = serde_json::from_slice(&std::fs::read(cells[3]).unwrap()).unwrap();
+        let rec = read_recording(&highd, recording).unwrap();
+        let frames: std::collections::HashSet<u32> = rec.rows.iter().map(|r| r.frame).collect();
+        assert_eq!(frames.len(), result.trace.len());
+    }
+
+    // A directory that is no report with kept runs is refused, naming the flag.
+    let out = lcsim(&[
+        "export",
+        highd.to_str().unwrap(),
+        "--format",
+        "highd",
+        "--out",
+        dir.path().join("y").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--keep-runs"));
 }

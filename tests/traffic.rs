@@ -377,16 +377,13 @@ fn rectangles_overlap(a: &Rect, b: &Rect) -> bool {
     true
 }
 
-/// The dense scenario with 18 % of SUMO's vehicles (some 50) and the main ego driven by
-/// lcsim for 120 s, SUMO's own vehicles changing lanes too (LC2013: mixed traffic, not a
-/// replay), the egos deciding on `threads` threads.
-/// Fifty egos (18 % of the dense flow, seed 5) for 120 s among SUMO's vehicles, which
-/// change lanes too: on sublanes (`sublane_traffic`, SL2015) or with SUMO's default LC2013.
-fn fifty_egos(threads: usize, sublane_traffic: bool, dir: &Path) -> lcsim::sumo::SumoOutcome {
+/// The shipped dense three-lane scenario for `duration_s`, the ego (and any fleet) driven
+/// by the CDT-APF-MPC pilot keeping right.
+fn dense_spec(duration_s: f64) -> lcsim::world::RunSpec {
     use lcsim::motion::ControllerKind;
     use lcsim::pilot::LaneRule;
     use lcsim::world::{DriverSpec, Scenario};
-    let mut s = common::spec(
+    common::spec(
         Scenario::Custom {
             net: MOTORWAY.into(),
             routes: DENSE.into(),
@@ -397,8 +394,17 @@ fn fifty_egos(threads: usize, sublane_traffic: bool, dir: &Path) -> lcsim::sumo:
             fixed_rho: None,
             lane_rule: LaneRule::KeepRight,
         },
-        120.0,
-    );
+        duration_s,
+    )
+}
+
+/// The dense scenario with 18 % of SUMO's vehicles (some 50) and the main ego driven by
+/// lcsim for 120 s, SUMO's own vehicles changing lanes too (LC2013: mixed traffic, not a
+/// replay), the egos deciding on `threads` threads.
+/// Fifty egos (18 % of the dense flow, seed 5) for 120 s among SUMO's vehicles, which
+/// change lanes too: on sublanes (`sublane_traffic`, SL2015) or with SUMO's default LC2013.
+fn fifty_egos(threads: usize, sublane_traffic: bool, dir: &Path) -> lcsim::sumo::SumoOutcome {
+    let mut s = dense_spec(120.0);
     s.penetration = 0.18;
     s.seed = 5;
     s.params.cosim.traffic_lane_changes = true;
@@ -494,24 +500,10 @@ fn every_lane_change_of_fifty_egos_among_lc2013_traffic_keeps_the_gates_limits()
 /// read: the measures and the trace are those of the same run with the whole export.
 #[test]
 fn a_run_that_keeps_no_fcd_measures_the_same_traffic_from_the_measured_attributes_alone() {
-    use lcsim::motion::ControllerKind;
-    use lcsim::pilot::LaneRule;
     use lcsim::record::ControllerChoice;
     use lcsim::run::{Run, WorldKind};
-    use lcsim::world::{DriverSpec, FcdExport, Scenario};
-    let mut spec = common::spec(
-        Scenario::Custom {
-            net: MOTORWAY.into(),
-            routes: DENSE.into(),
-            ego: "ego".into(),
-        },
-        DriverSpec::Pilot {
-            controller: ControllerKind::CdtApfMpc,
-            fixed_rho: None,
-            lane_rule: LaneRule::KeepRight,
-        },
-        20.0,
-    );
+    use lcsim::world::FcdExport;
+    let mut spec = dense_spec(20.0);
     spec.penetration = 0.05;
     spec.seed = 2;
     let pool = common::pool(1);

@@ -2,9 +2,10 @@
 //! (see `lcsim::record::driver_fit`), the fit reported and the fitted set written.
 
 use super::common::{print_json, CliError};
-use super::params_cmd::CalibrateArgs;
+use super::params_cmd::{CalibrateArgs, TracksFormat};
 use lcsim::record::driver_fit::{fit, fit_keys, recorded_drivers, FitReport};
-use lcsim::record::highd::{read_lcsim_ids, read_recording, recordings_in};
+use lcsim::record::highd::{read_lcsim_ids, read_recording, recordings_in, Recording};
+use lcsim::record::ngsim::read_ngsim;
 use lcsim::record::recorded_decisions::{decision_events, EventRule};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -35,7 +36,16 @@ pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
             ROLES.join(", ")
         )));
     }
-    let recordings = if args.recording.is_empty() {
+    let ngsim = args.tracks_format == TracksFormat::Ngsim;
+    if ngsim && !args.role.is_empty() {
+        return Err(usage(
+            "--role reads NN_lcsimIds.csv of a recording `lcsim export` wrote: not for NGSIM"
+                .into(),
+        ));
+    }
+    let recordings = if ngsim {
+        vec![args.recording.first().copied().unwrap_or(1)]
+    } else if args.recording.is_empty() {
         recordings_in(&dir).map_err(|e| usage(e.to_string()))?
     } else {
         args.recording.clone()
@@ -46,10 +56,18 @@ pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
             dir.display()
         )));
     }
+    let read = |id: u32| -> Result<Recording, CliError> {
+        let recording = if ngsim {
+            read_ngsim(&dir, id)
+        } else {
+            read_recording(&dir, id)
+        };
+        recording.map_err(|e| usage(e.to_string()))
+    };
     let rule = EventRule::of(&base);
     let mut drivers = Vec::new();
     for &id in &recordings {
-        let recording = read_recording(&dir, id).map_err(|e| usage(e.to_string()))?;
+        let recording = read(id)?;
         let roles = if args.role.is_empty() {
             None
         } else {
@@ -152,20 +170,21 @@ pub fn summary(r: &FitReport) -> String {
     let auc = |a: Option<f64>| a.map_or("-".to_string(), |a| format!("{a:.3}"));
     let _ = writeln!(
         out,
-        "\n| parameters | log-likelihood | ROC AUC | agreement | changes decided | recorded changes reproduced |"
+        "\n| parameters | log-likelihood | ROC AUC of P(start) / of the intention | agreement | changes decided | recorded changes reproduced |"
     );
     let _ = writeln!(out, "|---|---|---|---|---|---|");
     let _ = writeln!(
         out,
-        "| a constant rate | {:.1} | 0.5 | - | - | - |",
+        "| a constant rate | {:.1} | 0.5 / 0.5 | - | - | - |",
         r.null_log_likelihood
     );
     for (name, q) in [("start", &r.at_start), ("fitted", &r.at_fit)] {
         let _ = writeln!(
             out,
-            "| {name} | {:.1} | {} | {:.1} % | {} | {} of {} |",
+            "| {name} | {:.1} | {} / {} | {:.1} % | {} | {} of {} |",
             q.log_likelihood,
             auc(q.auc),
+            auc(q.auc_intention),
             100.0 * q.agreement,
             q.decided_changes,
             q.changes_reproduced,
@@ -195,6 +214,18 @@ pub fn summary(r: &FitReport) -> String {
                 out,
                 "\nrho_e {name}, drivers: {}; min {:.2}, quartiles {:.2} / {:.2} / {:.2}, max {:.2}; per tenth {:?}",
                 s.n, q[0], q[1], q[2], q[3], q[4], s.histogram
+            );
+        }
+    }
+    for (name, p) in [
+        ("the per-driver fits", &r.population_fitted),
+        ("the estimates", &r.population_estimated),
+    ] {
+        if let Some(p) = p {
+            let _ = writeln!(
+                out,
+                "a fleet drawn like {name} ({} drivers): --fleet-aggressiveness beta:{:.2},{:.2}",
+                p.drivers, p.alpha, p.beta
             );
         }
     }

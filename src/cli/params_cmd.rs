@@ -23,6 +23,15 @@ pub enum ParamsFormat {
     Json,
 }
 
+/// The recorded-trajectory formats `lcsim calibrate --tracks` reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TracksFormat {
+    /// A directory of highD recordings (`NN_tracks.csv` with its meta files).
+    Highd,
+    /// One NGSIM trajectory file.
+    Ngsim,
+}
+
 pub fn run_params(args: ParamsArgs) -> Result<(), CliError> {
     match args.format {
         ParamsFormat::Toml | ParamsFormat::Markdown if args.params.params.is_some() => {
@@ -51,8 +60,8 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub json: bool,
     /// Fit to recorded drivers instead: a directory of highD recordings
-    /// (`NN_recordingMeta.csv`, `NN_tracksMeta.csv`, `NN_tracks.csv`), the --params set
-    /// as the start.
+    /// (`NN_recordingMeta.csv`, `NN_tracksMeta.csv`, `NN_tracks.csv`), or an NGSIM file
+    /// with --tracks-format ngsim; the --params set is the start.
     #[arg(long, value_name = "DIR")]
     pub tracks: Option<PathBuf>,
     /// With --tracks: a parameter to fit (repeatable): `section.name`, an array's element
@@ -60,6 +69,10 @@ pub struct CalibrateArgs {
     /// gap_acceptance.eta_l and gap_acceptance.eta_f.
     #[arg(long = "fit", value_name = "KEY", requires = "tracks")]
     pub fit: Vec<String>,
+    /// With --tracks: the dataset's format. `ngsim`: --tracks is one trajectory file of
+    /// the NGSIM US-101 / I-80 release (CSV with its header).
+    #[arg(long, value_enum, default_value = "highd", requires = "tracks")]
+    pub tracks_format: TracksFormat,
     /// With --tracks: the recordings to read (repeatable); default every one in DIR.
     #[arg(long, value_name = "N", requires = "tracks")]
     pub recording: Vec<u32>,

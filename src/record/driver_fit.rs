@@ -264,6 +264,9 @@ pub struct DecisionNoise {
 struct EventOutcome {
     /// P(start), the model's probability of the observed kind of event.
     p_start: f64,
+    /// The intention's part of it: sigmoid((d_B - d_pe) / tau_gap) where the intention can
+    /// hold (closing in, the incentive, no lane keeping locked), else 0.
+    intention: f64,
     /// The decision maker decided a lane change.
     decided: bool,
     /// The recorded driver began one.
@@ -361,16 +364,22 @@ fn driver_outcomes(
             (Some(t), Some(g)) => (t.d_b - e.preceding.gap, g.p_lc),
             _ => (f64::NEG_INFINITY, 0.0),
         };
-        let soft = if closing && o.lc_incentive && !locked && !other_check {
-            let p = p_lc.clamp(1e-12, 1.0 - 1e-12);
-            sigmoid(margin_gap / noise.gap_m) * sigmoid((p / (1.0 - p)).ln() / noise.logit)
+        let intention = if closing && o.lc_incentive && !locked {
+            sigmoid(margin_gap / noise.gap_m)
         } else {
             0.0
+        };
+        let soft = if other_check {
+            0.0
+        } else {
+            let p = p_lc.clamp(1e-12, 1.0 - 1e-12);
+            intention * sigmoid((p / (1.0 - p)).ln() / noise.logit)
         };
         let lapse = params.recordings.lapse;
         let p_start = lapse + (1.0 - 2.0 * lapse) * soft;
         out.push(EventOutcome {
             p_start,
+            intention,
             decided,
             started: e.started,
             p_lc_deciding: (o.lc_intention && !other_check && !locked).then_some(p_lc),
@@ -458,6 +467,8 @@ pub struct FitQuality {
     pub log_likelihood: f64,
     /// ROC AUC of P(start) against the observed starts (none without both kinds).
     pub auc: Option<f64>,
+    /// ROC AUC of the intention's part of P(start) alone against the observed starts.
+    pub auc_intention: Option<f64>,
     /// The share of events at which the decision maker decides as the driver did.
     pub agreement: f64,
     /// Events at which the decision maker decides a lane change.
@@ -468,9 +479,11 @@ pub struct FitQuality {
 
 fn quality(outcomes: &[EventOutcome]) -> FitQuality {
     let scored: Vec<(f64, bool)> = outcomes.iter().map(|o| (o.p_start, o.started)).collect();
+    let intention: Vec<(f64, bool)> = outcomes.iter().map(|o| (o.intention, o.started)).collect();
     FitQuality {
         log_likelihood: log_likelihood(outcomes),
         auc: roc_auc(&scored),
+        auc_intention: roc_auc(&intention),
         agreement: outcomes.iter().filter(|o| o.decided == o.started).count() as f64
             / outcomes.len().max(1) as f64,
         decided_changes: outcomes.iter().filter(|o| o.decided).count(),
@@ -587,6 +600,37 @@ fn spread(values: &[f64]) -> Option<RhoSpread> {
     })
 }
 
+/// A population's aggressiveness as a Beta distribution on [0, 1], by the method of
+/// moments: what `lcsim run --fleet-aggressiveness beta:ALPHA,BETA` draws a fleet's rho_e
+/// from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BetaPopulation {
+    /// alpha (> 0).
+    pub alpha: f64,
+    /// beta (> 0).
+    pub beta: f64,
+    /// The drivers it was drawn from.
+    pub drivers: usize,
+}
+
+/// The Beta distribution with the mean and variance of `values` (at least two, not all
+/// alike, inside (0, 1)); none otherwise.
+pub fn beta_population(values: &[f64]) -> Option<BetaPopulation> {
+    let n = values.len();
+    if n < 2 {
+        return None;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    // A Beta's variance is below mean (1 - mean); at or above it no Beta fits.
+    let spread = mean * (1.0 - mean) / var - 1.0;
+    (var > 0.0 && spread > 0.0 && mean > 0.0 && mean < 1.0).then(|| BetaPopulation {
+        alpha: mean * spread,
+        beta: (1.0 - mean) * spread,
+        drivers: n,
+    })
+}
+
 /// The outcome of [`fit`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitReport {
@@ -616,6 +660,10 @@ pub struct FitReport {
     pub rho_e_estimated: Option<RhoSpread>,
     /// The rho_e fitted per driver (drivers with enough lane changes).
     pub rho_e_fitted: Option<RhoSpread>,
+    /// The population of the per-driver fits as a Beta distribution (for a fleet).
+    pub population_fitted: Option<BetaPopulation>,
+    /// The population of the estimated rho_e as a Beta distribution.
+    pub population_estimated: Option<BetaPopulation>,
     /// Per driver.
     pub per_driver: Vec<DriverFit>,
     /// Likelihood evaluations the search took.
@@ -681,7 +729,7 @@ pub fn fit(
     // sharp driver's parameters stand out only with a small noise.
     let mut best = start_unit.clone();
     let mut best_value = negative_ll(&best);
-    for point in screening_grid(&start_unit, keys.len(), SCREENING_POINTS) {
+    for point in screening_grid(&start_unit, keys.len(), r.fit_screening_points) {
         let value = negative_ll(&point);
         if value < best_value {
             (best, best_value) = (point, value);
@@ -767,21 +815,19 @@ pub fn fit(
         calibration: calibration(&at_fit, 5),
         rho_e_estimated: spread(&estimated),
         rho_e_fitted: spread(&fitted_rho),
+        population_fitted: beta_population(&fitted_rho),
+        population_estimated: beta_population(&estimated),
         per_driver,
         evaluations,
     };
     Ok((fitted_params, report))
 }
 
-/// Parameter points the search screens before its simplex: about this many, each with
-/// every combination of [`SCREENING_NOISE`].
-const SCREENING_POINTS: usize = 120;
-
 /// The noise levels screened, on each noise axis's [0, 1] (log) scale: the sharpest, a
 /// third and two thirds of the way up.
 const SCREENING_NOISE: [f64; 3] = [0.0, 1.0 / 3.0, 2.0 / 3.0];
 
-/// A regular grid of about `points` points over the first `n` coordinates of the unit
+/// A regular grid of at most `points` points (but at least two an axis) over the first `n` coordinates of the unit
 /// cube (each axis's points at the centres of equal cells), times the noise levels of
 /// [`SCREENING_NOISE`] on the two coordinates after them.
 fn screening_grid(start: &[f64], n: usize, points: usize) -> Vec<Vec<f64>> {
@@ -962,6 +1008,23 @@ mod tests {
         assert!(report.at_fit.agreement > 0.99);
         assert!(report.at_fit.log_likelihood > report.at_start.log_likelihood);
         assert!(report.at_fit.log_likelihood > report.null_log_likelihood);
+    }
+
+    #[test]
+    fn a_populations_beta_has_its_mean_and_variance() {
+        let values = [0.2, 0.4, 0.5, 0.6, 0.8];
+        let b = beta_population(&values).unwrap();
+        let (a, c) = (b.alpha, b.beta);
+        let mean = a / (a + c);
+        let var = a * c / ((a + c).powi(2) * (a + c + 1.0));
+        assert!((mean - 0.5).abs() < 1e-12);
+        assert!((var - 0.05).abs() < 1e-12, "{var}");
+        assert_eq!(b.drivers, 5);
+        // One driver, or all alike: no distribution.
+        assert!(beta_population(&[0.5]).is_none());
+        assert!(beta_population(&[0.5, 0.5]).is_none());
+        // Wider than any Beta on [0, 1].
+        assert!(beta_population(&[0.0, 1.0]).is_none());
     }
 
     #[test]

@@ -255,8 +255,9 @@ pub fn recording_files(dir: &Path, id: u32) -> [std::path::PathBuf; 3] {
     ]
 }
 
-/// A CSV table read row by row, its columns found by name in the header.
-struct Table<R: Read> {
+/// A CSV table read row by row, its columns found by name in the header (also the NGSIM
+/// reader's, `super::ngsim`).
+pub(crate) struct Table<R: Read> {
     file: String,
     reader: csv::Reader<R>,
     /// Header name -> column index.
@@ -265,7 +266,7 @@ struct Table<R: Read> {
 }
 
 impl<R: Read> Table<R> {
-    fn new(file: &str, input: R) -> Result<Self, RecordingError> {
+    pub(crate) fn new(file: &str, input: R) -> Result<Self, RecordingError> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(false)
@@ -286,12 +287,34 @@ impl<R: Read> Table<R> {
     }
 
     /// The index of each of `names`, or the first missing one named.
-    fn require<const N: usize>(&self, names: [&str; N]) -> Result<[usize; N], RecordingError> {
+    pub(crate) fn require<const N: usize>(
+        &self,
+        names: [&str; N],
+    ) -> Result<[usize; N], RecordingError> {
+        self.require_by(names, |header, name| header == name)
+    }
+
+    /// As [`Table::require`], the names matched whatever their case (releases of one
+    /// dataset spell them differently).
+    pub(crate) fn require_any_case<const N: usize>(
+        &self,
+        names: [&str; N],
+    ) -> Result<[usize; N], RecordingError> {
+        self.require_by(names, |header, name| header.eq_ignore_ascii_case(name))
+    }
+
+    fn require_by<const N: usize>(
+        &self,
+        names: [&str; N],
+        same: impl Fn(&str, &str) -> bool,
+    ) -> Result<[usize; N], RecordingError> {
         let mut out = [0; N];
         for (slot, name) in out.iter_mut().zip(names) {
-            *slot = *self
+            *slot = self
                 .columns
-                .get(name)
+                .iter()
+                .find(|(header, _)| same(header, name))
+                .map(|(_, &i)| i)
                 .ok_or_else(|| RecordingError::MissingColumn {
                     file: self.file.clone(),
                     column: name.to_string(),
@@ -301,7 +324,7 @@ impl<R: Read> Table<R> {
     }
 
     /// The next row; false at the end.
-    fn next(&mut self) -> Result<bool, RecordingError> {
+    pub(crate) fn next(&mut self) -> Result<bool, RecordingError> {
         self.reader
             .read_record(&mut self.record)
             .map_err(|e| csv_error(&self.file, e))
@@ -329,7 +352,7 @@ impl<R: Read> Table<R> {
         }
     }
 
-    fn number(&self, column: usize) -> Result<f64, RecordingError> {
+    pub(crate) fn number(&self, column: usize) -> Result<f64, RecordingError> {
         let text = self.text(column);
         match text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
@@ -338,7 +361,7 @@ impl<R: Read> Table<R> {
     }
 
     /// A whole number >= 0 (ids, frames, counts); the dataset writes some as `5.0`.
-    fn count(&self, column: usize) -> Result<u32, RecordingError> {
+    pub(crate) fn count(&self, column: usize) -> Result<u32, RecordingError> {
         let v = self.number(column)?;
         if v >= 0.0 && v.fract() == 0.0 && v <= f64::from(u32::MAX) {
             Ok(v as u32)
@@ -400,7 +423,7 @@ fn csv_error(file: &str, e: csv::Error) -> RecordingError {
     }
 }
 
-fn open(path: &Path) -> Result<(String, std::fs::File), RecordingError> {
+pub(crate) fn open(path: &Path) -> Result<(String, std::fs::File), RecordingError> {
     let name = path.display().to_string();
     let file = std::fs::File::open(path).map_err(|e| RecordingError::Io {
         file: name.clone(),

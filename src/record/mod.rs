@@ -7,6 +7,7 @@ pub mod driver_fit;
 mod fcd;
 pub mod highd;
 pub mod manoeuvres;
+pub mod ngsim;
 pub mod penetration;
 pub mod recorded_decisions;
 pub mod regress;
