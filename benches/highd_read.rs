@@ -4,8 +4,8 @@
 //! (streaming, a row at a time) and, for comparison, held whole as `read_recording` and
 //! `lcsim calibrate --tracks` hold it.
 //!
-//! Prints the file's size, each reading's rows per second and the growth of the process's
-//! peak resident set (`VmHWM` of /proc/self/status) over the baseline before it. Usage:
+//! Prints the file's size, each reading's rows per second and the process's peak resident
+//! set during it (`VmHWM` of /proc/self/status, reset before each reading). Usage:
 //! `cargo bench --bench highd_read` (`-- --frames N --vehicles M` for another size).
 
 use lcsim::record::highd::{read_tracks, TrackRow, TRACK_COLUMNS};
@@ -20,6 +20,12 @@ fn peak_rss_kb() -> u64 {
         .find_map(|l| l.strip_prefix("VmHWM:"))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .unwrap_or(0)
+}
+
+/// Start the peak resident set afresh from the current one (Linux: `5` into
+/// /proc/self/clear_refs), so each reading's peak is its own.
+fn reset_peak() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
 /// The current resident set (kB).
@@ -93,7 +99,8 @@ fn main() {
         bytes as f64 / 1e6
     );
 
-    let base = peak_rss_kb().max(rss_kb());
+    reset_peak();
+    let before = rss_kb();
     let started = Instant::now();
     let mut checksum = 0.0;
     let rows = read_tracks(
@@ -105,15 +112,17 @@ fn main() {
     )
     .unwrap();
     let secs = started.elapsed().as_secs_f64();
-    let streamed = peak_rss_kb().saturating_sub(base);
+    let peak = peak_rss_kb();
     assert_eq!(rows, written);
     println!(
-        "  streamed (read_tracks):  {rows} rows in {secs:.2} s ({:.2} M rows/s), peak RSS +{:.1} MB (checksum {checksum:.0})",
+        "  streamed (read_tracks): {rows} rows in {secs:.2} s ({:.2} M rows/s), peak RSS {:.1} MB ({:.1} MB before; checksum {checksum:.0})",
         rows as f64 / secs / 1e6,
-        streamed as f64 / 1024.0
+        peak as f64 / 1024.0,
+        before as f64 / 1024.0
     );
 
-    let base = peak_rss_kb().max(rss_kb());
+    reset_peak();
+    let before = rss_kb();
     let started = Instant::now();
     let mut held: Vec<TrackRow> = Vec::new();
     read_tracks(
@@ -123,11 +132,12 @@ fn main() {
     )
     .unwrap();
     let secs = started.elapsed().as_secs_f64();
-    let whole = peak_rss_kb().saturating_sub(base);
+    let peak = peak_rss_kb();
     println!(
-        "  held whole (as read_recording): {} rows in {secs:.2} s, peak RSS +{:.1} MB ({} B a row)",
+        "  held whole (as read_recording): {} rows in {secs:.2} s, peak RSS {:.1} MB ({:.1} MB before; {} B a row)",
         held.len(),
-        whole as f64 / 1024.0,
+        peak as f64 / 1024.0,
+        before as f64 / 1024.0,
         std::mem::size_of::<TrackRow>()
     );
 }

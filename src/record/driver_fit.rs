@@ -624,7 +624,7 @@ pub fn beta_population(values: &[f64]) -> Option<BetaPopulation> {
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     // A Beta's variance is below mean (1 - mean); at or above it no Beta fits.
     let spread = mean * (1.0 - mean) / var - 1.0;
-    (var > 0.0 && spread > 0.0 && mean > 0.0 && mean < 1.0).then(|| BetaPopulation {
+    (var > 0.0 && spread > 0.0 && mean > 0.0 && mean < 1.0).then_some(BetaPopulation {
         alpha: mean * spread,
         beta: (1.0 - mean) * spread,
         drivers: n,
