@@ -307,7 +307,9 @@ def fleet_main():
         page.goto(BASE + "/")
         page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
         page.click(f"#run-list li[data-id='{FLEET_RUN}']")
-        wait_until(page, "document.getElementById('run').dataset.loaded !== ''"
+        # The fleet run's own figures (until its view arrives the page still shows the
+        # run it had open, with that run's ego).
+        wait_until(page, f"document.getElementById('run').dataset.loaded === {json.dumps(FLEET_RUN)}"
                    f" && document.getElementById('run').dataset.ego !== ''")
         out["opened_ego"] = page.get_attribute("#run", "data-ego")
         at_step(page, FLEET_STEP, FLEET_T)
