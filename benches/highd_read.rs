@@ -12,14 +12,19 @@ use lcsim::record::highd::{read_tracks, TrackRow, TRACK_COLUMNS};
 use std::io::{BufWriter, Write};
 use std::time::Instant;
 
-/// The process's peak resident set so far (kB), from /proc/self/status.
-fn peak_rss_kb() -> u64 {
+/// A `kB` field of /proc/self/status (0 where there is none).
+fn status_kb(field: &str) -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     status
         .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .find_map(|l| l.strip_prefix(field)?.strip_prefix(':'))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .unwrap_or(0)
+}
+
+/// The process's peak resident set so far (kB).
+fn peak_rss_kb() -> u64 {
+    status_kb("VmHWM")
 }
 
 /// Start the peak resident set afresh from the current one (Linux: `5` into
@@ -30,12 +35,7 @@ fn reset_peak() {
 
 /// The current resident set (kB).
 fn rss_kb() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-        .unwrap_or(0)
+    status_kb("VmRSS")
 }
 
 /// A recording of `frames` frames, `vehicles` in each: every vehicle drives 500 frames

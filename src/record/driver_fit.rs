@@ -32,8 +32,9 @@
 //! tolerates.
 
 use super::recorded_decisions::{DecisionEvent, Side};
-use crate::decision::dpf::longitudinal_potential;
-use crate::decision::{fuzzy, DecisionInput, DecisionMaker, GapRejection, Phase, TargetReason};
+use crate::decision::{
+    estimate_case, DecisionInput, DecisionMaker, GapRejection, Phase, TargetReason,
+};
 use crate::params::{ParamKind, Params};
 use serde::Serialize;
 use serde_json::Value;
@@ -283,12 +284,7 @@ fn sigmoid(x: f64) -> f64 {
 /// The driver's rho_e: estimated from its first encounter, as the decision does.
 fn estimated_rho(params: &Params, driver: &RecordedDriver) -> f64 {
     let first = driver.events[0].first_encounter;
-    let u0 = longitudinal_potential(
-        &params.dpf,
-        first.speed - first.preceding_speed,
-        first.gap.max(0.0),
-    );
-    fuzzy::estimate(&params.aggressiveness, u0, first.speed).rho_e
+    estimate_case(params, first.speed, first.preceding_speed, first.gap, None).rho_e
 }
 
 /// Every event of `driver` through a decision maker with `params` and `rho_e`.
